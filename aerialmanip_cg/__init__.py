@@ -1,0 +1,10 @@
+"""aerialmanip-cg: the aerial manipulator of Mimmo et al. (2020), generated into C.
+
+Public API (CONTRACT.md): load_scenario, plant_rhs, control, simulate, verify_gains.
+"""
+
+from aerialmanip_cg.controller import control
+from aerialmanip_cg.plant import plant_rhs
+from aerialmanip_cg.scenario import Gains, Limits, Plant, Scenario, ScenarioError, load_scenario
+
+__all__ = ["Gains", "Limits", "Plant", "Scenario", "ScenarioError", "control", "load_scenario", "plant_rhs"]

@@ -1,0 +1,237 @@
+/* CPython binding of the generated core: batched calls and the simulation driver.
+ *
+ * Buffers are taken through the buffer protocol (C-contiguous float64); the Python layer
+ * checks shapes and values and turns error codes into messages. The GIL is released while
+ * C runs, so threads can run scenarios in parallel. */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <string.h>
+
+#include "amcg_model.h"
+#include "simulate.h"
+
+#define MAX_ARGS 8
+
+typedef struct {
+  Py_buffer views[2 * MAX_ARGS];
+  int count;
+} buffers;
+
+static void release(buffers *b) {
+  int i;
+  for (i = 0; i < b->count; ++i) PyBuffer_Release(&b->views[i]);
+  b->count = 0;
+}
+
+static double *get_doubles(buffers *b, PyObject *obj, int writable, Py_ssize_t *n) {
+  Py_buffer *view = &b->views[b->count];
+  int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+  if (PyObject_GetBuffer(obj, view, flags) != 0) return NULL;
+  b->count++;
+  if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0) {
+    PyErr_SetString(PyExc_TypeError, "expected a contiguous float64 buffer");
+    return NULL;
+  }
+  *n = view->len / 8;
+  return (double *)view->buf;
+}
+
+static PyObject *py_functions(PyObject *self, PyObject *unused) {
+  int k, i;
+  PyObject *out = PyList_New(amcg_n_functions);
+  (void)self; (void)unused;
+  if (!out) return NULL;
+  for (k = 0; k < amcg_n_functions; ++k) {
+    const amcg_function *f = &amcg_functions[k];
+    PyObject *ins = PyTuple_New(f->n_in), *outs = PyTuple_New(f->n_out);
+    for (i = 0; i < f->n_in; ++i) PyTuple_SET_ITEM(ins, i, PyLong_FromLong(f->in_sizes[i]));
+    for (i = 0; i < f->n_out; ++i) PyTuple_SET_ITEM(outs, i, PyLong_FromLong(f->out_sizes[i]));
+    PyList_SET_ITEM(out, k, Py_BuildValue("(sNN)", f->name, ins, outs));
+  }
+  return out;
+}
+
+static PyObject *py_layouts(PyObject *self, PyObject *unused) {
+  int k, i;
+  PyObject *out = PyDict_New();
+  (void)self; (void)unused;
+  for (k = 0; k < amcg_n_layouts; ++k) {
+    PyObject *names = PyTuple_New(amcg_layouts[k].size);
+    for (i = 0; i < amcg_layouts[k].size; ++i)
+      PyTuple_SET_ITEM(names, i, PyUnicode_FromString(amcg_layouts[k].names[i]));
+    PyDict_SetItemString(out, amcg_layouts[k].block, names);
+    Py_DECREF(names);
+  }
+  return out;
+}
+
+#define MAX_CHECKS 8
+
+typedef struct {
+  int output, entry;
+  double lower, upper;
+} bound_check;
+
+/* call(index, n, inputs, outputs[, checks]) -> first bad row, or -1.
+ * A row is bad when an output is not finite or fails a check (output, entry, lower, upper):
+ * lower <= value <= upper. An input holding exactly one row is shared by all n rows. */
+static PyObject *py_call(PyObject *self, PyObject *args) {
+  int index, i;
+  Py_ssize_t n, row, bad = -1;
+  PyObject *ins, *outs;
+  buffers b;
+  const double *in_base[MAX_ARGS];
+  double *out_base[MAX_ARGS];
+  Py_ssize_t in_stride[MAX_ARGS];
+  const amcg_function *f;
+  PyObject *checks_obj = NULL;
+  bound_check checks[MAX_CHECKS];
+  Py_ssize_t n_checks = 0, c;
+  (void)self;
+  b.count = 0;
+  if (!PyArg_ParseTuple(args, "inO!O!|O!", &index, &n, &PyTuple_Type, &ins, &PyTuple_Type, &outs, &PyTuple_Type,
+                        &checks_obj))
+    return NULL;
+  if (checks_obj) {
+    n_checks = PyTuple_GET_SIZE(checks_obj);
+    if (n_checks > MAX_CHECKS) return PyErr_Format(PyExc_ValueError, "at most %d checks", MAX_CHECKS);
+    for (c = 0; c < n_checks; ++c)
+      if (!PyArg_ParseTuple(PyTuple_GET_ITEM(checks_obj, c), "iidd", &checks[c].output, &checks[c].entry,
+                            &checks[c].lower, &checks[c].upper))
+        return NULL;
+  }
+  if (index < 0 || index >= amcg_n_functions) return PyErr_Format(PyExc_IndexError, "no function %d", index);
+  f = &amcg_functions[index];
+  if (PyTuple_GET_SIZE(ins) != f->n_in || PyTuple_GET_SIZE(outs) != f->n_out)
+    return PyErr_Format(PyExc_TypeError, "%s takes %d inputs and %d outputs", f->name, f->n_in, f->n_out);
+  for (i = 0; i < f->n_in; ++i) {
+    Py_ssize_t len;
+    in_base[i] = get_doubles(&b, PyTuple_GET_ITEM(ins, i), 0, &len);
+    if (!in_base[i]) goto fail;
+    if (len == f->in_sizes[i]) in_stride[i] = 0;
+    else if (len == n * f->in_sizes[i]) in_stride[i] = f->in_sizes[i];
+    else { PyErr_Format(PyExc_ValueError, "%s: input %d has %zd values", f->name, i, len); goto fail; }
+  }
+  for (c = 0; c < n_checks; ++c)
+    if (checks[c].output < 0 || checks[c].output >= f->n_out || checks[c].entry < 0 ||
+        checks[c].entry >= f->out_sizes[checks[c].output]) {
+      PyErr_SetString(PyExc_IndexError, "check out of range");
+      goto fail;
+    }
+  for (i = 0; i < f->n_out; ++i) {
+    Py_ssize_t len;
+    out_base[i] = get_doubles(&b, PyTuple_GET_ITEM(outs, i), 1, &len);
+    if (!out_base[i]) goto fail;
+    if (len != n * f->out_sizes[i]) { PyErr_Format(PyExc_ValueError, "%s: output %d has %zd values", f->name, i, len); goto fail; }
+  }
+  Py_BEGIN_ALLOW_THREADS
+  for (row = 0; row < n; ++row) {
+    const double *a[MAX_ARGS];
+    double *r[MAX_ARGS];
+    int j, k;
+    for (j = 0; j < f->n_in; ++j) a[j] = in_base[j] + row * in_stride[j];
+    for (j = 0; j < f->n_out; ++j) r[j] = out_base[j] + row * f->out_sizes[j];
+    f->entry(a, r);
+    if (bad < 0) {
+      for (j = 0; j < f->n_out && bad < 0; ++j)
+        for (k = 0; k < f->out_sizes[j]; ++k)
+          if (!isfinite(r[j][k])) { bad = row; break; }
+      for (c = 0; c < n_checks && bad < 0; ++c) {
+        double v = r[checks[c].output][checks[c].entry];
+        if (!(v >= checks[c].lower && v <= checks[c].upper)) bad = row;
+      }
+    }
+  }
+  Py_END_ALLOW_THREADS
+  release(&b);
+  return PyLong_FromSsize_t(bad);
+fail:
+  release(&b);
+  return NULL;
+}
+
+static double *optional_out(buffers *b, PyObject *obj, Py_ssize_t need, int *ok) {
+  Py_ssize_t len;
+  double *p;
+  if (obj == Py_None) return NULL;
+  p = get_doubles(b, obj, 1, &len);
+  if (!p) { *ok = 0; return NULL; }
+  if (len < need) { PyErr_SetString(PyExc_ValueError, "output buffer too small"); *ok = 0; return NULL; }
+  return p;
+}
+
+/* simulate(rk4_index, rhs_index, config, params, x, state, outputs) -> state
+ * config = (method, t_origin, n_steps, t_end, h, h_max, h_min, rtol, atol, output_every, max_pitch)
+ * state = (step, t, h, thrust_saturated, rejected, pending), then the row capacity; x is
+ * updated in place. outputs = (t, x, u, w, r, diag), None to skip one but t.
+ * Returns (code, rows, step, t, h, thrust_saturated, rejected, pending). */
+static PyObject *py_simulate(PyObject *self, PyObject *args) {
+  int rk4_index, rhs_index, ok = 1;
+  PyObject *params_obj, *x_obj, *outs;
+  amcg_sim_config cfg;
+  amcg_sim_state st;
+  amcg_sim_output out;
+  buffers b;
+  const double *params;
+  double *x;
+  Py_ssize_t len, cap;
+  (void)self;
+  b.count = 0;
+  memset(&st, 0, sizeof st);
+  if (!PyArg_ParseTuple(args, "ii(idlddddddld)OO(lddlli)nO!", &rk4_index, &rhs_index, &cfg.method, &cfg.t_origin,
+                        &cfg.n_steps, &cfg.t_end, &cfg.h, &cfg.h_max, &cfg.h_min, &cfg.rtol, &cfg.atol,
+                        &cfg.output_every, &cfg.max_pitch, &params_obj, &x_obj, &st.step, &st.t, &st.h,
+                        &st.thrust_saturated, &st.rejected, &st.pending, &cap, &PyTuple_Type, &outs))
+    return NULL;
+  if (rk4_index < 0 || rk4_index >= amcg_n_functions || rhs_index < 0 || rhs_index >= amcg_n_functions)
+    return PyErr_Format(PyExc_IndexError, "no such function");
+  if (cfg.output_every < 1) return PyErr_Format(PyExc_ValueError, "output_every must be at least 1");
+  if (PyTuple_GET_SIZE(outs) != 6) return PyErr_Format(PyExc_TypeError, "six output buffers expected");
+  params = get_doubles(&b, params_obj, 0, &len);
+  if (!params) goto fail;
+  if (len != AMCG_N_CLOSED_LOOP_PARAMS) { PyErr_SetString(PyExc_ValueError, "wrong parameter count"); goto fail; }
+  x = get_doubles(&b, x_obj, 1, &len);
+  if (!x) goto fail;
+  if (len != AMCG_N_STATE) { PyErr_SetString(PyExc_ValueError, "state must have 18 values"); goto fail; }
+  out.capacity = (long)cap;
+  out.t = optional_out(&b, PyTuple_GET_ITEM(outs, 0), cap, &ok);
+  out.x = optional_out(&b, PyTuple_GET_ITEM(outs, 1), cap * AMCG_N_STATE, &ok);
+  out.u = optional_out(&b, PyTuple_GET_ITEM(outs, 2), cap * AMCG_N_INPUT, &ok);
+  out.w = optional_out(&b, PyTuple_GET_ITEM(outs, 3), cap * AMCG_N_DISTURBANCE, &ok);
+  out.r = optional_out(&b, PyTuple_GET_ITEM(outs, 4), cap * AMCG_N_REFERENCE, &ok);
+  out.diag = optional_out(&b, PyTuple_GET_ITEM(outs, 5), cap * AMCG_N_DIAGNOSTICS, &ok);
+  if (!ok) goto fail;
+  if (!out.t) { PyErr_SetString(PyExc_ValueError, "the time output is required"); goto fail; }
+  memcpy(st.x, x, sizeof st.x);
+  Py_BEGIN_ALLOW_THREADS
+  amcg_simulate(&amcg_functions[rk4_index], &amcg_functions[rhs_index], &cfg, params, &st, &out);
+  Py_END_ALLOW_THREADS
+  memcpy(x, st.x, sizeof st.x);
+  release(&b);
+  return Py_BuildValue("(illddlli)", st.code, st.rows, st.step, st.t, st.h, st.thrust_saturated, st.rejected,
+                       st.pending);
+fail:
+  release(&b);
+  return NULL;
+}
+
+static PyMethodDef methods[] = {
+    {"functions", py_functions, METH_NOARGS, "List of (name, input sizes, output sizes)."},
+    {"layouts", py_layouts, METH_NOARGS, "Vector layouts by block name."},
+    {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
+    {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef_Slot slots[] = {
+#ifdef Py_mod_multiple_interpreters
+    {Py_mod_multiple_interpreters, Py_MOD_PER_INTERPRETER_GIL_SUPPORTED},
+#endif
+    {0, NULL},
+};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_core", "Compiled core of aerialmanip-cg.", 0, methods,
+                                    slots, NULL, NULL, NULL};
+
+PyMODINIT_FUNC PyInit__core(void) { return PyModuleDef_Init(&module); }

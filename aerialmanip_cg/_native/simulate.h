@@ -1,0 +1,52 @@
+/* Closed-loop integration driver over the generated core: reentrant, no heap, no globals. */
+#ifndef AMCG_SIMULATE_H
+#define AMCG_SIMULATE_H
+
+#include "amcg_model.h"
+
+enum amcg_status {
+  AMCG_RUNNING = -1,
+  AMCG_COMPLETED = 0,
+  AMCG_LEFT_Q = 1,        /* cond J > K_Q, set Q (5) */
+  AMCG_VC_LOW = 2,        /* |v_c| below its bound (17) */
+  AMCG_PITCH = 3,         /* |pitch| beyond max_pitch: ZYX singularity ahead */
+  AMCG_NOT_FINITE = 4,    /* state, input or signals not finite */
+  AMCG_STEP_UNDERFLOW = 5,/* adaptive step below h_min */
+  AMCG_BUFFER_FULL = 6    /* output rows used up: call again to continue */
+};
+
+enum amcg_method { AMCG_RK4 = 0, AMCG_BS23 = 1 };
+
+typedef struct {
+  int method;
+  double t_origin;      /* RK4: t_k = t_origin + k h, exactly */
+  long n_steps;         /* RK4: steps from t_origin to the end */
+  double t_end;         /* BS23 */
+  double h;             /* RK4 step; BS23 initial step */
+  double h_max, h_min, rtol, atol; /* BS23 */
+  long output_every;    /* record every N-th step (and the last one) */
+  double max_pitch;
+} amcg_sim_config;
+
+/* Where a run stands; in and out, so a full buffer can be continued. */
+typedef struct {
+  int code;
+  long step;            /* steps taken so far (accepted, for BS23) */
+  double t, h;          /* current time and (BS23) proposed step */
+  double x[AMCG_N_STATE];
+  long rows;            /* rows written by this call */
+  long thrust_saturated;/* steps at which T_c > T_max */
+  long rejected;        /* BS23 rejected steps */
+  int pending;          /* the current point is not yet checked and recorded (1 at the start) */
+} amcg_sim_state;
+
+/* Output rows: t (1), x (18), u (7), w (9), r (13), diagnostics. Each may be NULL except t. */
+typedef struct {
+  long capacity;
+  double *t, *x, *u, *w, *r, *diag;
+} amcg_sim_output;
+
+void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
+                   const double *params, amcg_sim_state *state, amcg_sim_output *out);
+
+#endif

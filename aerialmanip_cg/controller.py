@@ -1,0 +1,42 @@
+"""control: the paper's controller (6)-(25), evaluated by the compiled core."""
+
+import numpy as np
+
+from aerialmanip_cg.core import as_rows, batch_size, cached_pack, call
+from aerialmanip_cg.plant import SINGULAR_COND_J, STATE_LAYOUT, plant_vector
+from aerialmanip_cg.scenario import Gains, Limits, Plant
+
+COND_J = 6  # index in the diagnostics
+REFERENCE_LAYOUT = "r = (p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*)"
+
+
+_NO_LIMITS = Limits()
+
+
+def controller_vectors(gains: Gains, limits: Limits | None) -> tuple[np.ndarray, np.ndarray]:
+    """Packed gains and limits, cached on the (immutable) objects."""
+    if not isinstance(gains, Gains):
+        raise TypeError(f"gains must be an aerialmanip_cg.Gains, got {type(gains).__name__}")
+    return cached_pack(gains, "gains"), cached_pack(limits or _NO_LIMITS, "limits")
+
+
+def control_with_diagnostics(x, r, gains: Gains, plant: Plant, limits: Limits | None = None):
+    """(u, diagnostics), each one row or a batch; diagnostics as in derive/layout.py DIAGNOSTICS."""
+    rows = [("x", as_rows("x", x, 18, STATE_LAYOUT)), ("r", as_rows("r", r, 13, REFERENCE_LAYOUT))]
+    n = batch_size(rows)
+    g, lim = controller_vectors(gains, limits)
+    inputs = [rows[0][1], rows[1][1], g, plant_vector(plant), lim]
+    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, ((1, COND_J, 0.0, SINGULAR_COND_J),))
+    if bad >= 0:
+        for name, a in rows:
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} has non-finite entries")
+        raise ValueError(f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; "
+                         "the controller needs J invertible")
+    single = np.ndim(x) == 1 and np.ndim(r) == 1
+    return (u[0], diag[0]) if single else (u, diag)
+
+
+def control(x, r, gains: Gains, plant: Plant, limits: Limits | None = None) -> np.ndarray:
+    """u = (tau_q, T, tau) of (6), (18), (23); T limited to [0, T_max] when limits are given."""
+    return control_with_diagnostics(x, r, gains, plant, limits)[0]

@@ -1,0 +1,69 @@
+"""The compiled core: function lookup, parameter vectors, batched calls.
+
+Parameter vectors are assembled by name from the layouts the generated C exports, so the
+Python side cannot drift from the generated order.
+"""
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from aerialmanip_cg import _core
+
+FUNCTIONS = {name: (index, ins, outs) for index, (name, ins, outs) in enumerate(_core.functions())}
+LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
+CLOSED_LOOP_BLOCKS = ("plant", "gains", "limits", "reference_params", "wind")
+
+
+def pack(block: str, values: Mapping[str, float]) -> np.ndarray:
+    """A parameter vector of the generated layout `block`, from values by name."""
+    names = LAYOUTS[block]
+    missing = set(names) - set(values)
+    if missing:
+        raise KeyError(f"{block}: no value for {sorted(missing)}")
+    return np.array([values[n] for n in names], dtype=np.float64)
+
+
+def cached_pack(obj, block: str) -> np.ndarray:
+    """pack(block, obj.values()), computed once per immutable object and kept on it."""
+    key = f"_packed_{block}"
+    cached = obj.__dict__.get(key)
+    if cached is None:
+        cached = pack(block, obj.values())
+        cached.flags.writeable = False
+        object.__setattr__(obj, key, cached)
+    return cached
+
+
+def as_rows(name: str, value, size: int, layout: str) -> np.ndarray:
+    """value as a C-contiguous (n, size) float64 array; ValueError naming the layout otherwise."""
+    try:
+        a = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric with layout {layout}, got {type(value).__name__}") from None
+    if a.ndim == 1 and a.shape[0] == size:
+        return a.reshape(1, size)
+    if a.ndim == 2 and a.shape[1] == size:
+        return a
+    raise ValueError(f"{name} must have shape ({size},) or (n, {size}) with layout {layout}; got shape {a.shape}")
+
+
+def batch_size(named_rows: Sequence[tuple[str, np.ndarray]]) -> int:
+    """The common row count; single rows broadcast."""
+    sizes = {a.shape[0] for _, a in named_rows if a.shape[0] != 1}
+    if len(sizes) > 1:
+        detail = ", ".join(f"{n}: {a.shape[0]}" for n, a in named_rows)
+        raise ValueError(f"batch sizes differ ({detail})")
+    return sizes.pop() if sizes else 1
+
+
+def call(name: str, n: int, inputs: Sequence[np.ndarray], checks: tuple = ()) -> tuple[list[np.ndarray], int]:
+    """Evaluate a generated function on n rows.
+
+    Returns the outputs and the first row whose outputs are not finite or fail one of the
+    checks (output, entry, lower, upper), or -1.
+    """
+    index, _, out_sizes = FUNCTIONS[name]
+    outputs = [np.empty((n, size)) for size in out_sizes]
+    bad = _core.call(index, n, tuple(inputs), tuple(outputs), checks)
+    return outputs, bad

@@ -1,0 +1,66 @@
+"""plant_rhs: model (4) as derived (derive/dynamics.py), evaluated by the compiled core."""
+
+import numpy as np
+
+from aerialmanip_cg import _core
+from aerialmanip_cg.core import FUNCTIONS, as_rows, batch_size, cached_pack, call
+from aerialmanip_cg.scenario import Plant
+
+STATE_LAYOUT = "x = (p, theta, q, p_dot, theta_dot, q_dot)"
+INPUT_LAYOUT = "u = (tau_q (3), T, tau (3))"
+DISTURBANCE_LAYOUT = "w = (d (3), d_e (3), d_omega (3))"
+# Beyond this cond J the solve with J loses more than half of double precision.
+SINGULAR_COND_J = 1e8
+SINGULAR_COS_PITCH = 1e-8
+
+
+_INDEX = FUNCTIONS["plant_rhs"][0]
+# Rows are rejected in C unless 0 <= cond J <= SINGULAR_COND_J and |cos pitch| >= SINGULAR_COS_PITCH.
+_CHECKS = ((1, 0, 0.0, SINGULAR_COND_J), (1, 1, SINGULAR_COS_PITCH, 1.0))
+
+
+def plant_vector(plant: Plant) -> np.ndarray:
+    """The packed parameter vector of plant."""
+    if not isinstance(plant, Plant):
+        raise TypeError(f"plant must be an aerialmanip_cg.Plant, got {type(plant).__name__}")
+    return cached_pack(plant, "plant")
+
+
+def plant_rhs(x, u, w, plant: Plant) -> np.ndarray:
+    """x_dot = f(x, u, w) of the Lagrangian model; one vector or a batch (n, 18).
+
+    Raises ValueError for a wrong shape, a non-finite input, or a state where the model is
+    singular (J(q) singular: elbow straight or end-effector on the joint-1 axis; pitch at +-pi/2).
+    """
+    params = plant_vector(plant)
+    if type(x) is np.ndarray and x.ndim == 1 and type(u) is np.ndarray and type(w) is np.ndarray:
+        x_dot, health = np.empty(18), np.empty(2)
+        try:
+            if _core.call(_INDEX, 1, (x, u, w, params), (x_dot, health), _CHECKS) < 0:
+                return x_dot
+        except (TypeError, ValueError, BufferError):
+            pass  # not float64, not contiguous or not the right size: the general path says which
+    rows = [("x", as_rows("x", x, 18, STATE_LAYOUT)), ("u", as_rows("u", u, 7, INPUT_LAYOUT)),
+            ("w", as_rows("w", w, 9, DISTURBANCE_LAYOUT))]
+    n = batch_size(rows)
+    (x_dot, health), bad = call("plant_rhs", n, [a for _, a in rows] + [params], _CHECKS)
+    if bad >= 0:
+        raise ValueError(_diagnose(rows, health))
+    return x_dot[0] if all(np.ndim(v) == 1 for v in (x, u, w)) else x_dot
+
+
+def _diagnose(rows, health: np.ndarray) -> str:
+    for name, a in rows:
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if bad.size:
+            return f"{name} has non-finite entries (row {bad[0]})"
+    cond = health[:, 0]
+    bad = np.flatnonzero(~(cond <= SINGULAR_COND_J))
+    if bad.size:
+        q = rows[0][1][min(bad[0], rows[0][1].shape[0] - 1), 6:9]
+        return (f"singular arm pose at row {bad[0]}: cond J = {cond[bad[0]]:.3g} at q = {np.round(q, 6).tolist()} "
+                "(elbow straight or end-effector on the joint-1 axis)")
+    bad = np.flatnonzero(~(health[:, 1] >= SINGULAR_COS_PITCH))
+    if bad.size:
+        return f"pitch at +-pi/2 at row {bad[0]}: the ZYX Euler rates are singular there"
+    return "the model produced non-finite values"

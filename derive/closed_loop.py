@@ -1,0 +1,93 @@
+"""Reference, wind, closed-loop right-hand side and RK4 step (CasADi).
+
+The closed-loop parameter vector concatenates the blocks of layout.CLOSED_LOOP_BLOCKS.
+"""
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+
+from derive import layout
+from derive.controller import control
+from derive.dynamics import LagrangianModel
+from derive.plant import BoundModel
+
+
+def split_params(params: ca.SX) -> dict[str, ca.SX]:
+    """Views of the closed-loop parameter vector, one per block."""
+    out, start = {}, 0
+    for name, names in layout.CLOSED_LOOP_BLOCKS:
+        out[name] = params[start : start + len(names)]
+        start += len(names)
+    return out
+
+
+def n_closed_loop_params() -> int:
+    return sum(len(names) for _, names in layout.CLOSED_LOOP_BLOCKS)
+
+
+def reference(t: ca.SX, ref: ca.SX) -> ca.SX:
+    """r(t) = (p_e*, p_e*', p_e*'', p*, psi*): nominal point plus sinusoids per axis."""
+    pos, vel, acc = [], [], []
+    for axis in range(3):
+        p, v, a = ref[axis], ca.SX(0), ca.SX(0)
+        for k in range(layout.N_SINES):
+            base = 3 + 3 * (layout.N_SINES * axis + k)
+            amp, freq, phase = ref[base], ref[base + 1], ref[base + 2]
+            w = 2 * math.pi * freq
+            s, c = ca.sin(w * t + phase), ca.cos(w * t + phase)
+            p, v, a = p + amp * s, v + amp * w * c, a - amp * w * w * s
+        pos.append(p)
+        vel.append(v)
+        acc.append(a)
+    tail = ref[3 + 9 * layout.N_SINES :]
+    return ca.vertcat(*pos, *vel, *acc, tail)
+
+
+def wind(t: ca.SX, wp: ca.SX) -> ca.SX:
+    """w(t) = (d, d_e, d_omega): intensity s(t) along the horizontal direction chi(t).
+
+    The torque acts about the horizontal axis orthogonal to the wind, e3 x n(t), in the body
+    frame (the axis a gust tilts a hovering vehicle about).
+    """
+    P = lambda name: wp[layout.WIND.index(name)]  # noqa: E731
+    s = P("s0") + P("s1") * ca.sin(2 * math.pi * P("f_s") * t)
+    chi = P("chi0") + P("chi1") * ca.sin(2 * math.pi * P("f_chi") * t)
+    n = ca.vertcat(ca.cos(chi), ca.sin(chi), 0)
+    axis = ca.vertcat(-ca.sin(chi), ca.cos(chi), 0)
+    return ca.vertcat(P("force_uav") * s * n, P("force_ee") * s * n, P("torque") * s * axis)
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """SX expressions of the closed loop at (t, x): x_dot and the signals that made it."""
+
+    x_dot: ca.SX
+    u: ca.SX
+    w: ca.SX
+    r: ca.SX
+    diagnostics: ca.SX
+
+
+def closed_loop(
+    model: LagrangianModel, t: ca.SX, x: ca.SX, params: ca.SX, sigma: Callable[[ca.SX], ca.SX]
+) -> ClosedLoop:
+    blocks = split_params(params)
+    r = reference(t, blocks["reference"])
+    w = wind(t, blocks["wind"])
+    ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), blocks["plant"])
+    ctrl = control(ctrl_model, r, blocks["gains"], blocks["limits"], sigma)
+    x_dot = BoundModel(model, x, ctrl.u, w, blocks["plant"]).rhs()
+    return ClosedLoop(x_dot=x_dot, u=ctrl.u, w=w, r=r, diagnostics=ctrl.diagnostics)
+
+
+def rk4_step(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma) -> tuple[ca.SX, ClosedLoop]:
+    """Classical RK4 on the closed loop; also returns the signals at the start of the step."""
+    first = closed_loop(model, t, x, params, sigma)
+    k1 = first.x_dot
+    k2 = closed_loop(model, t + h / 2, x + h / 2 * k1, params, sigma).x_dot
+    k3 = closed_loop(model, t + h / 2, x + h / 2 * k2, params, sigma).x_dot
+    k4 = closed_loop(model, t + h, x + h * k3, params, sigma).x_dot
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), first

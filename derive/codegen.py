@@ -1,0 +1,230 @@
+"""Write generated/: the runtime core (double) from the symbolic model.
+
+Run as ``python -m derive.codegen [--out DIR]`` (``make codegen``). The output depends only
+on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set order.
+"""
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import sympy as sp
+
+from derive import layout
+from derive.c_emitter import DOUBLE, Precision, Signature, count_operations, emit_function
+from derive.closed_loop import closed_loop, n_closed_loop_params, rk4_step
+from derive.controller import control
+from derive.dynamics import LagrangianModel, derive_model
+from derive.plant import BoundModel
+from derive.saturation import SATURATIONS
+
+ROOT = Path(__file__).resolve().parent.parent
+SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").glob("*.py"))
+
+
+@dataclass(frozen=True)
+class Generated:
+    name: str
+    function: ca.Function
+    doc: str
+
+
+def _fn(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX]) -> ca.Function:
+    return ca.Function(
+        name, list(ins.values()), [ca.densify(o) for o in outs.values()], list(ins), list(outs), {"cse": True}
+    )
+
+
+def _symbols():
+    return (
+        ca.SX.sym("x", 18),
+        ca.SX.sym("u", 7),
+        ca.SX.sym("w", 9),
+        ca.SX.sym("plant", len(layout.PLANT)),
+        ca.SX.sym("gains", len(layout.GAINS)),
+        ca.SX.sym("limits", len(layout.LIMITS)),
+        ca.SX.sym("r", 13),
+    )
+
+
+def runtime_functions(model: LagrangianModel) -> list[Generated]:
+    """Every function of the runtime core, in a fixed order."""
+    x, u, w, plant, gains, limits, r = _symbols()
+    bm = BoundModel(model, x, u, w, plant)
+    out = [
+        Generated(
+            "plant_rhs",
+            _fn("plant_rhs", {"x": x, "u": u, "w": w, "plant": plant},
+                {"x_dot": bm.rhs(), "health": ca.vertcat(bm.cond_J, ca.fabs(ca.cos(x[4])))}),
+            "Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|).",
+        )
+    ]
+    q = ca.SX.sym("q", 3)
+    arm = BoundModel(model, ca.vertcat(ca.SX.zeros(6), q, ca.SX.zeros(9)), u, w, plant)
+    out.append(
+        Generated(
+            "arm",
+            _fn("arm", {"q": q, "plant": plant}, {"f_kin": arm.f_kin, "J": arm.J, "cond_J": arm.cond_J}),
+            "Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min.",
+        )
+    )
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    params = ca.SX.sym("params", n_closed_loop_params())
+    for sat_name, sigma in SATURATIONS.items():
+        ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
+        ctrl = control(ctrl_model, r, gains, limits, sigma)
+        out.append(
+            Generated(
+                f"control_{sat_name}",
+                _fn(f"control_{sat_name}", {"x": x, "r": r, "gains": gains, "plant": plant, "limits": limits},
+                    {"u": ctrl.u, "diagnostics": ctrl.diagnostics}),
+                f"Controller (6)-(25) with the {sat_name} saturation.",
+            )
+        )
+        cl = closed_loop(model, t, x, params, sigma)
+        out.append(
+            Generated(
+                f"cl_rhs_{sat_name}",
+                _fn(f"cl_rhs_{sat_name}", {"t": t, "x": x, "params": params},
+                    {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics}),
+                "Closed loop at (t, x) with reference and wind evaluated inside.",
+            )
+        )
+        x_next, first = rk4_step(model, t, h, x, params, sigma)
+        out.append(
+            Generated(
+                f"cl_rk4_{sat_name}",
+                _fn(f"cl_rk4_{sat_name}", {"t": t, "h": h, "x": x, "params": params},
+                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics}),
+                "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step.",
+            )
+        )
+        x_dot = BoundModel(model, x, ctrl.u, w, plant).rhs()
+        out.append(
+            Generated(
+                f"cl_jacobian_{sat_name}",
+                _fn(f"cl_jacobian_{sat_name}", {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
+                    {"A": ca.jacobian(x_dot, x)}),
+                "Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18).",
+            )
+        )
+    return out
+
+
+def _banner(title: str, precision: Precision, functions: list[Generated]) -> str:
+    counts = "\n".join(f" *   amcg_{g.name}: {count_operations(g.function)}" for g in functions)
+    sources = "\n".join(f" *   {s}" for s in SOURCES)
+    return f"""/*
+ * {title}
+ *
+ * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
+ * Generated from:
+{sources}
+ * Tools: CasADi {ca.__version__}, SymPy {sp.__version__}. Precision: {precision.real}.
+ * Operations per call (arithmetic and math, after common-subexpression elimination):
+{counts}
+ */
+"""
+
+
+def _layout_c() -> tuple[str, str]:
+    blocks = [
+        ("state", layout.STATE), ("input", layout.INPUT), ("disturbance", layout.DISTURBANCE),
+        ("reference", layout.REFERENCE), ("plant", layout.PLANT), ("gains", layout.GAINS),
+        ("limits", layout.LIMITS), ("reference_params", layout.REFERENCE_PARAMS), ("wind", layout.WIND),
+        ("diagnostics", layout.DIAGNOSTICS),
+    ]
+    decl = ["/* Vector layouts (CONTRACT.md and derive/layout.py), by name. */"]
+    defs = []
+    for name, names in blocks:
+        decl.append(f"#define AMCG_N_{name.upper()} {len(names)}")
+        entries = ", ".join(f'"{n}"' for n in names)
+        defs.append(f"static const char *const amcg_names_{name}[] = {{{entries}}};")
+    table = ",\n".join(f'  {{"{n}", {len(v)}, amcg_names_{n}}}' for n, v in blocks)
+    defs.append(f"const amcg_layout amcg_layouts[] = {{\n{table}\n}};")
+    defs.append(f"const int amcg_n_layouts = {len(blocks)};")
+    return "\n".join(decl), "\n".join(defs)
+
+
+def _registry(sigs: list[Signature]) -> str:
+    out = []
+    for sig in sigs:
+        args = [f"in[{i}]" for i in range(len(sig.inputs))] + [f"out[{i}]" for i in range(len(sig.outputs))]
+        out.append(
+            f"static void {sig.name}_v(const double *const *in, double *const *out) {{\n"
+            f"  {sig.name}({', '.join(args)});\n}}"
+        )
+        ins = ", ".join(str(n) for _, n in sig.inputs)
+        outs = ", ".join(str(n) for _, n in sig.outputs)
+        out.append(f"static const int {sig.name}_in[] = {{{ins}}};\nstatic const int {sig.name}_out[] = {{{outs}}};")
+    rows = ",\n".join(
+        f'  {{"{s.name.removeprefix("amcg_")}", {len(s.inputs)}, {len(s.outputs)}, {s.name}_in, {s.name}_out, {s.name}_v}}'
+        for s in sigs
+    )
+    out.append(f"const amcg_function amcg_functions[] = {{\n{rows}\n}};")
+    out.append(f"const int amcg_n_functions = {len(sigs)};")
+    return "\n\n".join(out)
+
+
+def write_runtime(model: LagrangianModel, out_dir: Path) -> None:
+    functions = runtime_functions(model)
+    emitted = [emit_function(g.function, f"amcg_{g.name}", DOUBLE) for g in functions]
+    layout_decl, layout_defs = _layout_c()
+    protos = "\n".join(f"/* {g.doc} */\n{sig.prototype('double')};" for g, (sig, _) in zip(functions, emitted))
+    header = f"""{_banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions)}
+#ifndef AMCG_MODEL_H
+#define AMCG_MODEL_H
+
+{layout_decl}
+#define AMCG_N_CLOSED_LOOP_PARAMS {n_closed_loop_params()}
+
+{protos}
+
+/* Uniform entry points, for bindings: in[i] and out[i] point to dense arrays. */
+typedef void (*amcg_entry)(const double *const *in, double *const *out);
+typedef struct {{
+  const char *name;
+  int n_in, n_out;
+  const int *in_sizes, *out_sizes;
+  amcg_entry entry;
+}} amcg_function;
+extern const amcg_function amcg_functions[];
+extern const int amcg_n_functions;
+
+typedef struct {{
+  const char *block;
+  int size;
+  const char *const *names;
+}} amcg_layout;
+extern const amcg_layout amcg_layouts[];
+extern const int amcg_n_layouts;
+
+#endif
+"""
+    source = "\n".join(
+        [
+            _banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions),
+            "#include <math.h>\n#include \"amcg_model.h\"\n",
+            *[code for _, code in emitted],
+            _registry([sig for sig, _ in emitted]),
+            layout_defs,
+            "",
+        ]
+    )
+    (out_dir / "amcg_model.h").write_text(header)
+    (out_dir / "amcg_model.c").write_text(source)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=ROOT / "generated", help="output folder")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_runtime(derive_model(), args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

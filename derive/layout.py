@@ -1,0 +1,56 @@
+"""Vector layouts shared by the derivation, the generated C and the runtime.
+
+The order of every vector is fixed by ../shared/CONTRACT.md; the parameter vectors
+(plant, gains, limits, reference, wind) are this project's and are emitted into the
+generated header, from which the runtime reads them.
+"""
+
+STATE = (
+    "p_x", "p_y", "p_z", "phi", "theta", "psi", "q1", "q2", "q3",
+    "p_x_dot", "p_y_dot", "p_z_dot", "phi_dot", "theta_dot", "psi_dot",
+    "q1_dot", "q2_dot", "q3_dot",
+)
+STATE_UNITS = ("m",) * 3 + ("rad",) * 6 + ("m/s",) * 3 + ("rad/s",) * 6
+
+INPUT = ("tau_q1", "tau_q2", "tau_q3", "T", "tau_x", "tau_y", "tau_z")
+INPUT_UNITS = ("N m",) * 3 + ("N",) + ("N m",) * 3
+
+DISTURBANCE = ("d_x", "d_y", "d_z", "d_e_x", "d_e_y", "d_e_z", "d_omega_x", "d_omega_y", "d_omega_z")
+DISTURBANCE_UNITS = ("N",) * 6 + ("N m",) * 3
+
+REFERENCE = (
+    "p_e_ref_x", "p_e_ref_y", "p_e_ref_z",
+    "p_e_ref_dot_x", "p_e_ref_dot_y", "p_e_ref_dot_z",
+    "p_e_ref_ddot_x", "p_e_ref_ddot_y", "p_e_ref_ddot_z",
+    "p_ref_x", "p_ref_y", "p_ref_z", "psi_ref",
+)
+REFERENCE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("m/s^2",) * 3 + ("m",) * 3 + ("rad",)
+
+PLANT = ("M", "J_xx", "J_xy", "J_xz", "J_yy", "J_yz", "J_zz", "m", "p_b_x", "p_b_y", "p_b_z", "l1", "l2", "l3", "g")
+
+# Starred gains of (8)-(9), the scalings eps_bar (8) and eps (20), and the attitude gains (25).
+GAINS = ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
+
+# Actuator and guard limits: thrust range [0, T_max], set Q (5) bound K_Q, |v_c| lower bound (17).
+LIMITS = ("T_max", "K_Q", "v_c_min")
+
+# End-effector reference: nominal point plus N_SINES sinusoids per axis (amplitude, frequency, phase).
+N_SINES = 4
+REFERENCE_PARAMS = (
+    ("p_e0_x", "p_e0_y", "p_e0_z")
+    + tuple(f"{kind}_{axis}{k}" for axis in "xyz" for k in range(N_SINES) for kind in ("amp", "freq", "phase"))
+    + ("p_ref_x", "p_ref_y", "p_ref_z", "psi_ref")
+)
+
+# Wind: intensity s(t) = s0 + s1 sin(2 pi f_s t), horizontal direction chi(t) = chi0 + chi1 sin(2 pi f_chi t),
+# scaled by the force on the UAV, the force on the end-effector and the torque on the UAV.
+WIND = ("s0", "s1", "f_s", "chi0", "chi1", "f_chi", "force_uav", "force_ee", "torque")
+
+# Diagnostics of the controller at one state: p_e, its velocity, cond J, |v_c| (= T_c of (18)), theta_c.
+DIAGNOSTICS = (
+    "p_e_x", "p_e_y", "p_e_z", "p_e_dot_x", "p_e_dot_y", "p_e_dot_z",
+    "cond_J", "v_c_norm", "phi_c", "theta_c", "psi_c",
+)
+
+# Index ranges inside the closed-loop parameter vector (plant, gains, limits, reference, wind).
+CLOSED_LOOP_BLOCKS = (("plant", PLANT), ("gains", GAINS), ("limits", LIMITS), ("reference", REFERENCE_PARAMS), ("wind", WIND))

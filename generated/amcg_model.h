@@ -1,0 +1,87 @@
+/*
+ * aerialmanip-cg runtime core: plant, controller, closed loop (double).
+ *
+ * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
+ * Generated from:
+ *   derive/__init__.py
+ *   derive/c_emitter.py
+ *   derive/closed_loop.py
+ *   derive/codegen.py
+ *   derive/controller.py
+ *   derive/dynamics.py
+ *   derive/kinematics.py
+ *   derive/layout.py
+ *   derive/plant.py
+ *   derive/saturation.py
+ *   derive/sympy_to_casadi.py
+ * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
+ * Operations per call (arithmetic and math, after common-subexpression elimination):
+ *   amcg_plant_rhs: 469
+ *   amcg_arm: 85
+ *   amcg_control_quadratic: 369
+ *   amcg_cl_rhs_quadratic: 874
+ *   amcg_cl_rk4_quadratic: 3189
+ *   amcg_cl_jacobian_quadratic: 5969
+ *   amcg_control_quintic: 417
+ *   amcg_cl_rhs_quintic: 922
+ *   amcg_cl_rk4_quintic: 3381
+ *   amcg_cl_jacobian_quintic: 6365
+ */
+
+#ifndef AMCG_MODEL_H
+#define AMCG_MODEL_H
+
+/* Vector layouts (CONTRACT.md and derive/layout.py), by name. */
+#define AMCG_N_STATE 18
+#define AMCG_N_INPUT 7
+#define AMCG_N_DISTURBANCE 9
+#define AMCG_N_REFERENCE 13
+#define AMCG_N_PLANT 15
+#define AMCG_N_GAINS 8
+#define AMCG_N_LIMITS 3
+#define AMCG_N_REFERENCE_PARAMS 43
+#define AMCG_N_WIND 9
+#define AMCG_N_DIAGNOSTICS 11
+#define AMCG_N_CLOSED_LOOP_PARAMS 78
+
+/* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
+void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
+/* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
+void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
+/* Controller (6)-(25) with the quadratic saturation. */
+void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
+/* Closed loop at (t, x) with reference and wind evaluated inside. */
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[78], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[78], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
+void amcg_cl_jacobian_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double A[324]);
+/* Controller (6)-(25) with the quintic saturation. */
+void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
+/* Closed loop at (t, x) with reference and wind evaluated inside. */
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[78], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[78], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
+void amcg_cl_jacobian_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double A[324]);
+
+/* Uniform entry points, for bindings: in[i] and out[i] point to dense arrays. */
+typedef void (*amcg_entry)(const double *const *in, double *const *out);
+typedef struct {
+  const char *name;
+  int n_in, n_out;
+  const int *in_sizes, *out_sizes;
+  amcg_entry entry;
+} amcg_function;
+extern const amcg_function amcg_functions[];
+extern const int amcg_n_functions;
+
+typedef struct {
+  const char *block;
+  int size;
+  const char *const *names;
+} amcg_layout;
+extern const amcg_layout amcg_layouts[];
+extern const int amcg_n_layouts;
+
+#endif
