@@ -2,11 +2,13 @@
 
 import numpy as np
 
-from aerialmanip_cg.core import as_rows, batch_size, cached_pack, call
+from aerialmanip_cg.core import as_rows, batch_size, cached_pack, call, index
 from aerialmanip_cg.plant import SINGULAR_COND_J, STATE_LAYOUT, plant_vector
 from aerialmanip_cg.scenario import Gains, Limits, Plant
 
-COND_J = 6  # index in the diagnostics
+COND_J = index("diagnostics", "cond_J")
+V_C = index("diagnostics", "v_c_norm")
+THETA_C = slice(index("diagnostics", "phi_c"), index("diagnostics", "psi_c") + 1)
 REFERENCE_LAYOUT = "r = (p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*)"
 
 
@@ -26,13 +28,14 @@ def control_with_diagnostics(x, r, gains: Gains, plant: Plant, limits: Limits | 
     n = batch_size(rows)
     g, lim = controller_vectors(gains, limits)
     inputs = [rows[0][1], rows[1][1], g, plant_vector(plant), lim]
-    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, ((1, COND_J, 0.0, SINGULAR_COND_J),))
+    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, ((1, COND_J, 0.0, SINGULAR_COND_J),), 2)
     if bad >= 0:
         for name, a in rows:
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} has non-finite entries")
-        raise ValueError(f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; "
-                         "the controller needs J invertible")
+        raise ValueError(
+            f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; the controller needs J invertible"
+        )
     single = np.ndim(x) == 1 and np.ndim(r) == 1
     return (u[0], diag[0]) if single else (u, diag)
 

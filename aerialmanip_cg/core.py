@@ -15,6 +15,11 @@ LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
 CLOSED_LOOP_BLOCKS = ("plant", "gains", "limits", "reference_params", "wind")
 
 
+def index(block: str, name: str) -> int:
+    """Position of an entry in a generated layout."""
+    return LAYOUTS[block].index(name)
+
+
 def pack(block: str, values: Mapping[str, float]) -> np.ndarray:
     """A parameter vector of the generated layout `block`, from values by name."""
     names = LAYOUTS[block]
@@ -37,6 +42,8 @@ def cached_pack(obj, block: str) -> np.ndarray:
 
 def as_rows(name: str, value, size: int, layout: str) -> np.ndarray:
     """value as a C-contiguous (n, size) float64 array; ValueError naming the layout otherwise."""
+    if np.iscomplexobj(value):
+        raise ValueError(f"{name} must be real with layout {layout}, got complex values")
     try:
         a = np.ascontiguousarray(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -57,13 +64,15 @@ def batch_size(named_rows: Sequence[tuple[str, np.ndarray]]) -> int:
     return sizes.pop() if sizes else 1
 
 
-def call(name: str, n: int, inputs: Sequence[np.ndarray], checks: tuple = ()) -> tuple[list[np.ndarray], int]:
+def call(
+    name: str, n: int, inputs: Sequence[np.ndarray], checks: tuple = (), n_checked: int = 99
+) -> tuple[list[np.ndarray], int]:
     """Evaluate a generated function on n rows.
 
-    Returns the outputs and the first row whose outputs are not finite or fail one of the
-    checks (output, entry, lower, upper), or -1.
+    Returns the outputs and the first row whose first n_checked inputs or whose outputs are
+    not finite, or whose outputs fail one of the checks (output, entry, lower, upper); or -1.
     """
     index, _, out_sizes = FUNCTIONS[name]
     outputs = [np.empty((n, size)) for size in out_sizes]
-    bad = _core.call(index, n, tuple(inputs), tuple(outputs), checks)
+    bad = _core.call(index, n, tuple(inputs), tuple(outputs), checks, n_checked)
     return outputs, bad

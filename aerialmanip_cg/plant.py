@@ -36,14 +36,17 @@ def plant_rhs(x, u, w, plant: Plant) -> np.ndarray:
     if type(x) is np.ndarray and x.ndim == 1 and type(u) is np.ndarray and type(w) is np.ndarray:
         x_dot, health = np.empty(18), np.empty(2)
         try:
-            if _core.call(_INDEX, 1, (x, u, w, params), (x_dot, health), _CHECKS) < 0:
+            if _core.call(_INDEX, 1, (x, u, w, params), (x_dot, health), _CHECKS, 3) < 0:
                 return x_dot
         except (TypeError, ValueError, BufferError):
             pass  # not float64, not contiguous or not the right size: the general path says which
-    rows = [("x", as_rows("x", x, 18, STATE_LAYOUT)), ("u", as_rows("u", u, 7, INPUT_LAYOUT)),
-            ("w", as_rows("w", w, 9, DISTURBANCE_LAYOUT))]
+    rows = [
+        ("x", as_rows("x", x, 18, STATE_LAYOUT)),
+        ("u", as_rows("u", u, 7, INPUT_LAYOUT)),
+        ("w", as_rows("w", w, 9, DISTURBANCE_LAYOUT)),
+    ]
     n = batch_size(rows)
-    (x_dot, health), bad = call("plant_rhs", n, [a for _, a in rows] + [params], _CHECKS)
+    (x_dot, health), bad = call("plant_rhs", n, [a for _, a in rows] + [params], _CHECKS, 3)
     if bad >= 0:
         raise ValueError(_diagnose(rows, health))
     return x_dot[0] if all(np.ndim(v) == 1 for v in (x, u, w)) else x_dot
@@ -58,8 +61,10 @@ def _diagnose(rows, health: np.ndarray) -> str:
     bad = np.flatnonzero(~(cond <= SINGULAR_COND_J))
     if bad.size:
         q = rows[0][1][min(bad[0], rows[0][1].shape[0] - 1), 6:9]
-        return (f"singular arm pose at row {bad[0]}: cond J = {cond[bad[0]]:.3g} at q = {np.round(q, 6).tolist()} "
-                "(elbow straight or end-effector on the joint-1 axis)")
+        return (
+            f"singular arm pose at row {bad[0]}: cond J = {cond[bad[0]]:.3g} at q = {np.round(q, 6).tolist()} "
+            "(elbow straight or end-effector on the joint-1 axis)"
+        )
     bad = np.flatnonzero(~(health[:, 1] >= SINGULAR_COS_PITCH))
     if bad.size:
         return f"pitch at +-pi/2 at row {bad[0]}: the ZYX Euler rates are singular there"

@@ -121,9 +121,21 @@ class Plant:
     def values(self) -> dict[str, float]:
         J = self.J_uav
         return {
-            "M": self.M, "J_xx": J[0, 0], "J_xy": J[0, 1], "J_xz": J[0, 2], "J_yy": J[1, 1], "J_yz": J[1, 2],
-            "J_zz": J[2, 2], "m": self.m, "p_b_x": self.p_b[0], "p_b_y": self.p_b[1], "p_b_z": self.p_b[2],
-            "l1": self.l[0], "l2": self.l[1], "l3": self.l[2], "g": self.g,
+            "M": self.M,
+            "J_xx": J[0, 0],
+            "J_xy": J[0, 1],
+            "J_xz": J[0, 2],
+            "J_yy": J[1, 1],
+            "J_yz": J[1, 2],
+            "J_zz": J[2, 2],
+            "m": self.m,
+            "p_b_x": self.p_b[0],
+            "p_b_y": self.p_b[1],
+            "p_b_z": self.p_b[2],
+            "l1": self.l[0],
+            "l2": self.l[1],
+            "l3": self.l[2],
+            "g": self.g,
         }
 
 
@@ -210,8 +222,10 @@ class Reference:
         """Upper bounds of |p_e*'|, |p_e*''|, |p_e*'''| from the amplitudes (per-axis sums)."""
         out = []
         for order in (1, 2, 3):
-            per_axis = [sum(abs(s.amplitude) * (2 * math.pi * s.frequency) ** order for s in self.sines if s.axis == a)
-                        for a in AXES]
+            per_axis = [
+                sum(abs(s.amplitude) * (2 * math.pi * s.frequency) ** order for s in self.sines if s.axis == a)
+                for a in AXES
+            ]
             out.append(math.sqrt(sum(v * v for v in per_axis)))
         return tuple(out)
 
@@ -335,8 +349,9 @@ def _reference(t: _Table) -> Reference:
     for axis in AXES:
         if sum(s.axis == axis for s in sines) > N_SINES:
             raise ScenarioError(f"{t.where}: at most {N_SINES} sines per axis (axis {axis})")
-    ref = Reference(p_e0=t.vector("p_e0", 3), p=t.vector("p", 3, [0.0, 0.0, 0.0]), psi=t.number("psi", 0.0),
-                    sines=tuple(sines))
+    ref = Reference(
+        p_e0=t.vector("p_e0", 3), p=t.vector("p", 3, [0.0, 0.0, 0.0]), psi=t.number("psi", 0.0), sines=tuple(sines)
+    )
     t.done()
     return ref
 

@@ -56,8 +56,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
     out = [
         Generated(
             "plant_rhs",
-            _fn("plant_rhs", {"x": x, "u": u, "w": w, "plant": plant},
-                {"x_dot": bm.rhs(), "health": ca.vertcat(bm.cond_J, ca.fabs(ca.cos(x[4])))}),
+            _fn(
+                "plant_rhs",
+                {"x": x, "u": u, "w": w, "plant": plant},
+                {"x_dot": bm.rhs(), "health": ca.vertcat(bm.cond_J, ca.fabs(ca.cos(x[4])))},
+            ),
             "Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|).",
         )
     ]
@@ -78,8 +81,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         out.append(
             Generated(
                 f"control_{sat_name}",
-                _fn(f"control_{sat_name}", {"x": x, "r": r, "gains": gains, "plant": plant, "limits": limits},
-                    {"u": ctrl.u, "diagnostics": ctrl.diagnostics}),
+                _fn(
+                    f"control_{sat_name}",
+                    {"x": x, "r": r, "gains": gains, "plant": plant, "limits": limits},
+                    {"u": ctrl.u, "diagnostics": ctrl.diagnostics},
+                ),
                 f"Controller (6)-(25) with the {sat_name} saturation.",
             )
         )
@@ -87,8 +93,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         out.append(
             Generated(
                 f"cl_rhs_{sat_name}",
-                _fn(f"cl_rhs_{sat_name}", {"t": t, "x": x, "params": params},
-                    {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics}),
+                _fn(
+                    f"cl_rhs_{sat_name}",
+                    {"t": t, "x": x, "params": params},
+                    {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics},
+                ),
                 "Closed loop at (t, x) with reference and wind evaluated inside.",
             )
         )
@@ -96,8 +105,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         out.append(
             Generated(
                 f"cl_rk4_{sat_name}",
-                _fn(f"cl_rk4_{sat_name}", {"t": t, "h": h, "x": x, "params": params},
-                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics}),
+                _fn(
+                    f"cl_rk4_{sat_name}",
+                    {"t": t, "h": h, "x": x, "params": params},
+                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
+                ),
                 "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step.",
             )
         )
@@ -105,8 +117,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         out.append(
             Generated(
                 f"cl_jacobian_{sat_name}",
-                _fn(f"cl_jacobian_{sat_name}", {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
-                    {"A": ca.jacobian(x_dot, x)}),
+                _fn(
+                    f"cl_jacobian_{sat_name}",
+                    {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
+                    {"A": ca.jacobian(x_dot, x)},
+                ),
                 "Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18).",
             )
         )
@@ -131,15 +146,23 @@ def _banner(title: str, precision: Precision, functions: list[Generated]) -> str
 
 def _layout_c() -> tuple[str, str]:
     blocks = [
-        ("state", layout.STATE), ("input", layout.INPUT), ("disturbance", layout.DISTURBANCE),
-        ("reference", layout.REFERENCE), ("plant", layout.PLANT), ("gains", layout.GAINS),
-        ("limits", layout.LIMITS), ("reference_params", layout.REFERENCE_PARAMS), ("wind", layout.WIND),
+        ("state", layout.STATE),
+        ("input", layout.INPUT),
+        ("disturbance", layout.DISTURBANCE),
+        ("reference", layout.REFERENCE),
+        ("plant", layout.PLANT),
+        ("gains", layout.GAINS),
+        ("limits", layout.LIMITS),
+        ("reference_params", layout.REFERENCE_PARAMS),
+        ("wind", layout.WIND),
         ("diagnostics", layout.DIAGNOSTICS),
     ]
     decl = ["/* Vector layouts (CONTRACT.md and derive/layout.py), by name. */"]
     defs = []
     for name, names in blocks:
         decl.append(f"#define AMCG_N_{name.upper()} {len(names)}")
+        if name in ("gains", "limits", "diagnostics"):
+            decl += [f"#define AMCG_{name.upper()}_{n.upper()} {i}" for i, n in enumerate(names)]
         entries = ", ".join(f'"{n}"' for n in names)
         defs.append(f"static const char *const amcg_names_{name}[] = {{{entries}}};")
     table = ",\n".join(f'  {{"{n}", {len(v)}, amcg_names_{n}}}' for n, v in blocks)
@@ -160,7 +183,8 @@ def _registry(sigs: list[Signature]) -> str:
         outs = ", ".join(str(n) for _, n in sig.outputs)
         out.append(f"static const int {sig.name}_in[] = {{{ins}}};\nstatic const int {sig.name}_out[] = {{{outs}}};")
     rows = ",\n".join(
-        f'  {{"{s.name.removeprefix("amcg_")}", {len(s.inputs)}, {len(s.outputs)}, {s.name}_in, {s.name}_out, {s.name}_v}}'
+        f'  {{"{s.name.removeprefix("amcg_")}", {len(s.inputs)}, {len(s.outputs)}, '
+        f"{s.name}_in, {s.name}_out, {s.name}_v}}"
         for s in sigs
     )
     out.append(f"const amcg_function amcg_functions[] = {{\n{rows}\n}};")
@@ -172,7 +196,9 @@ def write_runtime(model: LagrangianModel, out_dir: Path) -> None:
     functions = runtime_functions(model)
     emitted = [emit_function(g.function, f"amcg_{g.name}", DOUBLE) for g in functions]
     layout_decl, layout_defs = _layout_c()
-    protos = "\n".join(f"/* {g.doc} */\n{sig.prototype('double')};" for g, (sig, _) in zip(functions, emitted))
+    protos = "\n".join(
+        f"/* {g.doc} */\n{sig.prototype('double')};" for g, (sig, _) in zip(functions, emitted, strict=True)
+    )
     header = f"""{_banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions)}
 #ifndef AMCG_MODEL_H
 #define AMCG_MODEL_H
@@ -206,7 +232,7 @@ extern const int amcg_n_layouts;
     source = "\n".join(
         [
             _banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions),
-            "#include <math.h>\n#include \"amcg_model.h\"\n",
+            '#include <math.h>\n#include "amcg_model.h"\n',
             *[code for _, code in emitted],
             _registry([sig for sig, _ in emitted]),
             layout_defs,

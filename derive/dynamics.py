@@ -179,7 +179,7 @@ class LagrangianModel:
 
 
 def _time_derivative(expr: sp.Matrix, coords: sp.Matrix, rates: sp.Matrix) -> sp.Matrix:
-    return sum((expr.diff(c) * r for c, r in zip(coords, rates)), sp.zeros(*expr.shape))
+    return sum((expr.diff(c) * r for c, r in zip(coords, rates, strict=True)), sp.zeros(*expr.shape))
 
 
 def _sympy_vec(*entries) -> sp.Matrix:
@@ -279,8 +279,19 @@ def _check_structured_form(model: LagrangianModel, n_points: int) -> None:
         L = rng.uniform(-0.05, 0.05, (3, 3))
         J_uav = np.diag(rng.uniform(0.01, 0.1, 3)) + L @ L.T
         plant = np.array(
-            [rng.uniform(0.5, 2.0), J_uav[0, 0], J_uav[0, 1], J_uav[0, 2], J_uav[1, 1], J_uav[1, 2], J_uav[2, 2],
-             rng.uniform(0.05, 0.3), *rng.uniform(-0.1, 0.1, 3), *rng.uniform(0.1, 0.3, 3), 9.81]
+            [
+                rng.uniform(0.5, 2.0),
+                J_uav[0, 0],
+                J_uav[0, 1],
+                J_uav[0, 2],
+                J_uav[1, 1],
+                J_uav[1, 2],
+                J_uav[2, 2],
+                rng.uniform(0.05, 0.3),
+                *rng.uniform(-0.1, 0.1, 3),
+                *rng.uniform(0.1, 0.3, 3),
+                9.81,
+            ]
         )
         mass, rhs = generic(x, u, w, plant)
         expected = np.linalg.solve(mass, np.asarray(rhs, dtype=float).ravel())

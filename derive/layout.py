@@ -6,9 +6,24 @@ generated header, from which the runtime reads them.
 """
 
 STATE = (
-    "p_x", "p_y", "p_z", "phi", "theta", "psi", "q1", "q2", "q3",
-    "p_x_dot", "p_y_dot", "p_z_dot", "phi_dot", "theta_dot", "psi_dot",
-    "q1_dot", "q2_dot", "q3_dot",
+    "p_x",
+    "p_y",
+    "p_z",
+    "phi",
+    "theta",
+    "psi",
+    "q1",
+    "q2",
+    "q3",
+    "p_x_dot",
+    "p_y_dot",
+    "p_z_dot",
+    "phi_dot",
+    "theta_dot",
+    "psi_dot",
+    "q1_dot",
+    "q2_dot",
+    "q3_dot",
 )
 STATE_UNITS = ("m",) * 3 + ("rad",) * 6 + ("m/s",) * 3 + ("rad/s",) * 6
 
@@ -19,10 +34,19 @@ DISTURBANCE = ("d_x", "d_y", "d_z", "d_e_x", "d_e_y", "d_e_z", "d_omega_x", "d_o
 DISTURBANCE_UNITS = ("N",) * 6 + ("N m",) * 3
 
 REFERENCE = (
-    "p_e_ref_x", "p_e_ref_y", "p_e_ref_z",
-    "p_e_ref_dot_x", "p_e_ref_dot_y", "p_e_ref_dot_z",
-    "p_e_ref_ddot_x", "p_e_ref_ddot_y", "p_e_ref_ddot_z",
-    "p_ref_x", "p_ref_y", "p_ref_z", "psi_ref",
+    "p_e_ref_x",
+    "p_e_ref_y",
+    "p_e_ref_z",
+    "p_e_ref_dot_x",
+    "p_e_ref_dot_y",
+    "p_e_ref_dot_z",
+    "p_e_ref_ddot_x",
+    "p_e_ref_ddot_y",
+    "p_e_ref_ddot_z",
+    "p_ref_x",
+    "p_ref_y",
+    "p_ref_z",
+    "psi_ref",
 )
 REFERENCE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("m/s^2",) * 3 + ("m",) * 3 + ("rad",)
 
@@ -48,9 +72,24 @@ WIND = ("s0", "s1", "f_s", "chi0", "chi1", "f_chi", "force_uav", "force_ee", "to
 
 # Diagnostics of the controller at one state: p_e, its velocity, cond J, |v_c| (= T_c of (18)), theta_c.
 DIAGNOSTICS = (
-    "p_e_x", "p_e_y", "p_e_z", "p_e_dot_x", "p_e_dot_y", "p_e_dot_z",
-    "cond_J", "v_c_norm", "phi_c", "theta_c", "psi_c",
+    "p_e_x",
+    "p_e_y",
+    "p_e_z",
+    "p_e_dot_x",
+    "p_e_dot_y",
+    "p_e_dot_z",
+    "cond_J",
+    "v_c_norm",
+    "phi_c",
+    "theta_c",
+    "psi_c",
 )
 
 # Index ranges inside the closed-loop parameter vector (plant, gains, limits, reference, wind).
-CLOSED_LOOP_BLOCKS = (("plant", PLANT), ("gains", GAINS), ("limits", LIMITS), ("reference", REFERENCE_PARAMS), ("wind", WIND))
+CLOSED_LOOP_BLOCKS = (
+    ("plant", PLANT),
+    ("gains", GAINS),
+    ("limits", LIMITS),
+    ("reference", REFERENCE_PARAMS),
+    ("wind", WIND),
+)

@@ -73,9 +73,12 @@ typedef struct {
   double lower, upper;
 } bound_check;
 
-/* call(index, n, inputs, outputs[, checks]) -> first bad row, or -1.
- * A row is bad when an output is not finite or fails a check (output, entry, lower, upper):
- * lower <= value <= upper. An input holding exactly one row is shared by all n rows. */
+/* call(index, n, inputs, outputs[, checks[, n_checked]]) -> first bad row, or -1.
+ * A row is bad when one of the first n_checked inputs (all by default; parameters, validated
+ * when they were made, may hold infinite limits) or an output is not finite, or an output fails a check
+ * (output, entry, lower, upper): lower <= value <= upper. Inputs are checked before the math
+ * because fmin and fmax (saturations, thrust limit) would turn a NaN into a number.
+ * An input holding exactly one row is shared by all n rows. */
 static PyObject *py_call(PyObject *self, PyObject *args) {
   int index, i;
   Py_ssize_t n, row, bad = -1;
@@ -88,10 +91,11 @@ static PyObject *py_call(PyObject *self, PyObject *args) {
   PyObject *checks_obj = NULL;
   bound_check checks[MAX_CHECKS];
   Py_ssize_t n_checks = 0, c;
+  int n_checked = MAX_ARGS;
   (void)self;
   b.count = 0;
-  if (!PyArg_ParseTuple(args, "inO!O!|O!", &index, &n, &PyTuple_Type, &ins, &PyTuple_Type, &outs, &PyTuple_Type,
-                        &checks_obj))
+  if (!PyArg_ParseTuple(args, "inO!O!|O!i", &index, &n, &PyTuple_Type, &ins, &PyTuple_Type, &outs, &PyTuple_Type,
+                        &checks_obj, &n_checked))
     return NULL;
   if (checks_obj) {
     n_checks = PyTuple_GET_SIZE(checks_obj);
@@ -132,6 +136,10 @@ static PyObject *py_call(PyObject *self, PyObject *args) {
     int j, k;
     for (j = 0; j < f->n_in; ++j) a[j] = in_base[j] + row * in_stride[j];
     for (j = 0; j < f->n_out; ++j) r[j] = out_base[j] + row * f->out_sizes[j];
+    if (bad < 0)
+      for (j = 0; j < f->n_in && j < n_checked && bad < 0; ++j)
+        for (k = 0; k < f->in_sizes[j]; ++k)
+          if (!isfinite(a[j][k])) { bad = row; break; }
     f->entry(a, r);
     if (bad < 0) {
       for (j = 0; j < f->n_out && bad < 0; ++j)

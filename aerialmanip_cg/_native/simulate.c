@@ -5,8 +5,6 @@
 #include "simulate.h"
 
 #define LIMITS_OFFSET (AMCG_N_PLANT + AMCG_N_GAINS)
-#define DIAG_COND_J 6
-#define DIAG_VC 7
 
 typedef struct {
   double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], r[AMCG_N_REFERENCE], diag[AMCG_N_DIAGNOSTICS];
@@ -25,8 +23,8 @@ static int guard(const double *params, const amcg_sim_config *cfg, const double 
   if (!all_finite(x, AMCG_N_STATE) || !all_finite(s->u, AMCG_N_INPUT) || !all_finite(s->diag, AMCG_N_DIAGNOSTICS))
     return AMCG_NOT_FINITE;
   if (fabs(x[4]) > cfg->max_pitch) return AMCG_PITCH;
-  if (s->diag[DIAG_COND_J] > limits[1]) return AMCG_LEFT_Q;
-  if (s->diag[DIAG_VC] < limits[2]) return AMCG_VC_LOW;
+  if (s->diag[AMCG_DIAGNOSTICS_COND_J] > limits[AMCG_LIMITS_K_Q]) return AMCG_LEFT_Q;
+  if (s->diag[AMCG_DIAGNOSTICS_V_C_NORM] < limits[AMCG_LIMITS_V_C_MIN]) return AMCG_VC_LOW;
   return AMCG_RUNNING;
 }
 
@@ -50,7 +48,7 @@ static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_stat
     return 1;
   }
   if (keep) record(out, st->rows++, st->t, st->x, s);
-  if (s->diag[DIAG_VC] > params[LIMITS_OFFSET]) st->thrust_saturated++;
+  if (s->diag[AMCG_DIAGNOSTICS_V_C_NORM] > params[LIMITS_OFFSET + AMCG_LIMITS_T_MAX]) st->thrust_saturated++;
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;
   return stop;

@@ -1,0 +1,39 @@
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT))  # derive/ is not installed: it is the build-time source
+
+import aerialmanip_cg as am  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def root() -> Path:
+    return ROOT
+
+
+@pytest.fixture(scope="session")
+def paper():
+    return am.load_scenario(ROOT / "scenarios" / "paper.toml")
+
+
+@pytest.fixture(scope="session")
+def default():
+    return am.load_scenario(ROOT / "scenarios" / "default.toml")
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def derived_model():
+    """The SymPy derivation (about 8 s), shared by the tests that need the symbolic side."""
+    from derive.dynamics import derive_model
+
+    return derive_model()

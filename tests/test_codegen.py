@@ -1,0 +1,62 @@
+"""The committed C is what derive/ generates, and it computes what CasADi computes."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aerialmanip_cg import _core
+from aerialmanip_cg.core import FUNCTIONS
+
+GENERATED = ("amcg_model.c", "amcg_model.h")
+
+
+@pytest.fixture(scope="module")
+def regenerated(root, tmp_path_factory):
+    """generated/ written twice, under two hash seeds."""
+    outs = []
+    for seed in ("0", "4242"):
+        out = tmp_path_factory.mktemp(f"gen{seed}")
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        subprocess.run([sys.executable, "-m", "derive.codegen", "--out", str(out)], cwd=root, env=env, check=True)
+        outs.append(out)
+    return outs
+
+
+@pytest.mark.parametrize("name", GENERATED)
+def test_generated_files_are_up_to_date_and_deterministic(root, regenerated, name):
+    committed = (root / "generated" / name).read_bytes()
+    for out in regenerated:
+        fresh = (Path(out) / name).read_bytes()
+        assert fresh == committed, (
+            f"generated/{name} differs from what derive/ produces: run `make codegen` and commit generated/"
+        )
+
+
+def test_generated_header_names_its_origin(root):
+    head = (root / "generated" / "amcg_model.c").read_text()[:3000]
+    for needle in ("GENERATED FILE: DO NOT EDIT", "make codegen", "derive/dynamics.py", "CasADi 3.8.2", "SymPy 1.14.0"):
+        assert needle in head
+
+
+def test_compiled_core_agrees_with_casadi_virtual_machine(derived_model):
+    from derive.codegen import runtime_functions
+
+    rng = np.random.default_rng(7)
+    generated = runtime_functions(derived_model)
+    assert [g.name for g in generated] == list(FUNCTIONS)
+    for g in generated:
+        f = g.function
+        index, in_sizes, out_sizes = FUNCTIONS[g.name]
+        for _ in range(20):
+            inputs = [rng.uniform(0.2, 1.2, size) for size in in_sizes]
+            expected = [np.asarray(v, dtype=float).ravel(order="F") for v in f.call(inputs)]
+            outputs = [np.empty(size) for size in out_sizes]
+            _core.call(index, 1, tuple(inputs), tuple(outputs))
+            for got, want in zip(outputs, expected, strict=True):
+                np.testing.assert_allclose(
+                    got, want, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(want).max()), err_msg=g.name
+                )
