@@ -12,7 +12,11 @@ from typing import Any
 
 import numpy as np
 
-N_SINES = 4  # sinusoids per axis of the end-effector reference (derive/layout.py)
+from aerialmanip_cg.core import LAYOUTS
+
+# Sinusoids per axis of the end-effector reference, as generated (derive/layout.py).
+N_SINES = sum(name.startswith("amp_x") for name in LAYOUTS["reference_params"])
+
 AXES = ("x", "y", "z")
 
 

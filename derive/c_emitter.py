@@ -51,6 +51,8 @@ _UNARY_CALL = {
     ca.OP_FABS: "fabs",
     ca.OP_EXP: "exp",
     ca.OP_LOG: "log",
+    ca.OP_FLOOR: "floor",
+    ca.OP_CEIL: "ceil",
 }
 _BINARY_CALL = {ca.OP_ATAN2: "atan2", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax", ca.OP_POW: "pow", ca.OP_HYPOT: "hypot"}
 

@@ -76,6 +76,14 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     params = ca.SX.sym("params", n_closed_loop_params())
     for sat_name, sigma in SATURATIONS.items():
+        s = ca.SX.sym("s")
+        out.append(
+            Generated(
+                f"saturation_{sat_name}",
+                _fn(f"saturation_{sat_name}", {"s": s}, {"sigma": sigma(s), "slope": ca.jacobian(sigma(s), s)}),
+                f"The {sat_name} saturation function and its derivative.",
+            )
+        )
         ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
         ctrl = control(ctrl_model, r, gains, limits, sigma)
         out.append(

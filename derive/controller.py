@@ -5,6 +5,7 @@ Arm torques (6)-(8); UAV control vector (13)-(14); thrust and attitude reference
 attitude torque (23)-(25). The thrust is limited to [0, T_max].
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -24,8 +25,8 @@ def nested_saturation(
 
 
 def wrap_angle(a: ca.SX) -> ca.SX:
-    """a wrapped into (-pi, pi]."""
-    return ca.atan2(ca.sin(a), ca.cos(a))
+    """a wrapped into (-pi, pi]: a - 2 pi ceil((a - pi) / (2 pi)), exact and without trigonometry."""
+    return a - 2 * math.pi * ca.ceil((a - math.pi) / (2 * math.pi))
 
 
 def attitude_reference(v_c: ca.SX, psi_ref: ca.SX) -> ca.SX:

@@ -1,0 +1,40 @@
+"""Writing a run to disk: results.npz, results.csv (units in the header), summary.json."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from aerialmanip_cg.core import LAYOUTS
+from aerialmanip_cg.simulation import Result
+
+UNITS = {
+    "state": ("m",) * 3 + ("rad",) * 6 + ("m/s",) * 3 + ("rad/s",) * 6,
+    "input": ("N m",) * 3 + ("N",) + ("N m",) * 3,
+    "disturbance": ("N",) * 6 + ("N m",) * 3,
+    "reference": ("m",) * 3 + ("m/s",) * 3 + ("m/s^2",) * 3 + ("m",) * 3 + ("rad",),
+    "diagnostics": ("m",) * 3 + ("m/s",) * 3 + ("1", "N") + ("rad",) * 3,
+}
+
+
+def result_arrays(result: Result) -> dict[str, np.ndarray]:
+    return {"t": result.t, "x": result.x, "u": result.u, "w": result.w, "r": result.r, "p_e": result.p_e,
+            "diagnostics": result.diagnostics}
+
+
+def csv_header() -> list[str]:
+    cols = ["t [s]"]
+    for block in ("state", "input", "disturbance", "reference", "diagnostics"):
+        cols += [f"{n} [{u}]" for n, u in zip(LAYOUTS[block], UNITS[block], strict=True)]
+    return cols
+
+
+def write_results(result: Result, summary: dict, out: Path) -> list[Path]:
+    """Write the three data files into out; returns their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    npz, csv, js = out / "results.npz", out / "results.csv", out / "summary.json"
+    np.savez_compressed(npz, **result_arrays(result))
+    table = np.column_stack([result.t, result.x, result.u, result.w, result.r, result.diagnostics])
+    np.savetxt(csv, table, delimiter=",", header=",".join(csv_header()), comments="", fmt="%.10g")
+    js.write_text(json.dumps(summary, indent=2) + "\n")
+    return [npz, csv, js]

@@ -1,0 +1,41 @@
+"""Figures of merit of a closed-loop run: errors, actuator ranges, saturation, status."""
+
+import numpy as np
+
+from aerialmanip_cg.simulation import Result
+
+
+def _error_stats(err: np.ndarray) -> dict[str, float | None]:
+    """Max and RMS of |err|; None for both when the window is empty (a run that stopped early)."""
+    norm = np.linalg.norm(err, axis=1)
+    if norm.size == 0:
+        return {"max": None, "rms": None}
+    return {"max": float(norm.max()), "rms": float(np.sqrt(np.mean(norm**2)))}
+
+
+def summarize(result: Result) -> dict:
+    """Max and RMS end-effector and UAV errors (whole run, after the transient), ranges, status."""
+    after = result.t >= result.scenario.simulation.transient
+    ee, uav = result.end_effector_error, result.uav_error
+    u = result.u
+    duration = float(result.t[-1] - result.t[0]) if result.t.size else 0.0
+    return {
+        "scenario": result.scenario.name,
+        "status": {"code": result.status.code, "ok": result.status.ok, "reason": result.status.reason,
+                   "t": result.status.t},
+        "simulated_time_s": duration,
+        "wall_time_s": result.wall_time,
+        "real_time_factor": duration / result.wall_time if result.wall_time > 0 else float("inf"),
+        "integrator": result.scenario.simulation.integrator,
+        "steps": result.steps,
+        "rejected_steps": result.rejected_steps,
+        "transient_s": result.scenario.simulation.transient,
+        "end_effector_error_m": {"whole_run": _error_stats(ee), "after_transient": _error_stats(ee[after])},
+        "uav_error_m": {"whole_run": _error_stats(uav), "after_transient": _error_stats(uav[after])},
+        "thrust_N": {"min": float(u[:, 3].min()), "max": float(u[:, 3].max())},
+        "uav_torque_Nm": {"min": u[:, 4:7].min(axis=0).tolist(), "max": u[:, 4:7].max(axis=0).tolist()},
+        "joint_torque_Nm": {"min": u[:, 0:3].min(axis=0).tolist(), "max": u[:, 0:3].max(axis=0).tolist()},
+        "thrust_saturated_steps": result.thrust_saturated_steps,
+        "cond_J_max": float(result.cond_J.max()),
+        "v_c_norm_min_N": float(result.v_c_norm.min()),
+    }
