@@ -4,7 +4,23 @@ Public API (CONTRACT.md): load_scenario, plant_rhs, control, simulate, verify_ga
 """
 
 from aerialmanip_cg.controller import control
+from aerialmanip_cg.gain_conditions import Report, verify_gains
 from aerialmanip_cg.plant import plant_rhs
 from aerialmanip_cg.scenario import Gains, Limits, Plant, Scenario, ScenarioError, load_scenario
+from aerialmanip_cg.simulation import Result, Status, simulate
 
-__all__ = ["Gains", "Limits", "Plant", "Scenario", "ScenarioError", "control", "load_scenario", "plant_rhs"]
+__all__ = [
+    "Gains",
+    "Limits",
+    "Plant",
+    "Report",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "Status",
+    "control",
+    "load_scenario",
+    "plant_rhs",
+    "simulate",
+    "verify_gains",
+]

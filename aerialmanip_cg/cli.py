@@ -58,16 +58,22 @@ def _simulate(args) -> int:
         files += write_figures(result, out)
     ee, uav = summary["end_effector_error_m"], summary["uav_error_m"]
     print(f"scenario {scenario.name}: {result.status.reason}")
-    print(f"  {summary['simulated_time_s']:.3f} s simulated in {summary['wall_time_s'] * 1e3:.1f} ms "
-          f"({summary['real_time_factor']:.0f}x real time, {result.steps} {scenario.simulation.integrator} steps)")
+    print(
+        f"  {summary['simulated_time_s']:.3f} s simulated in {summary['wall_time_s'] * 1e3:.1f} ms "
+        f"({summary['real_time_factor']:.0f}x real time, {result.steps} {scenario.simulation.integrator} steps)"
+    )
     for label, key in (("whole run", "whole_run"), (f"after {scenario.simulation.transient:g} s", "after_transient")):
         if ee[key]["max"] is None:
             print(f"  {label}: no samples (the run ended before)")
             continue
-        print(f"  end-effector error {label}: max {ee[key]['max'] * 1e3:.3f} mm, rms {ee[key]['rms'] * 1e3:.3f} mm; "
-              f"UAV error: max {uav[key]['max'] * 1e3:.3f} mm, rms {uav[key]['rms'] * 1e3:.3f} mm")
-    print(f"  thrust {summary['thrust_N']['min']:.3f} .. {summary['thrust_N']['max']:.3f} N, "
-          f"saturated at {result.thrust_saturated_steps} steps; max cond J {summary['cond_J_max']:.3f}")
+        print(
+            f"  end-effector error {label}: max {ee[key]['max'] * 1e3:.3f} mm, rms {ee[key]['rms'] * 1e3:.3f} mm; "
+            f"UAV error: max {uav[key]['max'] * 1e3:.3f} mm, rms {uav[key]['rms'] * 1e3:.3f} mm"
+        )
+    print(
+        f"  thrust {summary['thrust_N']['min']:.3f} .. {summary['thrust_N']['max']:.3f} N, "
+        f"saturated at {result.thrust_saturated_steps} steps; max cond J {summary['cond_J_max']:.3f}"
+    )
     print(f"  wrote {len(files)} files to {out}/")
     return EXIT_OK if result.status.ok else EXIT_FAILED
 

@@ -18,8 +18,15 @@ UNITS = {
 
 
 def result_arrays(result: Result) -> dict[str, np.ndarray]:
-    return {"t": result.t, "x": result.x, "u": result.u, "w": result.w, "r": result.r, "p_e": result.p_e,
-            "diagnostics": result.diagnostics}
+    return {
+        "t": result.t,
+        "x": result.x,
+        "u": result.u,
+        "w": result.w,
+        "r": result.r,
+        "p_e": result.p_e,
+        "diagnostics": result.diagnostics,
+    }
 
 
 def csv_header() -> list[str]:

@@ -121,8 +121,19 @@ def _run_one(scenario: Scenario, seed: int | None, duration: float | None, outpu
     x = scenario.initial.draw(seed)
     n_steps = max(1, round(duration / sim.step))
     h_min = 1e-12 * max(1.0, duration)
-    cfg = (METHODS[sim.integrator], 0.0, n_steps, duration, sim.step, sim.max_step, h_min, sim.rtol, sim.atol, every,
-           scenario.limits.max_pitch)
+    cfg = (
+        METHODS[sim.integrator],
+        0.0,
+        n_steps,
+        duration,
+        sim.step,
+        sim.max_step,
+        h_min,
+        sim.rtol,
+        sim.atol,
+        every,
+        scenario.limits.max_pitch,
+    )
     capacity = n_steps // every + 2 if sim.integrator == "rk4" else int(duration / sim.max_step) // every + 16
     sizes = {"t": 1, "x": 18, "u": 7, "w": 9, "r": 13, "diag": len(LAYOUTS["diagnostics"])}
     state = (0, 0.0, sim.step, 0, 0, 1)
@@ -140,9 +151,20 @@ def _run_one(scenario: Scenario, seed: int | None, duration: float | None, outpu
     step, t_end, _, saturated, rejected, _ = state
     t_stop = float(out["t"][-1, 0])
     status = Status(code, _reason(code, t_stop, scenario, out["diag"][-1], out["x"][-1]), t_stop)
-    return Result(t=out["t"][:, 0], x=out["x"], u=out["u"], w=out["w"], r=out["r"], diagnostics=out["diag"],
-                  status=status, steps=step, rejected_steps=rejected, thrust_saturated_steps=saturated,
-                  wall_time=wall, scenario=scenario)
+    return Result(
+        t=out["t"][:, 0],
+        x=out["x"],
+        u=out["u"],
+        w=out["w"],
+        r=out["r"],
+        diagnostics=out["diag"],
+        status=status,
+        steps=step,
+        rejected_steps=rejected,
+        thrust_saturated_steps=saturated,
+        wall_time=wall,
+        scenario=scenario,
+    )
 
 
 def simulate(

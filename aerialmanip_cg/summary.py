@@ -21,8 +21,12 @@ def summarize(result: Result) -> dict:
     duration = float(result.t[-1] - result.t[0]) if result.t.size else 0.0
     return {
         "scenario": result.scenario.name,
-        "status": {"code": result.status.code, "ok": result.status.ok, "reason": result.status.reason,
-                   "t": result.status.t},
+        "status": {
+            "code": result.status.code,
+            "ok": result.status.ok,
+            "reason": result.status.reason,
+            "t": result.status.t,
+        },
         "simulated_time_s": duration,
         "wall_time_s": result.wall_time,
         "real_time_factor": duration / result.wall_time if result.wall_time > 0 else float("inf"),

@@ -28,22 +28,27 @@ def n_closed_loop_params() -> int:
     return sum(len(names) for _, names in layout.CLOSED_LOOP_BLOCKS)
 
 
-def reference(t: ca.SX, ref: ca.SX) -> ca.SX:
-    """r(t) = (p_e*, p_e*', p_e*'', p*, psi*): nominal point plus sinusoids per axis."""
-    pos, vel, acc = [], [], []
+def reference_derivatives(t: ca.SX, ref: ca.SX) -> list[ca.SX]:
+    """p_e*(t) and its first three derivatives: nominal point plus sinusoids per axis."""
+    out = [[], [], [], []]
     for axis in range(3):
-        p, v, a = ref[axis], ca.SX(0), ca.SX(0)
+        terms = [ref[axis], ca.SX(0), ca.SX(0), ca.SX(0)]
         for k in range(layout.N_SINES):
             base = 3 + 3 * (layout.N_SINES * axis + k)
             amp, freq, phase = ref[base], ref[base + 1], ref[base + 2]
             w = 2 * math.pi * freq
             s, c = ca.sin(w * t + phase), ca.cos(w * t + phase)
-            p, v, a = p + amp * s, v + amp * w * c, a - amp * w * w * s
-        pos.append(p)
-        vel.append(v)
-        acc.append(a)
-    tail = ref[3 + 9 * layout.N_SINES :]
-    return ca.vertcat(*pos, *vel, *acc, tail)
+            for order, value in enumerate((s, w * c, -w * w * s, -w * w * w * c)):
+                terms[order] = terms[order] + amp * value
+        for order in range(4):
+            out[order].append(terms[order])
+    return [ca.vertcat(*v) for v in out]
+
+
+def reference(t: ca.SX, ref: ca.SX) -> ca.SX:
+    """r(t) = (p_e*, p_e*', p_e*'', p*, psi*)."""
+    pos, vel, acc, _ = reference_derivatives(t, ref)
+    return ca.vertcat(pos, vel, acc, ref[3 + 9 * layout.N_SINES :])
 
 
 def wind(t: ca.SX, wp: ca.SX) -> ca.SX:

@@ -14,7 +14,7 @@ import sympy as sp
 
 from derive import layout
 from derive.c_emitter import DOUBLE, Precision, Signature, count_operations, emit_function
-from derive.closed_loop import closed_loop, n_closed_loop_params, rk4_step
+from derive.closed_loop import closed_loop, n_closed_loop_params, reference_derivatives, rk4_step
 from derive.controller import control
 from derive.dynamics import LagrangianModel, derive_model
 from derive.plant import BoundModel
@@ -75,6 +75,15 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
     )
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     params = ca.SX.sym("params", n_closed_loop_params())
+    ref = ca.SX.sym("reference", len(layout.REFERENCE_PARAMS))
+    p, v, a, j = reference_derivatives(t, ref)
+    out.append(
+        Generated(
+            "reference_derivatives",
+            _fn("reference_derivatives", {"t": t, "reference": ref}, {"p": p, "v": v, "a": a, "jerk": j}),
+            "The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1).",
+        )
+    )
     for sat_name, sigma in SATURATIONS.items():
         s = ca.SX.sym("s")
         out.append(

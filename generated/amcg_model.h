@@ -18,15 +18,16 @@
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   amcg_plant_rhs: 469
  *   amcg_arm: 85
+ *   amcg_reference_derivatives: 159
  *   amcg_saturation_quadratic: 19
  *   amcg_control_quadratic: 371
- *   amcg_cl_rhs_quadratic: 837
- *   amcg_cl_rk4_quadratic: 3098
+ *   amcg_cl_rhs_quadratic: 846
+ *   amcg_cl_rk4_quadratic: 3143
  *   amcg_cl_jacobian_quadratic: 5971
  *   amcg_saturation_quintic: 28
  *   amcg_control_quintic: 419
- *   amcg_cl_rhs_quintic: 885
- *   amcg_cl_rk4_quintic: 3290
+ *   amcg_cl_rhs_quintic: 894
+ *   amcg_cl_rk4_quintic: 3335
  *   amcg_cl_jacobian_quintic: 6367
  */
 
@@ -72,6 +73,8 @@
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
+/* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
+void amcg_reference_derivatives(const double t[1], const double reference[34], double p[3], double v[3], double a[3], double jerk[3]);
 /* The quadratic saturation function and its derivative. */
 void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
 /* Controller (6)-(25) with the quadratic saturation. */

@@ -62,8 +62,16 @@ def test_rk4_agrees_with_accurate_solution(default):
         _core.call(index, 1, (np.array([t]), x, params), tuple(outs))
         return outs[0]
 
-    ref = solve_ivp(rhs, (0.0, default.simulation.duration), res.x[0], method="DOP853", rtol=1e-10, atol=1e-12,
-                    t_eval=res.t[::50], dense_output=False)
+    ref = solve_ivp(
+        rhs,
+        (0.0, default.simulation.duration),
+        res.x[0],
+        method="DOP853",
+        rtol=1e-10,
+        atol=1e-12,
+        t_eval=res.t[::50],
+        dense_output=False,
+    )
     assert ref.success
     diff = np.abs(res.x[::50, 0:3] - ref.y[0:3].T).max()
     ee_diff = np.abs(res.x[::50, 6:9] - ref.y[6:9].T).max()
@@ -122,8 +130,21 @@ def test_paper_scenario_reports_cleanly(paper):
 
 def test_cli_writes_results_and_exit_codes(root, tmp_path):
     out = tmp_path / "run"
-    run = subprocess.run([sys.executable, "-m", "aerialmanip_cg.cli", "simulate", str(root / "scenarios/default.toml"),
-                          "--out", str(out), "--duration", "2"], capture_output=True, text=True)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "aerialmanip_cg.cli",
+            "simulate",
+            str(root / "scenarios/default.toml"),
+            "--out",
+            str(out),
+            "--duration",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     names = sorted(p.name for p in out.iterdir())
     assert {"results.npz", "results.csv", "summary.json"} <= set(names)
@@ -135,8 +156,20 @@ def test_cli_writes_results_and_exit_codes(root, tmp_path):
     header = (out / "results.csv").read_text().splitlines()[0]
     assert header.startswith("t [s],p_x [m]") and "tau_q1 [N m]" in header
 
-    paper = subprocess.run([sys.executable, "-m", "aerialmanip_cg.cli", "simulate", str(root / "scenarios/paper.toml"),
-                            "--out", str(tmp_path / "p"), "--no-plots"], capture_output=True, text=True)
+    paper = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "aerialmanip_cg.cli",
+            "simulate",
+            str(root / "scenarios/paper.toml"),
+            "--out",
+            str(tmp_path / "p"),
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert paper.returncode == 1 and "left Q" in paper.stdout
 
 
@@ -148,7 +181,8 @@ def test_cli_bad_scenarios_exit_2(tmp_path, content, message):
     path = tmp_path / "s.toml"
     if content is not None:
         path.write_text(content)
-    run = subprocess.run([sys.executable, "-m", "aerialmanip_cg.cli", "simulate", str(path)], capture_output=True,
-                         text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "aerialmanip_cg.cli", "simulate", str(path)], capture_output=True, text=True
+    )
     assert run.returncode == 2
     assert message in run.stderr and "Traceback" not in run.stderr
