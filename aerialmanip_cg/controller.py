@@ -2,13 +2,17 @@
 
 import numpy as np
 
-from aerialmanip_cg.core import as_rows, batch_size, cached_pack, call, index
+from aerialmanip_cg import _core
+from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, as_rows, batch_size, cached_pack, call, index, pack_checks
 from aerialmanip_cg.plant import SINGULAR_COND_J, STATE_LAYOUT, plant_vector
 from aerialmanip_cg.scenario import Gains, Limits, Plant
 
 COND_J = index("diagnostics", "cond_J")
 V_C = index("diagnostics", "v_c_norm")
 THETA_C = slice(index("diagnostics", "phi_c"), index("diagnostics", "psi_c") + 1)
+N_DIAGNOSTICS = len(LAYOUTS["diagnostics"])
+_INDEX = {name.removeprefix("control_"): i for name, (i, _, _) in FUNCTIONS.items() if name.startswith("control_")}
+_CHECKS = pack_checks([(1, COND_J, 0.0, SINGULAR_COND_J)])
 REFERENCE_LAYOUT = "r = (p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*)"
 
 
@@ -24,11 +28,19 @@ def controller_vectors(gains: Gains, limits: Limits | None) -> tuple[np.ndarray,
 
 def control_with_diagnostics(x, r, gains: Gains, plant: Plant, limits: Limits | None = None):
     """(u, diagnostics), each one row or a batch; diagnostics as in derive/layout.py DIAGNOSTICS."""
+    g, lim = controller_vectors(gains, limits)
+    params = plant_vector(plant)
+    index = _INDEX[gains.saturation]
+    if type(x) is np.ndarray and x.ndim == 1 and type(r) is np.ndarray and r.ndim == 1:
+        u, diag = np.empty(7), np.empty(N_DIAGNOSTICS)
+        try:
+            if _core.call(index, 1, (x, r, g, params, lim), (u, diag), _CHECKS, 2) < 0:
+                return u, diag
+        except (TypeError, ValueError, BufferError):
+            pass  # not float64, not contiguous or not the right size: the general path says which
     rows = [("x", as_rows("x", x, 18, STATE_LAYOUT)), ("r", as_rows("r", r, 13, REFERENCE_LAYOUT))]
     n = batch_size(rows)
-    g, lim = controller_vectors(gains, limits)
-    inputs = [rows[0][1], rows[1][1], g, plant_vector(plant), lim]
-    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, ((1, COND_J, 0.0, SINGULAR_COND_J),), 2)
+    (u, diag), bad = call(f"control_{gains.saturation}", n, [rows[0][1], rows[1][1], g, params, lim], _CHECKS, 2)
     if bad >= 0:
         for name, a in rows:
             if not np.all(np.isfinite(a)):

@@ -4,6 +4,7 @@ Parameter vectors are assembled by name from the layouts the generated C exports
 Python side cannot drift from the generated order.
 """
 
+import struct
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -64,8 +65,16 @@ def batch_size(named_rows: Sequence[tuple[str, np.ndarray]]) -> int:
     return sizes.pop() if sizes else 1
 
 
+def pack_checks(checks: Sequence[tuple[int, int, float, float]]) -> bytes:
+    """Bounds (output, entry, lower, upper) a row's outputs must meet, packed once for _core.call."""
+    out = b"".join(struct.pack("=iidd", *c) for c in checks)
+    if len(out) != len(checks) * _core.check_size():
+        raise RuntimeError("the binding's check record layout differs from '=iidd'")
+    return out
+
+
 def call(
-    name: str, n: int, inputs: Sequence[np.ndarray], checks: tuple = (), n_checked: int = 99
+    name: str, n: int, inputs: Sequence[np.ndarray], checks: bytes = b"", n_checked: int = 99
 ) -> tuple[list[np.ndarray], int]:
     """Evaluate a generated function on n rows.
 

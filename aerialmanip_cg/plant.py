@@ -3,7 +3,7 @@
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS, as_rows, batch_size, cached_pack, call
+from aerialmanip_cg.core import FUNCTIONS, as_rows, batch_size, cached_pack, call, pack_checks
 from aerialmanip_cg.scenario import Plant
 
 STATE_LAYOUT = "x = (p, theta, q, p_dot, theta_dot, q_dot)"
@@ -16,7 +16,7 @@ SINGULAR_COS_PITCH = 1e-8
 
 _INDEX = FUNCTIONS["plant_rhs"][0]
 # Rows are rejected in C unless 0 <= cond J <= SINGULAR_COND_J and |cos pitch| >= SINGULAR_COS_PITCH.
-_CHECKS = ((1, 0, 0.0, SINGULAR_COND_J), (1, 1, SINGULAR_COS_PITCH, 1.0))
+_CHECKS = pack_checks([(1, 0, 0.0, SINGULAR_COND_J), (1, 1, SINGULAR_COS_PITCH, 1.0)])
 
 
 def plant_vector(plant: Plant) -> np.ndarray:

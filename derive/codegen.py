@@ -133,6 +133,17 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         x_dot = BoundModel(model, x, ctrl.u, w, plant).rhs()
         out.append(
             Generated(
+                f"closed_loop_{sat_name}",
+                _fn(
+                    f"closed_loop_{sat_name}",
+                    {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
+                    {"x_dot": x_dot, "u": ctrl.u, "diagnostics": ctrl.diagnostics},
+                ),
+                "Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given.",
+            )
+        )
+        out.append(
+            Generated(
                 f"cl_jacobian_{sat_name}",
                 _fn(
                     f"cl_jacobian_{sat_name}",

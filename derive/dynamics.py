@@ -25,7 +25,7 @@ import numpy as np
 import sympy as sp
 
 from derive import layout
-from derive.kinematics import Arm, arm_kinematics, attitude, euler_rate_matrix, skew
+from derive.kinematics import Arm, arm_kinematics, attitude, euler_rate_matrix, skew, without_tan
 
 E3 = sp.Matrix([0, 0, 1])
 
@@ -226,13 +226,13 @@ def derive_model(check_points: int = 40) -> LagrangianModel:
     kin = Kinematics(
         R=R,
         Omega=Omega,
-        Omega_inv=sp.simplify(Omega.inv()),
+        Omega_inv=without_tan(sp.simplify(Omega.inv())),
         f_kin=arm.f_kin,
         J=arm.J,
         J_inv=arm.J_inv,
         J_uav=s.J_uav,
         Omega_dot_rates=_time_derivative(Omega, s.theta, theta_dot) * theta_dot,
-        J_dot_rates=_time_derivative(arm.J, s.q, q_dot) * q_dot,
+        J_dot_rates=sp.expand_trig(_time_derivative(arm.J, s.q, q_dot) * q_dot),
     )
     power = (
         (R * E3 * thrust).dot(x_r[0:3, 0])

@@ -52,6 +52,11 @@ def euler_rate_matrix(theta: sp.Matrix) -> sp.Matrix:
     return sp.simplify(omega.jacobian(rates))
 
 
+def without_tan(m: sp.Matrix) -> sp.Matrix:
+    """tan written as sin / cos, whose values the generated code has already computed."""
+    return m.replace(sp.tan, lambda a: sp.sin(a) / sp.cos(a))
+
+
 @dataclass(frozen=True)
 class Arm:
     """Symbolic arm kinematics: f_kin, J = d f_kin / d q, J^-1, and the singular values of J."""
@@ -89,10 +94,11 @@ def arm_kinematics(q: sp.Matrix, l1: sp.Expr, l2: sp.Expr, l3: sp.Expr, p_b: sp.
     gap = sp.sqrt(((a - d) ** 2 + (b + c) ** 2) * ((a + d) ** 2 + (b - c) ** 2))
     s_hi = sp.sqrt((frob2 + gap) / 2)
     s_lo = sp.Abs(det2) / s_hi
+    # sin/cos(q2 + q3) by angle addition: the C then needs the sines and cosines of q1, q2, q3 only.
     return Arm(
-        f_kin=f_kin,
-        J=J,
-        J_inv=J_l_inv * rot_z(q[0]).T,
-        sigma_max=sp.Max(sp.Abs(rho), s_hi),
-        sigma_min=sp.Min(sp.Abs(rho), s_lo),
+        f_kin=sp.expand_trig(f_kin),
+        J=sp.expand_trig(J),
+        J_inv=sp.expand_trig(J_l_inv * rot_z(q[0]).T),
+        sigma_max=sp.expand_trig(sp.Max(sp.Abs(rho), s_hi)),
+        sigma_min=sp.expand_trig(sp.Min(sp.Abs(rho), s_lo)),
     )

@@ -59,7 +59,7 @@ GAINS = ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps",
 LIMITS = ("T_max", "K_Q", "v_c_min")
 
 # End-effector reference: nominal point plus N_SINES sinusoids per axis (amplitude, frequency, phase).
-N_SINES = 3
+N_SINES = 2
 REFERENCE_PARAMS = (
     ("p_e0_x", "p_e0_y", "p_e0_z")
     + tuple(f"{kind}_{axis}{k}" for axis in "xyz" for k in range(N_SINES) for kind in ("amp", "freq", "phase"))

@@ -16,19 +16,21 @@
  *   derive/sympy_to_casadi.py
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
- *   amcg_plant_rhs: 469
- *   amcg_arm: 85
- *   amcg_reference_derivatives: 159
+ *   amcg_plant_rhs: 470
+ *   amcg_arm: 88
+ *   amcg_reference_derivatives: 105
  *   amcg_saturation_quadratic: 19
- *   amcg_control_quadratic: 371
- *   amcg_cl_rhs_quadratic: 846
- *   amcg_cl_rk4_quadratic: 3143
- *   amcg_cl_jacobian_quadratic: 5971
+ *   amcg_control_quadratic: 374
+ *   amcg_cl_rhs_quadratic: 805
+ *   amcg_cl_rk4_quadratic: 3033
+ *   amcg_closed_loop_quadratic: 708
+ *   amcg_cl_jacobian_quadratic: 5985
  *   amcg_saturation_quintic: 28
- *   amcg_control_quintic: 419
- *   amcg_cl_rhs_quintic: 894
- *   amcg_cl_rk4_quintic: 3335
- *   amcg_cl_jacobian_quintic: 6367
+ *   amcg_control_quintic: 422
+ *   amcg_cl_rhs_quintic: 853
+ *   amcg_cl_rk4_quintic: 3225
+ *   amcg_closed_loop_quintic: 756
+ *   amcg_cl_jacobian_quintic: 6381
  */
 
 #ifndef AMCG_MODEL_H
@@ -53,7 +55,7 @@
 #define AMCG_LIMITS_T_MAX 0
 #define AMCG_LIMITS_K_Q 1
 #define AMCG_LIMITS_V_C_MIN 2
-#define AMCG_N_REFERENCE_PARAMS 34
+#define AMCG_N_REFERENCE_PARAMS 25
 #define AMCG_N_WIND 9
 #define AMCG_N_DIAGNOSTICS 11
 #define AMCG_DIAGNOSTICS_P_E_X 0
@@ -67,22 +69,24 @@
 #define AMCG_DIAGNOSTICS_PHI_C 8
 #define AMCG_DIAGNOSTICS_THETA_C 9
 #define AMCG_DIAGNOSTICS_PSI_C 10
-#define AMCG_N_CLOSED_LOOP_PARAMS 69
+#define AMCG_N_CLOSED_LOOP_PARAMS 60
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
-void amcg_reference_derivatives(const double t[1], const double reference[34], double p[3], double v[3], double a[3], double jerk[3]);
+void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
 /* The quadratic saturation function and its derivative. */
 void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
 /* Controller (6)-(25) with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[69], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[60], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[69], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
+void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
 void amcg_cl_jacobian_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double A[324]);
 /* The quintic saturation function and its derivative. */
@@ -90,9 +94,11 @@ void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]
 /* Controller (6)-(25) with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[69], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[60], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[69], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
+void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
 void amcg_cl_jacobian_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double A[324]);
 

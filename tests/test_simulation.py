@@ -186,3 +186,16 @@ def test_cli_bad_scenarios_exit_2(tmp_path, content, message):
     )
     assert run.returncode == 2
     assert message in run.stderr and "Traceback" not in run.stderr
+
+
+def test_closed_loop_agrees_with_independent_numpy_implementation(root, default):
+    """Controller, reference and wind written again in NumPy (benchmarks/numpy_closed_loop.py),
+    on the oracle's model (4): the compiled closed loop follows the same trajectory."""
+    sys.path.insert(0, str(root / "benchmarks"))
+    from numpy_closed_loop import NumpyClosedLoop
+
+    res = simulate(default, duration=2.0, output_every=50)
+    baseline = NumpyClosedLoop(default)
+    ref = solve_ivp(baseline.rhs, (0.0, 2.0), res.x[0], method="DOP853", rtol=1e-10, atol=1e-12, t_eval=res.t)
+    assert ref.success
+    assert np.abs(ref.y[0:9].T - res.x[:, 0:9]).max() < 1e-6

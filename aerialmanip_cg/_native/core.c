@@ -74,6 +74,7 @@ typedef struct {
 } bound_check;
 
 /* call(index, n, inputs, outputs[, checks[, n_checked]]) -> first bad row, or -1.
+ * checks: bytes of packed bound_check records (core.py packs them once, so no parsing per call).
  * A row is bad when one of the first n_checked inputs (all by default; parameters, validated
  * when they were made, may hold infinite limits) or an output is not finite, or an output fails a check
  * (output, entry, lower, upper): lower <= value <= upper. Inputs are checked before the math
@@ -94,16 +95,15 @@ static PyObject *py_call(PyObject *self, PyObject *args) {
   int n_checked = MAX_ARGS;
   (void)self;
   b.count = 0;
-  if (!PyArg_ParseTuple(args, "inO!O!|O!i", &index, &n, &PyTuple_Type, &ins, &PyTuple_Type, &outs, &PyTuple_Type,
+  if (!PyArg_ParseTuple(args, "inO!O!|O!i", &index, &n, &PyTuple_Type, &ins, &PyTuple_Type, &outs, &PyBytes_Type,
                         &checks_obj, &n_checked))
     return NULL;
   if (checks_obj) {
-    n_checks = PyTuple_GET_SIZE(checks_obj);
-    if (n_checks > MAX_CHECKS) return PyErr_Format(PyExc_ValueError, "at most %d checks", MAX_CHECKS);
-    for (c = 0; c < n_checks; ++c)
-      if (!PyArg_ParseTuple(PyTuple_GET_ITEM(checks_obj, c), "iidd", &checks[c].output, &checks[c].entry,
-                            &checks[c].lower, &checks[c].upper))
-        return NULL;
+    Py_ssize_t size = PyBytes_GET_SIZE(checks_obj);
+    if (size % (Py_ssize_t)sizeof(bound_check) != 0 || size / (Py_ssize_t)sizeof(bound_check) > MAX_CHECKS)
+      return PyErr_Format(PyExc_ValueError, "checks must pack at most %d records", MAX_CHECKS);
+    n_checks = size / (Py_ssize_t)sizeof(bound_check);
+    memcpy(checks, PyBytes_AS_STRING(checks_obj), (size_t)size);
   }
   if (index < 0 || index >= amcg_n_functions) return PyErr_Format(PyExc_IndexError, "no function %d", index);
   f = &amcg_functions[index];
@@ -224,7 +224,13 @@ fail:
   return NULL;
 }
 
+static PyObject *py_check_size(PyObject *self, PyObject *unused) {
+  (void)self; (void)unused;
+  return PyLong_FromSize_t(sizeof(bound_check));
+}
+
 static PyMethodDef methods[] = {
+    {"check_size", py_check_size, METH_NOARGS, "sizeof(bound_check): int output, int entry, double lower, upper."},
     {"functions", py_functions, METH_NOARGS, "List of (name, input sizes, output sizes)."},
     {"layouts", py_layouts, METH_NOARGS, "Vector layouts by block name."},
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
