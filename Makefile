@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup codegen build run test bench lint clean
+.PHONY: setup codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu
 
 $(STAMP): pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h $(wildcard aerialmanip_cg/_native/*)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,15 +26,54 @@ build: setup
 run: setup
 	$(BIN)/aerialmanip-cg simulate scenarios/default.toml --out out/default
 
-## The test suite.
-test: setup
+## The test suite (installs the cross compiler and QEMU first, for the firmware tests).
+test: setup firmware-deps
 	$(BIN)/python -m pytest -q
 
 bench: setup
 	$(BIN)/python benchmarks/bench_core.py
+	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_firmware.py
 
 lint: setup
 	$(BIN)/ruff check .
 
 clean:
 	rm -rf build out *.egg-info aerialmanip_cg/*.so
+
+## Debian packages of the firmware checks: the Cortex-M cross compiler, newlib, QEMU, valgrind.
+FIRMWARE_PACKAGES := gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm valgrind
+firmware-deps:
+	@if ! command -v arm-none-eabi-gcc >/dev/null || ! command -v qemu-system-arm >/dev/null \
+	    || ! command -v valgrind >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(FIRMWARE_PACKAGES) >/dev/null; \
+	  else \
+	    echo "firmware tests need: sudo apt-get install $(FIRMWARE_PACKAGES)"; exit 1; \
+	  fi; \
+	fi
+
+## The firmware example: a fixed-rate loop with the controller unit against the compiled plant.
+PY ?= $(if $(wildcard $(BIN)/python),$(BIN)/python,$(PYTHON))
+HOST_CFLAGS := -O2 -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Werror -Igenerated
+ARM_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2 -std=c99
+
+build/firmware_scenario.txt build/qemu_states.h: examples/firmware/write_scenario.py scenarios/default.toml
+	$(PY) examples/firmware/write_scenario.py scenarios/default.toml build
+
+build/firmware-example: examples/firmware/main.c generated/amcg_model.c generated/amcg_controller.c build/firmware_scenario.txt
+	$(CC) $(HOST_CFLAGS) examples/firmware/main.c generated/amcg_model.c generated/amcg_controller.c -lm -o $@
+
+build/firmware-example-f32: examples/firmware/main.c generated/amcg_model.c generated/amcg32_controller.c build/firmware_scenario.txt
+	$(CC) $(HOST_CFLAGS) -DAMCG_F32 examples/firmware/main.c generated/amcg_model.c generated/amcg32_controller.c -lm -o $@
+
+firmware-example: build/firmware-example build/firmware-example-f32
+
+## The single-precision controller on an emulated Cortex-M4F (QEMU mps2-an386, semihosting).
+build/firmware-qemu.elf: examples/firmware/qemu/startup.c examples/firmware/qemu/main.c examples/firmware/qemu/link.ld generated/amcg32_controller.c build/qemu_states.h
+	arm-none-eabi-gcc $(ARM_FLAGS) -Wall -Wextra -Werror -Igenerated -Ibuild --specs=rdimon.specs -nostartfiles \
+	  -T examples/firmware/qemu/link.ld examples/firmware/qemu/startup.c examples/firmware/qemu/main.c \
+	  generated/amcg32_controller.c -lm -o $@
+
+firmware-qemu: build/firmware-qemu.elf
+	qemu-system-arm -M mps2-an386 -nographic -semihosting-config enable=on,target=native -kernel $< | tail -n 2

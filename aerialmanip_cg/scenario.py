@@ -275,10 +275,15 @@ class InitialState:
 
 @dataclass(frozen=True)
 class Simulation:
-    """Duration, integrator (rk4 or bs23), step, output decimation and the summary's transient."""
+    """Duration, integrator (rk4 or bs23), step, output decimation and the summary's transient.
+
+    control = "continuous" evaluates the controller inside every integrator stage; "sampled"
+    evaluates it once per RK4 step and holds it (a digital controller at rate 1 / step).
+    """
 
     duration: float
     integrator: str = "rk4"
+    control: str = "continuous"
     step: float = 1e-3
     max_step: float = 0.01
     rtol: float = 1e-3
@@ -382,6 +387,7 @@ def _simulation(t: _Table) -> Simulation:
     sim = Simulation(
         duration=t.number("duration", positive=True),
         integrator=t.string("integrator", ("rk4", "bs23"), "rk4"),
+        control=t.string("control", ("continuous", "sampled"), "continuous"),
         step=t.number("step", 1e-3, positive=True),
         max_step=t.number("max_step", 0.01, positive=True),
         rtol=t.number("rtol", 1e-3, positive=True),
@@ -390,6 +396,8 @@ def _simulation(t: _Table) -> Simulation:
         transient=t.number("transient", 0.0, nonnegative=True),
     )
     t.done()
+    if sim.control == "sampled" and sim.integrator != "rk4":
+        raise ScenarioError(f'{t.where}: \'control = "sampled"\' needs integrator = "rk4" (fixed rate)')
     if sim.step > sim.duration:
         raise ScenarioError(f"{t.where}: 'step' ({sim.step}) is longer than 'duration' ({sim.duration})")
     return sim

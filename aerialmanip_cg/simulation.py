@@ -116,7 +116,8 @@ def _run_one(scenario: Scenario, seed: int | None, duration: float | None, outpu
     if every < 1:
         raise ScenarioError(f"output_every must be at least 1, got {every}")
     sat = scenario.gains.saturation
-    rk4, rhs = FUNCTIONS[f"cl_rk4_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0]
+    stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
+    rk4, rhs = FUNCTIONS[f"{stepper}_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0]
     params = closed_loop_params(scenario)
     x = scenario.initial.draw(seed)
     n_steps = max(1, round(duration / sim.step))

@@ -54,7 +54,7 @@ _UNARY_CALL = {
     ca.OP_FLOOR: "floor",
     ca.OP_CEIL: "ceil",
 }
-_BINARY_CALL = {ca.OP_ATAN2: "atan2", ca.OP_FMIN: "fmin", ca.OP_FMAX: "fmax", ca.OP_POW: "pow", ca.OP_HYPOT: "hypot"}
+_BINARY_CALL = {ca.OP_ATAN2: "atan2", ca.OP_POW: "pow", ca.OP_HYPOT: "hypot"}
 
 
 @dataclass(frozen=True)
@@ -87,61 +87,181 @@ def signature(f: ca.Function, name: str) -> Signature:
     )
 
 
-def _operand(slot: int) -> str:
-    return f"a{slot}"
+@dataclass(frozen=True)
+class _Node:
+    op: int
+    args: tuple[int, ...] = ()
+    source: tuple[int, int] = (-1, -1)  # (argument, element) of an OP_INPUT
+    value: float = 0.0  # of an OP_CONST
 
 
-def emit_function(f: ca.Function, name: str, precision: Precision, storage: str = "") -> tuple[Signature, str]:
-    """C source of f as ``void name(inputs..., outputs...)``; matrices are column-major."""
-    sig = signature(f, name)
-    n_slots = f.sz_w()
-    body: list[str] = []
-    consts: dict[int, float] = {}
-    used_inputs: set[int] = set()
+def _graph(f: ca.Function) -> tuple[list[_Node], list[tuple[int, int, int]]]:
+    """f's expression graph in SSA form, and its outputs as (argument, element, node)."""
+    nodes: list[_Node] = []
+    outputs: list[tuple[int, int, int]] = []
+    holds: dict[int, int] = {}  # CasADi work slot -> node whose value it holds
     for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        ins, outs = f.instruction_input(k), f.instruction_output(k)
-        if op == ca.OP_INPUT:
-            used_inputs.add(ins[0])
-            consts.pop(outs[0], None)
-            body.append(f"  a{outs[0]} = {sig.inputs[ins[0]][0]}[{ins[1]}];")
-            continue
+        op, ins, outs = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
         if op == ca.OP_OUTPUT:
-            body.append(f"  {sig.outputs[outs[0]][0]}[{outs[1]}] = a{ins[0]};")
+            outputs.append((outs[0], outs[1], holds[ins[0]]))
             continue
-        dst = outs[0]
-        if op == ca.OP_CONST:
-            value = f.instruction_constant(k)
-            consts[dst] = value
-            body.append(f"  a{dst} = {precision.literal(value)};")
+        if op == ca.OP_ASSIGN:
+            holds[outs[0]] = holds[ins[0]]
             continue
-        expr = _expression(op, ins, consts, precision)
-        consts.pop(dst, None)
-        body.append(f"  a{dst} = {expr};")
-    lines = [f"{storage}{sig.prototype(precision.real)} {{"]
-    lines += [f"  (void){n};" for i, (n, _) in enumerate(sig.inputs) if i not in used_inputs]
-    if n_slots:
-        for start in range(0, n_slots, 16):
-            names = ", ".join(_operand(i) for i in range(start, min(start + 16, n_slots)))
-            lines.append(f"  {precision.real} {names};")
+        if op == ca.OP_INPUT:
+            node = _Node(op, source=(ins[0], ins[1]))
+        elif op == ca.OP_CONST:
+            node = _Node(op, value=f.instruction_constant(k))
+        else:
+            node = _Node(op, tuple(holds[i] for i in ins))
+        holds[outs[0]] = len(nodes)
+        nodes.append(node)
+    return nodes, outputs
+
+
+def _schedule(nodes: list[_Node], outputs: list[tuple[int, int, int]]) -> list[tuple[int, ...]]:
+    """Statements in emission order: (node,) computes a node, (node, argument, element) stores one.
+
+    Depth-first from each output, the operand that needs more registers first (Sethi-Ullman
+    numbers of the expression tree), and every output stored as soon as it is computed, so
+    that fewer values stay live and fewer are spilled: 3% fewer instructions per firmware
+    controller call than in CasADi's order (benchmarks/bench_firmware.py, x86-64 gcc -O2).
+    """
+    need: list[int] = []
+    for node in nodes:
+        ranks = sorted((need[a] for a in node.args), reverse=True) + [0, 0]
+        need.append(max(ranks[0], ranks[1] + 1) if node.args else 0)
+    stores: dict[int, list[tuple[int, int]]] = {}
+    for arg, element, n in outputs:
+        stores.setdefault(n, []).append((arg, element))
+    done: set[int] = set()
+    order: list[tuple[int, ...]] = []
+    for _, _, root in outputs:
+        stack = [(root, False)]
+        while stack:
+            n, expanded = stack.pop()
+            if n in done:
+                continue
+            if expanded:
+                done.add(n)
+                order.append((n,))
+                order.extend((n, arg, element) for arg, element in stores.get(n, ()))
+                continue
+            stack.append((n, True))
+            stack.extend((a, False) for a in sorted((a for a in nodes[n].args if a not in done), key=need.__getitem__))
+    return order
+
+
+@dataclass(frozen=True)
+class Emitted:
+    signature: Signature
+    code: str
+    n_temporaries: int  # local scalars of the C function, its only working storage
+
+
+def emit_function(
+    f: ca.Function,
+    name: str,
+    precision: Precision,
+    storage: str = "",
+    struct_inputs: dict[str, tuple[str, tuple[str, ...]]] | None = None,
+    restrict: bool = False,
+) -> Emitted:
+    """C source of f as ``void name(inputs..., outputs...)``; matrices are column-major.
+
+    struct_inputs maps an input argument to (C struct type, field names): that argument is then
+    passed as ``const type *name`` and its element i read as ``name->fields[i]``. With restrict,
+    the arguments are C99 restrict pointers: the compiler may then reload an input after an
+    output store instead of keeping it in a register, but no two arguments may overlap.
+    """
+    sig = signature(f, name)
+    struct_inputs = struct_inputs or {}
+
+    def read(arg: int, element: int) -> str:
+        arg_name = sig.inputs[arg][0]
+        if arg_name in struct_inputs:
+            return f"{arg_name}->{struct_inputs[arg_name][1][element]}"
+        return f"{arg_name}[{element}]"
+
+    body, n_slots, used = _statements(*_graph(f), read, [n for n, _ in sig.outputs], precision)
+    qualifier = "restrict " if restrict else ""
+    args = [
+        f"const {struct_inputs[n][0]} *{qualifier}{n}"
+        if n in struct_inputs
+        else f"const {precision.real} {n}[{qualifier}{size}]"
+        for n, size in sig.inputs
+    ]
+    args += [f"{precision.real} {n}[{qualifier}{size}]" for n, size in sig.outputs]
+    lines = [f"{storage}void {name}({', '.join(args)}) {{"]
+    for start in range(0, n_slots, 16):
+        names = ", ".join(f"a{i}" for i in range(start, min(start + 16, n_slots)))
+        lines.append(f"  {precision.real} {names};")
+    lines += [f"  (void){n};" for i, (n, _) in enumerate(sig.inputs) if i not in used]
     lines += body
     lines.append("}")
-    return sig, "\n".join(lines) + "\n"
+    return Emitted(sig, "\n".join(lines) + "\n", n_slots)
 
 
-def _expression(op: int, ins: list[int], consts: dict[int, float], p: Precision) -> str:
-    a = [_operand(i) for i in ins]
+def _statements(
+    nodes: list[_Node], outputs: list[tuple[int, int, int]], read, output_names: list[str], precision: Precision
+) -> tuple[list[str], int, set[int]]:
+    """C statements of the scheduled graph, with a local ``a<k>`` reused once its value is dead;
+    also the number of locals and the inputs read."""
+    order = _schedule(nodes, outputs)
+    last_use: dict[int, int] = {}  # node -> index of the last statement that reads it
+    for i, statement in enumerate(order):
+        for a in nodes[statement[0]].args if len(statement) == 1 else statement[:1]:
+            last_use[a] = i
+    slot_of: dict[int, int] = {}
+    free: list[int] = []
+    used: set[int] = set()
+    n_slots = 0
+
+    def operand(n: int) -> str:
+        node = nodes[n]
+        return precision.literal(node.value) if node.op == ca.OP_CONST else f"a{slot_of[n]}"
+
+    body: list[str] = []
+    for i, statement in enumerate(order):
+        n, node = statement[0], nodes[statement[0]]
+        if len(statement) == 3:
+            body.append(f"  {output_names[statement[1]]}[{statement[2]}] = {operand(n)};")
+            if last_use[n] == i and n in slot_of:
+                free.append(slot_of[n])
+            continue
+        if node.op == ca.OP_CONST:
+            continue
+        if node.op == ca.OP_INPUT:
+            used.add(node.source[0])
+            expr = read(*node.source)
+        else:
+            expr = _expression(node, [operand(a) for a in node.args], nodes, precision)
+            free.extend(slot_of[a] for a in set(node.args) if a in slot_of and last_use[a] == i)
+        free.sort(reverse=True)
+        slot = free.pop() if free else n_slots
+        n_slots = max(n_slots, slot + 1)
+        slot_of[n] = slot
+        body.append(f"  a{slot} = {expr};")
+    return body, n_slots, used
+
+
+def _expression(node: _Node, a: list[str], nodes: list[_Node], p: Precision) -> str:
+    op = node.op
     zero, one = p.literal(0.0), p.literal(1.0)
     if op in _BINARY:
         return _BINARY[op].format(*a)
+    # NaN in the first operand propagates (C's fmin/fmax would drop it), and the comparison
+    # compiles to one minsd/maxsd (vminnm on ARM) instead of a libm call.
+    if op == ca.OP_FMIN:
+        return f"({a[1]} < {a[0]} ? {a[1]} : {a[0]})"
+    if op == ca.OP_FMAX:
+        return f"({a[0]} < {a[1]} ? {a[1]} : {a[0]})"
     if op in _UNARY_CALL:
         return f"{p.call(_UNARY_CALL[op])}({a[0]})"
     if op in _BINARY_CALL:
         return f"{p.call(_BINARY_CALL[op])}({a[0]}, {a[1]})"
     if op in _COMPARE:
         return f"({p.real})({a[0]} {_COMPARE[op]} {a[1]})"
-    if op == ca.OP_ASSIGN:
-        return a[0]
     if op == ca.OP_NEG:
         return f"-{a[0]}"
     if op == ca.OP_SQ:
@@ -159,9 +279,9 @@ def _expression(op: int, ins: list[int], consts: dict[int, float], p: Precision)
     if op == ca.OP_COPYSIGN:
         return f"{p.call('copysign')}({a[0]}, {a[1]})"
     if op == ca.OP_CONSTPOW:
-        exponent = consts.get(ins[1])
-        if exponent is not None and float(exponent).is_integer() and 2 <= exponent <= 4:
-            return " * ".join([a[0]] * int(exponent))
+        exponent = nodes[node.args[1]]
+        if exponent.op == ca.OP_CONST and float(exponent.value).is_integer() and 2 <= exponent.value <= 4:
+            return " * ".join([a[0]] * int(exponent.value))
         return f"{p.call('pow')}({a[0]}, {a[1]})"
     raise NotImplementedError(f"CasADi operation {op} has no C emission")
 

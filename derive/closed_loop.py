@@ -96,3 +96,19 @@ def rk4_step(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX
     k3 = closed_loop(model, t + h / 2, x + h / 2 * k2, params, sigma).x_dot
     k4 = closed_loop(model, t + h, x + h * k3, params, sigma).x_dot
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), first
+
+
+def rk4_step_sampled(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma):
+    """RK4 on the plant with the control sampled at t and held over the step (a digital controller
+    at rate 1/h, as in firmware); the wind still varies within the step."""
+    first = closed_loop(model, t, x, params, sigma)
+    blocks = split_params(params)
+
+    def f(tau, state):
+        return BoundModel(model, state, first.u, wind(tau, blocks["wind"]), blocks["plant"]).rhs()
+
+    k1 = first.x_dot
+    k2 = f(t + h / 2, x + h / 2 * k1)
+    k3 = f(t + h / 2, x + h / 2 * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), first

@@ -1,4 +1,4 @@
-"""Write generated/: the runtime core (double) from the symbolic model.
+"""Write generated/: the runtime core (double) and the firmware controller units (double, float).
 
 Run as ``python -m derive.codegen [--out DIR]`` (``make codegen``). The output depends only
 on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set order.
@@ -6,6 +6,7 @@ on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set
 
 import argparse
 import sys
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,13 +15,24 @@ import sympy as sp
 
 from derive import layout
 from derive.c_emitter import DOUBLE, Precision, Signature, count_operations, emit_function
-from derive.closed_loop import closed_loop, n_closed_loop_params, reference_derivatives, rk4_step
+from derive.closed_loop import (
+    closed_loop,
+    n_closed_loop_params,
+    reference,
+    reference_derivatives,
+    rk4_step,
+    rk4_step_sampled,
+    split_params,
+    wind,
+)
 from derive.controller import control
 from derive.dynamics import LagrangianModel, derive_model
+from derive.firmware import write_firmware
 from derive.plant import BoundModel
 from derive.saturation import SATURATIONS
 
 ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SCENARIO = ROOT / "scenarios" / "default.toml"
 SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").glob("*.py"))
 
 
@@ -76,6 +88,18 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     params = ca.SX.sym("params", n_closed_loop_params())
     ref = ca.SX.sym("reference", len(layout.REFERENCE_PARAMS))
+    blocks = split_params(params)
+    out.append(
+        Generated(
+            "signals",
+            _fn(
+                "signals",
+                {"t": t, "params": params},
+                {"r": reference(t, blocks["reference"]), "w": wind(t, blocks["wind"])},
+            ),
+            "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
+        )
+    )
     p, v, a, j = reference_derivatives(t, ref)
     out.append(
         Generated(
@@ -130,6 +154,18 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
                 "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step.",
             )
         )
+        x_next, first = rk4_step_sampled(model, t, h, x, params, sigma)
+        out.append(
+            Generated(
+                f"cl_rk4_sampled_{sat_name}",
+                _fn(
+                    f"cl_rk4_sampled_{sat_name}",
+                    {"t": t, "h": h, "x": x, "params": params},
+                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
+                ),
+                "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
+            )
+        )
         x_dot = BoundModel(model, x, ctrl.u, w, plant).rhs()
         out.append(
             Generated(
@@ -156,9 +192,9 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
     return out
 
 
-def _banner(title: str, precision: Precision, functions: list[Generated]) -> str:
-    counts = "\n".join(f" *   amcg_{g.name}: {count_operations(g.function)}" for g in functions)
-    sources = "\n".join(f" *   {s}" for s in SOURCES)
+def _banner(title: str, precision: Precision, functions: list[Generated], extra_sources: tuple[str, ...] = ()) -> str:
+    counts = "\n".join(f" *   {g.name}: {count_operations(g.function)}" for g in functions)
+    sources = "\n".join(f" *   {s}" for s in SOURCES + list(extra_sources))
     return f"""/*
  * {title}
  *
@@ -220,12 +256,11 @@ def _registry(sigs: list[Signature]) -> str:
     return "\n\n".join(out)
 
 
-def write_runtime(model: LagrangianModel, out_dir: Path) -> None:
-    functions = runtime_functions(model)
+def write_runtime(functions: list[Generated], out_dir: Path) -> None:
     emitted = [emit_function(g.function, f"amcg_{g.name}", DOUBLE) for g in functions]
     layout_decl, layout_defs = _layout_c()
     protos = "\n".join(
-        f"/* {g.doc} */\n{sig.prototype('double')};" for g, (sig, _) in zip(functions, emitted, strict=True)
+        f"/* {g.doc} */\n{e.signature.prototype('double')};" for g, e in zip(functions, emitted, strict=True)
     )
     header = f"""{_banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions)}
 #ifndef AMCG_MODEL_H
@@ -261,8 +296,8 @@ extern const int amcg_n_layouts;
         [
             _banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions),
             '#include <math.h>\n#include "amcg_model.h"\n',
-            *[code for _, code in emitted],
-            _registry([sig for sig, _ in emitted]),
+            *[e.code for e in emitted],
+            _registry([e.signature for e in emitted]),
             layout_defs,
             "",
         ]
@@ -276,7 +311,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "generated", help="output folder")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    write_runtime(derive_model(), args.out)
+    functions = runtime_functions(derive_model())
+    write_runtime(functions, args.out)
+    saturation = tomllib.loads(DEFAULT_SCENARIO.read_text())["gains"].get("saturation", "quadratic")
+    control = next(g for g in functions if g.name == f"control_{saturation}")
+    title = "aerialmanip-cg firmware controller unit."
+    source = DEFAULT_SCENARIO.relative_to(ROOT).as_posix()
+    write_firmware(
+        control.function,
+        saturation,
+        DEFAULT_SCENARIO,
+        lambda precision: _banner(title, precision, [control], (f"{source} (amcg_params_default)",)),
+        args.out,
+    )
     return 0
 
 

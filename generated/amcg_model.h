@@ -9,6 +9,7 @@
  *   derive/codegen.py
  *   derive/controller.py
  *   derive/dynamics.py
+ *   derive/firmware.py
  *   derive/kinematics.py
  *   derive/layout.py
  *   derive/plant.py
@@ -16,21 +17,24 @@
  *   derive/sympy_to_casadi.py
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
- *   amcg_plant_rhs: 470
- *   amcg_arm: 88
- *   amcg_reference_derivatives: 105
- *   amcg_saturation_quadratic: 19
- *   amcg_control_quadratic: 374
- *   amcg_cl_rhs_quadratic: 805
- *   amcg_cl_rk4_quadratic: 3033
- *   amcg_closed_loop_quadratic: 708
- *   amcg_cl_jacobian_quadratic: 5985
- *   amcg_saturation_quintic: 28
- *   amcg_control_quintic: 422
- *   amcg_cl_rhs_quintic: 853
- *   amcg_cl_rk4_quintic: 3225
- *   amcg_closed_loop_quintic: 756
- *   amcg_cl_jacobian_quintic: 6381
+ *   plant_rhs: 470
+ *   arm: 88
+ *   signals: 103
+ *   reference_derivatives: 105
+ *   saturation_quadratic: 19
+ *   control_quadratic: 374
+ *   cl_rhs_quadratic: 805
+ *   cl_rk4_quadratic: 3033
+ *   cl_rk4_sampled_quadratic: 2204
+ *   closed_loop_quadratic: 708
+ *   cl_jacobian_quadratic: 5985
+ *   saturation_quintic: 28
+ *   control_quintic: 422
+ *   cl_rhs_quintic: 853
+ *   cl_rk4_quintic: 3225
+ *   cl_rk4_sampled_quintic: 2252
+ *   closed_loop_quintic: 756
+ *   cl_jacobian_quintic: 6381
  */
 
 #ifndef AMCG_MODEL_H
@@ -75,6 +79,8 @@
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
+/* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
+void amcg_signals(const double t[1], const double params[60], double r[13], double w[9]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
 /* The quadratic saturation function and its derivative. */
@@ -85,6 +91,8 @@ void amcg_control_quadratic(const double x[18], const double r[13], const double
 void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[60], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
 void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
+void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -97,6 +105,8 @@ void amcg_control_quintic(const double x[18], const double r[13], const double g
 void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[60], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
 void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
+void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

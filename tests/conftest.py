@@ -37,3 +37,19 @@ def derived_model():
     from derive.dynamics import derive_model
 
     return derive_model()
+
+
+_FIRMWARE_REPORT: dict[str, str] = {}
+
+
+@pytest.fixture(scope="session")
+def firmware_report():
+    """Figures the firmware tests measure; printed at the end of the run."""
+    return _FIRMWARE_REPORT
+
+
+def pytest_terminal_summary(terminalreporter):
+    if _FIRMWARE_REPORT:
+        terminalreporter.section("firmware figures")
+        for key, value in _FIRMWARE_REPORT.items():
+            terminalreporter.write_line(f"{key}: {value}")

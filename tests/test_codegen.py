@@ -11,7 +11,14 @@ import pytest
 from aerialmanip_cg import _core
 from aerialmanip_cg.core import FUNCTIONS
 
-GENERATED = ("amcg_model.c", "amcg_model.h")
+GENERATED = (
+    "amcg_model.c",
+    "amcg_model.h",
+    "amcg_controller.c",
+    "amcg_controller.h",
+    "amcg32_controller.c",
+    "amcg32_controller.h",
+)
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,107 @@
+/*
+ * aerialmanip-cg firmware controller unit.
+ *
+ * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
+ * Generated from:
+ *   derive/__init__.py
+ *   derive/c_emitter.py
+ *   derive/closed_loop.py
+ *   derive/codegen.py
+ *   derive/controller.py
+ *   derive/dynamics.py
+ *   derive/firmware.py
+ *   derive/kinematics.py
+ *   derive/layout.py
+ *   derive/plant.py
+ *   derive/saturation.py
+ *   derive/sympy_to_casadi.py
+ *   scenarios/default.toml (amcg_params_default)
+ * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
+ * Operations per call (arithmetic and math, after common-subexpression elimination):
+ *   control_quadratic: 374
+ */
+
+#ifndef AMCG_CONTROLLER_H
+#define AMCG_CONTROLLER_H
+
+/* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "quadratic".
+ *
+ * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
+ * gravity -g e3; body thrust along +e3; theta = (roll, pitch, yaw) ZYX, R = Rz Ry Rx.
+ *
+ * x[18] = p (3), theta (3), q (3), p_dot (3), theta_dot (3), q_dot (3)   [m, rad, m/s, rad/s]
+ * r[13] = p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*                   [m, m/s, m/s^2, m, rad]
+ * u[7]  = tau_q (3) joint torques [N m], T thrust [N], tau (3) body torques [N m]
+ *
+ * amcg_controller_step returns AMCG_OK (0), or an error code; on error u holds the safe output:
+ * tau_q = 0, tau = 0, T = min((M + m) g, T_max) (level hover thrust), never NaN or inf.
+ * x, r, u, diagnostics and the parameters must not overlap one another (restrict pointers inside).
+ * Compile without -ffast-math: the checks need IEEE NaN and infinity (an #error says so).
+ */
+
+typedef double amcg_real;
+
+#define AMCG_N_STATE 18
+#define AMCG_N_REFERENCE 13
+#define AMCG_N_INPUT 7
+#define AMCG_N_DIAGNOSTICS 11
+/* Scalar temporaries of the controller evaluation (all on the stack, no work array). */
+#define AMCG_CONTROLLER_N_TEMPORARIES 52
+#define AMCG_CONTROLLER_OPERATIONS 374
+
+enum {
+  AMCG_OK = 0,
+  AMCG_ERR_INPUT_NOT_FINITE = 1,  /* a NaN or infinity in x or r */
+  AMCG_ERR_BAD_PARAMS = 2,        /* a parameter not finite, or not positive where it must be (not v_c_min) */
+  AMCG_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
+  AMCG_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
+  AMCG_ERR_OUTPUT_NOT_FINITE = 5  /* the control itself overflowed */
+};
+
+/* Plant parameters (Table 2), gains (Table 3 style) and limits. */
+typedef struct {
+  amcg_real M;
+  amcg_real J_xx;
+  amcg_real J_xy;
+  amcg_real J_xz;
+  amcg_real J_yy;
+  amcg_real J_yz;
+  amcg_real J_zz;
+  amcg_real m;
+  amcg_real p_b_x;
+  amcg_real p_b_y;
+  amcg_real p_b_z;
+  amcg_real l1;
+  amcg_real l2;
+  amcg_real l3;
+  amcg_real g;
+  amcg_real k1_star;
+  amcg_real k2_star;
+  amcg_real lambda1_star;
+  amcg_real lambda2_star;
+  amcg_real eps_bar;
+  amcg_real eps;
+  amcg_real k_P;
+  amcg_real k_D;
+  amcg_real T_max;
+  amcg_real K_Q;
+  amcg_real v_c_min;
+} amcg_params;
+
+/* The values of scenarios/default.toml. */
+void amcg_params_default(amcg_params *p);
+
+/* AMCG_OK, or AMCG_ERR_BAD_PARAMS when a parameter is unusable. */
+int amcg_params_check(const amcg_params *p);
+
+/* One controller evaluation; returns AMCG_OK or an error code (u then holds the safe output). */
+int amcg_controller_step(const amcg_params *p, const amcg_real x[18], const amcg_real r[13], amcg_real u[7]);
+
+/* The same, also writing the diagnostics: p_e (3), p_e_dot (3), cond J, |v_c|, theta_c (3). */
+int amcg_controller_step_diagnostics(const amcg_params *p, const amcg_real x[18], const amcg_real r[13],
+                                   amcg_real u[7], amcg_real diagnostics[11]);
+
+/* A short name for an error code. */
+const char *amcg_error_name(int code);
+
+#endif

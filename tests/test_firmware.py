@@ -1,0 +1,287 @@
+"""The firmware controller units: strict C99, really single precision, safe on bad input, on the target ISA."""
+
+import re
+import shutil
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import aerialmanip_cg as am
+from aerialmanip_cg.core import LAYOUTS
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wdouble-promotion", "-Werror"]
+ARM = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
+UNITS = ("amcg", "amcg32")
+DOUBLE_SYMBOLS = {
+    "sin",
+    "cos",
+    "tan",
+    "atan2",
+    "asin",
+    "acos",
+    "sqrt",
+    "pow",
+    "ceil",
+    "floor",
+    "fabs",
+    "fmin",
+    "fmax",
+    "exp",
+    "log",
+}
+
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, capture_output=True, text=True, check=True, **kw)
+
+
+@pytest.fixture(scope="module")
+def build(tmp_path_factory):
+    return tmp_path_factory.mktemp("firmware")
+
+
+@pytest.fixture(scope="module")
+def arm_objects(root, build):
+    assert shutil.which("arm-none-eabi-gcc"), "arm-none-eabi-gcc missing: run `make firmware-deps`"
+    objs = {}
+    for unit in UNITS:
+        obj = build / f"{unit}_arm.o"
+        run(
+            [
+                "arm-none-eabi-gcc",
+                *STRICT,
+                *ARM,
+                "-fstack-usage",
+                "-fcallgraph-info=su",
+                f"-I{root / 'generated'}",
+                "-c",
+                str(root / "generated" / f"{unit}_controller.c"),
+                "-o",
+                str(obj),
+            ],
+            cwd=build,
+        )
+        objs[unit] = obj
+    return objs
+
+
+@pytest.mark.parametrize("unit", UNITS)
+def test_host_compile_has_no_warnings(root, build, unit):
+    res = run(
+        [
+            "gcc",
+            *STRICT,
+            "-O2",
+            f"-I{root / 'generated'}",
+            "-c",
+            str(root / "generated" / f"{unit}_controller.c"),
+            "-o",
+            str(build / f"{unit}.o"),
+        ]
+    )
+    assert res.stderr == ""
+
+
+def worst_case_stack(callgraph: str, root: str) -> tuple[int, set[str]]:
+    """Deepest stack from root in gcc's -fcallgraph-info=su graph, and the external functions
+    (libm) on the way, whose own frames it cannot include."""
+    frames = {t: int(b) for t, b in re.findall(r'node: \{ title: "([^"]+)" label: "[^"]*\\n(\d+) bytes', callgraph)}
+    calls: dict[str, set[str]] = {}
+    for source, target in re.findall(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', callgraph):
+        calls.setdefault(source, set()).add(target)
+    external: set[str] = set()
+
+    def depth(f: str, seen: frozenset[str]) -> int:
+        assert f not in seen, f"recursion through {f}: no static bound on the stack"
+        if f not in frames:
+            external.add(f)
+            return 0
+        return frames[f] + max((depth(g, seen | {f}) for g in calls.get(f, ())), default=0)
+
+    return depth(root, frozenset()), external
+
+
+def test_cross_compile_sizes_stack_and_symbols(arm_objects, build, firmware_report):
+    for unit, obj in arm_objects.items():
+        text, data, bss = (int(v) for v in run(["arm-none-eabi-size", str(obj)]).stdout.splitlines()[1].split()[:3])
+        su = {
+            line.split("\t")[0].split(":")[-1]: int(line.split("\t")[1])
+            for line in obj.with_suffix(".su").read_text().splitlines()
+        }
+        assert all("dynamic" not in line for line in obj.with_suffix(".su").read_text().splitlines())
+        worst, external = worst_case_stack(obj.with_suffix(".ci").read_text(), f"{unit}_controller_step")
+        assert worst >= su[f"{unit}_controller_step"] + su[f"{unit}_controller_step_diagnostics"]
+        firmware_report[f"{unit} Cortex-M4F"] = (
+            f".text {text} B, .data {data} B, .bss {bss} B, worst-case stack "
+            f"{worst} B plus libm's ({', '.join(sorted(external))})"
+        )
+        assert data == 0 and bss == 0  # no static mutable state
+    symbols = run(["arm-none-eabi-nm", "-u", str(arm_objects["amcg32"])]).stdout.split()
+    undefined = {s for s in symbols if s != "U"}
+    assert not undefined & DOUBLE_SYMBOLS, undefined & DOUBLE_SYMBOLS
+    assert not [s for s in undefined if s.startswith("__aeabi_d") or s.startswith("__aeabi_f2d")], undefined
+    assert {"sinf", "cosf", "atan2f"} <= undefined
+
+
+def test_sanitizer_fuzz(root, build, firmware_report):
+    exe = build / "fuzz"
+    run(
+        [
+            "gcc",
+            "-std=c99",
+            "-O1",
+            "-g",
+            "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all",
+            f"-I{root / 'generated'}",
+            str(root / "tests/firmware/fuzz.c"),
+            str(root / "generated/amcg_controller.c"),
+            str(root / "generated/amcg32_controller.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ]
+    )
+    res = subprocess.run([str(exe), "1000000"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "runtime error" not in res.stderr and "AddressSanitizer" not in res.stderr
+    assert "iterations 1000000" in res.stdout
+    firmware_report["fuzz"] = " ".join(res.stdout.split("\n")[1:]).strip()
+
+
+@pytest.fixture(scope="module")
+def evaluator(root, build):
+    exe = build / "eval_states"
+    run(
+        [
+            "gcc",
+            *STRICT,
+            "-O2",
+            f"-I{root / 'generated'}",
+            str(root / "tests/firmware/eval_states.c"),
+            str(root / "generated/amcg_controller.c"),
+            str(root / "generated/amcg32_controller.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ]
+    )
+
+    def evaluate(x, r):
+        rows = "\n".join(" ".join(repr(float(v)) for v in [*xi, *ri]) for xi, ri in zip(x, r, strict=True))
+        out = run([str(exe)], input=f"{len(x)}\n{rows}\n").stdout.split("\n")[:-1]
+        table = np.array([[float(v) for v in line.split()] for line in out])
+        return table[:, 0].astype(int), table[:, 1:8], table[:, 8].astype(int), table[:, 9:16]
+
+    return evaluate
+
+
+def test_params_default_are_default_toml(default, evaluator):
+    x = default.initial.draw()[None]
+    r = np.concatenate([default.reference.p_e0, np.zeros(6), default.reference.p, [default.reference.psi]])[None]
+    code, u, _, _ = evaluator(x, r)
+    assert code[0] == 0
+    np.testing.assert_allclose(
+        u[0], am.control(x[0], r[0], default.gains, default.plant, default.limits), rtol=1e-13, atol=1e-13
+    )
+
+
+def test_error_codes_and_safe_output(default, evaluator):
+    x0 = default.initial.draw()
+    r0 = np.concatenate([default.reference.p_e0, np.zeros(6), default.reference.p, [default.reference.psi]])
+    xs, rs = [], []
+    nan_x = x0.copy()
+    nan_x[4] = np.nan
+    xs.append(nan_x), rs.append(r0)  # 1: input not finite
+    straight = x0.copy()
+    straight[8] = 0.0
+    xs.append(straight), rs.append(r0)  # 3: elbow straight, J singular
+    falling = r0.copy()
+    p = default.plant
+    falling[8] = -p.g * (p.M + p.m) / p.m  # p_e*'' cancels the weight: v_c -> 0
+    xs.append(x0), rs.append(falling)  # 4: |v_c| below v_c_min
+    code_d, u_d, code_f, u_f = evaluator(np.array(xs), np.array(rs))
+    assert list(code_d) == [1, 3, 4] and list(code_f) == [1, 3, 4]
+    hover = min((p.M + p.m) * p.g, default.limits.T_max)
+    for u in (*u_d, *u_f):
+        np.testing.assert_allclose(u, [0, 0, 0, hover, 0, 0, 0], rtol=1e-6)
+
+
+def test_single_precision_accuracy_along_the_default_run(default, evaluator, firmware_report):
+    res = am.simulate(default, output_every=1)
+    code_d, u_d, code_f, u_f = evaluator(res.x, res.r)
+    assert (code_d == 0).all() and (code_f == 0).all()
+    span = u_d.max(axis=0) - u_d.min(axis=0)
+    rel = np.abs(u_f - u_d).max(axis=0) / span
+    firmware_report["float vs double along the default run (max |error| / range)"] = " ".join(
+        f"{n} {v:.1e}" for n, v in zip(LAYOUTS["input"], rel, strict=True)
+    )
+    assert rel.max() <= 1e-4
+
+
+def example_summary(exe, steps, scenario_file):
+    out = run([str(exe), str(steps), str(scenario_file)]).stdout
+    return {line.split()[0]: np.array([float(v) for v in line.split()[1:]]) for line in out.splitlines()}
+
+
+def test_firmware_example_matches_simulate(root, default, firmware_report):
+    run(["make", "-s", "firmware-example", f"PY={sys.executable}"], cwd=root)
+    sampled = replace(default, simulation=replace(default.simulation, control="sampled"))
+    res = am.simulate(sampled, output_every=1)
+    after = res.t >= default.simulation.transient - 1e-9
+    ee = np.linalg.norm(res.end_effector_error[after], axis=1)
+    steps = res.steps
+    double = example_summary(root / "build/firmware-example", steps, root / "build/firmware_scenario.txt")
+    single = example_summary(root / "build/firmware-example-f32", steps, root / "build/firmware_scenario.txt")
+    assert np.abs(double["p_final"] - res.x[-1, 0:3]).max() < 1e-9
+    assert np.abs(double["p_e_final"] - res.p_e[-1]).max() < 1e-9
+    assert abs(double["ee_error_max"][0] - ee.max()) < 1e-9
+    assert abs(double["ee_error_rms"][0] - np.sqrt(np.mean(ee**2))) < 1e-9
+    extra = single["ee_error_max"][0] - double["ee_error_max"][0]
+    firmware_report["firmware example, float controller in the loop"] = (
+        f"end-effector error max {single['ee_error_max'][0] * 1e3:.6f} mm vs {double['ee_error_max'][0] * 1e3:.6f} mm"
+        f" in double ({extra * 1e3:+.2e} mm)"
+    )
+    assert extra < 1e-3
+
+
+def test_single_precision_on_emulated_cortex_m4f(root, evaluator, firmware_report):
+    assert shutil.which("qemu-system-arm"), "qemu-system-arm missing: run `make firmware-deps`"
+    run(["make", "-s", "build/firmware-qemu.elf", f"PY={sys.executable}"], cwd=root)
+    size = run(["arm-none-eabi-size", str(root / "build/firmware-qemu.elf")]).stdout.splitlines()[1].split()
+    out = subprocess.run(
+        [
+            "qemu-system-arm",
+            "-M",
+            "mps2-an386",
+            "-nographic",
+            "-semihosting-config",
+            "enable=on,target=native",
+            "-kernel",
+            str(root / "build/firmware-qemu.elf"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0 and out.stdout.rstrip().endswith("done"), out.stdout[-500:] + out.stderr
+    rows = [line.split() for line in out.stdout.splitlines() if line.startswith("row")]
+    codes = np.array([int(r[3]) for r in rows])
+    u_arm = np.array([[np.frombuffer(bytes.fromhex(h)[::-1], dtype=np.float32)[0] for h in r[4:11]] for r in rows])
+    header = (root / "build/qemu_states.h").read_text()
+    tables = (
+        re.findall(r"\{([^{}]*)\}", header.split("recorded_r")[0]),
+        re.findall(r"\{([^{}]*)\}", header.split("recorded_r")[1]),
+    )
+    x, r = ([[float(v.rstrip("f")) for v in row.split(",")] for row in t] for t in tables)
+    code_d, u_d, _, _ = evaluator(np.array(x), np.array(r))
+    assert (codes == 0).all() and (code_d == 0).all() and len(rows) == len(x)
+    span = u_d.max(axis=0) - u_d.min(axis=0)
+    rel = np.abs(u_arm - u_d).max(axis=0) / span
+    firmware_report["QEMU mps2-an386 vs host double (max |error| / range)"] = (
+        f"{rel.max():.1e}; image .text {size[0]} B, .data {size[1]} B, .bss {size[2]} B"
+    )
+    assert rel.max() <= 1e-4
