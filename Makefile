@@ -30,7 +30,7 @@ run: setup
 test: setup firmware-deps
 	$(BIN)/python -m pytest -q
 
-bench: setup
+bench: setup firmware-deps
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_firmware.py
