@@ -63,131 +63,95 @@ def _symbols():
 
 def runtime_functions(model: LagrangianModel) -> list[Generated]:
     """Every function of the runtime core, in a fixed order."""
+    out: list[Generated] = []
+
+    def add(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX], doc: str) -> None:
+        out.append(Generated(name, _fn(name, ins, outs), doc))
+
     x, u, w, plant, gains, limits, r = _symbols()
     bm = BoundModel(model, x, u, w, plant)
-    out = [
-        Generated(
-            "plant_rhs",
-            _fn(
-                "plant_rhs",
-                {"x": x, "u": u, "w": w, "plant": plant},
-                {"x_dot": bm.rhs(), "health": ca.vertcat(bm.cond_J, ca.fabs(ca.cos(x[4])))},
-            ),
-            "Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|).",
-        )
-    ]
+    add(
+        "plant_rhs",
+        {"x": x, "u": u, "w": w, "plant": plant},
+        {"x_dot": bm.rhs(), "health": ca.vertcat(bm.cond_J, ca.fabs(ca.cos(x[4])))},
+        "Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|).",
+    )
     q = ca.SX.sym("q", 3)
     arm = BoundModel(model, ca.vertcat(ca.SX.zeros(6), q, ca.SX.zeros(9)), u, w, plant)
-    out.append(
-        Generated(
-            "arm",
-            _fn("arm", {"q": q, "plant": plant}, {"f_kin": arm.f_kin, "J": arm.J, "cond_J": arm.cond_J}),
-            "Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min.",
-        )
+    add(
+        "arm",
+        {"q": q, "plant": plant},
+        {"f_kin": arm.f_kin, "J": arm.J, "cond_J": arm.cond_J},
+        "Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min.",
     )
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     params = ca.SX.sym("params", n_closed_loop_params())
     ref = ca.SX.sym("reference", len(layout.REFERENCE_PARAMS))
     blocks = split_params(params)
-    out.append(
-        Generated(
-            "signals",
-            _fn(
-                "signals",
-                {"t": t, "params": params},
-                {"r": reference(t, blocks["reference"]), "w": wind(t, blocks["wind"])},
-            ),
-            "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
-        )
+    add(
+        "signals",
+        {"t": t, "params": params},
+        {"r": reference(t, blocks["reference"]), "w": wind(t, blocks["wind"])},
+        "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
     )
     p, v, a, j = reference_derivatives(t, ref)
-    out.append(
-        Generated(
-            "reference_derivatives",
-            _fn("reference_derivatives", {"t": t, "reference": ref}, {"p": p, "v": v, "a": a, "jerk": j}),
-            "The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1).",
-        )
+    add(
+        "reference_derivatives",
+        {"t": t, "reference": ref},
+        {"p": p, "v": v, "a": a, "jerk": j},
+        "The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1).",
+    )
+    steppers = (
+        ("cl_rk4", rk4_step, "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step."),
+        (
+            "cl_rk4_sampled",
+            rk4_step_sampled,
+            "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
+        ),
     )
     for sat_name, sigma in SATURATIONS.items():
         s = ca.SX.sym("s")
-        out.append(
-            Generated(
-                f"saturation_{sat_name}",
-                _fn(f"saturation_{sat_name}", {"s": s}, {"sigma": sigma(s), "slope": ca.jacobian(sigma(s), s)}),
-                f"The {sat_name} saturation function and its derivative.",
-            )
+        add(
+            f"saturation_{sat_name}",
+            {"s": s},
+            {"sigma": sigma(s), "slope": ca.jacobian(sigma(s), s)},
+            f"The {sat_name} saturation function and its derivative.",
         )
         ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
         ctrl = control(ctrl_model, r, gains, limits, sigma)
-        out.append(
-            Generated(
-                f"control_{sat_name}",
-                _fn(
-                    f"control_{sat_name}",
-                    {"x": x, "r": r, "gains": gains, "plant": plant, "limits": limits},
-                    {"u": ctrl.u, "diagnostics": ctrl.diagnostics},
-                ),
-                f"Controller (6)-(25) with the {sat_name} saturation.",
-            )
+        add(
+            f"control_{sat_name}",
+            {"x": x, "r": r, "gains": gains, "plant": plant, "limits": limits},
+            {"u": ctrl.u, "diagnostics": ctrl.diagnostics},
+            f"Controller (6)-(25) with the {sat_name} saturation.",
         )
         cl = closed_loop(model, t, x, params, sigma)
-        out.append(
-            Generated(
-                f"cl_rhs_{sat_name}",
-                _fn(
-                    f"cl_rhs_{sat_name}",
-                    {"t": t, "x": x, "params": params},
-                    {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics},
-                ),
-                "Closed loop at (t, x) with reference and wind evaluated inside.",
-            )
+        add(
+            f"cl_rhs_{sat_name}",
+            {"t": t, "x": x, "params": params},
+            {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics},
+            "Closed loop at (t, x) with reference and wind evaluated inside.",
         )
-        x_next, first = rk4_step(model, t, h, x, params, sigma)
-        out.append(
-            Generated(
-                f"cl_rk4_{sat_name}",
-                _fn(
-                    f"cl_rk4_{sat_name}",
-                    {"t": t, "h": h, "x": x, "params": params},
-                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
-                ),
-                "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step.",
+        for name, stepper, doc in steppers:
+            x_next, first = stepper(model, t, h, x, params, sigma)
+            add(
+                f"{name}_{sat_name}",
+                {"t": t, "h": h, "x": x, "params": params},
+                {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
+                doc,
             )
-        )
-        x_next, first = rk4_step_sampled(model, t, h, x, params, sigma)
-        out.append(
-            Generated(
-                f"cl_rk4_sampled_{sat_name}",
-                _fn(
-                    f"cl_rk4_sampled_{sat_name}",
-                    {"t": t, "h": h, "x": x, "params": params},
-                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
-                ),
-                "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
-            )
-        )
         x_dot = BoundModel(model, x, ctrl.u, w, plant).rhs()
-        out.append(
-            Generated(
-                f"closed_loop_{sat_name}",
-                _fn(
-                    f"closed_loop_{sat_name}",
-                    {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
-                    {"x_dot": x_dot, "u": ctrl.u, "diagnostics": ctrl.diagnostics},
-                ),
-                "Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given.",
-            )
+        add(
+            f"closed_loop_{sat_name}",
+            {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
+            {"x_dot": x_dot, "u": ctrl.u, "diagnostics": ctrl.diagnostics},
+            "Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given.",
         )
-        out.append(
-            Generated(
-                f"cl_jacobian_{sat_name}",
-                _fn(
-                    f"cl_jacobian_{sat_name}",
-                    {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
-                    {"A": ca.jacobian(x_dot, x)},
-                ),
-                "Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18).",
-            )
+        add(
+            f"cl_jacobian_{sat_name}",
+            {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
+            {"A": ca.jacobian(x_dot, x)},
+            "Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18).",
         )
     return out
 

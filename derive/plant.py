@@ -43,18 +43,10 @@ class BoundModel:
         return self.sx(self.model.arm.J)
 
     @property
-    def J_inv(self) -> ca.SX:
-        return self.sx(self.model.arm.J_inv)
-
-    @property
     def cond_J(self) -> ca.SX:
         """sigma_max(J) / sigma_min(J), the quantity bounded by K_Q in (5)."""
         arm = self.model.arm
         return self.tr.expr(arm.sigma_max) / self.tr.expr(arm.sigma_min)
-
-    @property
-    def J_uav(self) -> ca.SX:
-        return self.sx(self.model.symbols.J_uav)
 
     def p_e(self) -> ca.SX:
         """End-effector position (2)."""

@@ -40,6 +40,19 @@ def random_reference(rng, oracle, x):
     )
 
 
+def uav_feedback(x, r, G):
+    """kappa of (20): the nested saturation on the UAV position error, with p* constant."""
+    return nested(
+        sigma_quadratic,
+        x[0:3] - r[9:12],
+        x[9:12],
+        G.eps * G.k1_star,
+        G.eps * G.k2_star,
+        G.lambda1_star,
+        G.eps * G.lambda2_star,
+    )
+
+
 @pytest.mark.parametrize("saturation", ["quadratic", "quintic"])
 def test_end_effector_error_dynamics(paper, rng, saturation):
     """m (p_e'' - p_e*'') = -kappa_bar + d_e (Appendix A), kappa_bar computed here from (7)-(8)."""
@@ -80,15 +93,7 @@ def test_uav_error_dynamics_at_the_attitude_reference(paper, rng):
             continue
         w = rng.normal(0, 0.5, 9)
         x_dot = am.plant_rhs(x, u, w, paper.plant)
-        kappa = nested(
-            sigma_quadratic,
-            x[0:3] - r[9:12],
-            x[9:12],
-            G.eps * G.k1_star,
-            G.eps * G.k2_star,
-            G.lambda1_star,
-            G.eps * G.lambda2_star,
-        )
+        kappa = uav_feedback(x, r, G)
         np.testing.assert_allclose(paper.plant.M * x_dot[9:12], -kappa + w[0:3], rtol=1e-9, atol=1e-9)
         checked += 1
     assert checked > 150
@@ -105,16 +110,7 @@ def test_attitude_reference_points_thrust_along_v_c(paper, rng):
         # The thrust direction R(theta_c) e3 times T_c closes the UAV force balance of (4b).
         F = np.linalg.solve(oracle.arm.jacobian(x[6:9]).T, u[0:3])
         v_ff = paper.plant.M * paper.plant.g * np.array([0, 0, 1.0]) + rotation(x[3:6]) @ F
-        G = paper.gains
-        kappa = nested(
-            sigma_quadratic,
-            x[0:3] - r[9:12],
-            x[9:12],
-            G.eps * G.k1_star,
-            G.eps * G.k2_star,
-            G.lambda1_star,
-            G.eps * G.lambda2_star,
-        )
+        kappa = uav_feedback(x, r, paper.gains)
         np.testing.assert_allclose(rotation(theta_c) @ [0, 0, u[3]], v_ff - kappa, rtol=1e-9, atol=1e-9)
 
 
