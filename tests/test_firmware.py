@@ -236,14 +236,18 @@ def test_firmware_example_matches_simulate(root, default, firmware_report):
     steps = res.steps
     double = example_summary(root / "build/firmware-example", steps, root / "build/firmware_scenario.txt")
     single = example_summary(root / "build/firmware-example-f32", steps, root / "build/firmware_scenario.txt")
-    assert np.abs(double["p_final"] - res.x[-1, 0:3]).max() < 1e-9
-    assert np.abs(double["p_e_final"] - res.p_e[-1]).max() < 1e-9
-    assert abs(double["ee_error_max"][0] - ee.max()) < 1e-9
-    assert abs(double["ee_error_rms"][0] - np.sqrt(np.mean(ee**2))) < 1e-9
+    apart = max(
+        np.abs(double["p_final"] - res.x[-1, 0:3]).max(),
+        np.abs(double["p_e_final"] - res.p_e[-1]).max(),
+        abs(double["ee_error_max"][0] - ee.max()),
+        abs(double["ee_error_rms"][0] - np.sqrt(np.mean(ee**2))),
+    )
+    assert apart < 1e-9
     extra = single["ee_error_max"][0] - double["ee_error_max"][0]
-    firmware_report["firmware example, float controller in the loop"] = (
-        f"end-effector error max {single['ee_error_max'][0] * 1e3:.6f} mm vs {double['ee_error_max'][0] * 1e3:.6f} mm"
-        f" in double ({extra * 1e3:+.2e} mm)"
+    firmware_report["firmware example"] = (
+        f"double controller vs simulate(control='sampled'): {apart:.1e} m apart; float controller in the loop:"
+        f" end-effector error max {single['ee_error_max'][0] * 1e3:.6f} mm vs"
+        f" {double['ee_error_max'][0] * 1e3:.6f} mm in double ({extra * 1e3:+.2e} mm)"
     )
     assert extra < 1e-3
 

@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from oracle import Oracle
 from scipy.integrate import solve_ivp
 
 import aerialmanip_cg as am
@@ -74,9 +75,10 @@ def test_rk4_agrees_with_accurate_solution(default):
     )
     assert ref.success
     diff = np.abs(res.x[::50, 0:3] - ref.y[0:3].T).max()
-    ee_diff = np.abs(res.x[::50, 6:9] - ref.y[6:9].T).max()
+    oracle = Oracle(default.plant)  # the end-effector from independent kinematics
+    ee_diff = np.abs(res.p_e[::50] - np.array([oracle.end_effector(y)[0] for y in ref.y.T])).max()
     assert diff < 1e-6, f"UAV position differs by {diff:.2e} m"
-    assert ee_diff < 1e-6
+    assert ee_diff < 1e-6, f"end-effector position differs by {ee_diff:.2e} m"
 
 
 def test_bs23_matches_rk4(default):
