@@ -120,8 +120,8 @@ static int check_inputs(const {P}_params *p, const {P}_real x[{NX}], const {P}_r
 
 static void safe_output(const {P}_params *p, {P}_real u[{NU}]) {{
   {P}_real hover = (p->M + p->m) * p->g;
-  int i;
-  for (i = 0; i < {NU}; ++i) u[i] = {ZERO};
+  /* Element by element: a loop here becomes a call to memset, which is not libm. */
+  u[0] = u[1] = u[2] = u[4] = u[5] = u[6] = {ZERO};
   if (!isfinite(hover) || hover < {ZERO}) hover = {ZERO};
   u[3] = hover < p->T_max ? hover : (isfinite(p->T_max) && p->T_max > {ZERO} ? p->T_max : {ZERO});
 }}

@@ -537,8 +537,8 @@ static int check_inputs(const amcg32_params *p, const amcg32_real x[18], const a
 
 static void safe_output(const amcg32_params *p, amcg32_real u[7]) {
   amcg32_real hover = (p->M + p->m) * p->g;
-  int i;
-  for (i = 0; i < 7; ++i) u[i] = 0.0f;
+  /* Element by element: a loop here becomes a call to memset, which is not libm. */
+  u[0] = u[1] = u[2] = u[4] = u[5] = u[6] = 0.0f;
   if (!isfinite(hover) || hover < 0.0f) hover = 0.0f;
   u[3] = hover < p->T_max ? hover : (isfinite(p->T_max) && p->T_max > 0.0f ? p->T_max : 0.0f);
 }

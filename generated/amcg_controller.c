@@ -537,8 +537,8 @@ static int check_inputs(const amcg_params *p, const amcg_real x[18], const amcg_
 
 static void safe_output(const amcg_params *p, amcg_real u[7]) {
   amcg_real hover = (p->M + p->m) * p->g;
-  int i;
-  for (i = 0; i < 7; ++i) u[i] = 0.0;
+  /* Element by element: a loop here becomes a call to memset, which is not libm. */
+  u[0] = u[1] = u[2] = u[4] = u[5] = u[6] = 0.0;
   if (!isfinite(hover) || hover < 0.0) hover = 0.0;
   u[3] = hover < p->T_max ? hover : (isfinite(p->T_max) && p->T_max > 0.0 ? p->T_max : 0.0);
 }

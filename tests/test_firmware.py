@@ -15,6 +15,7 @@ from aerialmanip_cg.core import LAYOUTS
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wdouble-promotion", "-Werror"]
 ARM = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
 UNITS = ("amcg", "amcg32")
+LIBM = {f"{name}{suffix}" for name in ("sin", "cos", "atan2", "sqrt", "ceil") for suffix in ("", "f")}
 DOUBLE_SYMBOLS = {
     "sin",
     "cos",
@@ -116,9 +117,12 @@ def test_cross_compile_sizes_stack_and_symbols(arm_objects, build, firmware_repo
         assert worst >= su[f"{unit}_controller_step"] + su[f"{unit}_controller_step_diagnostics"]
         firmware_report[f"{unit} Cortex-M4F"] = (
             f".text {text} B, .data {data} B, .bss {bss} B, worst-case stack "
-            f"{worst} B plus libm's ({', '.join(sorted(external))})"
+            f"{worst} B plus the frames of what it calls outside the unit ({', '.join(sorted(external))})"
         )
         assert data == 0 and bss == 0  # no static mutable state
+        undefined = set(run(["arm-none-eabi-nm", "-u", str(obj)]).stdout.split()) - {"U"}
+        outside_libm = {s for s in undefined if not s.startswith("__aeabi_")} - LIBM
+        assert not outside_libm, f"{unit} needs more than libm: {outside_libm}"
     symbols = run(["arm-none-eabi-nm", "-u", str(arm_objects["amcg32"])]).stdout.split()
     undefined = {s for s in symbols if s != "U"}
     assert not undefined & DOUBLE_SYMBOLS, undefined & DOUBLE_SYMBOLS
