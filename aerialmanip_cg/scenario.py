@@ -222,6 +222,10 @@ class Reference:
         out["psi_ref"] = self.psi
         return out
 
+    def at_rest(self) -> np.ndarray:
+        """r = (p_e0, 0, 0, p*, psi*): the reference vector of CONTRACT.md with the sinusoids off."""
+        return np.concatenate([self.p_e0, np.zeros(6), self.p, [self.psi]])
+
     def derivative_bounds(self) -> tuple[float, float, float]:
         """Upper bounds of |p_e*'|, |p_e*''|, |p_e*'''| from the amplitudes (per-axis sums)."""
         out = []

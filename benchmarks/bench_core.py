@@ -89,7 +89,7 @@ def main() -> None:
 
     s = am.load_scenario(ROOT / "scenarios" / "default.toml")
     x = s.initial.draw()
-    r = np.concatenate([s.reference.p_e0, np.zeros(6), s.reference.p, [s.reference.psi]])
+    r = s.reference.at_rest()
     u, w = am.control(x, r, s.gains, s.plant), np.zeros(9)
 
     start = time.perf_counter()

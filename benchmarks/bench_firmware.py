@@ -15,7 +15,6 @@ import tempfile
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -75,7 +74,7 @@ def main() -> None:
 
     s = am.load_scenario(ROOT / "scenarios" / "default.toml")
     x = s.initial.draw()
-    r = np.concatenate([s.reference.p_e0, np.zeros(6), s.reference.p, [s.reference.psi]])
+    r = s.reference.at_rest()
     g, lim = controller_vectors(s.gains, s.limits)
     state = " ".join(repr(float(v)) for v in [*x, *r])
     extra = " ".join(repr(float(v)) for v in [*g, *plant_vector(s.plant), *lim])

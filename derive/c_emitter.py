@@ -6,6 +6,7 @@ chosen precision (``sinf`` and ``1.5f`` for float), so a single-precision unit r
 single precision (issue 5, item 2).
 """
 
+import heapq
 from dataclasses import dataclass
 
 import casadi as ca
@@ -63,11 +64,6 @@ class Signature:
     inputs: tuple[tuple[str, int], ...]
     outputs: tuple[tuple[str, int], ...]
 
-    def prototype(self, real: str) -> str:
-        args = [f"const {real} {n}[{size}]" for n, size in self.inputs]
-        args += [f"{real} {n}[{size}]" for n, size in self.outputs]
-        return f"void {self.name}({', '.join(args)})"
-
 
 def signature(f: ca.Function, name: str) -> Signature:
     """Argument names and sizes of f; every argument must be dense (densify before)."""
@@ -124,8 +120,8 @@ def _schedule(nodes: list[_Node], outputs: list[tuple[int, int, int]]) -> list[t
 
     Depth-first from each output, the operand that needs more registers first (Sethi-Ullman
     numbers of the expression tree), and every output stored as soon as it is computed, so
-    that fewer values stay live and fewer are spilled: 3% fewer instructions per firmware
-    controller call than in CasADi's order (benchmarks/bench_firmware.py, x86-64 gcc -O2).
+    that fewer values stay live and fewer are spilled. Measured once with callgrind on the double
+    firmware step (x86-64, gcc -O2): 1950 instructions per call, against 2003 in CasADi's order.
     """
     need: list[int] = []
     for node in nodes:
@@ -155,6 +151,7 @@ def _schedule(nodes: list[_Node], outputs: list[tuple[int, int, int]]) -> list[t
 @dataclass(frozen=True)
 class Emitted:
     signature: Signature
+    prototype: str  # without storage class or semicolon, for a header
     code: str
     n_temporaries: int  # local scalars of the C function, its only working storage
 
@@ -192,14 +189,15 @@ def emit_function(
         for n, size in sig.inputs
     ]
     args += [f"{precision.real} {n}[{qualifier}{size}]" for n, size in sig.outputs]
-    lines = [f"{storage}void {name}({', '.join(args)}) {{"]
+    prototype = f"void {name}({', '.join(args)})"
+    lines = [f"{storage}{prototype} {{"]
     for start in range(0, n_slots, 16):
         names = ", ".join(f"a{i}" for i in range(start, min(start + 16, n_slots)))
         lines.append(f"  {precision.real} {names};")
     lines += [f"  (void){n};" for i, (n, _) in enumerate(sig.inputs) if i not in used]
     lines += body
     lines.append("}")
-    return Emitted(sig, "\n".join(lines) + "\n", n_slots)
+    return Emitted(sig, prototype, "\n".join(lines) + "\n", n_slots)
 
 
 def _statements(
@@ -213,7 +211,7 @@ def _statements(
         for a in nodes[statement[0]].args if len(statement) == 1 else statement[:1]:
             last_use[a] = i
     slot_of: dict[int, int] = {}
-    free: list[int] = []
+    free: list[int] = []  # a heap: the lowest free local is reused first, so the output is deterministic
     used: set[int] = set()
     n_slots = 0
 
@@ -227,7 +225,7 @@ def _statements(
         if len(statement) == 3:
             body.append(f"  {output_names[statement[1]]}[{statement[2]}] = {operand(n)};")
             if last_use[n] == i and n in slot_of:
-                free.append(slot_of[n])
+                heapq.heappush(free, slot_of[n])
             continue
         if node.op == ca.OP_CONST:
             continue
@@ -236,9 +234,10 @@ def _statements(
             expr = read(*node.source)
         else:
             expr = _expression(node, [operand(a) for a in node.args], nodes, precision)
-            free.extend(slot_of[a] for a in set(node.args) if a in slot_of and last_use[a] == i)
-        free.sort(reverse=True)
-        slot = free.pop() if free else n_slots
+            for a in set(node.args):
+                if a in slot_of and last_use[a] == i:
+                    heapq.heappush(free, slot_of[a])
+        slot = heapq.heappop(free) if free else n_slots
         n_slots = max(n_slots, slot + 1)
         slot_of[n] = slot
         body.append(f"  a{slot} = {expr};")

@@ -88,14 +88,18 @@ def closed_loop(
     return ClosedLoop(x_dot=x_dot, u=ctrl.u, w=w, r=r, diagnostics=ctrl.diagnostics)
 
 
+def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], t: ca.SX, h: ca.SX, x: ca.SX, k1: ca.SX) -> ca.SX:
+    """x(t + h) by classical RK4 for x_dot = f(t, x), given k1 = f(t, x)."""
+    k2 = f(t + h / 2, x + h / 2 * k1)
+    k3 = f(t + h / 2, x + h / 2 * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
 def rk4_step(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma) -> tuple[ca.SX, ClosedLoop]:
     """Classical RK4 on the closed loop; also returns the signals at the start of the step."""
     first = closed_loop(model, t, x, params, sigma)
-    k1 = first.x_dot
-    k2 = closed_loop(model, t + h / 2, x + h / 2 * k1, params, sigma).x_dot
-    k3 = closed_loop(model, t + h / 2, x + h / 2 * k2, params, sigma).x_dot
-    k4 = closed_loop(model, t + h, x + h * k3, params, sigma).x_dot
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), first
+    return _rk4(lambda tau, state: closed_loop(model, tau, state, params, sigma).x_dot, t, h, x, first.x_dot), first
 
 
 def rk4_step_sampled(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma):
@@ -104,11 +108,7 @@ def rk4_step_sampled(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, param
     first = closed_loop(model, t, x, params, sigma)
     blocks = split_params(params)
 
-    def f(tau, state):
+    def held(tau, state):
         return BoundModel(model, state, first.u, wind(tau, blocks["wind"]), blocks["plant"]).rhs()
 
-    k1 = first.x_dot
-    k2 = f(t + h / 2, x + h / 2 * k1)
-    k3 = f(t + h / 2, x + h / 2 * k2)
-    k4 = f(t + h, x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), first
+    return _rk4(held, t, h, x, first.x_dot), first

@@ -6,7 +6,6 @@ on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set
 
 import argparse
 import sys
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -223,9 +222,7 @@ def _registry(sigs: list[Signature]) -> str:
 def write_runtime(functions: list[Generated], out_dir: Path) -> None:
     emitted = [emit_function(g.function, f"amcg_{g.name}", DOUBLE) for g in functions]
     layout_decl, layout_defs = _layout_c()
-    protos = "\n".join(
-        f"/* {g.doc} */\n{e.signature.prototype('double')};" for g, e in zip(functions, emitted, strict=True)
-    )
+    protos = "\n".join(f"/* {g.doc} */\n{e.prototype};" for g, e in zip(functions, emitted, strict=True))
     header = f"""{_banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions)}
 #ifndef AMCG_MODEL_H
 #define AMCG_MODEL_H
@@ -277,15 +274,14 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     functions = runtime_functions(derive_model())
     write_runtime(functions, args.out)
-    saturation = tomllib.loads(DEFAULT_SCENARIO.read_text())["gains"].get("saturation", "quadratic")
-    control = next(g for g in functions if g.name == f"control_{saturation}")
-    title = "aerialmanip-cg firmware controller unit."
-    source = DEFAULT_SCENARIO.relative_to(ROOT).as_posix()
+    by_name = {g.name: g for g in functions}
+    source = f"{DEFAULT_SCENARIO.relative_to(ROOT).as_posix()} (amcg_params_default)"
     write_firmware(
-        control.function,
-        saturation,
+        {name: g.function for name, g in by_name.items()},
         DEFAULT_SCENARIO,
-        lambda precision: _banner(title, precision, [control], (f"{source} (amcg_params_default)",)),
+        lambda precision, saturation: _banner(
+            "aerialmanip-cg firmware controller unit.", precision, [by_name[f"control_{saturation}"]], (source,)
+        ),
         args.out,
     )
     return 0

@@ -121,9 +121,9 @@ static int check_inputs(const {P}_params *p, const {P}_real x[{NX}], const {P}_r
 static void safe_output(const {P}_params *p, {P}_real u[{NU}]) {{
   {P}_real hover = (p->M + p->m) * p->g;
   /* Element by element: a loop here becomes a call to memset, which is not libm. */
-  u[0] = u[1] = u[2] = u[4] = u[5] = u[6] = {ZERO};
+  {ZERO_TORQUES} = {ZERO};
   if (!isfinite(hover) || hover < {ZERO}) hover = {ZERO};
-  u[3] = hover < p->T_max ? hover : (isfinite(p->T_max) && p->T_max > {ZERO} ? p->T_max : {ZERO});
+  u[{T}] = hover < p->T_max ? hover : (isfinite(p->T_max) && p->T_max > {ZERO} ? p->T_max : {ZERO});
 }}
 
 int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}],
@@ -165,9 +165,12 @@ const char *{P}_error_name(int code) {{
 """
 
 
-def default_values(path: Path) -> dict[str, float]:
-    """Plant, gains and limits of a scenario file, by the names of layout.PLANT/GAINS/LIMITS."""
-    data = tomllib.loads(path.read_text())
+def default_values(data: dict) -> dict[str, float]:
+    """Plant, gains and limits of a parsed scenario file, by the names of layout.PLANT/GAINS/LIMITS.
+
+    derive/ runs before the compiled package exists, so it reads the TOML itself; the tests
+    check the result against aerialmanip_cg.load_scenario (test_params_default_are_default_toml).
+    """
     plant, gains, limits = data["plant"], data["gains"], data["limits"]
     J = plant["J_uav"]
     values = {
@@ -221,16 +224,19 @@ def write_unit(
     )
     lit = precision.literal
     positive = ("M", "J_xx", "J_yy", "J_zz", "m", "l1", "l2", "l3", "g") + layout.GAINS + ("T_max", "K_Q")
-    summed = [f"x[{i}]" for i in range(18)] + [f"r[{i}]" for i in range(13)] + [f"p->{n}" for n in PARAMS]
+    summed = [f"x[{i}]" for i in range(len(layout.STATE))] + [f"r[{i}]" for i in range(len(layout.REFERENCE))]
+    summed += [f"p->{n}" for n in PARAMS]
     subst = {
         "P": prefix,
         "PU": prefix.upper(),
         "GUARD": f"{prefix.upper()}_CONTROLLER_H",
         "real": precision.real,
         "sat": saturation,
-        "NX": 18,
-        "NR": 13,
-        "NU": 7,
+        "NX": len(layout.STATE),
+        "NR": len(layout.REFERENCE),
+        "NU": len(layout.INPUT),
+        "T": layout.INPUT.index("T"),
+        "ZERO_TORQUES": " = ".join(f"u[{i}]" for i, name in enumerate(layout.INPUT) if name != "T"),
         "ND": len(layout.DIAGNOSTICS),
         "NT": emitted.n_temporaries,
         "NOPS": count_operations(control),
@@ -243,7 +249,7 @@ def write_unit(
         "FINITE": ", ".join(f"p->{n}" for n in PARAMS),
         "SUM": _wrapped(summed, " + ", 10),
         "NCHECK": len(summed),
-        "USUM": " + ".join(f"u[{i}]" for i in range(7)),
+        "USUM": " + ".join(f"u[{i}]" for i in range(len(layout.INPUT))),
         "BODY": emitted.code,
     }
     (out_dir / f"{prefix}_controller.h").write_text(banner + "\n" + HEADER.format(**subst))
@@ -256,7 +262,10 @@ def _wrapped(terms: list[str], operator: str, per_line: int) -> str:
     return f"\n     {operator.rstrip()} ".join(lines)
 
 
-def write_firmware(control: ca.Function, saturation: str, defaults_path: Path, banner, out_dir: Path) -> None:
-    defaults = default_values(defaults_path)
+def write_firmware(functions: dict[str, ca.Function], scenario: Path, banner, out_dir: Path) -> None:
+    """Both units, with the saturation and the parameter defaults of the scenario file."""
+    data = tomllib.loads(scenario.read_text())
+    saturation = data["gains"].get("saturation", "quadratic")
+    control, defaults = functions[f"control_{saturation}"], default_values(data)
     for precision, prefix in ((DOUBLE, "amcg"), (FLOAT, "amcg32")):
-        write_unit(control, saturation, defaults, precision, prefix, banner(precision), out_dir)
+        write_unit(control, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir)

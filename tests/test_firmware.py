@@ -106,6 +106,7 @@ def worst_case_stack(callgraph: str, root: str) -> tuple[int, set[str]]:
 
 
 def test_cross_compile_sizes_stack_and_symbols(arm_objects, build, firmware_report):
+    undefined_in = {}
     for unit, obj in arm_objects.items():
         text, data, bss = (int(v) for v in run(["arm-none-eabi-size", str(obj)]).stdout.splitlines()[1].split()[:3])
         su = {
@@ -120,11 +121,10 @@ def test_cross_compile_sizes_stack_and_symbols(arm_objects, build, firmware_repo
             f"{worst} B plus the frames of what it calls outside the unit ({', '.join(sorted(external))})"
         )
         assert data == 0 and bss == 0  # no static mutable state
-        undefined = set(run(["arm-none-eabi-nm", "-u", str(obj)]).stdout.split()) - {"U"}
-        outside_libm = {s for s in undefined if not s.startswith("__aeabi_")} - LIBM
+        undefined_in[unit] = set(run(["arm-none-eabi-nm", "-u", str(obj)]).stdout.split()) - {"U"}
+        outside_libm = {s for s in undefined_in[unit] if not s.startswith("__aeabi_")} - LIBM
         assert not outside_libm, f"{unit} needs more than libm: {outside_libm}"
-    symbols = run(["arm-none-eabi-nm", "-u", str(arm_objects["amcg32"])]).stdout.split()
-    undefined = {s for s in symbols if s != "U"}
+    undefined = undefined_in["amcg32"]
     assert not undefined & DOUBLE_SYMBOLS, undefined & DOUBLE_SYMBOLS
     assert not [s for s in undefined if s.startswith("__aeabi_d") or s.startswith("__aeabi_f2d")], undefined
     assert {"sinf", "cosf", "atan2f"} <= undefined
@@ -185,7 +185,7 @@ def evaluator(root, build):
 
 def test_params_default_are_default_toml(default, evaluator):
     x = default.initial.draw()[None]
-    r = np.concatenate([default.reference.p_e0, np.zeros(6), default.reference.p, [default.reference.psi]])[None]
+    r = default.reference.at_rest()[None]
     code, u, _, _ = evaluator(x, r)
     assert code[0] == 0
     np.testing.assert_allclose(
@@ -195,7 +195,7 @@ def test_params_default_are_default_toml(default, evaluator):
 
 def test_error_codes_and_safe_output(default, evaluator):
     x0 = default.initial.draw()
-    r0 = np.concatenate([default.reference.p_e0, np.zeros(6), default.reference.p, [default.reference.psi]])
+    r0 = default.reference.at_rest()
     xs, rs = [], []
     nan_x = x0.copy()
     nan_x[4] = np.nan

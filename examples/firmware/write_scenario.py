@@ -30,7 +30,8 @@ def main(argv: list[str]) -> int:
 
     def table(name, a):
         body = ",\n".join(
-            "  {" + ", ".join(f"{v!r}f".replace("np.float32(", "").replace(")", "") for v in row) + "}" for row in a
+            "  {" + ", ".join(f"{v!s}f" for v in row) + "}"
+            for row in a  # str(): the shortest float32 repr
         )
         return f"static const float {name}[{a.shape[0]}][{a.shape[1]}] = {{\n{body}\n}};\n"
 
