@@ -1,19 +1,34 @@
-"""Build the compiled core: generated/ (the model) and aerialmanip_cg/_native/ (the binding)."""
+"""Build the compiled core: generated/ (the model) and aerialmanip_cg/_native/ (the binding).
+
+The extension carries the SHA-256 of the C it was built from (aerialmanip_cg._core.code_hash()),
+so that processes that must run the same code (campaign workers) can check that they do.
+"""
+
+import hashlib
+from pathlib import Path
 
 from setuptools import Extension, setup
+
+SOURCES = ["generated/amcg_model.c", "aerialmanip_cg/_native/simulate.c", "aerialmanip_cg/_native/core.c"]
+HEADERS = ["generated/amcg_model.h", "aerialmanip_cg/_native/simulate.h"]
+
+
+def code_hash(paths: list[str]) -> str:
+    digest = hashlib.sha256()
+    for path in sorted(paths):
+        digest.update(path.encode() + b"\0" + Path(path).read_bytes() + b"\0")
+    return digest.hexdigest()
+
 
 setup(
     ext_modules=[
         Extension(
             "aerialmanip_cg._core",
-            sources=[
-                "generated/amcg_model.c",
-                "aerialmanip_cg/_native/simulate.c",
-                "aerialmanip_cg/_native/core.c",
-            ],
+            sources=SOURCES,
             include_dirs=["generated", "aerialmanip_cg/_native"],
+            define_macros=[("AMCG_CODE_HASH", f'"{code_hash(SOURCES + HEADERS)}"')],
             extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"],
-            depends=["generated/amcg_model.h", "aerialmanip_cg/_native/simulate.h"],
+            depends=HEADERS,
         )
     ]
 )

@@ -13,7 +13,8 @@ from aerialmanip_cg import _core
 
 FUNCTIONS = {name: (index, ins, outs) for index, (name, ins, outs) in enumerate(_core.functions())}
 LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
-CLOSED_LOOP_BLOCKS = ("plant", "gains", "limits", "reference_params", "wind")
+# The closed-loop parameter vector by dotted name, "block.entry", in the generated order.
+CLOSED_LOOP_PARAMS = tuple(tuple(name.split(".", 1)) for name in LAYOUTS["closed_loop_params"])
 
 
 def index(block: str, name: str) -> int:
@@ -28,6 +29,11 @@ def pack(block: str, values: Mapping[str, float]) -> np.ndarray:
     if missing:
         raise KeyError(f"{block}: no value for {sorted(missing)}")
     return np.array([values[n] for n in names], dtype=np.float64)
+
+
+def pack_closed_loop(blocks: Mapping[str, Mapping[str, float]]) -> np.ndarray:
+    """The closed-loop parameter vector from each block's values by name (blocks["plant"]["M"], ...)."""
+    return np.array([blocks[block][name] for block, name in CLOSED_LOOP_PARAMS], dtype=np.float64)
 
 
 def cached_pack(obj, block: str) -> np.ndarray:

@@ -63,6 +63,8 @@ class _Table:
 
     def vector(self, key: str, size: int, default: Any = None, *, positive=False) -> np.ndarray:
         value = self._get(key, _REQUIRED if default is None else default)
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
         if not isinstance(value, (list, tuple)) or len(value) != size:
             raise ScenarioError(f"{self.where}: '{key}' must be a list of {size} numbers, got {value!r}")
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
@@ -74,8 +76,8 @@ class _Table:
             raise ScenarioError(f"{self.where}: every entry of '{key}' must be positive, got {value!r}")
         return out
 
-    def matrix(self, key: str) -> np.ndarray:
-        value = self._get(key, _REQUIRED)
+    def matrix(self, key: str, default: Any = None) -> np.ndarray:
+        value = self._get(key, _REQUIRED if default is None else np.asarray(default).tolist())
         rows = value if isinstance(value, list) and len(value) == 3 else None
         if rows is None or any(not isinstance(r, list) or len(r) != 3 for r in rows):
             raise ScenarioError(f"{self.where}: '{key}' must be a 3x3 list of lists, got {value!r}")
@@ -298,6 +300,14 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A closed-loop run: the true plant, the controller (its gains, limits and its model of the
+    plant), the reference, the wind, the initial state and the integration.
+
+    controller_model is the plant the controller is computed with ([controller_model]); None
+    (the default) means the controller knows the true plant. It is kept as given when the plant
+    is replaced: a changed plant with the same controller is a model mismatch.
+    """
+
     name: str
     plant: Plant
     gains: Gains
@@ -307,20 +317,30 @@ class Scenario:
     initial: InitialState
     simulation: Simulation
     source: str = ""
+    controller_model: Plant | None = None
+
+    def __post_init__(self):
+        if self.controller_model is None:
+            object.__setattr__(self, "controller_model", self.plant)
+        elif not isinstance(self.controller_model, Plant):
+            raise ScenarioError(f"controller_model must be a Plant, got {type(self.controller_model).__name__}")
 
     def with_changes(self, **tables) -> "Scenario":
         """A copy with some tables replaced (e.g. gains=replace(s.gains, eps=0.05))."""
         return replace(self, **tables)
 
 
-def _plant(t: _Table) -> Plant:
+def _plant(t: _Table, base: Plant | None = None) -> Plant:
+    """[plant], or with base the [controller_model] table: any subset of the [plant] keys, the
+    others taken from base."""
+    d = (lambda key: getattr(base, key)) if base is not None else (lambda key: None)  # noqa: E731
     plant = Plant(
-        M=t.number("M", positive=True),
-        J_uav=t.matrix("J_uav"),
-        m=t.number("m", positive=True),
-        p_b=t.vector("p_b", 3),
-        l=t.vector("l", 3, positive=True),
-        g=t.number("g", 9.81, positive=True),
+        M=t.number("M", d("M"), positive=True),
+        J_uav=t.matrix("J_uav", d("J_uav")),
+        m=t.number("m", d("m"), positive=True),
+        p_b=t.vector("p_b", 3, d("p_b")),
+        l=t.vector("l", 3, d("l"), positive=True),
+        g=t.number("g", 9.81 if base is None else base.g, positive=True),
     )
     t.done()
     return plant
@@ -413,13 +433,16 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     name = top._get("name", Path(source).stem)
     top._get("description", "")
     sections = {key: top.table(key) for key in ("plant", "gains", "limits", "reference")}
+    model = top.table("controller_model", {})
     wind = top.table("wind", {})
     initial = top.table("initial", {})
     simulation = top.table("simulation", {"duration": 20.0})
     top.done()
+    plant = _plant(sections["plant"])
     return Scenario(
         name=str(name),
-        plant=_plant(sections["plant"]),
+        plant=plant,
+        controller_model=_plant(model, base=plant) if "controller_model" in data else None,
         gains=_gains(sections["gains"]),
         limits=_limits(sections["limits"]),
         reference=_reference(sections["reference"]),

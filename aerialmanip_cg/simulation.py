@@ -5,6 +5,7 @@ guards at every step: the arm leaving Q (5), |v_c| below its bound (17), the pit
 ZYX singularity, a non-finite state. Python only allocates the output and names the outcome.
 """
 
+import math
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -13,12 +14,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import CLOSED_LOOP_BLOCKS, FUNCTIONS, LAYOUTS, index, pack
+from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, index, pack_closed_loop
 from aerialmanip_cg.scenario import Scenario, ScenarioError
 
-# Status codes of simulate.h.
-COMPLETED, LEFT_Q, VC_LOW, PITCH, NOT_FINITE, STEP_UNDERFLOW, BUFFER_FULL = range(7)
-METHODS = {"rk4": 0, "bs23": 1}
+# Status codes and integrators, named by the driver (simulate.c).
+STATUS_NAMES: tuple[str, ...] = _core.statuses()
+_CODE = {name: code for code, name in enumerate(STATUS_NAMES)}
+COMPLETED, LEFT_Q, VC_LOW, PITCH, NOT_FINITE, STEP_UNDERFLOW, BUFFER_FULL, PAUSED = (
+    _CODE[name]
+    for name in ("completed", "left_q", "vc_low", "pitch", "not_finite", "step_underflow", "buffer_full", "paused")
+)
+METHODS = {name: code for code, name in enumerate(_core.methods())}
+# Points the driver visits per call: between calls Python sees Ctrl-C (about 0.1 s of RK4 steps).
+VISIT_BUDGET = 50_000
+# The run's figures of merit, computed in C over the points at t >= transient (simulate.h).
+METRICS = ("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms", "thrust_max", "cond_J_max", "v_c_min")
 
 
 @dataclass(frozen=True)
@@ -50,6 +60,7 @@ class Result:
     thrust_saturated_steps: int
     wall_time: float
     scenario: Scenario
+    metrics: dict[str, float]  # METRICS, computed in C at every step after the transient
 
     @property
     def p_e(self) -> np.ndarray:
@@ -77,15 +88,89 @@ class Result:
 
 
 def closed_loop_params(scenario: Scenario) -> np.ndarray:
-    """The parameter vector of the generated closed-loop functions."""
-    values = {
-        "plant": scenario.plant.values(),
-        "gains": scenario.gains.values(),
-        "limits": scenario.limits.values(),
-        "reference_params": scenario.reference.values(),
-        "wind": scenario.wind.values(),
+    """The parameter vector of the generated closed-loop functions: the true plant, the
+    controller's model of it, gains, limits, reference and wind."""
+    return pack_closed_loop(
+        {
+            "plant": scenario.plant.values(),
+            "model": scenario.controller_model.values(),
+            "gains": scenario.gains.values(),
+            "limits": scenario.limits.values(),
+            "reference_params": scenario.reference.values(),
+            "wind": scenario.wind.values(),
+        }
+    )
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What the driver needs for one run of a scenario: the two generated functions, the
+    configuration by field name (amcg_sim_config) and the parameter vector."""
+
+    rk4: int
+    rhs: int
+    config: dict
+    params: np.ndarray
+
+    @property
+    def rk4_rows(self) -> int:
+        """Output rows of a fixed-step run: every output_every-th step, the last one and the start."""
+        return self.config["n_steps"] // self.config["output_every"] + 2
+
+
+def plan(scenario: Scenario, duration: float | None = None, output_every: int | None = None) -> Plan:
+    sim = scenario.simulation
+    duration = sim.duration if duration is None else duration
+    every = sim.output_every if output_every is None else output_every
+    if not duration > 0:
+        raise ScenarioError(f"duration must be positive, got {duration}")
+    if every < 1:
+        raise ScenarioError(f"output_every must be at least 1, got {every}")
+    sat = scenario.gains.saturation
+    stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
+    config = {
+        "method": METHODS[sim.integrator],
+        "t_origin": 0.0,
+        "n_steps": max(1, round(duration / sim.step)),
+        "t_end": duration,
+        "h": sim.step,
+        "h_max": sim.max_step,
+        "h_min": 1e-12 * max(1.0, duration),
+        "rtol": sim.rtol,
+        "atol": sim.atol,
+        "output_every": every,
+        "visit_budget": VISIT_BUDGET,
+        "max_pitch": scenario.limits.max_pitch,
+        "transient": sim.transient,
     }
-    return np.concatenate([pack(block, values[block]) for block in CLOSED_LOOP_BLOCKS])
+    return Plan(FUNCTIONS[f"{stepper}_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0], config, closed_loop_params(scenario))
+
+
+def metrics(state: dict) -> dict[str, float]:
+    """METRICS from the driver's accumulators; NaN when no point passed the transient."""
+    n = state["count"]
+    if n == 0:
+        return dict.fromkeys(METRICS, math.nan)
+    return {
+        "ee_error_max": state["ee_error_max"],
+        "ee_error_rms": math.sqrt(state["ee_error_sumsq"] / n),
+        "uav_error_max": state["uav_error_max"],
+        "uav_error_rms": math.sqrt(state["uav_error_sumsq"] / n),
+        "thrust_max": state["thrust_max"],
+        "cond_J_max": state["cond_J_max"],
+        "v_c_min": state["v_c_min"],
+    }
+
+
+def run_metrics(p: Plan, x0: np.ndarray) -> dict:
+    """A run for its metrics only: nothing recorded. Returns the driver's final state."""
+    x = np.array(x0, dtype=np.float64)
+    state = _core.start_state(0.0, p.config["h"])
+    none = (None,) * 6
+    while True:
+        state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, 0, none)
+        if state["code"] != PAUSED:
+            return state
 
 
 def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last_x: np.ndarray) -> str:
@@ -107,49 +192,33 @@ def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last
     return f"unknown status {code}"
 
 
+_SIZES = {"t": 1, "x": 18, "u": 7, "w": 9, "r": 13, "diag": len(LAYOUTS["diagnostics"])}
+
+
 def _run_one(scenario: Scenario, seed: int | None, duration: float | None, output_every: int | None) -> Result:
+    p = plan(scenario, duration, output_every)
     sim = scenario.simulation
-    duration = sim.duration if duration is None else duration
-    every = sim.output_every if output_every is None else output_every
-    if not duration > 0:
-        raise ScenarioError(f"duration must be positive, got {duration}")
-    if every < 1:
-        raise ScenarioError(f"output_every must be at least 1, got {every}")
-    sat = scenario.gains.saturation
-    stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
-    rk4, rhs = FUNCTIONS[f"{stepper}_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0]
-    params = closed_loop_params(scenario)
     x = scenario.initial.draw(seed)
-    n_steps = max(1, round(duration / sim.step))
-    h_min = 1e-12 * max(1.0, duration)
-    cfg = (
-        METHODS[sim.integrator],
-        0.0,
-        n_steps,
-        duration,
-        sim.step,
-        sim.max_step,
-        h_min,
-        sim.rtol,
-        sim.atol,
-        every,
-        scenario.limits.max_pitch,
-    )
-    capacity = n_steps // every + 2 if sim.integrator == "rk4" else int(duration / sim.max_step) // every + 16
-    sizes = {"t": 1, "x": 18, "u": 7, "w": 9, "r": 13, "diag": len(LAYOUTS["diagnostics"])}
-    state = (0, 0.0, sim.step, 0, 0, 1)
-    chunks = []
+    if sim.integrator == "rk4":
+        capacity = p.rk4_rows
+    else:
+        capacity = int(p.config["t_end"] / sim.max_step) // p.config["output_every"] + 16
+    bufs = {k: np.empty((capacity, n)) for k, n in _SIZES.items()}
+    rows = 0
+    state = _core.start_state(0.0, sim.step)
     start = time.perf_counter()
     while True:
-        bufs = {k: np.empty((capacity, n)) for k, n in sizes.items()}
-        code, rows, *state = _core.simulate(rk4, rhs, cfg, params, x, tuple(state), capacity, tuple(bufs.values()))
-        chunks.append({k: v[:rows] for k, v in bufs.items()})
-        if code != BUFFER_FULL:
+        views = tuple(b[rows:] for b in bufs.values())
+        state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, capacity - rows, views)
+        rows += state["rows"]
+        if state["code"] == BUFFER_FULL:
+            capacity *= 2
+            bufs = {k: np.concatenate([b[:rows], np.empty((capacity - rows, b.shape[1]))]) for k, b in bufs.items()}
+        elif state["code"] != PAUSED:
             break
-        capacity *= 2
     wall = time.perf_counter() - start
-    out = {k: np.concatenate([c[k] for c in chunks]) for k in sizes}
-    step, t_end, _, saturated, rejected, _ = state
+    out = {k: b[:rows] for k, b in bufs.items()}
+    code = state["code"]
     t_stop = float(out["t"][-1, 0])
     status = Status(code, _reason(code, t_stop, scenario, out["diag"][-1], out["x"][-1]), t_stop)
     return Result(
@@ -160,11 +229,12 @@ def _run_one(scenario: Scenario, seed: int | None, duration: float | None, outpu
         r=out["r"],
         diagnostics=out["diag"],
         status=status,
-        steps=step,
-        rejected_steps=rejected,
-        thrust_saturated_steps=saturated,
+        steps=state["step"],
+        rejected_steps=state["rejected"],
+        thrust_saturated_steps=state["thrust_saturated"],
         wall_time=wall,
         scenario=scenario,
+        metrics=metrics(state),
     )
 
 

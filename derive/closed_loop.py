@@ -79,13 +79,20 @@ class ClosedLoop:
 def closed_loop(
     model: LagrangianModel, t: ca.SX, x: ca.SX, params: ca.SX, sigma: Callable[[ca.SX], ca.SX]
 ) -> ClosedLoop:
+    """The plant of block "plant" under the controller, which uses the plant of block "model".
+
+    The diagnostics describe the true vehicle where the two differ: p_e, its velocity and cond J
+    from the plant; |v_c| and theta_c are the controller's own signals.
+    """
     blocks = split_params(params)
-    r = reference(t, blocks["reference"])
+    r = reference(t, blocks["reference_params"])
     w = wind(t, blocks["wind"])
-    ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), blocks["plant"])
+    ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), blocks["model"])
     ctrl = control(ctrl_model, r, blocks["gains"], blocks["limits"], sigma)
-    x_dot = BoundModel(model, x, ctrl.u, w, blocks["plant"]).rhs()
-    return ClosedLoop(x_dot=x_dot, u=ctrl.u, w=w, r=r, diagnostics=ctrl.diagnostics)
+    truth = BoundModel(model, x, ctrl.u, w, blocks["plant"])
+    own = layout.DIAGNOSTICS.index("v_c_norm")
+    diagnostics = ca.vertcat(truth.p_e(), truth.p_e_dot(), truth.cond_J, ctrl.diagnostics[own:])
+    return ClosedLoop(x_dot=truth.rhs(), u=ctrl.u, w=w, r=r, diagnostics=diagnostics)
 
 
 def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], t: ca.SX, h: ca.SX, x: ca.SX, k1: ca.SX) -> ca.SX:

@@ -90,7 +90,7 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
     add(
         "signals",
         {"t": t, "params": params},
-        {"r": reference(t, blocks["reference"]), "w": wind(t, blocks["wind"])},
+        {"r": reference(t, blocks["reference_params"]), "w": wind(t, blocks["wind"])},
         "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
     )
     p, v, a, j = reference_derivatives(t, ref)
@@ -183,15 +183,21 @@ def _layout_c() -> tuple[str, str]:
         ("reference_params", layout.REFERENCE_PARAMS),
         ("wind", layout.WIND),
         ("diagnostics", layout.DIAGNOSTICS),
+        ("closed_loop_params", layout.CLOSED_LOOP_PARAMS),
     ]
-    decl = ["/* Vector layouts (CONTRACT.md and derive/layout.py), by name. */"]
+    decl = ["/* Vector layouts (derive/layout.py), by name. */"]
     defs = []
     for name, names in blocks:
         decl.append(f"#define AMCG_N_{name.upper()} {len(names)}")
-        if name in ("gains", "limits", "diagnostics"):
-            decl += [f"#define AMCG_{name.upper()}_{n.upper()} {i}" for i, n in enumerate(names)]
+        if name != "closed_loop_params":
+            # Entry names keep their case (M and m are both plant entries).
+            decl += [f"#define AMCG_{name.upper()}_{n} {i}" for i, n in enumerate(names)]
         entries = ", ".join(f'"{n}"' for n in names)
         defs.append(f"static const char *const amcg_names_{name}[] = {{{entries}}};")
+    start = 0
+    for name, names in layout.CLOSED_LOOP_BLOCKS:
+        decl.append(f"#define AMCG_CLOSED_LOOP_{name.upper()}_OFFSET {start}")
+        start += len(names)
     table = ",\n".join(f'  {{"{n}", {len(v)}, amcg_names_{n}}}' for n, v in blocks)
     defs.append(f"const amcg_layout amcg_layouts[] = {{\n{table}\n}};")
     defs.append(f"const int amcg_n_layouts = {len(blocks)};")

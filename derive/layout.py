@@ -1,6 +1,7 @@
 """Vector layouts shared by the derivation, the generated C and the runtime.
 
-The order of every vector is fixed by ../shared/CONTRACT.md; the parameter vectors
+The order of the state, input, disturbance and reference vectors is part of the project's
+interface (docs/reference.md); the parameter vectors
 (plant, gains, limits, reference, wind) are this project's and are emitted into the
 generated header, from which the runtime reads them.
 """
@@ -85,11 +86,16 @@ DIAGNOSTICS = (
     "psi_c",
 )
 
-# Index ranges inside the closed-loop parameter vector (plant, gains, limits, reference, wind).
+# The closed-loop parameter vector, block by block: the true plant (what is simulated), the
+# controller's model of it (what (6)-(25) use; equal to the plant unless a scenario says
+# otherwise), gains, limits, reference and wind. The generated header lists every entry by
+# dotted name ("plant.M", "model.M", ...), from which the runtime packs the vector.
 CLOSED_LOOP_BLOCKS = (
     ("plant", PLANT),
+    ("model", PLANT),
     ("gains", GAINS),
     ("limits", LIMITS),
-    ("reference", REFERENCE_PARAMS),
+    ("reference_params", REFERENCE_PARAMS),
     ("wind", WIND),
 )
+CLOSED_LOOP_PARAMS = tuple(f"{block}.{name}" for block, names in CLOSED_LOOP_BLOCKS for name in names)

@@ -23,16 +23,16 @@
  *   reference_derivatives: 105
  *   saturation_quadratic: 19
  *   control_quadratic: 374
- *   cl_rhs_quadratic: 805
- *   cl_rk4_quadratic: 3033
- *   cl_rk4_sampled_quadratic: 2204
+ *   cl_rhs_quadratic: 892
+ *   cl_rk4_quadratic: 3261
+ *   cl_rk4_sampled_quadratic: 2291
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
  *   saturation_quintic: 28
  *   control_quintic: 422
- *   cl_rhs_quintic: 853
- *   cl_rk4_quintic: 3225
- *   cl_rk4_sampled_quintic: 2252
+ *   cl_rhs_quintic: 940
+ *   cl_rk4_quintic: 3453
+ *   cl_rk4_sampled_quintic: 2339
  *   closed_loop_quintic: 756
  *   cl_jacobian_quintic: 6381
  */
@@ -40,47 +40,150 @@
 #ifndef AMCG_MODEL_H
 #define AMCG_MODEL_H
 
-/* Vector layouts (CONTRACT.md and derive/layout.py), by name. */
+/* Vector layouts (derive/layout.py), by name. */
 #define AMCG_N_STATE 18
+#define AMCG_STATE_p_x 0
+#define AMCG_STATE_p_y 1
+#define AMCG_STATE_p_z 2
+#define AMCG_STATE_phi 3
+#define AMCG_STATE_theta 4
+#define AMCG_STATE_psi 5
+#define AMCG_STATE_q1 6
+#define AMCG_STATE_q2 7
+#define AMCG_STATE_q3 8
+#define AMCG_STATE_p_x_dot 9
+#define AMCG_STATE_p_y_dot 10
+#define AMCG_STATE_p_z_dot 11
+#define AMCG_STATE_phi_dot 12
+#define AMCG_STATE_theta_dot 13
+#define AMCG_STATE_psi_dot 14
+#define AMCG_STATE_q1_dot 15
+#define AMCG_STATE_q2_dot 16
+#define AMCG_STATE_q3_dot 17
 #define AMCG_N_INPUT 7
+#define AMCG_INPUT_tau_q1 0
+#define AMCG_INPUT_tau_q2 1
+#define AMCG_INPUT_tau_q3 2
+#define AMCG_INPUT_T 3
+#define AMCG_INPUT_tau_x 4
+#define AMCG_INPUT_tau_y 5
+#define AMCG_INPUT_tau_z 6
 #define AMCG_N_DISTURBANCE 9
+#define AMCG_DISTURBANCE_d_x 0
+#define AMCG_DISTURBANCE_d_y 1
+#define AMCG_DISTURBANCE_d_z 2
+#define AMCG_DISTURBANCE_d_e_x 3
+#define AMCG_DISTURBANCE_d_e_y 4
+#define AMCG_DISTURBANCE_d_e_z 5
+#define AMCG_DISTURBANCE_d_omega_x 6
+#define AMCG_DISTURBANCE_d_omega_y 7
+#define AMCG_DISTURBANCE_d_omega_z 8
 #define AMCG_N_REFERENCE 13
+#define AMCG_REFERENCE_p_e_ref_x 0
+#define AMCG_REFERENCE_p_e_ref_y 1
+#define AMCG_REFERENCE_p_e_ref_z 2
+#define AMCG_REFERENCE_p_e_ref_dot_x 3
+#define AMCG_REFERENCE_p_e_ref_dot_y 4
+#define AMCG_REFERENCE_p_e_ref_dot_z 5
+#define AMCG_REFERENCE_p_e_ref_ddot_x 6
+#define AMCG_REFERENCE_p_e_ref_ddot_y 7
+#define AMCG_REFERENCE_p_e_ref_ddot_z 8
+#define AMCG_REFERENCE_p_ref_x 9
+#define AMCG_REFERENCE_p_ref_y 10
+#define AMCG_REFERENCE_p_ref_z 11
+#define AMCG_REFERENCE_psi_ref 12
 #define AMCG_N_PLANT 15
+#define AMCG_PLANT_M 0
+#define AMCG_PLANT_J_xx 1
+#define AMCG_PLANT_J_xy 2
+#define AMCG_PLANT_J_xz 3
+#define AMCG_PLANT_J_yy 4
+#define AMCG_PLANT_J_yz 5
+#define AMCG_PLANT_J_zz 6
+#define AMCG_PLANT_m 7
+#define AMCG_PLANT_p_b_x 8
+#define AMCG_PLANT_p_b_y 9
+#define AMCG_PLANT_p_b_z 10
+#define AMCG_PLANT_l1 11
+#define AMCG_PLANT_l2 12
+#define AMCG_PLANT_l3 13
+#define AMCG_PLANT_g 14
 #define AMCG_N_GAINS 8
-#define AMCG_GAINS_K1_STAR 0
-#define AMCG_GAINS_K2_STAR 1
-#define AMCG_GAINS_LAMBDA1_STAR 2
-#define AMCG_GAINS_LAMBDA2_STAR 3
-#define AMCG_GAINS_EPS_BAR 4
-#define AMCG_GAINS_EPS 5
-#define AMCG_GAINS_K_P 6
-#define AMCG_GAINS_K_D 7
+#define AMCG_GAINS_k1_star 0
+#define AMCG_GAINS_k2_star 1
+#define AMCG_GAINS_lambda1_star 2
+#define AMCG_GAINS_lambda2_star 3
+#define AMCG_GAINS_eps_bar 4
+#define AMCG_GAINS_eps 5
+#define AMCG_GAINS_k_P 6
+#define AMCG_GAINS_k_D 7
 #define AMCG_N_LIMITS 3
-#define AMCG_LIMITS_T_MAX 0
+#define AMCG_LIMITS_T_max 0
 #define AMCG_LIMITS_K_Q 1
-#define AMCG_LIMITS_V_C_MIN 2
+#define AMCG_LIMITS_v_c_min 2
 #define AMCG_N_REFERENCE_PARAMS 25
+#define AMCG_REFERENCE_PARAMS_p_e0_x 0
+#define AMCG_REFERENCE_PARAMS_p_e0_y 1
+#define AMCG_REFERENCE_PARAMS_p_e0_z 2
+#define AMCG_REFERENCE_PARAMS_amp_x0 3
+#define AMCG_REFERENCE_PARAMS_freq_x0 4
+#define AMCG_REFERENCE_PARAMS_phase_x0 5
+#define AMCG_REFERENCE_PARAMS_amp_x1 6
+#define AMCG_REFERENCE_PARAMS_freq_x1 7
+#define AMCG_REFERENCE_PARAMS_phase_x1 8
+#define AMCG_REFERENCE_PARAMS_amp_y0 9
+#define AMCG_REFERENCE_PARAMS_freq_y0 10
+#define AMCG_REFERENCE_PARAMS_phase_y0 11
+#define AMCG_REFERENCE_PARAMS_amp_y1 12
+#define AMCG_REFERENCE_PARAMS_freq_y1 13
+#define AMCG_REFERENCE_PARAMS_phase_y1 14
+#define AMCG_REFERENCE_PARAMS_amp_z0 15
+#define AMCG_REFERENCE_PARAMS_freq_z0 16
+#define AMCG_REFERENCE_PARAMS_phase_z0 17
+#define AMCG_REFERENCE_PARAMS_amp_z1 18
+#define AMCG_REFERENCE_PARAMS_freq_z1 19
+#define AMCG_REFERENCE_PARAMS_phase_z1 20
+#define AMCG_REFERENCE_PARAMS_p_ref_x 21
+#define AMCG_REFERENCE_PARAMS_p_ref_y 22
+#define AMCG_REFERENCE_PARAMS_p_ref_z 23
+#define AMCG_REFERENCE_PARAMS_psi_ref 24
 #define AMCG_N_WIND 9
+#define AMCG_WIND_s0 0
+#define AMCG_WIND_s1 1
+#define AMCG_WIND_f_s 2
+#define AMCG_WIND_chi0 3
+#define AMCG_WIND_chi1 4
+#define AMCG_WIND_f_chi 5
+#define AMCG_WIND_force_uav 6
+#define AMCG_WIND_force_ee 7
+#define AMCG_WIND_torque 8
 #define AMCG_N_DIAGNOSTICS 11
-#define AMCG_DIAGNOSTICS_P_E_X 0
-#define AMCG_DIAGNOSTICS_P_E_Y 1
-#define AMCG_DIAGNOSTICS_P_E_Z 2
-#define AMCG_DIAGNOSTICS_P_E_DOT_X 3
-#define AMCG_DIAGNOSTICS_P_E_DOT_Y 4
-#define AMCG_DIAGNOSTICS_P_E_DOT_Z 5
-#define AMCG_DIAGNOSTICS_COND_J 6
-#define AMCG_DIAGNOSTICS_V_C_NORM 7
-#define AMCG_DIAGNOSTICS_PHI_C 8
-#define AMCG_DIAGNOSTICS_THETA_C 9
-#define AMCG_DIAGNOSTICS_PSI_C 10
-#define AMCG_N_CLOSED_LOOP_PARAMS 60
+#define AMCG_DIAGNOSTICS_p_e_x 0
+#define AMCG_DIAGNOSTICS_p_e_y 1
+#define AMCG_DIAGNOSTICS_p_e_z 2
+#define AMCG_DIAGNOSTICS_p_e_dot_x 3
+#define AMCG_DIAGNOSTICS_p_e_dot_y 4
+#define AMCG_DIAGNOSTICS_p_e_dot_z 5
+#define AMCG_DIAGNOSTICS_cond_J 6
+#define AMCG_DIAGNOSTICS_v_c_norm 7
+#define AMCG_DIAGNOSTICS_phi_c 8
+#define AMCG_DIAGNOSTICS_theta_c 9
+#define AMCG_DIAGNOSTICS_psi_c 10
+#define AMCG_N_CLOSED_LOOP_PARAMS 75
+#define AMCG_CLOSED_LOOP_PLANT_OFFSET 0
+#define AMCG_CLOSED_LOOP_MODEL_OFFSET 15
+#define AMCG_CLOSED_LOOP_GAINS_OFFSET 30
+#define AMCG_CLOSED_LOOP_LIMITS_OFFSET 38
+#define AMCG_CLOSED_LOOP_REFERENCE_PARAMS_OFFSET 41
+#define AMCG_CLOSED_LOOP_WIND_OFFSET 66
+#define AMCG_N_CLOSED_LOOP_PARAMS 75
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
 /* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_signals(const double t[1], const double params[60], double r[13], double w[9]);
+void amcg_signals(const double t[1], const double params[75], double r[13], double w[9]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
 /* The quadratic saturation function and its derivative. */
@@ -88,11 +191,11 @@ void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[
 /* Controller (6)-(25) with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[60], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[75], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -102,11 +205,11 @@ void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]
 /* Controller (6)-(25) with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[60], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[75], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[60], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

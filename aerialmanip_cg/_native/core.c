@@ -6,10 +6,15 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "amcg_model.h"
 #include "simulate.h"
+
+#ifndef AMCG_CODE_HASH
+#error "AMCG_CODE_HASH: setup.py defines it as the hash of the C sources"
+#endif
 
 #define MAX_ARGS 8
 
@@ -169,14 +174,102 @@ static double *optional_out(buffers *b, PyObject *obj, Py_ssize_t need, int *ok)
   return p;
 }
 
+/* The driver's structs cross the boundary as dicts, field by field: a name the struct does not
+ * have, or a field left out, is an error, so the two sides cannot drift by position. */
+typedef struct {
+  const char *name;
+  char type; /* 'i' int, 'l' long, 'd' double */
+  size_t offset;
+} field;
+
+#define CONFIG_FIELD(name, type) {#name, type, offsetof(amcg_sim_config, name)}
+static const field config_fields[] = {
+    CONFIG_FIELD(method, 'i'),       CONFIG_FIELD(t_origin, 'd'), CONFIG_FIELD(n_steps, 'l'),
+    CONFIG_FIELD(t_end, 'd'),        CONFIG_FIELD(h, 'd'),        CONFIG_FIELD(h_max, 'd'),
+    CONFIG_FIELD(h_min, 'd'),        CONFIG_FIELD(rtol, 'd'),     CONFIG_FIELD(atol, 'd'),
+    CONFIG_FIELD(output_every, 'l'), CONFIG_FIELD(visit_budget, 'l'), CONFIG_FIELD(max_pitch, 'd'),
+    CONFIG_FIELD(transient, 'd'),    {NULL, 0, 0}};
+
+#define STATE_FIELD(name, type) {#name, type, offsetof(amcg_sim_state, name)}
+#define METRIC_FIELD(name, type) {#name, type, offsetof(amcg_sim_state, metrics) + offsetof(amcg_sim_metrics, name)}
+static const field state_fields[] = {
+    STATE_FIELD(code, 'i'),     STATE_FIELD(step, 'l'),       STATE_FIELD(t, 'd'),
+    STATE_FIELD(h, 'd'),        STATE_FIELD(rows, 'l'),       STATE_FIELD(visits, 'l'),
+    STATE_FIELD(thrust_saturated, 'l'), STATE_FIELD(rejected, 'l'), STATE_FIELD(pending, 'i'),
+    METRIC_FIELD(count, 'l'),   METRIC_FIELD(ee_error_max, 'd'), METRIC_FIELD(ee_error_sumsq, 'd'),
+    METRIC_FIELD(uav_error_max, 'd'), METRIC_FIELD(uav_error_sumsq, 'd'), METRIC_FIELD(thrust_max, 'd'),
+    METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'), {NULL, 0, 0}};
+
+static int n_fields(const field *f) {
+  int n = 0;
+  while (f[n].name) ++n;
+  return n;
+}
+
+static int fill_struct(PyObject *dict, const field *fields, void *base, const char *what) {
+  int i, n = n_fields(fields);
+  if (!PyDict_Check(dict)) { PyErr_Format(PyExc_TypeError, "%s must be a dict", what); return 0; }
+  if (PyDict_Size(dict) != n) {
+    PyErr_Format(PyExc_KeyError, "%s takes exactly %d fields, got %zd", what, n, PyDict_Size(dict));
+    return 0;
+  }
+  for (i = 0; i < n; ++i) {
+    PyObject *v = PyDict_GetItemString(dict, fields[i].name);
+    char *p = (char *)base + fields[i].offset;
+    if (!v) { PyErr_Format(PyExc_KeyError, "%s: missing field '%s'", what, fields[i].name); return 0; }
+    if (fields[i].type == 'd') {
+      double d = PyFloat_AsDouble(v);
+      if (d == -1.0 && PyErr_Occurred()) return 0;
+      memcpy(p, &d, sizeof d);
+    } else {
+      long l = PyLong_AsLong(v);
+      if (l == -1 && PyErr_Occurred()) return 0;
+      if (fields[i].type == 'i') {
+        int k = (int)l;
+        if ((long)k != l) { PyErr_Format(PyExc_OverflowError, "%s: '%s' out of range", what, fields[i].name); return 0; }
+        memcpy(p, &k, sizeof k);
+      } else {
+        memcpy(p, &l, sizeof l);
+      }
+    }
+  }
+  return 1;
+}
+
+static PyObject *struct_dict(const field *fields, const void *base) {
+  int i;
+  PyObject *out = PyDict_New();
+  if (!out) return NULL;
+  for (i = 0; fields[i].name; ++i) {
+    const char *p = (const char *)base + fields[i].offset;
+    PyObject *v;
+    if (fields[i].type == 'd') {
+      double d;
+      memcpy(&d, p, sizeof d);
+      v = PyFloat_FromDouble(d);
+    } else if (fields[i].type == 'i') {
+      int k;
+      memcpy(&k, p, sizeof k);
+      v = PyLong_FromLong(k);
+    } else {
+      long l;
+      memcpy(&l, p, sizeof l);
+      v = PyLong_FromLong(l);
+    }
+    if (!v || PyDict_SetItemString(out, fields[i].name, v) != 0) { Py_XDECREF(v); Py_DECREF(out); return NULL; }
+    Py_DECREF(v);
+  }
+  return out;
+}
+
 /* simulate(rk4_index, rhs_index, config, params, x, state, outputs) -> state
- * config = (method, t_origin, n_steps, t_end, h, h_max, h_min, rtol, atol, output_every, max_pitch)
- * state = (step, t, h, thrust_saturated, rejected, pending), then the row capacity; x is
- * updated in place. outputs = (t, x, u, w, r, diag), None to skip one but t.
- * Returns (code, rows, step, t, h, thrust_saturated, rejected, pending). */
+ * config: a dict of the fields of amcg_sim_config; state: a dict of the fields of amcg_sim_state
+ * (start_state() gives a fresh one), x the state vector, updated in place. outputs = (t, x, u,
+ * w, r, diag) with the row capacity, each None to skip it; t None records nothing (metrics only).
+ * Returns the new state dict. */
 static PyObject *py_simulate(PyObject *self, PyObject *args) {
   int rk4_index, rhs_index, ok = 1;
-  PyObject *params_obj, *x_obj, *outs;
+  PyObject *config_obj, *state_obj, *params_obj, *x_obj, *outs;
   amcg_sim_config cfg;
   amcg_sim_state st;
   amcg_sim_output out;
@@ -186,15 +279,20 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   Py_ssize_t len, cap;
   (void)self;
   b.count = 0;
+  memset(&cfg, 0, sizeof cfg);
   memset(&st, 0, sizeof st);
-  if (!PyArg_ParseTuple(args, "ii(idlddddddld)OO(lddlli)nO!", &rk4_index, &rhs_index, &cfg.method, &cfg.t_origin,
-                        &cfg.n_steps, &cfg.t_end, &cfg.h, &cfg.h_max, &cfg.h_min, &cfg.rtol, &cfg.atol,
-                        &cfg.output_every, &cfg.max_pitch, &params_obj, &x_obj, &st.step, &st.t, &st.h,
-                        &st.thrust_saturated, &st.rejected, &st.pending, &cap, &PyTuple_Type, &outs))
+  if (!PyArg_ParseTuple(args, "iiOOOOnO!", &rk4_index, &rhs_index, &config_obj, &params_obj, &x_obj, &state_obj,
+                        &cap, &PyTuple_Type, &outs))
+    return NULL;
+  if (!fill_struct(config_obj, config_fields, &cfg, "config") || !fill_struct(state_obj, state_fields, &st, "state"))
     return NULL;
   if (rk4_index < 0 || rk4_index >= amcg_n_functions || rhs_index < 0 || rhs_index >= amcg_n_functions)
     return PyErr_Format(PyExc_IndexError, "no such function");
+  if (cfg.method < 0 || cfg.method >= AMCG_N_METHODS)
+    return PyErr_Format(PyExc_ValueError, "unknown integrator %d", cfg.method);
   if (cfg.output_every < 1) return PyErr_Format(PyExc_ValueError, "output_every must be at least 1");
+  if (cfg.visit_budget < 0) return PyErr_Format(PyExc_ValueError, "visit_budget must be non-negative");
+  if (cap < 0) return PyErr_Format(PyExc_ValueError, "negative capacity");
   if (PyTuple_GET_SIZE(outs) != 6) return PyErr_Format(PyExc_TypeError, "six output buffers expected");
   params = get_doubles(&b, params_obj, 0, &len);
   if (!params) goto fail;
@@ -210,18 +308,49 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   out.r = optional_out(&b, PyTuple_GET_ITEM(outs, 4), cap * AMCG_N_REFERENCE, &ok);
   out.diag = optional_out(&b, PyTuple_GET_ITEM(outs, 5), cap * AMCG_N_DIAGNOSTICS, &ok);
   if (!ok) goto fail;
-  if (!out.t) { PyErr_SetString(PyExc_ValueError, "the time output is required"); goto fail; }
   memcpy(st.x, x, sizeof st.x);
   Py_BEGIN_ALLOW_THREADS
   amcg_simulate(&amcg_functions[rk4_index], &amcg_functions[rhs_index], &cfg, params, &st, &out);
   Py_END_ALLOW_THREADS
   memcpy(x, st.x, sizeof st.x);
   release(&b);
-  return Py_BuildValue("(illddlli)", st.code, st.rows, st.step, st.t, st.h, st.thrust_saturated, st.rejected,
-                       st.pending);
+  return struct_dict(state_fields, &st);
 fail:
   release(&b);
   return NULL;
+}
+
+/* start_state(t0, h0) -> a fresh state dict (amcg_sim_start); the state vector is passed apart. */
+static PyObject *py_start_state(PyObject *self, PyObject *args) {
+  amcg_sim_state st;
+  double t0, h0, x0[AMCG_N_STATE] = {0};
+  (void)self;
+  if (!PyArg_ParseTuple(args, "dd", &t0, &h0)) return NULL;
+  amcg_sim_start(&st, t0, x0, h0);
+  return struct_dict(state_fields, &st);
+}
+
+static PyObject *names_tuple(const char *const *names, int n) {
+  int i;
+  PyObject *out = PyTuple_New(n);
+  if (!out) return NULL;
+  for (i = 0; i < n; ++i) PyTuple_SET_ITEM(out, i, PyUnicode_FromString(names[i]));
+  return out;
+}
+
+static PyObject *py_statuses(PyObject *self, PyObject *unused) {
+  (void)self; (void)unused;
+  return names_tuple(amcg_status_names, AMCG_N_STATUSES);
+}
+
+static PyObject *py_methods(PyObject *self, PyObject *unused) {
+  (void)self; (void)unused;
+  return names_tuple(amcg_method_names, AMCG_N_METHODS);
+}
+
+static PyObject *py_code_hash(PyObject *self, PyObject *unused) {
+  (void)self; (void)unused;
+  return PyUnicode_FromString(AMCG_CODE_HASH);
 }
 
 static PyObject *py_check_size(PyObject *self, PyObject *unused) {
@@ -235,6 +364,10 @@ static PyMethodDef methods[] = {
     {"layouts", py_layouts, METH_NOARGS, "Vector layouts by block name."},
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
     {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},
+    {"start_state", py_start_state, METH_VARARGS, "start_state(t0, h0) -> a fresh driver state."},
+    {"statuses", py_statuses, METH_NOARGS, "Names of the driver's status codes, by code."},
+    {"methods", py_methods, METH_NOARGS, "Names of the integrators, by code."},
+    {"code_hash", py_code_hash, METH_NOARGS, "SHA-256 of the C sources this extension was built from."},
     {NULL, NULL, 0, NULL},
 };
 

@@ -1,10 +1,15 @@
-/* Closed-loop integration: fixed-step RK4 or Bogacki-Shampine 3(2), with the run guards. */
+/* Closed-loop integration: fixed-step RK4 or Bogacki-Shampine 3(2), with the run guards and
+ * the run's metrics. */
 #include <math.h>
 #include <string.h>
 
 #include "simulate.h"
 
-#define LIMITS_OFFSET (AMCG_N_PLANT + AMCG_N_GAINS)
+const char *const amcg_status_names[AMCG_N_STATUSES] = {
+    "completed", "left_q", "vc_low", "pitch", "not_finite", "step_underflow", "buffer_full", "paused"};
+const char *const amcg_method_names[AMCG_N_METHODS] = {"rk4", "bs23"};
+
+#define LIMIT(params, name) ((params)[AMCG_CLOSED_LOOP_LIMITS_OFFSET + AMCG_LIMITS_##name])
 
 typedef struct {
   double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], r[AMCG_N_REFERENCE], diag[AMCG_N_DIAGNOSTICS];
@@ -17,15 +22,43 @@ static int all_finite(const double *v, int n) {
   return 1;
 }
 
+static double distance3(const double *a, const double *b) {
+  double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+  return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+void amcg_sim_start(amcg_sim_state *st, double t0, const double *x0, double h0) {
+  memset(st, 0, sizeof *st);
+  st->t = t0;
+  st->h = h0;
+  st->pending = 1;
+  memcpy(st->x, x0, sizeof st->x);
+  st->metrics.ee_error_max = st->metrics.uav_error_max = -INFINITY;
+  st->metrics.thrust_max = st->metrics.cond_J_max = -INFINITY;
+  st->metrics.v_c_min = INFINITY;
+}
+
 /* The guard verdict at one state, with its signals. */
 static int guard(const double *params, const amcg_sim_config *cfg, const double *x, const signals *s) {
-  const double *limits = params + LIMITS_OFFSET;
   if (!all_finite(x, AMCG_N_STATE) || !all_finite(s->u, AMCG_N_INPUT) || !all_finite(s->diag, AMCG_N_DIAGNOSTICS))
     return AMCG_NOT_FINITE;
   if (fabs(x[4]) > cfg->max_pitch) return AMCG_PITCH;
-  if (s->diag[AMCG_DIAGNOSTICS_COND_J] > limits[AMCG_LIMITS_K_Q]) return AMCG_LEFT_Q;
-  if (s->diag[AMCG_DIAGNOSTICS_V_C_NORM] < limits[AMCG_LIMITS_V_C_MIN]) return AMCG_VC_LOW;
+  if (s->diag[AMCG_DIAGNOSTICS_cond_J] > LIMIT(params, K_Q)) return AMCG_LEFT_Q;
+  if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] < LIMIT(params, v_c_min)) return AMCG_VC_LOW;
   return AMCG_RUNNING;
+}
+
+static void accumulate(amcg_sim_metrics *m, const double *x, const signals *s) {
+  double ee = distance3(s->diag + AMCG_DIAGNOSTICS_p_e_x, s->r + AMCG_REFERENCE_p_e_ref_x);
+  double uav = distance3(x, s->r + AMCG_REFERENCE_p_ref_x);
+  m->count++;
+  m->ee_error_max = fmax(m->ee_error_max, ee);
+  m->ee_error_sumsq += ee * ee;
+  m->uav_error_max = fmax(m->uav_error_max, uav);
+  m->uav_error_sumsq += uav * uav;
+  m->thrust_max = fmax(m->thrust_max, s->u[AMCG_INPUT_T]);
+  m->cond_J_max = fmax(m->cond_J_max, s->diag[AMCG_DIAGNOSTICS_cond_J]);
+  m->v_c_min = fmin(m->v_c_min, s->diag[AMCG_DIAGNOSTICS_v_c_norm]);
 }
 
 static void record(amcg_sim_output *out, long row, double t, const double *x, const signals *s) {
@@ -37,18 +70,26 @@ static void record(amcg_sim_output *out, long row, double t, const double *x, co
   if (out->diag) memcpy(out->diag + row * AMCG_N_DIAGNOSTICS, s->diag, sizeof s->diag);
 }
 
-/* Guards, saturation count and output at an accepted point; returns nonzero to stop. */
+/* Guards, counts, metrics and output at an accepted point; returns nonzero to stop. A full
+ * buffer or a spent budget stops before anything is counted: the same point is visited again
+ * on resume. */
 static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, amcg_sim_output *out,
                  const signals *s, int last) {
   int verdict = guard(params, cfg, st->x, s);
   int stop = verdict != AMCG_RUNNING || last;
-  int keep = stop || st->step % cfg->output_every == 0;
+  int keep = out->t != NULL && (stop || st->step % cfg->output_every == 0);
   if (keep && st->rows == out->capacity) {
-    st->code = AMCG_BUFFER_FULL; /* nothing counted: the same point is visited again on resume */
+    st->code = AMCG_BUFFER_FULL;
     return 1;
   }
+  if (cfg->visit_budget > 0 && st->visits == cfg->visit_budget) {
+    st->code = AMCG_PAUSED;
+    return 1;
+  }
+  st->visits++;
   if (keep) record(out, st->rows++, st->t, st->x, s);
-  if (s->diag[AMCG_DIAGNOSTICS_V_C_NORM] > params[LIMITS_OFFSET + AMCG_LIMITS_T_MAX]) st->thrust_saturated++;
+  if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] > LIMIT(params, T_max)) st->thrust_saturated++;
+  if (verdict != AMCG_NOT_FINITE && st->t >= cfg->transient) accumulate(&st->metrics, st->x, s);
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;
   return stop;
@@ -124,7 +165,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
         } else {
           st->code = AMCG_STEP_UNDERFLOW;
         }
-        if (st->rows < out->capacity) record(out, st->rows++, st->t, st->x, &s);
+        if (out->t && st->rows < out->capacity) record(out, st->rows++, st->t, st->x, &s);
         return;
       }
     }
@@ -135,6 +176,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
                    const double *params, amcg_sim_state *state, amcg_sim_output *out) {
   state->rows = 0;
+  state->visits = 0;
   state->code = AMCG_RUNNING;
   if (cfg->method == AMCG_RK4)
     run_rk4(rk4, cfg, params, state, out);

@@ -4,6 +4,8 @@
 
 #include "amcg_model.h"
 
+/* How a call of amcg_simulate ended. amcg_status_names (simulate.c) names each code; the Python
+ * layer reads the names from there. */
 enum amcg_status {
   AMCG_RUNNING = -1,
   AMCG_COMPLETED = 0,
@@ -12,10 +14,14 @@ enum amcg_status {
   AMCG_PITCH = 3,         /* |pitch| beyond max_pitch: ZYX singularity ahead */
   AMCG_NOT_FINITE = 4,    /* state, input or signals not finite */
   AMCG_STEP_UNDERFLOW = 5,/* adaptive step below h_min */
-  AMCG_BUFFER_FULL = 6    /* output rows used up: call again to continue */
+  AMCG_BUFFER_FULL = 6,   /* output rows used up: call again to continue */
+  AMCG_PAUSED = 7,        /* visit_budget points visited: call again to continue */
+  AMCG_N_STATUSES = 8
 };
+extern const char *const amcg_status_names[AMCG_N_STATUSES];
 
-enum amcg_method { AMCG_RK4 = 0, AMCG_BS23 = 1 };
+enum amcg_method { AMCG_RK4 = 0, AMCG_BS23 = 1, AMCG_N_METHODS = 2 };
+extern const char *const amcg_method_names[AMCG_N_METHODS];
 
 typedef struct {
   int method;
@@ -25,26 +31,42 @@ typedef struct {
   double h;             /* RK4 step; BS23 initial step */
   double h_max, h_min, rtol, atol; /* BS23 */
   long output_every;    /* record every N-th step (and the last one) */
+  long visit_budget;    /* points visited per call before AMCG_PAUSED (0: no limit) */
   double max_pitch;
+  double transient;     /* the metrics count the points at t >= transient */
 } amcg_sim_config;
 
-/* Where a run stands; in and out, so a full buffer can be continued. */
+/* Figures of merit over the visited points at t >= transient whose signals are finite.
+ * Errors are Euclidean norms: |p_e - p_e*| (the true end-effector) and |p - p*|. */
+typedef struct {
+  long count;
+  double ee_error_max, ee_error_sumsq, uav_error_max, uav_error_sumsq;
+  double thrust_max, cond_J_max, v_c_min;
+} amcg_sim_metrics;
+
+/* Where a run stands; in and out, so a full buffer or a pause can be continued. */
 typedef struct {
   int code;
   long step;            /* steps taken so far (accepted, for BS23) */
   double t, h;          /* current time and (BS23) proposed step */
   double x[AMCG_N_STATE];
   long rows;            /* rows written by this call */
+  long visits;          /* points visited by this call */
   long thrust_saturated;/* steps at which T_c > T_max */
   long rejected;        /* BS23 rejected steps */
   int pending;          /* the current point is not yet checked and recorded (1 at the start) */
+  amcg_sim_metrics metrics;
 } amcg_sim_state;
 
-/* Output rows: t (1), x (18), u (7), w (9), r (13), diagnostics. Each may be NULL except t. */
+/* Output rows: t (1), x (18), u (7), w (9), r (13), diagnostics. With t NULL nothing is
+ * recorded (a run for its metrics only); otherwise each of the others may be NULL. */
 typedef struct {
   long capacity;
   double *t, *x, *u, *w, *r, *diag;
 } amcg_sim_output;
+
+/* A fresh state at (t0, x0): metrics empty, the first point pending. */
+void amcg_sim_start(amcg_sim_state *state, double t0, const double *x0, double h0);
 
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
                    const double *params, amcg_sim_state *state, amcg_sim_output *out);

@@ -7,8 +7,10 @@
  * integrated with RK4 under the scenario's wind. Built with -DAMCG_F32, the loop runs the single
  * precision unit amcg32_ instead. SCENARIO_FILE (default build/firmware_scenario.txt) holds the
  * closed-loop parameter vector, the initial state, the step and the summary's transient, written
- * by examples/firmware/write_scenario.py; the controller takes its parameters from
- * amcg_params_default(), the values of scenarios/default.toml. The summary matches
+ * by examples/firmware/write_scenario.py. The controller takes its parameters from that vector:
+ * the controller's model of the plant (the "model" block: [controller_model] where the scenario
+ * has one), the gains and the limits; the plant is simulated with the "plant" block. The summary
+ * matches
  * `aerialmanip-cg simulate` with control = "sampled". */
 #include <math.h>
 #include <stdio.h>
@@ -41,12 +43,41 @@ static int read_scenario(const char *path, scenario *s) {
   return ok;
 }
 
+/* The controller's parameters, field by field from the blocks of the closed-loop vector. */
+static void controller_params(const double *cl, params_t *p) {
+  const double *model = cl + AMCG_CLOSED_LOOP_MODEL_OFFSET, *gains = cl + AMCG_CLOSED_LOOP_GAINS_OFFSET;
+  const double *limits = cl + AMCG_CLOSED_LOOP_LIMITS_OFFSET;
+#define FROM(block, BLOCK, name) p->name = (real_t)block[AMCG_##BLOCK##_##name]
+  FROM(model, PLANT, M); FROM(model, PLANT, J_xx); FROM(model, PLANT, J_xy); FROM(model, PLANT, J_xz);
+  FROM(model, PLANT, J_yy); FROM(model, PLANT, J_yz); FROM(model, PLANT, J_zz); FROM(model, PLANT, m);
+  FROM(model, PLANT, p_b_x); FROM(model, PLANT, p_b_y); FROM(model, PLANT, p_b_z); FROM(model, PLANT, l1);
+  FROM(model, PLANT, l2); FROM(model, PLANT, l3); FROM(model, PLANT, g);
+  FROM(gains, GAINS, k1_star); FROM(gains, GAINS, k2_star); FROM(gains, GAINS, lambda1_star);
+  FROM(gains, GAINS, lambda2_star); FROM(gains, GAINS, eps_bar); FROM(gains, GAINS, eps); FROM(gains, GAINS, k_P);
+  FROM(gains, GAINS, k_D);
+  FROM(limits, LIMITS, T_max); FROM(limits, LIMITS, K_Q); FROM(limits, LIMITS, v_c_min);
+#undef FROM
+}
+
+/* The true end-effector position p + R(theta) f_kin(q), with the simulated plant's arm. */
+static void true_end_effector(const double *plant, const double x[AMCG_N_STATE], double p_e[3]) {
+  double f[3], J[9], cond, c[3], s[3], R[3][3];
+  int i;
+  amcg_arm(x + 6, plant, f, J, &cond);
+  for (i = 0; i < 3; ++i) { c[i] = cos(x[3 + i]); s[i] = sin(x[3 + i]); }
+  /* R = Rz(psi) Ry(pitch) Rx(roll) */
+  R[0][0] = c[2] * c[1]; R[0][1] = c[2] * s[1] * s[0] - s[2] * c[0]; R[0][2] = c[2] * s[1] * c[0] + s[2] * s[0];
+  R[1][0] = s[2] * c[1]; R[1][1] = s[2] * s[1] * s[0] + c[2] * c[0]; R[1][2] = s[2] * s[1] * c[0] - c[2] * s[0];
+  R[2][0] = -s[1];       R[2][1] = c[1] * s[0];                      R[2][2] = c[1] * c[0];
+  for (i = 0; i < 3; ++i) p_e[i] = x[i] + R[i][0] * f[0] + R[i][1] * f[1] + R[i][2] * f[2];
+}
+
 /* One sample: controller at (t, x), then RK4 with u held; returns the controller's code. */
 static int control_step(const params_t *p, const scenario *s, double t, double x[AMCG_N_STATE],
                         double diag[AMCG_N_DIAGNOSTICS], double r[AMCG_N_REFERENCE]) {
   double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], k[4][AMCG_N_STATE], stage[AMCG_N_STATE], health[2], ts;
   real_t xs[AMCG_N_STATE], rs[AMCG_N_REFERENCE], us[AMCG_N_INPUT], ds[AMCG_N_DIAGNOSTICS];
-  const double *plant = s->params; /* the plant block comes first */
+  const double *plant = s->params + AMCG_CLOSED_LOOP_PLANT_OFFSET;
   int i, j, code;
   amcg_signals(&t, s->params, r, w);
   for (i = 0; i < AMCG_N_STATE; ++i) xs[i] = (real_t)x[i];
@@ -79,6 +110,7 @@ int main(int argc, char **argv) {
   params_t p;
   scenario s;
   double x[AMCG_N_STATE], before[AMCG_N_STATE], scratch[AMCG_N_STATE], diag[AMCG_N_DIAGNOSTICS], r[AMCG_N_REFERENCE];
+  double p_e[3] = {0.0, 0.0, 0.0};
   double ee_max = 0.0, ee_sq = 0.0, uav_max = 0.0, uav_sq = 0.0, t = 0.0;
   long steps, k, n_after = 0;
   int i;
@@ -90,7 +122,11 @@ int main(int argc, char **argv) {
     fprintf(stderr, "%s: cannot read the scenario file\n", argv[0]);
     return 2;
   }
-  CTRL(params_default)(&p);
+  controller_params(s.params, &p);
+  if (CTRL(params_check)(&p) != 0) {
+    fprintf(stderr, "%s: the scenario's controller parameters are unusable\n", argv[0]);
+    return 2;
+  }
   for (i = 0; i < AMCG_N_STATE; ++i) x[i] = s.x0[i];
   /* Sample k measures the errors at t_k = k h, then (for k < steps) advances to t_k+1. */
   for (k = 0; k <= steps; ++k) {
@@ -103,7 +139,8 @@ int main(int argc, char **argv) {
       printf("stopped at t = %.6f s: %s\n", t, CTRL(error_name)(code));
       return 1;
     }
-    ee = distance(diag, r);          /* p_e - p_e*: diag[0:3] is p_e at t_k */
+    true_end_effector(s.params + AMCG_CLOSED_LOOP_PLANT_OFFSET, before, p_e);
+    ee = distance(p_e, r);           /* p_e - p_e*, the true end-effector at t_k */
     uav = distance(before, r + 9);   /* p - p* */
     if (t >= s.transient - 1e-9) {
       ee_max = ee > ee_max ? ee : ee_max;
@@ -115,7 +152,7 @@ int main(int argc, char **argv) {
   }
   printf("steps %ld\nt_end %.17g\n", steps, t);
   printf("p_final %.17g %.17g %.17g\n", before[0], before[1], before[2]);
-  printf("p_e_final %.17g %.17g %.17g\n", diag[0], diag[1], diag[2]);
+  printf("p_e_final %.17g %.17g %.17g\n", p_e[0], p_e[1], p_e[2]);
   printf("ee_error_max %.17g\nee_error_rms %.17g\n", ee_max, n_after ? sqrt(ee_sq / (double)n_after) : 0.0);
   printf("uav_error_max %.17g\nuav_error_rms %.17g\n", uav_max, n_after ? sqrt(uav_sq / (double)n_after) : 0.0);
   return 0;
