@@ -1,7 +1,7 @@
-"""Command line: aerialmanip-cg simulate | verify-gains (CONTRACT.md).
+"""Command line: aerialmanip-cg simulate | verify-gains | campaign | replay.
 
-Exit status: 0 when all is well, 1 when a check fails or a run stops early, 2 on bad input
-(a message on stderr, no traceback).
+Exit status: 0 when all is well, 1 when a check fails or a run stops early (or a campaign's
+acceptance fails), 2 on bad input (a message on stderr, no traceback), 130 when interrupted.
 """
 
 import argparse
@@ -10,7 +10,7 @@ from pathlib import Path
 
 from aerialmanip_cg.scenario import ScenarioError, load_scenario
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _positive_float(text: str) -> float:
@@ -44,17 +44,24 @@ def _nonnegative_int(text: str) -> int:
 
 
 def _simulate(args) -> int:
-    from aerialmanip_cg.export import write_results
-    from aerialmanip_cg.figures import write_figures
     from aerialmanip_cg.simulation import simulate
-    from aerialmanip_cg.summary import summarize
 
     scenario = load_scenario(args.scenario)
     result = simulate(scenario, seed=args.seed, duration=args.duration, output_every=args.output_every)
-    summary = summarize(result)
     out = Path(args.out) if args.out else Path("out") / scenario.name
+    return _report_run(result, out, args.no_plots)
+
+
+def _report_run(result, out: Path, no_plots: bool) -> int:
+    """Write a run's files and print what it did."""
+    from aerialmanip_cg.export import write_results
+    from aerialmanip_cg.figures import write_figures
+    from aerialmanip_cg.summary import summarize
+
+    scenario = result.scenario
+    summary = summarize(result)
     files = write_results(result, summary, out)
-    if not args.no_plots:
+    if not no_plots:
         files += write_figures(result, out)
     ee, uav = summary["end_effector_error_m"], summary["uav_error_m"]
     print(f"scenario {scenario.name}: {result.status.reason}")
@@ -91,6 +98,86 @@ def _verify_gains(args) -> int:
     return EXIT_OK if report.passed else EXIT_FAILED
 
 
+def _campaign(args) -> int:
+    from dataclasses import replace
+
+    from aerialmanip_cg.campaign import load_campaign, run_campaign
+
+    campaign = load_campaign(args.spec)
+    if args.runs is not None:
+        campaign = replace(campaign, runs=args.runs)
+    out = Path(args.out) if args.out else Path("out") / ("campaign-" + Path(args.spec).stem)
+    client, cluster = _dask_client(args.dask) if args.dask else (None, None)
+    try:
+        result = run_campaign(
+            campaign,
+            workers=args.workers,
+            client=client,
+            out=out,
+            progress=not args.quiet,
+            resume=args.resume,
+            figures=not args.no_plots,
+        )
+    except KeyboardInterrupt:
+        kept = len(list((out / "runs").glob("part-*.parquet")))
+        print(
+            f"aerialmanip-cg: interrupted; {kept} finished chunks kept in {out}/ (--resume runs the rest)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        if client is not None:
+            client.close()
+            cluster and cluster.close()
+    s = result.summary
+    low, high = s["failure_ci"]
+    print(
+        f"campaign {args.spec}: {s['runs']} runs, {s['failures']} failed "
+        f"(p = {s['failure_probability']:.4f}, 95 % interval [{low:.4f}, {high:.4f}])"
+    )
+    print("  statuses: " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
+    for key in ("ee_error_max", "uav_error_max"):
+        p = s["percentiles"][key]
+        if p["max"] is not None:
+            print(f"  {key}: p50 {p['p50'] * 1e3:.3f} mm, p95 {p['p95'] * 1e3:.3f} mm, max {p['max'] * 1e3:.3f} mm")
+    rho = {k: v for k, v in s["sensitivity_spearman"]["failed"].items() if v is not None}
+    if rho:
+        top = sorted(rho.items(), key=lambda kv: -abs(kv[1]))[:3]
+        print("  failure depends most on: " + ", ".join(f"{k} (rho {v:+.2f})" for k, v in top))
+    print(f"  wrote {out}/")
+    acceptance = s.get("acceptance")
+    if acceptance is not None:
+        verdict = "holds" if acceptance["passed"] else "fails"
+        print(
+            f"  acceptance {verdict}: upper end {high:.4f} vs max_failure_probability "
+            f"{acceptance['max_failure_probability']:g}"
+        )
+        return EXIT_OK if acceptance["passed"] else EXIT_FAILED
+    return EXIT_OK
+
+
+def _dask_client(target: str):
+    """--dask local[:N] starts a LocalCluster of N worker processes; anything else is an address."""
+    from distributed import Client, LocalCluster
+
+    if target == "local" or target.startswith("local:"):
+        n = _positive_int(target.partition(":")[2] or "2")
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+        return Client(cluster), cluster
+    try:
+        return Client(target, timeout=10), None
+    except OSError as exc:
+        raise ValueError(f"cannot reach the Dask scheduler at {target!r}: {exc}") from None
+
+
+def _replay(args) -> int:
+    from aerialmanip_cg.campaign import replay
+
+    result = replay(args.campaign_out, args.run)
+    out = Path(args.out) if args.out else Path(args.campaign_out) / f"replay-{args.run}"
+    return _report_run(result, out, args.no_plots)
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).")
     sub = p.add_subparsers(dest="command", required=True)
@@ -107,6 +194,22 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true", help="machine-readable output")
     v.add_argument("--plot", help="PNG file for the admissible-gain maps (a second one is written beside it)")
     v.set_defaults(run=_verify_gains)
+    c = sub.add_parser("campaign", help="dispersed runs of a scenario: failure probability, sensitivities")
+    c.add_argument("spec", help="campaign TOML file (docs/campaigns.md)")
+    c.add_argument("--out", help="output folder (default out/campaign-<file name>)")
+    c.add_argument("--runs", type=_positive_int, help="number of runs (overrides the file)")
+    c.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
+    c.add_argument("--dask", metavar="local[:N]|ADDRESS", help="run on a Dask cluster instead of local threads")
+    c.add_argument("--resume", action="store_true", help="run only the chunks an interrupted campaign left")
+    c.add_argument("--no-plots", action="store_true", help="skip the figures")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(run=_campaign)
+    r = sub.add_parser("replay", help="rerun one run of a campaign with every step recorded")
+    r.add_argument("campaign_out", metavar="OUT", help="the campaign's output folder")
+    r.add_argument("run", type=_nonnegative_int, help="run index")
+    r.add_argument("--out", help="output folder (default OUT/replay-RUN)")
+    r.add_argument("--no-plots", action="store_true", help="skip the figures")
+    r.set_defaults(run=_replay)
     return p
 
 
@@ -120,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, OSError) as exc:
         print(f"aerialmanip-cg: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("aerialmanip-cg: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -275,7 +275,10 @@ class InitialState:
     seed: int = 0
 
     def draw(self, seed: int | None = None) -> np.ndarray:
-        rng = np.random.default_rng(self.seed if seed is None else seed)
+        return self.draw_with(np.random.default_rng(self.seed if seed is None else seed))
+
+    def draw_with(self, rng: np.random.Generator) -> np.ndarray:
+        """nominal + U(-1, 1) * spread, the 18 uniforms taken from rng."""
         return self.nominal + rng.uniform(-1.0, 1.0, 18) * self.spread
 
 
@@ -453,17 +456,23 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     )
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+def read_toml(path: str | Path, what: str = "scenario") -> dict:
+    """The parsed TOML document at path; ScenarioError naming the file otherwise."""
     path = Path(path)
     try:
         text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
+        raise ScenarioError(f"{path}: cannot read the {what} file ({reason})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file."""
+    data = read_toml(path)
     try:
         return parse_scenario(data, str(path))
     except ScenarioError as exc:

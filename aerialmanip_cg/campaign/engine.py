@@ -1,0 +1,304 @@
+"""Running a campaign: chunks of runs on local threads or on a Dask cluster, streamed to Parquet.
+
+A chunk is a range of run indices (about a second of work). Local threads run chunks in
+parallel because the compiled core releases the GIL; a Dask client (LocalCluster or a remote
+scheduler) runs them on its workers, which must have been built from the same C (the code hash).
+Finished chunks are written as they arrive, so an interrupted campaign keeps them and --resume
+runs only the rest; the table depends on run indices only, never on how the work was split.
+"""
+
+import math
+import os
+import shutil
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, replace
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from aerialmanip_cg import _core
+from aerialmanip_cg.campaign import storage
+from aerialmanip_cg.campaign.analysis import summarize
+from aerialmanip_cg.campaign.design import INITIAL_STREAM, run_rng, unit_design, values_of
+from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
+from aerialmanip_cg.campaign.spec import Campaign, CampaignError, parse_campaign
+from aerialmanip_cg.scenario import InitialState, Scenario
+from aerialmanip_cg.simulation import METRICS, STATUS_NAMES, Result, metrics, plan, run_metrics, simulate
+
+# Target wall time of one chunk, and the bounds of its size in runs.
+CHUNK_SECONDS = 1.0
+MAX_CHUNK = 5000
+
+
+class Interrupted(Exception):
+    """Raised inside a chunk when the campaign is being stopped."""
+
+
+@dataclass(frozen=True)
+class Chunk:
+    index: int
+    start: int
+    stop: int
+    unit: np.ndarray  # the runs' points of the unit cube (design.unit_design)
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    runs: pd.DataFrame  # one row per run, sorted by run
+    summary: dict
+    out: Path | None = None
+
+
+def package_version() -> str:
+    try:
+        return version("aerialmanip-cg")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def identity() -> dict[str, str]:
+    """What a process runs: the package version and the hash of the compiled C."""
+    return {"version": package_version(), "code_hash": _core.code_hash()}
+
+
+def columns(campaign: Campaign) -> list[str]:
+    return ["run", *campaign.parameters, "status", "t_stop", *METRICS, "failed"]
+
+
+def run_setup(campaign: Campaign, run: int, unit_row: np.ndarray) -> tuple[Scenario, dict, np.ndarray]:
+    """Run `run`'s scenario, its dispersed values and its initial state."""
+    values = values_of(campaign, unit_row)
+    scenario = campaign.scenario_for(values, run=run)
+    x0 = scenario.initial.draw_with(run_rng(campaign.seed, run, INITIAL_STREAM))
+    return scenario, values, x0
+
+
+def run_one(campaign: Campaign, run: int, unit_row: np.ndarray) -> dict:
+    """One run, for its row of the table (metrics computed in C, no trajectory kept)."""
+    scenario, values, x0 = run_setup(campaign, run, unit_row)
+    state = run_metrics(plan(scenario), x0)
+    m = metrics(state)
+    status = STATUS_NAMES[state["code"]]
+    return {"run": run, **values, "status": status, "t_stop": state["t"], **m, "failed": campaign.failed(status, m)}
+
+
+def run_chunk(campaign: Campaign, chunk: Chunk, code_hash: str, stop: threading.Event | None = None) -> pd.DataFrame:
+    """The rows of one chunk; on a worker too, which checks it runs the caller's C."""
+    if _core.code_hash() != code_hash:
+        raise CampaignError(
+            f"this worker's aerialmanip-cg was built from other C (code hash {_core.code_hash()[:12]}, "
+            f"the campaign's {code_hash[:12]}): install the same version everywhere"
+        )
+    rows = []
+    for k, run in enumerate(range(chunk.start, chunk.stop)):
+        if stop is not None and stop.is_set():
+            raise Interrupted
+        rows.append(run_one(campaign, run, chunk.unit[k]))
+    return pd.DataFrame(rows, columns=columns(campaign))
+
+
+def pilot_chunk_size(campaign: Campaign) -> int:
+    """Runs per chunk for about CHUNK_SECONDS of work, from the time of one run."""
+    start = time.perf_counter()
+    run_one(campaign, 0, unit_design(campaign, 0, 1)[0])
+    per_run = max(time.perf_counter() - start, 1e-6)
+    return int(min(MAX_CHUNK, max(1, round(CHUNK_SECONDS / per_run))))
+
+
+def make_chunks(campaign: Campaign, size: int, skip: set[int]) -> list[Chunk]:
+    n = math.ceil(campaign.runs / size)
+    out = []
+    for k in range(n):
+        if k in skip:
+            continue
+        start, stop = k * size, min(campaign.runs, (k + 1) * size)
+        out.append(Chunk(k, start, stop, unit_design(campaign, start, stop)))
+    return out
+
+
+def _on_threads(campaign: Campaign, chunks: list[Chunk], workers: int | None) -> Iterator[tuple[Chunk, pd.DataFrame]]:
+    stop = threading.Event()
+    code = _core.code_hash()
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1, thread_name_prefix="amcg-campaign")
+    futures = {pool.submit(run_chunk, campaign, c, code, stop): c for c in chunks}
+    try:
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+    finally:
+        stop.set()  # a Ctrl-C or an error: running chunks end at their next run, queued ones never start
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def check_workers(client) -> None:
+    """Every Dask worker must run the same package and C as this process."""
+    mine = identity()
+    theirs = client.run(identity)
+    if not theirs:
+        raise CampaignError("the Dask cluster has no workers")
+    for address, ident in sorted(theirs.items()):
+        if ident != mine:
+            raise CampaignError(
+                f"Dask worker {address} runs aerialmanip-cg {ident['version']} built from code "
+                f"{ident['code_hash'][:12]}; this process runs {mine['version']} ({mine['code_hash'][:12]}): "
+                "install the same version on every worker"
+            )
+
+
+def _on_dask(campaign: Campaign, chunks: list[Chunk], client) -> Iterator[tuple[Chunk, pd.DataFrame]]:
+    from distributed import as_completed as dask_completed
+
+    check_workers(client)
+    shared = client.scatter(campaign, broadcast=True)
+    code = _core.code_hash()
+    futures = {client.submit(run_chunk, shared, c, code, pure=False): c for c in chunks}
+    try:
+        for future in dask_completed(list(futures)):
+            yield futures[future], future.result()
+    finally:
+        client.cancel(list(futures))
+
+
+def _metadata(campaign: Campaign, chunk_size: int, backend: str) -> dict:
+    return {
+        "campaign_file": campaign.path,
+        "campaign": campaign.resolved(),
+        "spec_hash": campaign.spec_hash(),
+        **identity(),
+        "chunk_size": chunk_size,
+        "chunks": math.ceil(campaign.runs / chunk_size),
+        "backend": backend,
+        "seeds": {
+            "initial_state": f"SeedSequence({campaign.seed}, spawn_key=(run, 0))",
+            "dispersions": {
+                "random": f"SeedSequence({campaign.seed}, spawn_key=(run, 1))",
+                "sobol": "point `run` of one scrambled Sobol' sequence",
+                "lhs": "row `run` of one Latin hypercube",
+            }[campaign.sampling],
+        },
+    }
+
+
+def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | None, set[int]]:
+    """Check or start the output folder; returns the chunk size to keep and the finished chunks."""
+    if out.exists() and not out.is_dir():
+        raise CampaignError(f"{out}: the output path exists and is not a folder")
+    meta_path = out / "campaign.json"
+    if resume:
+        if not meta_path.exists():
+            raise CampaignError(f"{out}: nothing to resume (no campaign.json)")
+        meta = storage.read_json(meta_path)
+        if meta.get("spec_hash") != campaign.spec_hash():
+            raise CampaignError(f"{out}: the campaign there differs from {campaign.path}: refusing to resume")
+        if meta.get("code_hash") != _core.code_hash():
+            raise CampaignError(f"{out}: the campaign there ran other C (code hash differs): refusing to resume")
+        return int(meta["chunk_size"]), storage.finished_chunks(out)
+    # A fresh campaign replaces an earlier one's known outputs, and nothing else.
+    shutil.rmtree(out / storage.PARTS, ignore_errors=True)
+    for name in ("campaign.json", "summary.json", *FIGURE_NAMES):
+        (out / name).unlink(missing_ok=True)
+    return None, set()
+
+
+def run_campaign(
+    campaign: Campaign,
+    *,
+    workers: int | None = None,
+    client=None,
+    out: str | Path | None = None,
+    progress: bool = False,
+    chunk_size: int | None = None,
+    resume: bool = False,
+    figures: bool = True,
+) -> CampaignResult:
+    """All runs of a campaign; with out, the folder of docs/campaigns.md.
+
+    workers: local threads (default: one per core); client: a distributed.Client, which runs
+    the chunks on its workers instead. chunk_size: runs per chunk (default: about a second).
+    resume: run only the chunks missing from out, with the chunk size recorded there.
+    """
+    out = Path(out) if out is not None else None
+    done: set[int] = set()
+    if out is not None:
+        kept, done = _prepare_out(out, campaign, resume)
+        chunk_size = kept or chunk_size
+    elif resume:
+        raise CampaignError("resume needs the output folder of the interrupted campaign")
+    if chunk_size is not None and chunk_size < 1:
+        raise CampaignError(f"chunk_size must be at least 1, got {chunk_size}")
+    chunk_size = chunk_size or pilot_chunk_size(campaign)
+    backend = "dask" if client is not None else "threads"
+    if out is not None and not resume:
+        storage.write_json(out / "campaign.json", _metadata(campaign, chunk_size, backend))
+    chunks = make_chunks(campaign, chunk_size, done)
+    parts: dict[int, pd.DataFrame] = {}
+    runs_done = sum(min(campaign.runs, (k + 1) * chunk_size) - k * chunk_size for k in done)
+    bar = _progress(progress, campaign.runs, runs_done)
+    failures = 0
+    try:
+        stream = _on_dask(campaign, chunks, client) if client is not None else _on_threads(campaign, chunks, workers)
+        for chunk, table in stream:
+            if out is not None:
+                storage.write_part(out, chunk.index, table)
+            else:
+                parts[chunk.index] = table
+            failures += int(table["failed"].sum())
+            if bar is not None:
+                bar.update(len(table))
+                bar.set_postfix(failures=failures, refresh=False)
+    finally:
+        if bar is not None:
+            bar.close()
+    table = storage.read_parts(out) if out is not None else _concat(parts, campaign)
+    if len(table) != campaign.runs:
+        raise CampaignError(f"{out}: the run table holds {len(table)} runs, the campaign {campaign.runs}")
+    summary = summarize(table, campaign)
+    if out is not None:
+        storage.write_json(out / "summary.json", summary)
+        if figures:
+            write_campaign_figures(table, summary, campaign, out)
+    return CampaignResult(runs=table, summary=summary, out=out)
+
+
+def _concat(parts: dict[int, pd.DataFrame], campaign: Campaign) -> pd.DataFrame:
+    if not parts:
+        return pd.DataFrame(columns=columns(campaign))
+    return pd.concat([parts[k] for k in sorted(parts)], ignore_index=True)
+
+
+def _progress(enabled: bool, total: int, initial: int):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+
+def load_run(out_dir: str | Path) -> Campaign:
+    """The campaign recorded in out_dir/campaign.json, as it was run."""
+    out = Path(out_dir)
+    try:
+        meta = storage.read_json(out / "campaign.json")
+    except (OSError, ValueError) as exc:
+        raise CampaignError(f"{out}: not a campaign folder (campaign.json: {exc})") from None
+    spec = dict(meta["campaign"])
+    document = spec.pop("scenario_document")
+    campaign = parse_campaign(spec, meta["campaign_file"], document=document)
+    if campaign.spec_hash() != meta["spec_hash"]:
+        raise CampaignError(f"{out}: campaign.json does not reproduce its own spec hash")
+    return campaign
+
+
+def replay(out_dir: str | Path, run: int) -> Result:
+    """Run `run` of the campaign in out_dir again, with every step recorded."""
+    campaign = load_run(out_dir)
+    if not 0 <= run < campaign.runs:
+        raise CampaignError(f"{out_dir}: run {run} is not in 0..{campaign.runs - 1}")
+    scenario, _, x0 = run_setup(campaign, run, unit_design(campaign, run, run + 1)[0])
+    fixed = replace(scenario, name=f"{scenario.name}-run{run}", initial=InitialState(nominal=x0))
+    return simulate(fixed, output_every=1)

@@ -1,0 +1,92 @@
+"""A campaign's figures: metric distributions with their thresholds, failure over the two most
+influential parameters, and the rank-correlation sensitivities.
+
+Figures are built on matplotlib.figure.Figure directly: no pyplot, no global backend change.
+"""
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from aerialmanip_cg.campaign.analysis import most_influential
+from aerialmanip_cg.campaign.spec import Campaign
+from aerialmanip_cg.campaign.storage import atomic_write
+from aerialmanip_cg.simulation import METRICS
+
+ERROR_METRICS = ("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms")
+DISTRIBUTIONS, FAILURE_MAP, SENSITIVITY = "metric_distributions.png", "failure_map.png", "sensitivity.png"
+FIGURE_NAMES = (DISTRIBUTIONS, FAILURE_MAP, SENSITIVITY)
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    atomic_write(path, buf.getvalue())
+    return path
+
+
+def metric_distributions(table: pd.DataFrame, campaign: Campaign) -> Figure:
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    axes = fig.subplots(2, 2).ravel()
+    for ax, key in zip(axes, ERROR_METRICS, strict=True):
+        values = table[key].to_numpy(float)
+        values = values[np.isfinite(values)] * 1e3
+        if values.size:
+            ax.hist(values, bins=min(60, max(10, values.size // 20)), color="C0", alpha=0.8)
+        if key in campaign.failure:
+            ax.axvline(campaign.failure[key] * 1e3, color="C3", linestyle="--", label="failure threshold")
+            ax.legend()
+        ax.set_xlabel(f"{key} [mm]")
+        ax.set_ylabel("runs")
+        ax.grid(True, alpha=0.3)
+    stopped = int((table["status"] != "completed").sum())
+    fig.suptitle(
+        f"{len(table)} runs after the transient ({stopped} stopped early, not shown: their metrics end with the run)"
+    )
+    return fig
+
+
+def failure_map(table: pd.DataFrame, summary: dict, campaign: Campaign) -> Figure:
+    names = most_influential(summary, campaign.parameters)
+    fig = Figure(figsize=(7, 5.5), layout="constrained")
+    ax = fig.subplots()
+    failed = table["failed"].to_numpy(bool)
+    x = table[names[0]].to_numpy(float)
+    y = table[names[1]].to_numpy(float) if len(names) > 1 else np.zeros_like(x)
+    ax.scatter(x[~failed], y[~failed], s=6, color="0.6", label=f"passed ({(~failed).sum()})", alpha=0.6)
+    ax.scatter(x[failed], y[failed], s=6, color="C3", label=f"failed ({failed.sum()})", alpha=0.7)
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1] if len(names) > 1 else "")
+    ax.set_title("Failure over the two parameters it depends on most (|Spearman rho|)")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    return fig
+
+
+def sensitivity(summary: dict, campaign: Campaign) -> Figure:
+    outcomes = [*METRICS, "failed"]
+    rho = np.array(
+        [[summary["sensitivity_spearman"][o][p] or 0.0 for o in outcomes] for p in campaign.parameters], dtype=float
+    )
+    fig = Figure(figsize=(1.1 * len(outcomes) + 3, 0.45 * len(campaign.parameters) + 2), layout="constrained")
+    ax = fig.subplots()
+    image = ax.imshow(rho, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
+    ax.set_xticks(range(len(outcomes)), outcomes, rotation=35, ha="right")
+    ax.set_yticks(range(len(campaign.parameters)), campaign.parameters)
+    for i in range(rho.shape[0]):
+        for j in range(rho.shape[1]):
+            ax.text(j, i, f"{rho[i, j]:+.2f}", ha="center", va="center", fontsize=8)
+    fig.colorbar(image, ax=ax, label="Spearman rank correlation")
+    ax.set_title("Sensitivity of each metric and of failure to each dispersed parameter")
+    return fig
+
+
+def write_campaign_figures(table: pd.DataFrame, summary: dict, campaign: Campaign, out: Path) -> list[Path]:
+    paths = [_save(metric_distributions(table, campaign), out / DISTRIBUTIONS)]
+    if campaign.parameters:
+        paths.append(_save(failure_map(table, summary, campaign), out / FAILURE_MAP))
+        paths.append(_save(sensitivity(summary, campaign), out / SENSITIVITY))
+    return paths
