@@ -117,6 +117,7 @@ def _campaign(args) -> int:
             progress=not args.quiet,
             resume=args.resume,
             figures=not args.no_plots,
+            chunk_size=args.chunk_size,
         )
     except KeyboardInterrupt:
         kept = len(list((out / "runs").glob("part-*.parquet")))
@@ -200,6 +201,7 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--runs", type=_positive_int, help="number of runs (overrides the file)")
     c.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
     c.add_argument("--dask", metavar="local[:N]|ADDRESS", help="run on a Dask cluster instead of local threads")
+    c.add_argument("--chunk-size", type=_positive_int, help="runs per task (default: about a second of work)")
     c.add_argument("--resume", action="store_true", help="run only the chunks an interrupted campaign left")
     c.add_argument("--no-plots", action="store_true", help="skip the figures")
     c.add_argument("--quiet", action="store_true", help="no progress bar")

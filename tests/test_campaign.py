@@ -168,10 +168,11 @@ def test_quasi_random_designs(root, tmp_path, sampling):
 def test_interrupted_campaign_resumes_to_the_same_table(root, tmp_path):
     spec = _write(tmp_path, root, runs=600)
     cli = [sys.executable, "-m", "aerialmanip_cg.cli", "campaign", str(spec), "--quiet", "--no-plots"]
+    cut_cli = [*cli, "--chunk-size", "25"]  # 24 chunks; --resume keeps the recorded size
     whole = subprocess.run([*cli, "--out", str(tmp_path / "whole")], capture_output=True, text=True, timeout=300)
     assert whole.returncode in (0, 1), whole.stderr
     out = tmp_path / "cut"
-    proc = subprocess.Popen([*cli, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([*cut_cli, "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not list((out / "runs").glob("part-*.parquet")) and time.monotonic() < deadline:
         time.sleep(0.02)

@@ -1,0 +1,108 @@
+"""Campaign throughput and memory, against a Python loop of simulate() calls in the same run.
+
+    python benchmarks/bench_campaign.py [--runs N] [--memory-runs N]
+
+Runs the example campaign campaigns/wind_and_model_error.toml (the default 20 s scenario,
+dispersed) on 2 local threads and on a Dask LocalCluster of 2 worker processes, and prints the
+time per run beside the baseline: the same dispersed scenarios, one simulate() call after
+another in one thread. Memory: the peak RSS of a fresh process running N and 10 N runs to disk.
+"""
+
+import argparse
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SPEC = ROOT / "campaigns" / "wind_and_model_error.toml"
+
+_MEMORY_CHILD = """
+import resource, sys
+from dataclasses import replace
+from aerialmanip_cg.campaign import load_campaign, run_campaign
+c = replace(load_campaign(sys.argv[1]), runs=int(sys.argv[2]))
+run_campaign(c, workers=2, out=sys.argv[3], figures=False)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def baseline_per_run(campaign, n: int) -> float:
+    """simulate() in a Python loop on the campaign's own dispersed scenarios."""
+    from aerialmanip_cg.campaign.design import unit_design
+    from aerialmanip_cg.campaign.engine import run_setup
+    from aerialmanip_cg.scenario import InitialState
+    from aerialmanip_cg.simulation import simulate
+
+    design = unit_design(campaign, 0, n)
+    scenarios = []
+    for i in range(n):
+        s, _, x0 = run_setup(campaign, i, design[i])
+        scenarios.append(replace(s, initial=InitialState(nominal=x0)))
+    start = time.perf_counter()
+    for s in scenarios:
+        simulate(s)
+    return (time.perf_counter() - start) / n
+
+
+def timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def peak_rss_mb(runs: int) -> float:
+    with tempfile.TemporaryDirectory() as out:
+        text = subprocess.run(
+            [sys.executable, "-c", _MEMORY_CHILD, str(SPEC), str(runs), out],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+    return int(text.split()[-1]) / 1024
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=10_000)
+    parser.add_argument("--baseline-runs", type=int, default=500)
+    parser.add_argument("--memory-runs", type=int, default=10_000, help="N: peak RSS at N and 10 N runs (0: skip)")
+    args = parser.parse_args()
+
+    from distributed import Client, LocalCluster
+
+    from aerialmanip_cg.campaign import load_campaign, run_campaign
+
+    campaign = replace(load_campaign(SPEC), runs=args.runs)
+    base = baseline_per_run(campaign, args.baseline_runs)
+    print(f"baseline: simulate() in a loop, {args.baseline_runs} dispersed runs: {base * 1e3:.2f} ms per run")
+
+    t_threads = timed(lambda: run_campaign(campaign, workers=2))
+    per = t_threads / args.runs
+    print(
+        f"campaign, 2 threads: {args.runs} runs in {t_threads:.1f} s (target <= 40 s for 10,000): "
+        f"{per * 1e3:.2f} ms per run, {per / base:.2f} x the baseline (target <= 0.6)"
+    )
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        t_dask = timed(lambda: run_campaign(campaign, client=client))
+    print(
+        f"campaign, Dask LocalCluster (2 worker processes): {t_dask:.1f} s, "
+        f"{t_dask / t_threads:.2f} x the thread backend (target <= 1.25)"
+    )
+    if args.memory_runs:
+        small, large = peak_rss_mb(args.memory_runs), peak_rss_mb(10 * args.memory_runs)
+        print(
+            f"peak RSS: {small:.0f} MB at {args.memory_runs} runs, {large:.0f} MB at {10 * args.memory_runs} runs: "
+            f"{large / small:.2f} x (target <= 1.2)"
+        )
+    print(f"this process: peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
