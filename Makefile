@@ -33,6 +33,7 @@ test: setup firmware-deps
 bench: setup firmware-deps
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
 
 lint: setup

@@ -49,6 +49,11 @@ def metric_distributions(table: pd.DataFrame, campaign: Campaign) -> Figure:
     return fig
 
 
+def _label(campaign: Campaign, name: str) -> str:
+    relative = next(d.relative for d in campaign.dispersions if d.name == name)
+    return f"{name} (x nominal)" if relative else name
+
+
 def failure_map(table: pd.DataFrame, summary: dict, campaign: Campaign) -> Figure:
     names = most_influential(summary, campaign.parameters)
     fig = Figure(figsize=(7, 5.5), layout="constrained")
@@ -58,8 +63,8 @@ def failure_map(table: pd.DataFrame, summary: dict, campaign: Campaign) -> Figur
     y = table[names[1]].to_numpy(float) if len(names) > 1 else np.zeros_like(x)
     ax.scatter(x[~failed], y[~failed], s=6, color="0.6", label=f"passed ({(~failed).sum()})", alpha=0.6)
     ax.scatter(x[failed], y[failed], s=6, color="C3", label=f"failed ({failed.sum()})", alpha=0.7)
-    ax.set_xlabel(names[0])
-    ax.set_ylabel(names[1] if len(names) > 1 else "")
+    ax.set_xlabel(_label(campaign, names[0]))
+    ax.set_ylabel(_label(campaign, names[1]) if len(names) > 1 else "")
     ax.set_title("Failure over the two parameters it depends on most (|Spearman rho|)")
     ax.legend(loc="best")
     ax.grid(True, alpha=0.3)
@@ -75,7 +80,7 @@ def sensitivity(summary: dict, campaign: Campaign) -> Figure:
     ax = fig.subplots()
     image = ax.imshow(rho, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
     ax.set_xticks(range(len(outcomes)), outcomes, rotation=35, ha="right")
-    ax.set_yticks(range(len(campaign.parameters)), campaign.parameters)
+    ax.set_yticks(range(len(campaign.parameters)), [_label(campaign, p) for p in campaign.parameters])
     for i in range(rho.shape[0]):
         for j in range(rho.shape[1]):
             ax.text(j, i, f"{rho[i, j]:+.2f}", ha="center", va="center", fontsize=8)
