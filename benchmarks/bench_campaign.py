@@ -32,15 +32,14 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 
 def baseline_per_run(campaign, n: int) -> float:
     """simulate() in a Python loop on the campaign's own dispersed scenarios."""
-    from aerialmanip_cg.campaign.design import unit_design
+    from aerialmanip_cg.campaign.design import unit_design, values_of
     from aerialmanip_cg.campaign.engine import run_setup
     from aerialmanip_cg.scenario import InitialState
     from aerialmanip_cg.simulation import simulate
 
-    design = unit_design(campaign, 0, n)
     scenarios = []
-    for i in range(n):
-        s, _, x0 = run_setup(campaign, i, design[i])
+    for i, values in enumerate(values_of(campaign, unit_design(campaign, 0, n))):
+        s, x0 = run_setup(campaign, i, values)
         scenarios.append(replace(s, initial=InitialState(nominal=x0)))
     start = time.perf_counter()
     for s in scenarios:

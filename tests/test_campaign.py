@@ -17,7 +17,7 @@ from scipy import stats
 import aerialmanip_cg as am
 from aerialmanip_cg.campaign import CampaignError, load_campaign, replay, run_campaign
 from aerialmanip_cg.campaign.analysis import failure_interval, first_order_sobol
-from aerialmanip_cg.campaign.design import unit_design
+from aerialmanip_cg.campaign.design import unit_design, values_of
 from aerialmanip_cg.campaign.engine import run_setup
 
 SHORT = {"duration = 20.0": "duration = 3.0", "transient = 5.0": "transient = 1.0"}
@@ -104,7 +104,8 @@ def test_runs_are_reproduced_alone_and_replay_matches_the_row(spec, reference_ta
 
 def test_plant_dispersions_leave_the_controller_model(spec):
     campaign = load_campaign(spec)
-    s, values, _ = run_setup(campaign, 5, unit_design(campaign, 5, 6)[0])
+    values = values_of(campaign, unit_design(campaign, 5, 6))[0]
+    s, _ = run_setup(campaign, 5, values)
     base = campaign.scenario
     assert s.plant.m == values["plant.m"] != base.plant.m
     assert np.allclose(s.plant.J_uav, base.plant.J_uav * values["plant.J_uav"])

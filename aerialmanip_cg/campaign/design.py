@@ -52,6 +52,8 @@ def unit_design(campaign: Campaign, start: int, stop: int) -> np.ndarray:
     return _latin_hypercube(campaign.seed, campaign.runs, d)[start:stop].copy()
 
 
-def values_of(campaign: Campaign, unit_row: np.ndarray) -> dict[str, float]:
-    """The dispersed values of one run from its point of the unit cube."""
-    return {d.name: float(d.distribution.ppf(u)) for d, u in zip(campaign.dispersions, unit_row, strict=True)}
+def values_of(campaign: Campaign, unit: np.ndarray) -> list[dict[str, float]]:
+    """The dispersed values of runs from their points of the unit cube (one row each); the
+    inverse CDFs are evaluated a column at a time."""
+    columns = {d.name: d.distribution.ppf(unit[:, j]) for j, d in enumerate(campaign.dispersions)}
+    return [{name: float(col[k]) for name, col in columns.items()} for k in range(unit.shape[0])]

@@ -71,17 +71,16 @@ def columns(campaign: Campaign) -> list[str]:
     return ["run", *campaign.parameters, "status", "t_stop", *METRICS, "failed"]
 
 
-def run_setup(campaign: Campaign, run: int, unit_row: np.ndarray) -> tuple[Scenario, dict, np.ndarray]:
-    """Run `run`'s scenario, its dispersed values and its initial state."""
-    values = values_of(campaign, unit_row)
+def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[Scenario, np.ndarray]:
+    """Run `run`'s scenario, from its dispersed values, and its initial state."""
     scenario = campaign.scenario_for(values, run=run)
     x0 = scenario.initial.draw_with(run_rng(campaign.seed, run, INITIAL_STREAM))
-    return scenario, values, x0
+    return scenario, x0
 
 
-def run_one(campaign: Campaign, run: int, unit_row: np.ndarray) -> dict:
+def run_one(campaign: Campaign, run: int, values: dict[str, float]) -> dict:
     """One run, for its row of the table (metrics computed in C, no trajectory kept)."""
-    scenario, values, x0 = run_setup(campaign, run, unit_row)
+    scenario, x0 = run_setup(campaign, run, values)
     state = run_metrics(plan(scenario), x0)
     m = metrics(state)
     status = STATUS_NAMES[state["code"]]
@@ -96,17 +95,17 @@ def run_chunk(campaign: Campaign, chunk: Chunk, code_hash: str, stop: threading.
             f"the campaign's {code_hash[:12]}): install the same version everywhere"
         )
     rows = []
-    for k, run in enumerate(range(chunk.start, chunk.stop)):
+    for run, values in zip(range(chunk.start, chunk.stop), values_of(campaign, chunk.unit), strict=True):
         if stop is not None and stop.is_set():
             raise Interrupted
-        rows.append(run_one(campaign, run, chunk.unit[k]))
+        rows.append(run_one(campaign, run, values))
     return pd.DataFrame(rows, columns=columns(campaign))
 
 
 def pilot_chunk_size(campaign: Campaign) -> int:
     """Runs per chunk for about CHUNK_SECONDS of work, from the time of one run."""
     start = time.perf_counter()
-    run_one(campaign, 0, unit_design(campaign, 0, 1)[0])
+    run_one(campaign, 0, values_of(campaign, unit_design(campaign, 0, 1))[0])
     per_run = max(time.perf_counter() - start, 1e-6)
     return int(min(MAX_CHUNK, max(1, round(CHUNK_SECONDS / per_run))))
 
@@ -299,6 +298,6 @@ def replay(out_dir: str | Path, run: int) -> Result:
     campaign = load_run(out_dir)
     if not 0 <= run < campaign.runs:
         raise CampaignError(f"{out_dir}: run {run} is not in 0..{campaign.runs - 1}")
-    scenario, _, x0 = run_setup(campaign, run, unit_design(campaign, run, run + 1)[0])
+    scenario, x0 = run_setup(campaign, run, values_of(campaign, unit_design(campaign, run, run + 1))[0])
     fixed = replace(scenario, name=f"{scenario.name}-run{run}", initial=InitialState(nominal=x0))
     return simulate(fixed, output_every=1)

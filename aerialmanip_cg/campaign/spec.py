@@ -145,7 +145,7 @@ class Campaign:
 
     def scenario_for(self, values: dict[str, float], run: int | None = None) -> Scenario:
         """The scenario with the dispersed values written in; CampaignError names a bad draw."""
-        doc = copy.deepcopy(self.document)
+        doc = self._writable_copy()
         for d in self.dispersions:
             d.write(doc, values[d.name], self.scenario)
         try:
@@ -154,6 +154,16 @@ class Campaign:
             where = f"run {run}" if run is not None else "a draw"
             drawn = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
             raise CampaignError(f"{self.path}: {where} ({drawn}) makes an invalid scenario: {exc}") from None
+
+    def _writable_copy(self) -> dict:
+        """The base document, copied as deep as the dispersions write (a deepcopy costs more than
+        the run's whole Python side)."""
+        doc = dict(self.document)
+        for table in {d.table for d in self.dispersions}:
+            doc[table] = dict(doc.get(table, {}))
+        if any(d.key == "sines" for d in self.dispersions):
+            doc["reference"]["sines"] = [dict(sine) for sine in doc["reference"]["sines"]]
+        return doc
 
     def failed(self, status: str, metrics: dict[str, float]) -> bool:
         """A run fails when it stopped early (a guard) or a metric crosses its [failure] bound."""
