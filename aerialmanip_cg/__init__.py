@@ -1,6 +1,6 @@
 """aerialmanip-cg: the aerial manipulator of Mimmo et al. (2020), generated into C.
 
-Public API (CONTRACT.md): load_scenario, plant_rhs, control, simulate, verify_gains.
+Public API (docs/paper_notes.md): load_scenario, plant_rhs, control, simulate, verify_gains.
 """
 
 from aerialmanip_cg.controller import control

@@ -2,7 +2,7 @@
 
 Sufficient conditions (the paper's equation numbers): set Q (5), (9) as three inequalities,
 the bound (10) on |tau_q|, (16), (17) and both halves of (21), with (21) read as
-M g - sqrt(3) K (m g + m D2* + eps_bar lambda2*) >= v > sqrt(3) lambda2* eps (READING.md
+M g - sqrt(3) K (m g + m D2* + eps_bar lambda2*) >= v > sqrt(3) lambda2* eps (docs/paper_notes.md
 item 4). The largest admissible v is the left side; (16) and (17) are evaluated with it.
 They are sufficient, not necessary: a failed row does not mean instability. Local stability
 is decided separately, from the eigenvalues of the exact closed-loop Jacobian at hover with

@@ -225,7 +225,7 @@ class Reference:
         return out
 
     def at_rest(self) -> np.ndarray:
-        """r = (p_e0, 0, 0, p*, psi*): the reference vector of CONTRACT.md with the sinusoids off."""
+        """r = (p_e0, 0, 0, p*, psi*): the reference vector of docs/paper_notes.md with the sinusoids off."""
         return np.concatenate([self.p_e0, np.zeros(6), self.p, [self.psi]])
 
     def derivative_bounds(self) -> tuple[float, float, float]:

@@ -46,7 +46,7 @@ class Status:
 
 @dataclass(frozen=True)
 class Result:
-    """One row per output time; layouts as in CONTRACT.md."""
+    """One row per output time; layouts as in docs/paper_notes.md."""
 
     t: np.ndarray
     x: np.ndarray

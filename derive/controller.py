@@ -1,7 +1,7 @@
 """The paper's controller u = k(x, r, gains, plant, limits) in CasADi.
 
 Arm torques (6)-(8); UAV control vector (13)-(14); thrust and attitude reference (15),
-(18) with the yaw reference psi* (READING.md item 9); position feedback (19)-(20);
+(18) with the yaw reference psi* (docs/paper_notes.md item 9); position feedback (19)-(20);
 attitude torque (23)-(25). The thrust is limited to [0, T_max].
 """
 
@@ -72,7 +72,7 @@ def control(bm: BoundModel, r: ca.SX, gains: ca.SX, limits: ca.SX, sigma: Callab
     tau_q = ca.mtimes(bm.J.T, ca.mtimes(R.T, force))
     # (20) with p* constant, so the velocity error is p_dot.
     kappa = nested_saturation(sigma, x[0:3] - r[9:12], x[9:12], eps * k1s, eps * k2s, l1s, eps * l2s)
-    # (13)-(14) with J^-T (READING.md item 3): v_FF = M g e3 + R J^-T tau_q.
+    # (13)-(14) with J^-T (docs/paper_notes.md item 3): v_FF = M g e3 + R J^-T tau_q.
     v_c = M * g * E3 + force - kappa
     T_c = ca.norm_2(v_c)
     theta_c = attitude_reference(v_c, r[12])

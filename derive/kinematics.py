@@ -1,8 +1,8 @@
 """Rotations, Euler-rate map and arm kinematics (2)-(3), symbolic (SymPy).
 
-Conventions are those of CONTRACT.md: R(theta) = Rz(psi) Ry(vartheta) Rx(phi) (ZYX),
+Conventions are those of docs/paper_notes.md: R(theta) = Rz(psi) Ry(vartheta) Rx(phi) (ZYX),
 omega = Omega(theta) theta_dot in the body frame, and the anthropomorphic arm of
-READING.md item 1, f_kin(q) = R3(q1) [R2(q2) (R2(q3) e1 l3 + e1 l2) + e3 l1] + p_b.
+docs/paper_notes.md item 1, f_kin(q) = R3(q1) [R2(q2) (R2(q3) e1 l3 + e1 l2) + e3 l1] + p_b.
 """
 
 from dataclasses import dataclass
@@ -17,13 +17,13 @@ def rot_x(a: sp.Expr) -> sp.Matrix:
 
 
 def rot_y(a: sp.Expr) -> sp.Matrix:
-    """Elementary right-handed rotation about e2 (R2 of CONTRACT.md)."""
+    """Elementary right-handed rotation about e2 (R2 of docs/paper_notes.md)."""
     c, s = sp.cos(a), sp.sin(a)
     return sp.Matrix([[c, 0, s], [0, 1, 0], [-s, 0, c]])
 
 
 def rot_z(a: sp.Expr) -> sp.Matrix:
-    """Elementary right-handed rotation about e3 (R3 of CONTRACT.md)."""
+    """Elementary right-handed rotation about e3 (R3 of docs/paper_notes.md)."""
     c, s = sp.cos(a), sp.sin(a)
     return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
 
@@ -69,12 +69,12 @@ class Arm:
 
 
 def arm_kinematics(q: sp.Matrix, l1: sp.Expr, l2: sp.Expr, l3: sp.Expr, p_b: sp.Matrix) -> Arm:
-    """The arm of CONTRACT.md, with J^-1 and cond J in closed form.
+    """The arm of docs/paper_notes.md, with J^-1 and cond J in closed form.
 
     J = R3(q1) J_l with J_l = [[0, a, b], [rho, 0, 0], [0, c, d]]: the first column (joint 1)
     is orthogonal to the plane of the other two, so the singular values of J are |rho| (the
     horizontal reach) and those of the 2x2 block, whose determinant is -l2 l3 sin(q3). J is
-    singular with the elbow straight or with the end-effector on the joint-1 axis (READING.md
+    singular with the elbow straight or with the end-effector on the joint-1 axis (docs/paper_notes.md
     item 7).
     """
     e1, e3 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 0, 1])

@@ -1,4 +1,4 @@
-"""Saturation functions of Section 1.1, selectable by name (READING.md item 6).
+"""Saturation functions of Section 1.1, selectable by name (docs/paper_notes.md item 6).
 
 Each meets the four properties on all of R: |sigma'| <= 2, s sigma(s) > 0 for s != 0,
 sigma(s) = sign(s) for |s| >= 1, |s| < |sigma(s)| < 1 for 0 < |s| < 1. The hard clip and

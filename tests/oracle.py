@@ -1,6 +1,6 @@
 """An independent implementation of the paper's model (4), for tests only.
 
-Written by hand with NumPy from the paper and CONTRACT.md: its own rotation matrices, its own
+Written by hand with NumPy from the paper and docs/paper_notes.md: its own rotation matrices, its own
 closed-form arm kinematics (reach rho and height z), its own Euler-rate matrix. It shares no
 code with derive/ or the compiled core. Functions accept complex arrays, so derivatives can
 be taken by complex step.
