@@ -7,6 +7,7 @@ Finished chunks are written as they arrive, so an interrupted campaign keeps the
 runs only the rest; the table depends on run indices only, never on how the work was split.
 """
 
+import itertools
 import math
 import os
 import shutil
@@ -14,7 +15,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -110,25 +111,47 @@ def pilot_chunk_size(campaign: Campaign) -> int:
     return int(min(MAX_CHUNK, max(1, round(CHUNK_SECONDS / per_run))))
 
 
-def make_chunks(campaign: Campaign, size: int, skip: set[int]) -> list[Chunk]:
-    n = math.ceil(campaign.runs / size)
-    out = []
-    for k in range(n):
-        if k in skip:
-            continue
-        start, stop = k * size, min(campaign.runs, (k + 1) * size)
-        out.append(Chunk(k, start, stop, unit_design(campaign, start, stop)))
-    return out
+def make_chunks(campaign: Campaign, size: int, skip: set[int]) -> Iterator[Chunk]:
+    """The chunks still to run, each with its design made when it is reached."""
+    for k in range(math.ceil(campaign.runs / size)):
+        if k not in skip:
+            start, stop = k * size, min(campaign.runs, (k + 1) * size)
+            yield Chunk(k, start, stop, unit_design(campaign, start, stop))
 
 
-def _on_threads(campaign: Campaign, chunks: list[Chunk], workers: int | None) -> Iterator[tuple[Chunk, pd.DataFrame]]:
+# Chunks queued per worker beyond the one it runs: enough to keep it busy, few enough that the
+# memory of a campaign does not grow with its number of runs.
+IN_FLIGHT_PER_WORKER = 2
+
+
+def _bounded(submit, chunks: Iterator[Chunk], limit: int, wait_any) -> Iterator[tuple[Chunk, object]]:
+    """Keep at most limit chunks submitted; yield (chunk, finished future) as they finish."""
+    pending = {}
+    for chunk in itertools.islice(chunks, limit):
+        pending[submit(chunk)] = chunk
+    while pending:
+        for future in wait_any(list(pending)):
+            chunk = pending.pop(future)
+            for more in itertools.islice(chunks, 1):
+                pending[submit(more)] = more
+            yield chunk, future
+
+
+def _on_threads(
+    campaign: Campaign, chunks: Iterator[Chunk], workers: int | None
+) -> Iterator[tuple[Chunk, pd.DataFrame]]:
     stop = threading.Event()
     code = _core.code_hash()
-    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1, thread_name_prefix="amcg-campaign")
-    futures = {pool.submit(run_chunk, campaign, c, code, stop): c for c in chunks}
+    n = workers or os.cpu_count() or 1
+    pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="amcg-campaign")
+
+    def wait_any(futures):
+        return wait(futures, return_when=FIRST_COMPLETED).done
+
     try:
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+        submit = lambda c: pool.submit(run_chunk, campaign, c, code, stop)  # noqa: E731
+        for chunk, future in _bounded(submit, chunks, n * (1 + IN_FLIGHT_PER_WORKER), wait_any):
+            yield chunk, future.result()
     finally:
         stop.set()  # a Ctrl-C or an error: running chunks end at their next run, queued ones never start
         pool.shutdown(wait=True, cancel_futures=True)
@@ -149,18 +172,28 @@ def check_workers(client) -> None:
             )
 
 
-def _on_dask(campaign: Campaign, chunks: list[Chunk], client) -> Iterator[tuple[Chunk, pd.DataFrame]]:
-    from distributed import as_completed as dask_completed
+def _on_dask(campaign: Campaign, chunks: Iterator[Chunk], client) -> Iterator[tuple[Chunk, pd.DataFrame]]:
+    from distributed import wait as dask_wait
 
     check_workers(client)
     shared = client.scatter(campaign, broadcast=True)
     code = _core.code_hash()
-    futures = {client.submit(run_chunk, shared, c, code, pure=False): c for c in chunks}
+    n = max(1, sum(client.nthreads().values()))
+    submitted = []
+
+    def submit(chunk):
+        future = client.submit(run_chunk, shared, chunk, code, pure=False)
+        submitted.append(future)
+        return future
+
+    def wait_any(futures):
+        return dask_wait(futures, return_when="FIRST_COMPLETED").done
+
     try:
-        for future in dask_completed(list(futures)):
-            yield futures[future], future.result()
+        for chunk, future in _bounded(submit, chunks, n * (1 + IN_FLIGHT_PER_WORKER), wait_any):
+            yield chunk, future.result()
     finally:
-        client.cancel(list(futures))
+        client.cancel([f for f in submitted if not f.done()])
 
 
 def _metadata(campaign: Campaign, chunk_size: int, backend: str) -> dict:
