@@ -20,9 +20,19 @@ from aerialmanip_cg.scenario import Scenario, ScenarioError
 # Status codes and integrators, named by the driver (simulate.c).
 STATUS_NAMES: tuple[str, ...] = _core.statuses()
 _CODE = {name: code for code, name in enumerate(STATUS_NAMES)}
-COMPLETED, LEFT_Q, VC_LOW, PITCH, NOT_FINITE, STEP_UNDERFLOW, BUFFER_FULL, PAUSED = (
+COMPLETED, LEFT_Q, VC_LOW, PITCH, NOT_FINITE, STEP_UNDERFLOW, VC_DOWN, BUFFER_FULL, PAUSED = (
     _CODE[name]
-    for name in ("completed", "left_q", "vc_low", "pitch", "not_finite", "step_underflow", "buffer_full", "paused")
+    for name in (
+        "completed",
+        "left_q",
+        "vc_low",
+        "pitch",
+        "not_finite",
+        "step_underflow",
+        "vc_down",
+        "buffer_full",
+        "paused",
+    )
 )
 METHODS = {name: code for code, name in enumerate(_core.methods())}
 # Points the driver visits per call: between calls Python sees Ctrl-C (about 0.1 s of RK4 steps).
@@ -187,6 +197,11 @@ def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last
         return f"pitch {last_x[4]:.3f} rad beyond max_pitch = {lim.max_pitch:g} rad at t = {t:.4f} s"
     if code == NOT_FINITE:
         return f"the state or the control stopped being finite at t = {t:.4f} s (divergence)"
+    if code == VC_DOWN:
+        return (
+            f"v_c points down at t = {t:.4f} s (theta_c = {last_diag[index('diagnostics', 'theta_c')]:.3f} rad): "
+            "the attitude reference (18) would flip"
+        )
     if code == STEP_UNDERFLOW:
         return f"the adaptive step fell below its minimum at t = {t:.4f} s (stiff or diverging)"
     return f"unknown status {code}"

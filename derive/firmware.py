@@ -6,6 +6,7 @@ precision (float constants and float math calls in amcg32_), wrapped in a step f
 checks its inputs and falls back to documented safe outputs.
 """
 
+import math
 import tomllib
 from pathlib import Path
 
@@ -51,7 +52,8 @@ enum {{
   {PU}_ERR_BAD_PARAMS = 2,        /* a parameter not finite, or not positive where it must be (not v_c_min) */
   {PU}_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
   {PU}_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
-  {PU}_ERR_OUTPUT_NOT_FINITE = 5  /* the control itself overflowed */
+  {PU}_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
+  {PU}_ERR_VC_DOWN = 6            /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
 }};
 
 /* Plant parameters (Table 2), gains (Table 3 style) and limits. */
@@ -141,6 +143,11 @@ int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}],
   /* NaN fails both comparisons: a singular J (cond J = inf or NaN) is outside Q. */
   if (!(diagnostics[{COND}] <= p->K_Q)) {{ safe_output(p, u); return {PU}_ERR_OUTSIDE_Q; }}
   if (!(diagnostics[{VC}] >= p->v_c_min)) {{ safe_output(p, u); return {PU}_ERR_VC_LOW; }}
+  /* theta_c = atan2(horizontal, vertical part of v_c): |theta_c| < pi/2 exactly when v_c points up. */
+  if (!(diagnostics[{THC}] < {HALF_PI} && diagnostics[{THC}] > -{HALF_PI})) {{
+    safe_output(p, u);
+    return {PU}_ERR_VC_DOWN;
+  }}
   u_sum = {USUM};
   if (!(u_sum - u_sum == {ZERO}) && !all_finite(u, {NU})) {{ safe_output(p, u); return {PU}_ERR_OUTPUT_NOT_FINITE; }}
   return {PU}_OK;
@@ -159,6 +166,7 @@ const char *{P}_error_name(int code) {{
     case {PU}_ERR_OUTSIDE_Q: return "arm outside Q";
     case {PU}_ERR_VC_LOW: return "|v_c| below its bound";
     case {PU}_ERR_OUTPUT_NOT_FINITE: return "output not finite";
+    case {PU}_ERR_VC_DOWN: return "v_c points down";
     default: return "unknown error";
   }}
 }}
@@ -243,6 +251,8 @@ def write_unit(
         "ZERO": lit(0.0),
         "COND": layout.DIAGNOSTICS.index("cond_J"),
         "VC": layout.DIAGNOSTICS.index("v_c_norm"),
+        "THC": layout.DIAGNOSTICS.index("theta_c"),
+        "HALF_PI": lit(math.pi / 2),
         "FIELDS": "\n".join(f"  {prefix}_real {n};" for n in PARAMS),
         "DEFAULTS": "\n".join(f"  p->{n} = {lit(defaults[n])};" for n in PARAMS),
         "POSITIVE": _wrapped([f"p->{n} > {lit(0.0)}" for n in positive] + [f"p->v_c_min >= {lit(0.0)}"], " && ", 6),

@@ -563,6 +563,11 @@ int amcg_controller_step_diagnostics(const amcg_params *p, const amcg_real x[18]
   /* NaN fails both comparisons: a singular J (cond J = inf or NaN) is outside Q. */
   if (!(diagnostics[6] <= p->K_Q)) { safe_output(p, u); return AMCG_ERR_OUTSIDE_Q; }
   if (!(diagnostics[7] >= p->v_c_min)) { safe_output(p, u); return AMCG_ERR_VC_LOW; }
+  /* theta_c = atan2(horizontal, vertical part of v_c): |theta_c| < pi/2 exactly when v_c points up. */
+  if (!(diagnostics[9] < 1.5707963267948966 && diagnostics[9] > -1.5707963267948966)) {
+    safe_output(p, u);
+    return AMCG_ERR_VC_DOWN;
+  }
   u_sum = u[0] + u[1] + u[2] + u[3] + u[4] + u[5] + u[6];
   if (!(u_sum - u_sum == 0.0) && !all_finite(u, 7)) { safe_output(p, u); return AMCG_ERR_OUTPUT_NOT_FINITE; }
   return AMCG_OK;
@@ -581,6 +586,7 @@ const char *amcg_error_name(int code) {
     case AMCG_ERR_OUTSIDE_Q: return "arm outside Q";
     case AMCG_ERR_VC_LOW: return "|v_c| below its bound";
     case AMCG_ERR_OUTPUT_NOT_FINITE: return "output not finite";
+    case AMCG_ERR_VC_DOWN: return "v_c points down";
     default: return "unknown error";
   }
 }

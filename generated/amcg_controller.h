@@ -55,7 +55,8 @@ enum {
   AMCG_ERR_BAD_PARAMS = 2,        /* a parameter not finite, or not positive where it must be (not v_c_min) */
   AMCG_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
   AMCG_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
-  AMCG_ERR_OUTPUT_NOT_FINITE = 5  /* the control itself overflowed */
+  AMCG_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
+  AMCG_ERR_VC_DOWN = 6            /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
 };
 
 /* Plant parameters (Table 2), gains (Table 3 style) and limits. */

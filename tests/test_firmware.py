@@ -174,13 +174,26 @@ def evaluator(root, build):
         ]
     )
 
-    def evaluate(x, r):
+    def evaluate(x, r, *gains):
         rows = "\n".join(" ".join(repr(float(v)) for v in [*xi, *ri]) for xi, ri in zip(x, r, strict=True))
-        out = run([str(exe)], input=f"{len(x)}\n{rows}\n").stdout.split("\n")[:-1]
+        out = run([str(exe), *gains], input=f"{len(x)}\n{rows}\n").stdout.split("\n")[:-1]
         table = np.array([[float(v) for v in line.split()] for line in out])
         return table[:, 0].astype(int), table[:, 1:8], table[:, 8].astype(int), table[:, 9:16]
 
     return evaluate
+
+
+def test_downward_v_c_is_an_error_with_the_safe_output(default, evaluator):
+    """UAV 5 m above p* with kappa_z saturated at lambda2 = 20 N > (M + m) g: v_c points down."""
+    x = default.initial.nominal[None]
+    r = default.reference.at_rest()
+    r[9:12] = [0.0, 0.0, -5.0]
+    code, u, code_f, u_f = evaluator(x, r[None], "eps=1", "lambda2_star=20", "eps_bar=0.01")
+    hover = (default.plant.M + default.plant.m) * default.plant.g
+    assert code[0] == code_f[0] == 6
+    assert np.array_equal(u[0], [0, 0, 0, hover, 0, 0, 0]) and u_f[0, 3] == pytest.approx(hover, rel=1e-6)
+    code, _, code_f, _ = evaluator(x, r[None])  # the default gains: lambda2 = 0.5 N, v_c stays up
+    assert code[0] == code_f[0] == 0
 
 
 def test_params_default_are_default_toml(default, evaluator):

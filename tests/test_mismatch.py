@@ -90,3 +90,20 @@ def test_metrics_of_a_run_that_stops_before_the_transient_are_nan(default):
     res = am.simulate(s)
     assert not res.status.ok and res.status.t < s.simulation.transient
     assert all(math.isnan(v) for v in res.metrics.values())
+
+
+def _downward(default):
+    """The UAV 5 m above p* with a UAV feedback stronger than the weight: kappa_z = lambda2 > (M + m) g."""
+    from dataclasses import replace
+
+    gains = replace(default.gains, eps=1.0, lambda2_star=20.0, eps_bar=0.01)
+    return replace(default, gains=gains, reference=replace(default.reference, p=np.array([0.0, 0.0, -5.0])))
+
+
+def test_downward_v_c_stops_the_run_with_its_reason(default):
+    res = am.simulate(_downward(default), duration=1.0)
+    assert res.status.reason.startswith("v_c points down"), res.status.reason
+    # the driver's verdict agrees with the controller's own v_c at the last point
+    s = _downward(default)
+    _, diag = control_with_diagnostics(res.x[-1], res.r[-1], s.gains, s.controller_model, s.limits)
+    assert abs(diag[-2]) >= math.pi / 2

@@ -5,8 +5,12 @@
 
 #include "simulate.h"
 
+#ifndef M_PI_2
+#define M_PI_2 1.57079632679489661923
+#endif
+
 const char *const amcg_status_names[AMCG_N_STATUSES] = {
-    "completed", "left_q", "vc_low", "pitch", "not_finite", "step_underflow", "buffer_full", "paused"};
+    "completed", "left_q", "vc_low", "pitch", "not_finite", "step_underflow", "vc_down", "buffer_full", "paused"};
 const char *const amcg_method_names[AMCG_N_METHODS] = {"rk4", "bs23"};
 
 #define LIMIT(params, name) ((params)[AMCG_CLOSED_LOOP_LIMITS_OFFSET + AMCG_LIMITS_##name])
@@ -45,6 +49,7 @@ static int guard(const double *params, const amcg_sim_config *cfg, const double 
   if (fabs(x[4]) > cfg->max_pitch) return AMCG_PITCH;
   if (s->diag[AMCG_DIAGNOSTICS_cond_J] > LIMIT(params, K_Q)) return AMCG_LEFT_Q;
   if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] < LIMIT(params, v_c_min)) return AMCG_VC_LOW;
+  if (!(fabs(s->diag[AMCG_DIAGNOSTICS_theta_c]) < M_PI_2)) return AMCG_VC_DOWN;
   return AMCG_RUNNING;
 }
 

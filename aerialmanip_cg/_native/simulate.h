@@ -14,9 +14,10 @@ enum amcg_status {
   AMCG_PITCH = 3,         /* |pitch| beyond max_pitch: ZYX singularity ahead */
   AMCG_NOT_FINITE = 4,    /* state, input or signals not finite */
   AMCG_STEP_UNDERFLOW = 5,/* adaptive step below h_min */
-  AMCG_BUFFER_FULL = 6,   /* output rows used up: call again to continue */
-  AMCG_PAUSED = 7,        /* visit_budget points visited: call again to continue */
-  AMCG_N_STATUSES = 8
+  AMCG_VC_DOWN = 6,       /* v_c points down (|theta_c| >= pi/2): the attitude reference (18) flips */
+  AMCG_BUFFER_FULL = 7,   /* output rows used up: call again to continue */
+  AMCG_PAUSED = 8,        /* visit_budget points visited: call again to continue */
+  AMCG_N_STATUSES = 9
 };
 extern const char *const amcg_status_names[AMCG_N_STATUSES];
 

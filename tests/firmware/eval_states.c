@@ -1,16 +1,41 @@
 /* Both controller units on states from stdin: "N" then N rows of x (18) and r (13).
- * Prints, per row: the double unit's code and u, then the float unit's code and u. */
+ * Prints, per row: the double unit's code and u, then the float unit's code and u.
+ * Arguments NAME=VALUE change a gain of the default parameters (eps, eps_bar, lambda2_star). */
+#include <stddef.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "amcg32_controller.h"
 #include "amcg_controller.h"
 
-int main(void) {
+#define GAIN(name) {#name, offsetof(amcg_params, name), offsetof(amcg32_params, name)}
+static const struct {
+  const char *name;
+  size_t in_double, in_float;
+} GAINS[] = {GAIN(eps), GAIN(eps_bar), GAIN(lambda2_star)};
+
+static int set_gain(const char *arg, amcg_params *pd, amcg32_params *pf) {
+  size_t k;
+  const char *eq = strchr(arg, '=');
+  for (k = 0; eq && k < sizeof GAINS / sizeof GAINS[0]; ++k)
+    if (strlen(GAINS[k].name) == (size_t)(eq - arg) && strncmp(arg, GAINS[k].name, (size_t)(eq - arg)) == 0) {
+      double v = atof(eq + 1);
+      *(double *)((char *)pd + GAINS[k].in_double) = v;
+      *(float *)((char *)pf + GAINS[k].in_float) = (float)v;
+      return 1;
+    }
+  return 0;
+}
+
+int main(int argc, char **argv) {
   amcg_params pd;
   amcg32_params pf;
   int n, k, i;
   amcg_params_default(&pd);
   amcg32_params_default(&pf);
+  for (i = 1; i < argc; ++i)
+    if (!set_gain(argv[i], &pd, &pf)) return 2;
   if (scanf("%d", &n) != 1) return 2;
   for (k = 0; k < n; ++k) {
     double x[18], r[13], u[7];

@@ -58,6 +58,9 @@ static void draw(double x[18], double r[13], float xf[18], float rf[13]) {
 }
 
 /* The documented safe output: zero torques, T = min((M + m) g, T_max), 0 where that is unusable. */
+/* The codes of the units: AMCG_OK and the errors up to AMCG_ERR_VC_DOWN. */
+#define N_CODES (AMCG_ERR_VC_DOWN + 1)
+
 static double safe_thrust(double hover, double t_max) {
   if (!isfinite(hover) || hover < 0.0) hover = 0.0;
   return hover < t_max ? hover : (isfinite(t_max) && t_max > 0.0 ? t_max : 0.0);
@@ -65,7 +68,7 @@ static double safe_thrust(double hover, double t_max) {
 
 static int check(int code, const double *u, double thrust) {
   int i;
-  if (code < 0 || code > 5) return 0;
+  if (code < 0 || code >= N_CODES) return 0;
   for (i = 0; i < 7; ++i)
     if (!isfinite(u[i])) return 0;
   if (code != 0)
@@ -75,7 +78,7 @@ static int check(int code, const double *u, double thrust) {
 }
 
 int main(int argc, char **argv) {
-  long n = argc > 1 ? atol(argv[1]) : 1000000, k, codes[2][6] = {{0}};
+  long n = argc > 1 ? atol(argv[1]) : 1000000, k, codes[2][N_CODES] = {{0}};
   amcg_params pd, pd_bad;
   amcg32_params pf, pf_bad;
   amcg_params_default(&pd);
@@ -106,10 +109,14 @@ int main(int argc, char **argv) {
       fprintf(stderr, "float unit: bad output at iteration %ld (code %d)\n", k, cf);
       return 1;
     }
+    if (cd < 0 || cd >= N_CODES || cf < 0 || cf >= N_CODES) {
+      fprintf(stderr, "unknown code %d / %d at iteration %ld\n", cd, cf, k);
+      return 1;
+    }
     codes[0][cd]++;
     codes[1][cf]++;
   }
   printf("iterations %ld\n", n);
-  for (k = 0; k < 6; ++k) printf("code %ld: double %ld float %ld\n", k, codes[0][k], codes[1][k]);
+  for (k = 0; k < N_CODES; ++k) printf("code %ld: double %ld float %ld\n", k, codes[0][k], codes[1][k]);
   return 0;
 }
