@@ -1,10 +1,11 @@
 """aerialmanip-cg: the aerial manipulator of Mimmo et al. (2020), generated into C.
 
-Public API (docs/paper_notes.md): load_scenario, plant_rhs, control, simulate, verify_gains.
+Public API: load_scenario, plant_rhs, control, simulate, verify_gains, tune; campaigns in
+aerialmanip_cg.campaign.
 """
 
 from aerialmanip_cg.controller import control
-from aerialmanip_cg.gain_conditions import Report, verify_gains
+from aerialmanip_cg.gains import Report, TuneResult, tune, verify_gains
 from aerialmanip_cg.plant import plant_rhs
 from aerialmanip_cg.scenario import Gains, Limits, Plant, Scenario, ScenarioError, load_scenario
 from aerialmanip_cg.simulation import Result, Status, simulate
@@ -18,9 +19,11 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Status",
+    "TuneResult",
     "control",
     "load_scenario",
     "plant_rhs",
     "simulate",
+    "tune",
     "verify_gains",
 ]

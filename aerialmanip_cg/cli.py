@@ -86,16 +86,40 @@ def _report_run(result, out: Path, no_plots: bool) -> int:
 
 
 def _verify_gains(args) -> int:
-    from aerialmanip_cg.gain_conditions import format_report, verify_gains
+    from aerialmanip_cg.gains import format_report, verify_gains
 
     report = verify_gains(load_scenario(args.scenario))
     if args.plot:
-        from aerialmanip_cg.gain_maps import write_gain_maps
+        from aerialmanip_cg.gains.maps import write_gain_maps
 
         for path in write_gain_maps(report, Path(args.plot)):
             print(f"wrote {path}", file=sys.stderr)
     print(report.to_json() if args.json else format_report(report))
     return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def _tune(args) -> int:
+    from aerialmanip_cg.gains.tune import tune, write_tuned
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    if out.exists() and out.is_dir():
+        raise ValueError(f"{out}: --out must be a file, not a folder")
+    result = tune(scenario, paper_ordering=args.paper_ordering, keep=tuple(args.keep or ()))
+    if not result.passed:
+        print(f"aerialmanip-cg tune: no passing gain set: {result.reason}")
+        return EXIT_FAILED
+    write_tuned(Path(args.scenario), result, out)
+    g = result.gains
+    print(f"wrote {out}: smallest normalized margin {result.margin:.4g} ({result.evaluations} evaluations)")
+    print(
+        "  "
+        + ", ".join(
+            f"{n} = {getattr(g, n):.4g}"
+            for n in ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
+        )
+    )
+    return EXIT_OK
 
 
 def _campaign(args) -> int:
@@ -195,6 +219,12 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true", help="machine-readable output")
     v.add_argument("--plot", help="PNG file for the admissible-gain maps (a second one is written beside it)")
     v.set_defaults(run=_verify_gains)
+    t = sub.add_parser("tune", help="search gains that pass every condition and the evidence")
+    t.add_argument("scenario", help="scenario TOML file")
+    t.add_argument("--out", required=True, help="the scenario file to write (the input with new [gains])")
+    t.add_argument("--paper-ordering", action="store_true", help="require eps_bar > eps (Section 4)")
+    t.add_argument("--keep", nargs="+", metavar="NAME", help="gains held at the scenario's values")
+    t.set_defaults(run=_tune)
     c = sub.add_parser("campaign", help="dispersed runs of a scenario: failure probability, sensitivities")
     c.add_argument("spec", help="campaign TOML file (docs/campaigns.md)")
     c.add_argument("--out", help="output folder (default out/campaign-<file name>)")

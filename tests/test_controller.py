@@ -114,25 +114,68 @@ def test_attitude_reference_points_thrust_along_v_c(paper, rng):
         np.testing.assert_allclose(rotation(theta_c) @ [0, 0, u[3]], v_ff - kappa, rtol=1e-9, atol=1e-9)
 
 
+def expected_v_c(x, r, G, plant, oracle):
+    """v_c of (13)-(14), from the oracle's end-effector and (7), (20) written here:
+    M g e3 + m (p_e*'' + g e3) - kappa_bar - kappa."""
+    p_e, p_e_dot = oracle.end_effector(x)
+    kappa_bar = nested(
+        sigma_quadratic,
+        p_e - r[0:3],
+        p_e_dot - r[3:6],
+        G.eps_bar * G.k1_star,
+        G.eps_bar * G.k2_star,
+        G.lambda1_star,
+        G.eps_bar * G.lambda2_star,
+    )
+    e3 = np.array([0.0, 0.0, 1.0])
+    return plant.M * plant.g * e3 + plant.m * (r[6:9] + plant.g * e3) - kappa_bar - uav_feedback(x, r, G)
+
+
+def expected_theta_c(v_c, psi):
+    """(18) by a numerical solve: the roll and pitch with R(phi, vartheta, psi*) e3 = v_c / |v_c|."""
+    from scipy.optimize import least_squares
+
+    n = v_c / np.linalg.norm(v_c)
+    fit = least_squares(
+        lambda a: rotation([a[0], a[1], psi]) @ [0, 0, 1] - n, [0.0, 0.0], xtol=1e-15, ftol=1e-15, gtol=1e-15
+    )
+    return np.array([fit.x[0], fit.x[1], psi])
+
+
 def test_attitude_torque_is_feedforward_plus_pd(paper, rng):
-    """(23)-(25): tau = f_kin x J^-T tau_q - k_P (theta~ + k_D theta_dot), yaw error wrapped."""
+    """(23)-(25): tau = f_kin x J^-T tau_q - k_P (theta~ + k_D theta_dot), yaw error wrapped, with
+    theta_c from the independent v_c and a numerical solve of (18)."""
     oracle = Oracle(paper.plant)
     G = paper.gains
+    checked = 0
     for x in random_states(rng, 100, oracle.arm):
         r = random_reference(rng, oracle, x)
         u, diag = control_with_diagnostics(x, r, G, paper.plant)
-        err = x[3:6] - diag[THETA_C]
+        v_c = expected_v_c(x, r, G, paper.plant, oracle)
+        if v_c[2] <= 0.2 * np.linalg.norm(v_c):
+            continue  # near-horizontal or downward v_c: (18) is ill-posed there (the vc_down guard)
+        theta_c = expected_theta_c(v_c, r[12])
+        np.testing.assert_allclose(diag[THETA_C], theta_c, atol=1e-9)
+        err = x[3:6] - theta_c
         err[2] = (err[2] + np.pi) % (2 * np.pi) - np.pi
         F = np.linalg.solve(oracle.arm.jacobian(x[6:9]).T, u[0:3])
         expected = np.cross(oracle.arm.f_kin(x[6:9]), F) - G.k_P * (err + G.k_D * x[12:15])
         np.testing.assert_allclose(u[4:7], expected, rtol=1e-9, atol=1e-9)
+        checked += 1
+    assert checked >= 30
+
+
+T_MAX = 60.0  # N: inside the range of T_c over these states, with Table 3's gains
 
 
 def test_thrust_is_limited(paper, rng):
     oracle = Oracle(paper.plant)
-    limits = am.Limits(T_max=5.0, K_Q=100.0, v_c_min=0.0)
+    limits = am.Limits(T_max=T_MAX, K_Q=100.0, v_c_min=0.0)
     x = random_states(rng, 50, oracle.arm)
     r = np.array([random_reference(rng, oracle, xi) for xi in x])
     u, diag = control_with_diagnostics(x, r, paper.gains, paper.plant, limits)
-    np.testing.assert_allclose(u[:, 3], np.minimum(diag[:, V_C], 5.0))
-    assert (diag[:, V_C] > 5.0).any()
+    G = paper.gains
+    T_c = np.array([np.linalg.norm(expected_v_c(xi, ri, G, paper.plant, oracle)) for xi, ri in zip(x, r, strict=True)])
+    np.testing.assert_allclose(diag[:, V_C], T_c, rtol=1e-12)
+    np.testing.assert_allclose(u[:, 3], np.minimum(T_c, T_MAX), rtol=1e-12)
+    assert (T_c > T_MAX).any() and (T_c < T_MAX).any()

@@ -6,12 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
+from aerialmanip_cg.gains.conditions import sufficient_conditions
+from aerialmanip_cg.gains.stability import local_stability, sample_indices
 from aerialmanip_cg.scenario import Scenario
 
 EPS_GRID = np.geomspace(0.005, 1.0, 21)
 ATTITUDE_SPAN = np.geomspace(1 / 30, 30, 21)
 # The conditions that move with eps and eps_bar.
-SCALED_ROWS = ("9b", "16", "17", "21-left", "21-right")
+SCALED_ROWS = ("9b", "d", "16", "17", "21-left", "21-right", "vc-up", "thrust", "tilt")
 
 
 def _with_gains(s: Scenario, **changes) -> Scenario:
@@ -22,25 +24,23 @@ def _relative_margin(rows) -> float:
     return min(r.margin / max(abs(r.lhs), abs(r.rhs), 1e-12) for r in rows if r.id in SCALED_ROWS)
 
 
-def admissible_gains(s: Scenario, bounds, poses, pos) -> dict:
-    from aerialmanip_cg.gain_conditions import local_stability, sufficient_conditions
-
-    nu_M = s.wind.bounds()[1]
+def admissible_gains(s: Scenario, bounds, poses, pos, dist) -> dict:
     n = len(EPS_GRID)
+    idx = sample_indices(s, poses, 3)
     sufficient, stable, margin = np.zeros((n, n), bool), np.zeros((n, n), bool), np.full((n, n), -np.inf)
     for i, eps in enumerate(EPS_GRID):
         for j, eps_bar in enumerate(EPS_GRID):
             trial = _with_gains(s, eps=float(eps), eps_bar=float(eps_bar))
-            rows, _ = sufficient_conditions(trial, bounds, poses, nu_M, None)
+            rows, _ = sufficient_conditions(trial, bounds, poses, dist)
             sufficient[i, j] = all(r.passed for r in rows)
-            stable[i, j] = local_stability(trial, poses, pos, n_samples=3).stable
+            stable[i, j] = local_stability(trial, poses, pos, idx).stable
             margin[i, j] = _relative_margin(rows)
     kp = s.gains.k_P * ATTITUDE_SPAN
     kd = s.gains.k_D * ATTITUDE_SPAN
     abscissa = np.zeros((n, n))
     for i, k_P in enumerate(kp):
         for j, k_D in enumerate(kd):
-            loc = local_stability(_with_gains(s, k_P=float(k_P), k_D=float(k_D)), poses, pos, n_samples=3)
+            loc = local_stability(_with_gains(s, k_P=float(k_P), k_D=float(k_D)), poses, pos, idx)
             abscissa[i, j] = loc.spectral_abscissa
     notes = []
     both = sufficient & stable
@@ -55,7 +55,7 @@ def admissible_gains(s: Scenario, bounds, poses, pos) -> dict:
     elif not sufficient.any():
         g = s.gains
         notes.append(
-            f"no (eps, eps_bar) in [{EPS_GRID[0]:g}, {EPS_GRID[-1]:g}]^2 satisfies (9b), (16), (17) and "
+            f"no (eps, eps_bar) in [{EPS_GRID[0]:g}, {EPS_GRID[-1]:g}]^2 satisfies (9b), d, (16), (17) and "
             f"(21) with the starred gains (lambda2* = {g.lambda2_star:g} N, k1* = {g.k1_star:g}, "
             f"lambda1* = {g.lambda1_star:g}): lambda2* sets both the arm's and the UAV's saturation levels "
             f"and has to change first (see the (21) line above)"
