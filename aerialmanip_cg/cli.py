@@ -47,19 +47,30 @@ def _simulate(args) -> int:
     from aerialmanip_cg.simulation import simulate
 
     scenario = load_scenario(args.scenario)
+    out = _output_folder(Path(args.out) if args.out else Path("out") / scenario.name)
     result = simulate(scenario, seed=args.seed, duration=args.duration, output_every=args.output_every)
-    out = Path(args.out) if args.out else Path("out") / scenario.name
     return _report_run(result, out, args.no_plots)
 
 
+def _output_folder(out: Path) -> Path:
+    """out, checked before any work: a folder or nothing yet, and writable."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: --out exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
 def _report_run(result, out: Path, no_plots: bool) -> int:
-    """Write a run's files and print what it did."""
-    from aerialmanip_cg.export import write_results
-    from aerialmanip_cg.figures import write_figures
+    """Write a run's files and print what it did. The folder keeps only this run's outputs: the
+    files an earlier run wrote there (and only those) are removed first."""
+    from aerialmanip_cg.export import RESULT_FILES, write_results
+    from aerialmanip_cg.figures import FIGURE_FILES, write_figures
     from aerialmanip_cg.summary import summarize
 
     scenario = result.scenario
     summary = summarize(result)
+    for name in RESULT_FILES + FIGURE_FILES:
+        (out / name).unlink(missing_ok=True)
     files = write_results(result, summary, out)
     if not no_plots:
         files += write_figures(result, out)
@@ -198,9 +209,8 @@ def _dask_client(target: str):
 def _replay(args) -> int:
     from aerialmanip_cg.campaign import replay
 
-    result = replay(args.campaign_out, args.run)
-    out = Path(args.out) if args.out else Path(args.campaign_out) / f"replay-{args.run}"
-    return _report_run(result, out, args.no_plots)
+    out = _output_folder(Path(args.out) if args.out else Path(args.campaign_out) / f"replay-{args.run}")
+    return _report_run(replay(args.campaign_out, args.run), out, args.no_plots)
 
 
 def parser() -> argparse.ArgumentParser:

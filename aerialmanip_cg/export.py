@@ -1,11 +1,13 @@
-"""Writing a run to disk: results.npz, results.csv (units in the header), summary.json."""
+"""Writing a run to disk: results.npz, results.csv (units in the header), summary.json (strict JSON:
+non-finite figures are null, with a note)."""
 
-import json
+import io
 from pathlib import Path
 
 import numpy as np
 
 from aerialmanip_cg.core import LAYOUTS
+from aerialmanip_cg.files import atomic_write, atomic_write_with, write_json
 from aerialmanip_cg.simulation import Result
 
 UNITS = {
@@ -36,12 +38,16 @@ def csv_header() -> list[str]:
     return cols
 
 
+RESULT_FILES = ("results.npz", "results.csv", "summary.json")
+
+
 def write_results(result: Result, summary: dict, out: Path) -> list[Path]:
-    """Write the three data files into out; returns their paths."""
-    out.mkdir(parents=True, exist_ok=True)
-    npz, csv, js = out / "results.npz", out / "results.csv", out / "summary.json"
-    np.savez_compressed(npz, **result_arrays(result))
+    """Write the three data files into out, each atomically; returns their paths."""
+    npz, csv, js = (out / name for name in RESULT_FILES)
+    atomic_write_with(npz, lambda f: np.savez_compressed(f, **result_arrays(result)))
     table = np.column_stack([result.t, result.x, result.u, result.w, result.r, result.diagnostics])
-    np.savetxt(csv, table, delimiter=",", header=",".join(csv_header()), comments="", fmt="%.10g")
-    js.write_text(json.dumps(summary, indent=2) + "\n")
+    text = io.StringIO()
+    np.savetxt(text, table, delimiter=",", header=",".join(csv_header()), comments="", fmt="%.10g")
+    atomic_write(csv, text.getvalue().encode())
+    write_json(js, summary)
     return [npz, csv, js]

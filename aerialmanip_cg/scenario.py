@@ -1,12 +1,16 @@
-"""Scenario files (TOML): plant, gains, limits, reference, wind, initial state, simulation.
+"""Scenarios: plant, gains, limits, reference, wind, initial state, simulation (docs/reference.md).
 
-Every table is checked strictly: a missing key, an unknown key (a typo), a wrong type or an
-out-of-range value raises ScenarioError naming the file, the table and the key.
+Each table is a frozen dataclass that checks its own fields when it is built, whether from a
+TOML file, from Python or by dataclasses.replace: a wrong type, a non-finite or out-of-range
+value raises ScenarioError naming the table and the key. Arrays are stored as read-only copies.
+The TOML reader adds what only a file can get wrong: a missing key, an unknown key (a typo),
+a file too large or nested too deeply.
 """
 
 import math
+import re
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,96 +22,84 @@ from aerialmanip_cg.core import LAYOUTS
 N_SINES = sum(name.startswith("amp_x") for name in LAYOUTS["reference_params"])
 
 AXES = ("x", "y", "z")
+GAIN_NAMES = ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
+SATURATIONS = ("quadratic", "quintic")
+INTEGRATORS = ("rk4", "bs23")
+CONTROLS = ("continuous", "sampled")
+STATE_BLOCKS = ("p", "theta", "q", "p_dot", "theta_dot", "q_dot")
+G_DEFAULT = 9.81
+
+# The largest scenario file read (a scenario is a few kB); deeper TOML than Python's parser can
+# take is refused by name too.
+MAX_FILE_BYTES = 1 << 20
+# Names become output folders: letters, digits, '.', '_' and '-', not starting with '.'.
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9._-]{0,99}$")
 
 
 class ScenarioError(ValueError):
     """A scenario file or value that cannot be used, with the reason."""
 
 
-class _Table:
-    """Reads one TOML table and records which keys were used, to reject unknown ones."""
-
-    def __init__(self, data: Any, where: str, top: bool = False):
-        if not isinstance(data, dict):
-            raise ScenarioError(f"{where} must be a table")
-        self.data, self.where, self.used, self.top = data, where, set(), top
-
-    def _get(self, key: str, default: Any):
-        self.used.add(key)
-        if key not in self.data:
-            if default is _REQUIRED:
-                raise ScenarioError(f"{self.where}: missing key '{key}'")
-            return default
-        return self.data[key]
-
-    def number(self, key: str, default: Any = None, *, positive=False, nonnegative=False) -> float:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ScenarioError(f"{self.where}: '{key}' must be a number, got {type(value).__name__} {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ScenarioError(f"{self.where}: '{key}' must be finite, got {value}")
-        if positive and value <= 0:
-            raise ScenarioError(f"{self.where}: '{key}' must be positive, got {value}")
-        if nonnegative and value < 0:
-            raise ScenarioError(f"{self.where}: '{key}' must be non-negative, got {value}")
-        return value
-
-    def integer(self, key: str, default: Any = None, *, minimum: int = 0) -> int:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(f"{self.where}: '{key}' must be an integer, got {value!r}")
-        if value < minimum:
-            raise ScenarioError(f"{self.where}: '{key}' must be at least {minimum}, got {value}")
-        return value
-
-    def vector(self, key: str, size: int, default: Any = None, *, positive=False) -> np.ndarray:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if isinstance(value, np.ndarray):
-            value = value.tolist()
-        if not isinstance(value, (list, tuple)) or len(value) != size:
-            raise ScenarioError(f"{self.where}: '{key}' must be a list of {size} numbers, got {value!r}")
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
-            raise ScenarioError(f"{self.where}: '{key}' must hold numbers only, got {value!r}")
-        out = np.array(value, dtype=float)
-        if not np.all(np.isfinite(out)):
-            raise ScenarioError(f"{self.where}: '{key}' must be finite, got {value!r}")
-        if positive and np.any(out <= 0):
-            raise ScenarioError(f"{self.where}: every entry of '{key}' must be positive, got {value!r}")
-        return out
-
-    def matrix(self, key: str, default: Any = None) -> np.ndarray:
-        value = self._get(key, _REQUIRED if default is None else np.asarray(default).tolist())
-        rows = value if isinstance(value, list) and len(value) == 3 else None
-        if rows is None or any(not isinstance(r, list) or len(r) != 3 for r in rows):
-            raise ScenarioError(f"{self.where}: '{key}' must be a 3x3 list of lists, got {value!r}")
-        if any(isinstance(v, bool) or not isinstance(v, (int, float)) for r in rows for v in r):
-            raise ScenarioError(f"{self.where}: '{key}' must hold numbers only")
-        return np.array(rows, dtype=float)
-
-    def string(self, key: str, choices: tuple[str, ...], default: Any = None) -> str:
-        value = self._get(key, _REQUIRED if default is None else default)
-        if value not in choices:
-            raise ScenarioError(f"{self.where}: '{key}' must be one of {', '.join(choices)}, got {value!r}")
-        return value
-
-    def table(self, key: str, default: Any = None) -> "_Table":
-        where = f"[{key}]" if self.top else f"{self.where[:-1]}.{key}]"
-        return _Table(self._get(key, _REQUIRED if default is None else default), where)
-
-    def tables(self, key: str) -> list["_Table"]:
-        value = self._get(key, [])
-        if not isinstance(value, list):
-            raise ScenarioError(f"{self.where}: '{key}' must be an array of tables")
-        return [_Table(v, f"{self.where[:-1]}.{key}[{i}]]") for i, v in enumerate(value)]
-
-    def done(self) -> None:
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            raise ScenarioError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+# --- field checks, shared by every table -------------------------------------------------------
 
 
-_REQUIRED = object()
+def _number(where: str, key: str, value: Any, *, positive=False, nonnegative=False, infinite=False) -> float:
+    """A real number; finite unless infinite (then +inf is allowed: no limit)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ScenarioError(f"{where}: '{key}' must be a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if math.isnan(value) or (math.isinf(value) and not (infinite and value > 0)):
+        raise ScenarioError(f"{where}: '{key}' must be finite, got {value}")
+    if positive and not value > 0:
+        raise ScenarioError(f"{where}: '{key}' must be positive, got {value}")
+    if nonnegative and value < 0:
+        raise ScenarioError(f"{where}: '{key}' must be non-negative, got {value}")
+    return value
+
+
+def _array(where: str, key: str, value: Any, shape: tuple[int, ...], *, positive=False, nonnegative=False):
+    """A finite float array of the given shape, as a read-only copy."""
+    what = "a list of 3 numbers" if shape == (3,) else ("a 3x3 list of lists" if shape == (3, 3) else f"{shape}")
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{where}: '{key}' must be {what}, got {value!r}") from None
+    if a.shape != shape:
+        raise ScenarioError(f"{where}: '{key}' must be {what}, got {value!r}")
+    flat = np.asarray(value, dtype=object).ravel() if not isinstance(value, np.ndarray) else a.ravel()
+    if any(isinstance(v, (bool, str)) for v in flat):
+        raise ScenarioError(f"{where}: '{key}' must hold numbers only, got {value!r}")
+    if not np.all(np.isfinite(a)):
+        raise ScenarioError(f"{where}: '{key}' must be finite, got {a.tolist()}")
+    if positive and np.any(a <= 0):
+        raise ScenarioError(f"{where}: every entry of '{key}' must be positive, got {a.tolist()}")
+    if nonnegative and np.any(a < 0):
+        raise ScenarioError(f"{where}: every entry of '{key}' must be non-negative, got {a.tolist()}")
+    a.flags.writeable = False
+    return a
+
+
+def _choice(where: str, key: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise ScenarioError(f"{where}: '{key}' must be one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
+def _integer(where: str, key: str, value: Any, minimum: int, maximum: int = 2**62) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ScenarioError(f"{where}: '{key}' must be an integer, got {value!r}")
+    if value < minimum:
+        raise ScenarioError(f"{where}: '{key}' must be at least {minimum}, got {value}")
+    if value > maximum:
+        raise ScenarioError(f"{where}: '{key}' must be at most {maximum}, got {value}")
+    return int(value)
+
+
+def _set(obj, name: str, value) -> None:
+    object.__setattr__(obj, name, value)
+
+
+# --- tables -------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -119,10 +111,23 @@ class Plant:
     m: float
     p_b: np.ndarray
     l: np.ndarray  # noqa: E741
-    g: float = 9.81
+    g: float = G_DEFAULT
+
+    TABLE = "[plant]"
 
     def __post_init__(self):
-        _check_plant(self)
+        w = self.TABLE
+        for name in ("M", "m", "g"):
+            _set(self, name, _number(w, name, getattr(self, name), positive=True))
+        _set(self, "p_b", _array(w, "p_b", self.p_b, (3,)))
+        _set(self, "l", _array(w, "l", self.l, (3,), positive=True))
+        J = _array(w, "J_uav", self.J_uav, (3, 3))
+        if not np.allclose(J, J.T, rtol=0, atol=1e-12 * np.abs(J).max()):
+            raise ScenarioError(f"{w}: 'J_uav' must be symmetric, got {J.tolist()}")
+        eig = np.linalg.eigvalsh(J)
+        if eig.min() <= 0:
+            raise ScenarioError(f"{w}: 'J_uav' must be positive definite (eigenvalues {eig.tolist()})")
+        _set(self, "J_uav", J)
 
     def values(self) -> dict[str, float]:
         J = self.J_uav
@@ -145,22 +150,6 @@ class Plant:
         }
 
 
-def _check_plant(p: Plant) -> None:
-    for name in ("M", "m", "g"):
-        if not getattr(p, name) > 0:
-            raise ScenarioError(f"[plant]: '{name}' must be positive, got {getattr(p, name)}")
-    if np.shape(p.l) != (3,) or not np.all(np.asarray(p.l) > 0):
-        raise ScenarioError(f"[plant]: link lengths 'l' must be three positive numbers, got {p.l!r}")
-    J = np.asarray(p.J_uav, dtype=float)
-    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
-        raise ScenarioError("[plant]: 'J_uav' must be a finite 3x3 matrix")
-    if not np.allclose(J, J.T, rtol=0, atol=1e-12 * np.abs(J).max()):
-        raise ScenarioError(f"[plant]: 'J_uav' must be symmetric, got {J.tolist()}")
-    eig = np.linalg.eigvalsh(J)
-    if eig.min() <= 0:
-        raise ScenarioError(f"[plant]: 'J_uav' must be positive definite (eigenvalues {eig.tolist()})")
-
-
 @dataclass(frozen=True)
 class Gains:
     """Table 3 of the paper: the starred gains of (9), eps_bar (8), eps (20), k_P and k_D (25)."""
@@ -175,22 +164,36 @@ class Gains:
     k_D: float
     saturation: str = "quadratic"
 
+    def __post_init__(self):
+        for name in GAIN_NAMES:
+            _set(self, name, _number("[gains]", name, getattr(self, name), positive=True))
+        _choice("[gains]", "saturation", self.saturation, SATURATIONS)
+
     def values(self) -> dict[str, float]:
         return {k: getattr(self, k) for k in GAIN_NAMES}
 
 
-GAIN_NAMES = ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
-SATURATIONS = ("quadratic", "quintic")
-
-
 @dataclass(frozen=True)
 class Limits:
-    """Thrust range [0, T_max]; set Q (5) by K_Q; bound (17) on |v_c|; the pitch guard."""
+    """Thrust range [0, T_max]; set Q (5) by K_Q; bound (17) on |v_c|; the pitch guard.
+
+    T_max and K_Q may be +inf (no limit), the defaults of an object built in Python."""
 
     T_max: float = math.inf
     K_Q: float = math.inf
     v_c_min: float = 0.0
     max_pitch: float = 1.4
+
+    def __post_init__(self):
+        w = "[limits]"
+        _set(self, "T_max", _number(w, "T_max", self.T_max, positive=True, infinite=True))
+        _set(self, "K_Q", _number(w, "K_Q", self.K_Q, positive=True, infinite=True))
+        _set(self, "v_c_min", _number(w, "v_c_min", self.v_c_min, nonnegative=True))
+        _set(self, "max_pitch", _number(w, "max_pitch", self.max_pitch, positive=True))
+        if self.K_Q < 1:
+            raise ScenarioError(f"{w}: 'K_Q' bounds a ratio of singular values and must be >= 1, got {self.K_Q}")
+        if self.max_pitch >= math.pi / 2:
+            raise ScenarioError(f"{w}: 'max_pitch' must be below pi/2 (the ZYX singularity), got {self.max_pitch}")
 
     def values(self) -> dict[str, float]:
         return {"T_max": self.T_max, "K_Q": self.K_Q, "v_c_min": self.v_c_min}
@@ -202,6 +205,13 @@ class Sine:
     amplitude: float
     frequency: float
     phase: float = 0.0
+    where: str = field(default="[reference.sines]", compare=False, repr=False)
+
+    def __post_init__(self):
+        _choice(self.where, "axis", self.axis, AXES)
+        _set(self, "amplitude", _number(self.where, "amplitude", self.amplitude))
+        _set(self, "frequency", _number(self.where, "frequency", self.frequency, nonnegative=True))
+        _set(self, "phase", _number(self.where, "phase", self.phase))
 
 
 @dataclass(frozen=True)
@@ -212,6 +222,19 @@ class Reference:
     p: np.ndarray = field(default_factory=lambda: np.zeros(3))
     psi: float = 0.0
     sines: tuple[Sine, ...] = ()
+
+    def __post_init__(self):
+        w = "[reference]"
+        _set(self, "p_e0", _array(w, "p_e0", self.p_e0, (3,)))
+        _set(self, "p", _array(w, "p", self.p, (3,)))
+        _set(self, "psi", _number(w, "psi", self.psi))
+        sines = tuple(self.sines)
+        if not all(isinstance(s, Sine) for s in sines):
+            raise ScenarioError(f"{w}: 'sines' must hold Sine objects")
+        for axis in AXES:
+            if sum(s.axis == axis for s in sines) > N_SINES:
+                raise ScenarioError(f"{w}: at most {N_SINES} sines per axis (axis {axis})")
+        _set(self, "sines", sines)
 
     def values(self) -> dict[str, float]:
         out = {f"p_e0_{a}": self.p_e0[i] for i, a in enumerate(AXES)}
@@ -225,19 +248,8 @@ class Reference:
         return out
 
     def at_rest(self) -> np.ndarray:
-        """r = (p_e0, 0, 0, p*, psi*): the reference vector of docs/paper_notes.md with the sinusoids off."""
+        """r = (p_e0, 0, 0, p*, psi*): the reference vector with the sinusoids off."""
         return np.concatenate([self.p_e0, np.zeros(6), self.p, [self.psi]])
-
-    def derivative_bounds(self) -> tuple[float, float, float]:
-        """Upper bounds of |p_e*'|, |p_e*''|, |p_e*'''| from the amplitudes (per-axis sums)."""
-        out = []
-        for order in (1, 2, 3):
-            per_axis = [
-                sum(abs(s.amplitude) * (2 * math.pi * s.frequency) ** order for s in self.sines if s.axis == a)
-                for a in AXES
-            ]
-            out.append(math.sqrt(sum(v * v for v in per_axis)))
-        return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -254,16 +266,17 @@ class Wind:
     force_ee: float = 0.0
     torque: float = 0.0
 
+    def __post_init__(self):
+        for f in fields(self):
+            _set(self, f.name, _number("[wind]", f.name, getattr(self, f.name), nonnegative=f.name in ("f_s", "f_chi")))
+
     def values(self) -> dict[str, float]:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
     def bounds(self) -> tuple[float, float, float]:
-        """sup |d|, sup |d_e|, sup |d_omega| over time."""
+        """sup |d|, sup |d_e|, sup |d_omega| over time (exact: s(t) reaches |s0| + |s1|)."""
         s = abs(self.s0) + abs(self.s1)
         return abs(self.force_uav) * s, abs(self.force_ee) * s, abs(self.torque) * s
-
-
-STATE_BLOCKS = ("p", "theta", "q", "p_dot", "theta_dot", "q_dot")
 
 
 @dataclass(frozen=True)
@@ -273,6 +286,12 @@ class InitialState:
     nominal: np.ndarray
     spread: np.ndarray = field(default_factory=lambda: np.zeros(18))
     seed: int = 0
+
+    def __post_init__(self):
+        w = "[initial]"
+        _set(self, "nominal", _array(w, "nominal state", self.nominal, (18,)))
+        _set(self, "spread", _array(w, "spread", self.spread, (18,), nonnegative=True))
+        _set(self, "seed", _integer(w, "seed", self.seed, 0))
 
     def draw(self, seed: int | None = None) -> np.ndarray:
         return self.draw_with(np.random.default_rng(self.seed if seed is None else seed))
@@ -300,6 +319,29 @@ class Simulation:
     output_every: int = 1
     transient: float = 0.0
 
+    def __post_init__(self):
+        w = "[simulation]"
+        for name in ("duration", "step", "max_step", "rtol", "atol"):
+            _set(self, name, _number(w, name, getattr(self, name), positive=True))
+        _set(self, "transient", _number(w, "transient", self.transient, nonnegative=True))
+        _choice(w, "integrator", self.integrator, INTEGRATORS)
+        _choice(w, "control", self.control, CONTROLS)
+        _set(self, "output_every", _integer(w, "output_every", self.output_every, 1))
+        if self.control == "sampled" and self.integrator != "rk4":
+            raise ScenarioError(f'{w}: \'control = "sampled"\' needs integrator = "rk4" (fixed rate)')
+        if self.step > self.duration:
+            raise ScenarioError(f"{w}: 'step' ({self.step}) is longer than 'duration' ({self.duration})")
+
+
+def check_name(name: Any) -> str:
+    """A scenario name, which names its output folder: refused unless it is a plain file name."""
+    if not isinstance(name, str) or not NAME_PATTERN.match(name):
+        raise ScenarioError(
+            f"'name' must be 1 to 100 letters, digits, '.', '_' or '-' (not starting with '.'), got {name!r}: "
+            "it names the output folder"
+        )
+    return name
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -323,8 +365,20 @@ class Scenario:
     controller_model: Plant | None = None
 
     def __post_init__(self):
+        check_name(self.name)
+        for f, kind in (
+            ("plant", Plant),
+            ("gains", Gains),
+            ("limits", Limits),
+            ("reference", Reference),
+            ("wind", Wind),
+            ("initial", InitialState),
+            ("simulation", Simulation),
+        ):
+            if not isinstance(getattr(self, f), kind):
+                raise ScenarioError(f"{f} must be a {kind.__name__}, got {type(getattr(self, f)).__name__}")
         if self.controller_model is None:
-            object.__setattr__(self, "controller_model", self.plant)
+            _set(self, "controller_model", self.plant)
         elif not isinstance(self.controller_model, Plant):
             raise ScenarioError(f"controller_model must be a Plant, got {type(self.controller_model).__name__}")
 
@@ -333,108 +387,122 @@ class Scenario:
         return replace(self, **tables)
 
 
+# --- the TOML file ------------------------------------------------------------------------------
+
+_REQUIRED = object()
+
+
+class _Table:
+    """One TOML table: its keys by name, with defaults, and the unknown ones reported."""
+
+    def __init__(self, data: Any, where: str):
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{where} must be a table")
+        self.data, self.where, self.used = data, where, set()
+
+    def get(self, key: str, default: Any = _REQUIRED) -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if default is _REQUIRED:
+                raise ScenarioError(f"{self.where}: missing key '{key}'")
+            return default
+        return self.data[key]
+
+    def table(self, key: str, default: Any = _REQUIRED) -> "_Table":
+        where = f"[{key}]" if self.where.endswith(".toml") or "[" not in self.where else f"{self.where[:-1]}.{key}]"
+        return _Table(self.get(key, default), where)
+
+    def done(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise ScenarioError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+
+
+def _built(t: _Table, make):
+    """make() with the table's name in place of the dataclass's own in its messages."""
+    try:
+        return make()
+    except ScenarioError as exc:
+        msg = str(exc)
+        for own in ("[plant]", "[reference.sines]"):
+            if msg.startswith(own) and t.where != own:
+                msg = t.where + msg[len(own) :]
+        raise ScenarioError(msg) from None
+
+
 def _plant(t: _Table, base: Plant | None = None) -> Plant:
     """[plant], or with base the [controller_model] table: any subset of the [plant] keys, the
     others taken from base."""
-    d = (lambda key: getattr(base, key)) if base is not None else (lambda key: None)  # noqa: E731
-    plant = Plant(
-        M=t.number("M", d("M"), positive=True),
-        J_uav=t.matrix("J_uav", d("J_uav")),
-        m=t.number("m", d("m"), positive=True),
-        p_b=t.vector("p_b", 3, d("p_b")),
-        l=t.vector("l", 3, d("l"), positive=True),
-        g=t.number("g", 9.81 if base is None else base.g, positive=True),
-    )
+    keys = [f.name for f in fields(Plant)]
+    defaults = {k: getattr(base, k) for k in keys} if base is not None else {"g": G_DEFAULT}
+    plant = _built(t, lambda: Plant(**{k: t.get(k, defaults.get(k, _REQUIRED)) for k in keys}))
     t.done()
     return plant
 
 
-def _gains(t: _Table) -> Gains:
-    values = {k: t.number(k, positive=True) for k in GAIN_NAMES}
-    gains = Gains(**values, saturation=t.string("saturation", SATURATIONS, "quadratic"))
-    t.done()
-    return gains
-
-
-def _limits(t: _Table) -> Limits:
-    limits = Limits(
-        T_max=t.number("T_max", positive=True),
-        K_Q=t.number("K_Q", positive=True),
-        v_c_min=t.number("v_c_min", 0.0, nonnegative=True),
-        max_pitch=t.number("max_pitch", 1.4, positive=True),
-    )
-    t.done()
-    if limits.K_Q < 1:
-        raise ScenarioError(f"[limits]: 'K_Q' bounds a ratio of singular values and must be >= 1, got {limits.K_Q}")
-    if limits.max_pitch >= math.pi / 2:
-        raise ScenarioError(f"[limits]: 'max_pitch' must be below pi/2 (the ZYX singularity), got {limits.max_pitch}")
-    return limits
+def _fields(t: _Table, cls, required: tuple[str, ...] = ()) -> dict:
+    """The table's values of cls's fields: required ones must be there, others default."""
+    out = {}
+    for f in fields(cls):
+        if f.name in required:
+            out[f.name] = t.get(f.name)
+        elif f.name in t.data:
+            out[f.name] = t.get(f.name)
+    return out
 
 
 def _reference(t: _Table) -> Reference:
+    raw = t.get("sines", [])
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{t.where}: 'sines' must be an array of tables")
     sines = []
-    for s in t.tables("sines"):
-        sine = Sine(
-            axis=s.string("axis", AXES),
-            amplitude=s.number("amplitude"),
-            frequency=s.number("frequency", nonnegative=True),
-            phase=s.number("phase", 0.0),
+    for i, item in enumerate(raw):
+        s = _Table(item, f"{t.where[:-1]}.sines[{i}]]")
+        sines.append(
+            Sine(
+                axis=s.get("axis"),
+                amplitude=s.get("amplitude"),
+                frequency=s.get("frequency"),
+                phase=s.get("phase", 0.0),
+                where=s.where,
+            )
         )
         s.done()
-        sines.append(sine)
-    for axis in AXES:
-        if sum(s.axis == axis for s in sines) > N_SINES:
-            raise ScenarioError(f"{t.where}: at most {N_SINES} sines per axis (axis {axis})")
-    ref = Reference(
-        p_e0=t.vector("p_e0", 3), p=t.vector("p", 3, [0.0, 0.0, 0.0]), psi=t.number("psi", 0.0), sines=tuple(sines)
-    )
+    ref = Reference(p_e0=t.get("p_e0"), p=t.get("p", [0.0, 0.0, 0.0]), psi=t.get("psi", 0.0), sines=tuple(sines))
     t.done()
     return ref
 
 
-def _wind(t: _Table) -> Wind:
-    kw = {k: t.number(k, 0.0, nonnegative=k in ("f_s", "f_chi")) for k in Wind.__dataclass_fields__}
-    t.done()
-    return Wind(**kw)
-
-
 def _initial(t: _Table) -> InitialState:
-    nominal = np.concatenate([t.vector(k, 3, [0.0, 0.0, 0.0]) for k in STATE_BLOCKS])
+    nominal = [_array(t.where, k, t.get(k, [0.0, 0.0, 0.0]), (3,)) for k in STATE_BLOCKS]
     spread_table = t.table("spread", {})
-    spread = np.concatenate([spread_table.vector(k, 3, [0.0, 0.0, 0.0]) for k in STATE_BLOCKS])
+    spread = [_array(spread_table.where, k, spread_table.get(k, [0.0, 0.0, 0.0]), (3,)) for k in STATE_BLOCKS]
     spread_table.done()
-    if np.any(spread < 0):
+    if any(np.any(s < 0) for s in spread):
         raise ScenarioError(f"{spread_table.where}: spreads must be non-negative")
-    init = InitialState(nominal=nominal, spread=spread, seed=t.integer("seed", 0))
+    init = InitialState(nominal=np.concatenate(nominal), spread=np.concatenate(spread), seed=t.get("seed", 0))
     t.done()
     return init
 
 
-def _simulation(t: _Table) -> Simulation:
-    sim = Simulation(
-        duration=t.number("duration", positive=True),
-        integrator=t.string("integrator", ("rk4", "bs23"), "rk4"),
-        control=t.string("control", ("continuous", "sampled"), "continuous"),
-        step=t.number("step", 1e-3, positive=True),
-        max_step=t.number("max_step", 0.01, positive=True),
-        rtol=t.number("rtol", 1e-3, positive=True),
-        atol=t.number("atol", 1e-6, positive=True),
-        output_every=t.integer("output_every", 1, minimum=1),
-        transient=t.number("transient", 0.0, nonnegative=True),
-    )
+def _simple(t: _Table, cls, required: tuple[str, ...] = ()):
+    obj = cls(**_fields(t, cls, required))
     t.done()
-    if sim.control == "sampled" and sim.integrator != "rk4":
-        raise ScenarioError(f'{t.where}: \'control = "sampled"\' needs integrator = "rk4" (fixed rate)')
-    if sim.step > sim.duration:
-        raise ScenarioError(f"{t.where}: 'step' ({sim.step}) is longer than 'duration' ({sim.duration})")
-    return sim
+    return obj
+
+
+def default_name(source: str) -> str:
+    """The file's stem made into a valid name (characters outside the name pattern become '_')."""
+    stem = re.sub(r"[^A-Za-z0-9._-]", "_", Path(source).stem).lstrip(".") or "scenario"
+    return stem[:100]
 
 
 def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     """A Scenario from the parsed TOML document."""
-    top = _Table(data, source, top=True)
-    name = top._get("name", Path(source).stem)
-    top._get("description", "")
+    top = _Table(data, source)
+    top.where = source
+    name = top.get("name", default_name(source))
+    top.get("description", "")
     sections = {key: top.table(key) for key in ("plant", "gains", "limits", "reference")}
     model = top.table("controller_model", {})
     wind = top.table("wind", {})
@@ -443,15 +511,15 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     top.done()
     plant = _plant(sections["plant"])
     return Scenario(
-        name=str(name),
+        name=check_name(name),
         plant=plant,
         controller_model=_plant(model, base=plant) if "controller_model" in data else None,
-        gains=_gains(sections["gains"]),
-        limits=_limits(sections["limits"]),
+        gains=_simple(sections["gains"], Gains, GAIN_NAMES),
+        limits=_simple(sections["limits"], Limits, ("T_max", "K_Q")),
         reference=_reference(sections["reference"]),
-        wind=_wind(wind),
+        wind=_simple(wind, Wind),
         initial=_initial(initial),
-        simulation=_simulation(simulation),
+        simulation=_simple(simulation, Simulation, ("duration",)),
         source=source,
     )
 
@@ -460,14 +528,22 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
     """The parsed TOML document at path; ScenarioError naming the file otherwise."""
     path = Path(path)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
-        raise ScenarioError(f"{path}: cannot read the {what} file ({reason})") from None
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the {what} file ({exc.strerror})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{path}: the {what} file is larger than {MAX_FILE_BYTES // 1024} KiB")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: the {what} file is not UTF-8 text") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: the {what} file is nested too deeply") from None
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -128,20 +128,57 @@ class Plan:
         return self.config["n_steps"] // self.config["output_every"] + 2
 
 
+# Requests checked before any work: the steps of one run, and the memory of its output rows.
+MAX_STEPS = 10**8  # about two minutes of RK4 steps
+MAX_OUTPUT_BYTES = 2 << 30
+ROW_BYTES = 8 * (1 + 18 + 7 + 9 + 13 + len(LAYOUTS["diagnostics"]))
+
+
+def _steps(duration: float, h: float) -> int:
+    """The whole number of RK4 steps in duration; ScenarioError when there is none or it is not whole."""
+    n = duration / h
+    if not n <= MAX_STEPS:
+        raise ScenarioError(
+            f"duration {duration:g} s is {n:.3g} steps of {h:g} s; at most {MAX_STEPS:.0e} steps per run"
+        )
+    k = round(n)
+    if k < 1 or abs(k - n) > 1e-9 * max(1.0, n):
+        near = sorted({max(1, math.floor(n)), math.ceil(n)})
+        raise ScenarioError(
+            f"duration {duration:g} s is not a whole number of steps of {h:g} s "
+            f"(use {' or '.join(f'{j * h:.10g} s' for j in near)})"
+        )
+    return k
+
+
 def plan(scenario: Scenario, duration: float | None = None, output_every: int | None = None) -> Plan:
+    """The run's configuration, with every request checked against the limits above."""
     sim = scenario.simulation
     duration = sim.duration if duration is None else duration
     every = sim.output_every if output_every is None else output_every
-    if not duration > 0:
-        raise ScenarioError(f"duration must be positive, got {duration}")
-    if every < 1:
-        raise ScenarioError(f"output_every must be at least 1, got {every}")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not 0 < duration < math.inf:
+        raise ScenarioError(f"duration must be a positive finite number of seconds, got {duration!r}")
+    if isinstance(every, bool) or not isinstance(every, int) or not 1 <= every <= 2**62:
+        raise ScenarioError(f"output_every must be an integer from 1 to 2^62, got {every!r}")
+    if sim.integrator == "rk4":
+        n_steps = _steps(duration, sim.step)
+        rows = n_steps // every + 2
+    else:
+        if duration / sim.max_step > MAX_STEPS:
+            raise ScenarioError(f"duration {duration:g} s needs more than {MAX_STEPS:.0e} steps of max_step")
+        n_steps, rows = 1, int(duration / sim.max_step) // every + 16
+    if rows * ROW_BYTES > MAX_OUTPUT_BYTES:
+        raise ScenarioError(
+            f"{rows} output rows need {rows * ROW_BYTES / 2**30:.1f} GiB, more than the "
+            f"{MAX_OUTPUT_BYTES / 2**30:.0f} GiB allowed: record fewer with --output-every "
+            f"{math.ceil(rows * ROW_BYTES / MAX_OUTPUT_BYTES) * every}"
+        )
     sat = scenario.gains.saturation
     stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
     config = {
         "method": METHODS[sim.integrator],
         "t_origin": 0.0,
-        "n_steps": max(1, round(duration / sim.step)),
+        "n_steps": n_steps,
         "t_end": duration,
         "h": sim.step,
         "h_max": sim.max_step,

@@ -233,6 +233,10 @@ def write_runtime(functions: list[Generated], out_dir: Path) -> None:
 #ifndef AMCG_MODEL_H
 #define AMCG_MODEL_H
 
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
 {layout_decl}
 #define AMCG_N_CLOSED_LOOP_PARAMS {n_closed_loop_params()}
 
@@ -256,6 +260,10 @@ typedef struct {{
 }} amcg_layout;
 extern const amcg_layout amcg_layouts[];
 extern const int amcg_n_layouts;
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """

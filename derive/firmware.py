@@ -21,6 +21,10 @@ HEADER = """\
 #ifndef {GUARD}
 #define {GUARD}
 
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
 /* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "{sat}".
  *
  * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
@@ -61,6 +65,9 @@ typedef struct {{
 {FIELDS}
 }} {P}_params;
 
+/* X-macro over the fields of {P}_params, in order: X(M) X(J_xx) ... (to fill them from a table). */
+#define {PU}_PARAMS_FIELDS(X) {XFIELDS}
+
 /* The values of scenarios/default.toml. */
 void {P}_params_default({P}_params *p);
 
@@ -76,6 +83,10 @@ int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}],
 
 /* A short name for an error code. */
 const char *{P}_error_name(int code);
+
+#ifdef __cplusplus
+}}
+#endif
 
 #endif
 """
@@ -94,9 +105,15 @@ void {P}_params_default({P}_params *p) {{
 {DEFAULTS}
 }}
 
-/* NaN fails every comparison, so a NaN parameter is caught here too. */
+/* NaN fails every comparison, so a NaN parameter is caught here too. Beyond the signs: J_uav
+ * positive definite (Sylvester's criterion) and K_Q >= 1, the checks of load_scenario. */
 static int params_positive(const {P}_params *p) {{
-  return {POSITIVE};
+  const {P}_real minor2 = p->J_xx * p->J_yy - p->J_xy * p->J_xy;
+  const {P}_real det = p->J_xx * (p->J_yy * p->J_zz - p->J_yz * p->J_yz)
+                     - p->J_xy * (p->J_xy * p->J_zz - p->J_yz * p->J_xz)
+                     + p->J_xz * (p->J_xy * p->J_yz - p->J_yy * p->J_xz);
+  return {POSITIVE}
+      && minor2 > {ZERO} && det > {ZERO} && p->K_Q >= {ONE};
 }}
 
 int {P}_params_check(const {P}_params *p) {{
@@ -254,6 +271,8 @@ def write_unit(
         "THC": layout.DIAGNOSTICS.index("theta_c"),
         "HALF_PI": lit(math.pi / 2),
         "FIELDS": "\n".join(f"  {prefix}_real {n};" for n in PARAMS),
+        "XFIELDS": " ".join(f"X({n})" for n in PARAMS),
+        "ONE": lit(1.0),
         "DEFAULTS": "\n".join(f"  p->{n} = {lit(defaults[n])};" for n in PARAMS),
         "POSITIVE": _wrapped([f"p->{n} > {lit(0.0)}" for n in positive] + [f"p->v_c_min >= {lit(0.0)}"], " && ", 6),
         "FINITE": ", ".join(f"p->{n}" for n in PARAMS),

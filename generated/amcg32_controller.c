@@ -506,12 +506,18 @@ void amcg32_params_default(amcg32_params *p) {
   p->v_c_min = 2.0f;
 }
 
-/* NaN fails every comparison, so a NaN parameter is caught here too. */
+/* NaN fails every comparison, so a NaN parameter is caught here too. Beyond the signs: J_uav
+ * positive definite (Sylvester's criterion) and K_Q >= 1, the checks of load_scenario. */
 static int params_positive(const amcg32_params *p) {
+  const amcg32_real minor2 = p->J_xx * p->J_yy - p->J_xy * p->J_xy;
+  const amcg32_real det = p->J_xx * (p->J_yy * p->J_zz - p->J_yz * p->J_yz)
+                     - p->J_xy * (p->J_xy * p->J_zz - p->J_yz * p->J_xz)
+                     + p->J_xz * (p->J_xy * p->J_yz - p->J_yy * p->J_xz);
   return p->M > 0.0f && p->J_xx > 0.0f && p->J_yy > 0.0f && p->J_zz > 0.0f && p->m > 0.0f && p->l1 > 0.0f
       && p->l2 > 0.0f && p->l3 > 0.0f && p->g > 0.0f && p->k1_star > 0.0f && p->k2_star > 0.0f && p->lambda1_star > 0.0f
       && p->lambda2_star > 0.0f && p->eps_bar > 0.0f && p->eps > 0.0f && p->k_P > 0.0f && p->k_D > 0.0f && p->T_max > 0.0f
-      && p->K_Q > 0.0f && p->v_c_min >= 0.0f;
+      && p->K_Q > 0.0f && p->v_c_min >= 0.0f
+      && minor2 > 0.0f && det > 0.0f && p->K_Q >= 1.0f;
 }
 
 int amcg32_params_check(const amcg32_params *p) {

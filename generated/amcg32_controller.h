@@ -24,6 +24,10 @@
 #ifndef AMCG32_CONTROLLER_H
 #define AMCG32_CONTROLLER_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "quadratic".
  *
  * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
@@ -89,6 +93,9 @@ typedef struct {
   amcg32_real v_c_min;
 } amcg32_params;
 
+/* X-macro over the fields of amcg32_params, in order: X(M) X(J_xx) ... (to fill them from a table). */
+#define AMCG32_PARAMS_FIELDS(X) X(M) X(J_xx) X(J_xy) X(J_xz) X(J_yy) X(J_yz) X(J_zz) X(m) X(p_b_x) X(p_b_y) X(p_b_z) X(l1) X(l2) X(l3) X(g) X(k1_star) X(k2_star) X(lambda1_star) X(lambda2_star) X(eps_bar) X(eps) X(k_P) X(k_D) X(T_max) X(K_Q) X(v_c_min)
+
 /* The values of scenarios/default.toml. */
 void amcg32_params_default(amcg32_params *p);
 
@@ -104,5 +111,9 @@ int amcg32_controller_step_diagnostics(const amcg32_params *p, const amcg32_real
 
 /* A short name for an error code. */
 const char *amcg32_error_name(int code);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

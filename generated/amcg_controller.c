@@ -506,12 +506,18 @@ void amcg_params_default(amcg_params *p) {
   p->v_c_min = 2.0;
 }
 
-/* NaN fails every comparison, so a NaN parameter is caught here too. */
+/* NaN fails every comparison, so a NaN parameter is caught here too. Beyond the signs: J_uav
+ * positive definite (Sylvester's criterion) and K_Q >= 1, the checks of load_scenario. */
 static int params_positive(const amcg_params *p) {
+  const amcg_real minor2 = p->J_xx * p->J_yy - p->J_xy * p->J_xy;
+  const amcg_real det = p->J_xx * (p->J_yy * p->J_zz - p->J_yz * p->J_yz)
+                     - p->J_xy * (p->J_xy * p->J_zz - p->J_yz * p->J_xz)
+                     + p->J_xz * (p->J_xy * p->J_yz - p->J_yy * p->J_xz);
   return p->M > 0.0 && p->J_xx > 0.0 && p->J_yy > 0.0 && p->J_zz > 0.0 && p->m > 0.0 && p->l1 > 0.0
       && p->l2 > 0.0 && p->l3 > 0.0 && p->g > 0.0 && p->k1_star > 0.0 && p->k2_star > 0.0 && p->lambda1_star > 0.0
       && p->lambda2_star > 0.0 && p->eps_bar > 0.0 && p->eps > 0.0 && p->k_P > 0.0 && p->k_D > 0.0 && p->T_max > 0.0
-      && p->K_Q > 0.0 && p->v_c_min >= 0.0;
+      && p->K_Q > 0.0 && p->v_c_min >= 0.0
+      && minor2 > 0.0 && det > 0.0 && p->K_Q >= 1.0;
 }
 
 int amcg_params_check(const amcg_params *p) {

@@ -24,6 +24,10 @@
 #ifndef AMCG_CONTROLLER_H
 #define AMCG_CONTROLLER_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "quadratic".
  *
  * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
@@ -89,6 +93,9 @@ typedef struct {
   amcg_real v_c_min;
 } amcg_params;
 
+/* X-macro over the fields of amcg_params, in order: X(M) X(J_xx) ... (to fill them from a table). */
+#define AMCG_PARAMS_FIELDS(X) X(M) X(J_xx) X(J_xy) X(J_xz) X(J_yy) X(J_yz) X(J_zz) X(m) X(p_b_x) X(p_b_y) X(p_b_z) X(l1) X(l2) X(l3) X(g) X(k1_star) X(k2_star) X(lambda1_star) X(lambda2_star) X(eps_bar) X(eps) X(k_P) X(k_D) X(T_max) X(K_Q) X(v_c_min)
+
 /* The values of scenarios/default.toml. */
 void amcg_params_default(amcg_params *p);
 
@@ -104,5 +111,9 @@ int amcg_controller_step_diagnostics(const amcg_params *p, const amcg_real x[18]
 
 /* A short name for an error code. */
 const char *amcg_error_name(int code);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

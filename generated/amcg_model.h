@@ -40,6 +40,10 @@
 #ifndef AMCG_MODEL_H
 #define AMCG_MODEL_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* Vector layouts (derive/layout.py), by name. */
 #define AMCG_N_STATE 18
 #define AMCG_STATE_p_x 0
@@ -233,5 +237,9 @@ typedef struct {
 } amcg_layout;
 extern const amcg_layout amcg_layouts[];
 extern const int amcg_n_layouts;
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -196,6 +196,50 @@ def test_downward_v_c_is_an_error_with_the_safe_output(default, evaluator):
     assert code[0] == code_f[0] == 0
 
 
+@pytest.fixture(scope="module")
+def check_params(root, build):
+    """tests/firmware/check_params.c as C (gcc) and as C++ (g++), both linked against gcc-built units."""
+    objects = []
+    for unit in ("amcg_controller", "amcg32_controller"):
+        obj = build / f"{unit}.o"
+        run(["gcc", *STRICT, "-O2", f"-I{root / 'generated'}", "-c", str(root / f"generated/{unit}.c"), "-o", str(obj)])
+        objects.append(str(obj))
+    source = str(root / "tests/firmware/check_params.c")
+    exe_c, exe_cpp = build / "check_params", build / "check_params_cpp"
+    run(["gcc", *STRICT, f"-I{root / 'generated'}", source, *objects, "-lm", "-o", str(exe_c)])
+    cxx = ["g++", "-x", "c++", "-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{root / 'generated'}"]
+    run([*cxx, source, "-x", "none", *objects, "-lm", "-o", str(exe_cpp)])
+    return exe_c, exe_cpp
+
+
+# (the field of amcg_params, its value, the scenario line that holds the same value)
+BAD_PARAMS = [
+    ("J_yy=-0.0082", r"^J_uav = .*$", "J_uav = [[0.0082, 0.0, 0.0], [0.0, -0.0082, 0.0], [0.0, 0.0, 0.0164]]"),
+    ("J_xy=0.01", r"^J_uav = .*$", "J_uav = [[0.0082, 0.01, 0.0], [0.01, 0.0082, 0.0], [0.0, 0.0, 0.0164]]"),
+    ("K_Q=0.5", r"^K_Q = .*$", "K_Q = 0.5"),
+    ("M=-1.05", r"^M = .*$", "M = -1.05"),
+    ("eps=0", r"^eps = .*$", "eps = 0.0"),
+    ("v_c_min=-1", r"^v_c_min = .*$", "v_c_min = -1.0"),
+]
+
+
+@pytest.mark.parametrize("field, pattern, line", BAD_PARAMS)
+def test_params_check_refuses_what_load_scenario_refuses(root, tmp_path, check_params, field, pattern, line):
+    text = re.sub(pattern, line, (root / "scenarios/default.toml").read_text(), count=1, flags=re.M)
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(am.ScenarioError):
+        am.load_scenario(path)
+    for exe in check_params:
+        assert run([str(exe), field]).stdout.split() == ["2", "2"], exe
+
+
+def test_cpp_caller_links_the_c_units(check_params):
+    """extern "C" in the headers: a C++ program calls the gcc-built units (and accepts the defaults)."""
+    for exe in check_params:
+        assert run([str(exe)]).stdout.split() == ["0", "0"]
+
+
 def test_params_default_are_default_toml(default, evaluator):
     x = default.initial.draw()[None]
     r = default.reference.at_rest()[None]

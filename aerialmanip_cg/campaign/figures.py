@@ -4,7 +4,6 @@ influential parameters, and the rank-correlation sensitivities.
 Figures are built on matplotlib.figure.Figure directly: no pyplot, no global backend change.
 """
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -13,19 +12,12 @@ from matplotlib.figure import Figure
 
 from aerialmanip_cg.campaign.analysis import most_influential
 from aerialmanip_cg.campaign.spec import Campaign
-from aerialmanip_cg.campaign.storage import atomic_write
+from aerialmanip_cg.files import save_figure
 from aerialmanip_cg.simulation import METRICS
 
 ERROR_METRICS = ("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms")
 DISTRIBUTIONS, FAILURE_MAP, SENSITIVITY = "metric_distributions.png", "failure_map.png", "sensitivity.png"
 FIGURE_NAMES = (DISTRIBUTIONS, FAILURE_MAP, SENSITIVITY)
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    atomic_write(path, buf.getvalue())
-    return path
 
 
 def metric_distributions(table: pd.DataFrame, campaign: Campaign) -> Figure:
@@ -90,8 +82,8 @@ def sensitivity(summary: dict, campaign: Campaign) -> Figure:
 
 
 def write_campaign_figures(table: pd.DataFrame, summary: dict, campaign: Campaign, out: Path) -> list[Path]:
-    paths = [_save(metric_distributions(table, campaign), out / DISTRIBUTIONS)]
+    paths = [save_figure(metric_distributions(table, campaign), out / DISTRIBUTIONS, dpi=120)]
     if campaign.parameters:
-        paths.append(_save(failure_map(table, summary, campaign), out / FAILURE_MAP))
-        paths.append(_save(sensitivity(summary, campaign), out / SENSITIVITY))
+        paths.append(save_figure(failure_map(table, summary, campaign), out / FAILURE_MAP, dpi=120))
+        paths.append(save_figure(sensitivity(summary, campaign), out / SENSITIVITY, dpi=120))
     return paths

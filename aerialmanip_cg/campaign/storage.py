@@ -5,41 +5,15 @@ complete or absent, whatever interrupts the writer.
 """
 
 import json
-import math
-import os
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
+from aerialmanip_cg.files import atomic_write_with, write_json
+
+__all__ = ["PARTS", "finished_chunks", "part_path", "read_json", "read_parts", "write_json", "write_part"]
+
 PARTS = "runs"
-
-
-def atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def strict(value):
-    """value with every non-finite float replaced by None: JSON without NaN or Infinity."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: strict(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [strict(v) for v in value]
-    return value
-
-
-def write_json(path: Path, value) -> None:
-    atomic_write(path, (json.dumps(strict(value), indent=2, allow_nan=False) + "\n").encode())
 
 
 def read_json(path: Path) -> dict:
@@ -51,16 +25,7 @@ def part_path(out: Path, chunk: int) -> Path:
 
 
 def write_part(out: Path, chunk: int, table: pd.DataFrame) -> None:
-    path = part_path(out, chunk)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        table.to_parquet(tmp, engine="pyarrow", index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_with(part_path(out, chunk), lambda f: table.to_parquet(f, engine="pyarrow", index=False))
 
 
 def finished_chunks(out: Path) -> set[int]:

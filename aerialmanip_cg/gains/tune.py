@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize
 
+from aerialmanip_cg.files import atomic_write
 from aerialmanip_cg.gains.bounds import arm_poses, disturbances, reference_bounds
 from aerialmanip_cg.gains.conditions import sufficient_conditions
 from aerialmanip_cg.gains.feasibility import infeasibility
@@ -209,6 +210,4 @@ def tuned_text(source: str, result: TuneResult) -> str:
 
 
 def write_tuned(source_path: Path, result: TuneResult, out: Path) -> None:
-    from aerialmanip_cg.campaign.storage import atomic_write
-
     atomic_write(Path(out), tuned_text(Path(source_path).read_text(), result).encode())
