@@ -16,15 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from aerialmanip_cg.core import LAYOUTS
+from aerialmanip_cg import _core
+from aerialmanip_cg.core import FUNCTIONS, LAYOUTS
 
-# Sinusoids per axis of the end-effector reference, as generated (derive/layout.py).
+# Written once in derive/ and the driver, read here from the compiled core: the sinusoids per
+# axis of the reference, the gain names, the saturations generated, the integrators.
 N_SINES = sum(name.startswith("amp_x") for name in LAYOUTS["reference_params"])
+GAIN_NAMES: tuple[str, ...] = LAYOUTS["gains"]
+SATURATIONS = tuple(name.removeprefix("control_") for name in FUNCTIONS if name.startswith("control_"))
+INTEGRATORS: tuple[str, ...] = _core.methods()
 
 AXES = ("x", "y", "z")
-GAIN_NAMES = ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
-SATURATIONS = ("quadratic", "quintic")
-INTEGRATORS = ("rk4", "bs23")
 CONTROLS = ("continuous", "sampled")
 STATE_BLOCKS = ("p", "theta", "q", "p_dot", "theta_dot", "q_dot")
 G_DEFAULT = 9.81
