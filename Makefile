@@ -2,20 +2,30 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+# Two stamps: running needs the package alone; the tests and code generation also need the
+# `test` and `codegen` extras (pytest, ruff; CasADi and SymPy, pinned).
 STAMP := $(VENV)/.installed
+DEV_STAMP := $(VENV)/.installed-dev
+SOURCES := pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h $(wildcard aerialmanip_cg/_native/*)
 
-.PHONY: setup codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu
+.PHONY: setup setup-dev codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu
 
-$(STAMP): pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h $(wildcard aerialmanip_cg/_native/*)
+$(STAMP): $(SOURCES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
+
+$(DEV_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,codegen]"
+	touch $(DEV_STAMP)
 
 setup: $(STAMP)
 
+setup-dev: $(DEV_STAMP)
+
 ## Regenerate generated/ from derive/ (deterministic; commit the result).
-codegen: $(STAMP)
+codegen: $(DEV_STAMP)
 	$(BIN)/python -m derive.codegen
 
 ## Recompile the core after a change to generated/ or aerialmanip_cg/_native/.
@@ -24,19 +34,19 @@ build: setup
 
 ## The main job: the default scenario, figures and summary in out/default.
 run: setup
-	$(BIN)/aerialmanip-cg simulate scenarios/default.toml --out out/default
+	$(BIN)/aerialmanip-cg simulate default --out out/default
 
 ## The test suite (installs the cross compiler and QEMU first, for the firmware tests).
-test: setup firmware-deps
+test: setup-dev firmware-deps
 	$(BIN)/python -m pytest -q
 
-bench: setup firmware-deps
+bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
 
-lint: setup
+lint: setup-dev
 	$(BIN)/ruff check .
 
 clean:

@@ -5,9 +5,11 @@ so that processes that must run the same code (campaign workers) can check that 
 """
 
 import hashlib
+import shutil
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_py import build_py
 
 SOURCES = ["generated/amcg_model.c", "aerialmanip_cg/_native/simulate.c", "aerialmanip_cg/_native/core.c"]
 HEADERS = ["generated/amcg_model.h", "aerialmanip_cg/_native/simulate.h"]
@@ -20,7 +22,21 @@ def code_hash(paths: list[str]) -> str:
     return digest.hexdigest()
 
 
+class BuildWithData(build_py):
+    """Also copy scenarios/ and campaigns/ into the package (aerialmanip_cg/data/), so that
+    `aerialmanip-cg simulate default` works from any folder."""
+
+    def run(self):
+        super().run()
+        for kind in ("scenarios", "campaigns"):
+            target = Path(self.build_lib) / "aerialmanip_cg" / "data" / kind
+            target.mkdir(parents=True, exist_ok=True)
+            for path in sorted(Path(kind).glob("*.toml")):
+                shutil.copyfile(path, target / path.name)
+
+
 setup(
+    cmdclass={"build_py": BuildWithData},
     ext_modules=[
         Extension(
             "aerialmanip_cg._core",

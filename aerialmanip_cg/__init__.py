@@ -4,13 +4,21 @@ Public API: load_scenario, plant_rhs, control, simulate, verify_gains, tune; cam
 aerialmanip_cg.campaign.
 """
 
+from importlib.metadata import PackageNotFoundError, version
+
 from aerialmanip_cg.controller import control
 from aerialmanip_cg.gains import Report, TuneResult, tune, verify_gains
 from aerialmanip_cg.plant import plant_rhs
 from aerialmanip_cg.scenario import Gains, Limits, Plant, Scenario, ScenarioError, load_scenario
 from aerialmanip_cg.simulation import Result, Status, simulate
 
+try:
+    __version__ = version("aerialmanip-cg")
+except PackageNotFoundError:  # a source tree on sys.path without an install
+    __version__ = "0+unknown"
+
 __all__ = [
+    "__version__",
     "Gains",
     "Limits",
     "Plant",

@@ -213,11 +213,36 @@ def _replay(args) -> int:
     return _report_run(replay(args.campaign_out, args.run), out, args.no_plots)
 
 
+def _scenarios(args) -> int:
+    from aerialmanip_cg.builtin import describe
+
+    for kind in ("scenarios", "campaigns"):
+        print(f"{kind}:")
+        for name, summary, _ in describe(kind):
+            print(f"  {name:<24} {summary}")
+        print()
+    print("Use a name where a file is expected: aerialmanip-cg simulate default")
+    return EXIT_OK
+
+
+EPILOG = (
+    "exit status: 0 all is well; 1 a check fails, a run stops early or an acceptance fails; 2 bad input; "
+    "130 interrupted"
+)
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).")
+    from aerialmanip_cg import __version__
+
+    p = argparse.ArgumentParser(
+        prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG
+    )
+    p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+    lst = sub.add_parser("scenarios", help="list the scenarios and campaigns that ship with the package")
+    lst.set_defaults(run=_scenarios)
     s = sub.add_parser("simulate", help="closed-loop run of a scenario: data, summary and figures")
-    s.add_argument("scenario", help="scenario TOML file")
+    s.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (default, paper, ...)")
     s.add_argument("--out", help="output folder (default out/<scenario name>)")
     s.add_argument("--seed", type=_nonnegative_int, help="seed of the random initial state")
     s.add_argument("--duration", type=_positive_float, help="simulated time [s]")
@@ -225,7 +250,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
     s.set_defaults(run=_simulate)
     v = sub.add_parser("verify-gains", help="the paper's gain conditions and local stability")
-    v.add_argument("scenario", help="scenario TOML file")
+    v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     v.add_argument("--json", action="store_true", help="machine-readable output")
     v.add_argument("--plot", help="PNG file for the admissible-gain maps (a second one is written beside it)")
     v.set_defaults(run=_verify_gains)
@@ -236,7 +261,7 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--keep", nargs="+", metavar="NAME", help="gains held at the scenario's values")
     t.set_defaults(run=_tune)
     c = sub.add_parser("campaign", help="dispersed runs of a scenario: failure probability, sensitivities")
-    c.add_argument("spec", help="campaign TOML file (docs/campaigns.md)")
+    c.add_argument("spec", help="campaign TOML file (docs/campaigns.md), or a shipped campaign's name")
     c.add_argument("--out", help="output folder (default out/campaign-<file name>)")
     c.add_argument("--runs", type=_positive_int, help="number of runs (overrides the file)")
     c.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
@@ -259,6 +284,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.run(args)
+    except BrokenPipeError:  # the reader of stdout went away (| head): nothing left to say
+        sys.stderr.close()
+        return EXIT_OK
     except ScenarioError as exc:
         print(f"aerialmanip-cg: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

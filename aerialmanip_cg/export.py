@@ -3,12 +3,15 @@ non-finite figures are null, with a note)."""
 
 import io
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.files import atomic_write, atomic_write_with, write_json
-from aerialmanip_cg.simulation import Result
+
+if TYPE_CHECKING:
+    from aerialmanip_cg.simulation import Result
 
 UNITS = {
     "state": ("m",) * 3 + ("rad",) * 6 + ("m/s",) * 3 + ("rad/s",) * 6,
@@ -19,7 +22,7 @@ UNITS = {
 }
 
 
-def result_arrays(result: Result) -> dict[str, np.ndarray]:
+def result_arrays(result: "Result") -> dict[str, np.ndarray]:
     return {
         "t": result.t,
         "x": result.x,
@@ -41,13 +44,17 @@ def csv_header() -> list[str]:
 RESULT_FILES = ("results.npz", "results.csv", "summary.json")
 
 
-def write_results(result: Result, summary: dict, out: Path) -> list[Path]:
+def table(result: "Result") -> np.ndarray:
+    """The columns of csv_header(), a row per output time."""
+    return np.column_stack([result.t, result.x, result.u, result.w, result.r, result.diagnostics])
+
+
+def write_results(result: "Result", summary: dict, out: Path) -> list[Path]:
     """Write the three data files into out, each atomically; returns their paths."""
     npz, csv, js = (out / name for name in RESULT_FILES)
     atomic_write_with(npz, lambda f: np.savez_compressed(f, **result_arrays(result)))
-    table = np.column_stack([result.t, result.x, result.u, result.w, result.r, result.diagnostics])
     text = io.StringIO()
-    np.savetxt(text, table, delimiter=",", header=",".join(csv_header()), comments="", fmt="%.10g")
+    np.savetxt(text, table(result), delimiter=",", header=",".join(csv_header()), comments="", fmt="%.10g")
     atomic_write(csv, text.getvalue().encode())
     write_json(js, summary)
     return [npz, csv, js]

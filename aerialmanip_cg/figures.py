@@ -1,14 +1,20 @@
-"""The paper's Figures 4-9 for a run: UAV error, end-effector tracking and error, thrust, torques."""
+"""The paper's Figures 4-9 for a run: UAV error, end-effector tracking and error, thrust, torques.
+
+Figures are matplotlib.figure.Figure objects built without pyplot: importing this module
+changes no global backend, so notebooks keep their inline plots. A run that stopped early has
+its stop time and reason marked on every figure; references are dashed, in their own colour.
+"""
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from aerialmanip_cg.files import save_figure
 
-from aerialmanip_cg.files import save_figure  # noqa: E402
-from aerialmanip_cg.simulation import Result  # noqa: E402
+if TYPE_CHECKING:
+    from aerialmanip_cg.simulation import Result
 
 FIGURE_FILES = (
     "fig4_uav_position_error.png",
@@ -20,56 +26,79 @@ FIGURE_FILES = (
 )
 
 AXES = ("x", "y", "z")
+REFERENCE_COLOURS = ("C3", "C4", "C5")
 
 
-def _figure(title: str, ylabel: str):
-    fig, ax = plt.subplots(figsize=(8, 3.6), layout="constrained")
+def _figure(title: str, ylabel: str) -> tuple[Figure, object]:
+    fig = Figure(figsize=(8, 3.6), layout="constrained")
+    ax = fig.subplots()
     ax.set_title(title)
-    ax.set_xlabel("time [s]")
+    ax.set_xlabel(r"time $t$ [s]")
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     return fig, ax
 
 
-def _lines(ax, t, data, labels, style="-"):
+def _lines(ax, t, data, labels, style="-", colours=None):
     for k, label in enumerate(labels):
-        ax.plot(t, data[:, k], style, color=f"C{k}", label=label, linewidth=1.2)
+        colour = colours[k] if colours else f"C{k}"
+        ax.plot(t, data[:, k], style, color=colour, label=label, linewidth=1.2 if style == "-" else 1.0)
 
 
-def write_figures(result: Result, out: Path) -> list[Path]:
-    """Six PNG files matching Figures 4-9 of the paper."""
+def _mark_stop(ax, result: "Result") -> None:
+    if not result.status.ok:
+        ax.axvline(result.status.t, color="k", linestyle="--", linewidth=1.0)
+        ax.text(
+            result.status.t,
+            0.98,
+            f" stopped: {result.status.reason.split(' at t')[0]}",
+            transform=ax.get_xaxis_transform(),
+            va="top",
+            fontsize=7,
+            wrap=True,
+        )
+
+
+def figures(result: "Result") -> dict[str, Figure]:
+    """The six figures, by file name."""
     t, name = result.t, result.scenario.name
-    specs = []
+    specs = {}
 
-    fig, ax = _figure(f"UAV position error p - p* ({name}; cf. paper Fig. 4)", "error [m]")
-    _lines(ax, t, result.uav_error, [f"p~_{a}" for a in AXES])
-    specs.append((FIGURE_FILES[0], fig, ax))
+    fig, ax = _figure(rf"UAV position error $p - p^\star$ ({name}; cf. paper Fig. 4)", "error [m]")
+    _lines(ax, t, result.uav_error, [rf"$\tilde p_{a}$" for a in AXES])
+    specs[FIGURE_FILES[0]] = fig, ax
 
-    fig, ax = _figure(f"End-effector position and reference ({name}; cf. Fig. 5)", "position [m]")
-    _lines(ax, t, result.p_e, [f"p_e,{a}" for a in AXES])
-    _lines(ax, t, result.r[:, 0:3], [f"p_e*,{a}" for a in AXES], style=":")
-    specs.append((FIGURE_FILES[1], fig, ax))
+    fig, ax = _figure(rf"End-effector position $p_e$ and reference $p_e^\star$ ({name}; cf. Fig. 5)", "position [m]")
+    _lines(ax, t, result.p_e, [rf"$p_{{e,{a}}}$" for a in AXES])
+    _lines(ax, t, result.r[:, 0:3], [rf"$p^\star_{{e,{a}}}$" for a in AXES], style="--", colours=REFERENCE_COLOURS)
+    specs[FIGURE_FILES[1]] = fig, ax
 
-    fig, ax = _figure(f"End-effector position error p_e - p_e* ({name}; cf. Fig. 6)", "error [m]")
-    _lines(ax, t, result.end_effector_error, [f"p~_e,{a}" for a in AXES])
-    specs.append((FIGURE_FILES[2], fig, ax))
+    fig, ax = _figure(rf"End-effector position error $p_e - p_e^\star$ ({name}; cf. Fig. 6)", "error [m]")
+    _lines(ax, t, result.end_effector_error, [rf"$\tilde p_{{e,{a}}}$" for a in AXES])
+    specs[FIGURE_FILES[2]] = fig, ax
 
-    fig, ax = _figure(f"UAV thrust T ({name}; cf. Fig. 7)", "thrust [N]")
-    ax.plot(t, result.u[:, 3], color="C0", label="T")
-    ax.plot(t, result.v_c_norm, ":", color="C1", label="T_c = |v_c| (before the limit)")
-    specs.append((FIGURE_FILES[3], fig, ax))
+    fig, ax = _figure(f"UAV thrust $T$ ({name}; cf. Fig. 7)", "thrust [N]")
+    ax.plot(t, result.u[:, 3], color="C0", label="$T$")
+    ax.plot(t, result.v_c_norm, "--", color="C3", label=r"$T_c = |v_c|$ (before the limit)")
+    T_max = result.scenario.limits.T_max
+    if np.isfinite(T_max) and T_max < 2 * np.nanmax(result.u[:, 3], initial=0.0):
+        ax.axhline(T_max, color="k", linestyle=":", label=r"$T_{max}$")
+    specs[FIGURE_FILES[3]] = fig, ax
 
-    fig, ax = _figure(f"UAV torques tau ({name}; cf. Fig. 8)", "torque [N m]")
-    _lines(ax, t, result.u[:, 4:7], [f"tau_{a}" for a in AXES])
-    specs.append((FIGURE_FILES[4], fig, ax))
+    fig, ax = _figure(rf"UAV torques $\tau$ ({name}; cf. Fig. 8)", "torque [N m]")
+    _lines(ax, t, result.u[:, 4:7], [rf"$\tau_{a}$" for a in AXES])
+    specs[FIGURE_FILES[4]] = fig, ax
 
-    fig, ax = _figure(f"Joint torques tau_q ({name}; cf. Fig. 9)", "torque [N m]")
-    _lines(ax, t, result.u[:, 0:3], [f"tau_q{k + 1}" for k in range(3)])
-    specs.append((FIGURE_FILES[5], fig, ax))
+    fig, ax = _figure(rf"Joint torques $\tau_q$ ({name}; cf. Fig. 9)", "torque [N m]")
+    _lines(ax, t, result.u[:, 0:3], [rf"$\tau_{{q{k + 1}}}$" for k in range(3)])
+    specs[FIGURE_FILES[5]] = fig, ax
 
-    paths = []
-    for filename, fig, ax in specs:
+    for _, ax in specs.values():
+        _mark_stop(ax, result)
         ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
-        paths.append(save_figure(fig, out / filename, dpi=110))
-        plt.close(fig)
-    return paths
+    return {name: fig for name, (fig, _) in specs.items()}
+
+
+def write_figures(result: "Result", out: Path) -> list[Path]:
+    """Six PNG files matching Figures 4-9 of the paper, each written atomically."""
+    return [save_figure(fig, Path(out) / name, dpi=110) for name, fig in figures(result).items()]

@@ -548,8 +548,20 @@ def read_toml(path: str | Path, what: str = "scenario") -> dict:
         raise ScenarioError(f"{path}: the {what} file is nested too deeply") from None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario TOML file."""
+def load_scenario(source: str | Path | dict) -> Scenario:
+    """A validated scenario from a TOML file, the name of a shipped scenario ("default", "paper",
+    `aerialmanip-cg scenarios` lists them), a TOML document as a string, or a parsed dict."""
+    if isinstance(source, dict):
+        return parse_scenario(source, "<dict>")
+    if isinstance(source, str) and "\n" in source:
+        try:
+            data = tomllib.loads(source)
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"<string>: not valid TOML ({exc})") from None
+        return parse_scenario(data, "<string>")
+    from aerialmanip_cg.builtin import resolve
+
+    path = resolve(source, "scenarios")
     data = read_toml(path)
     try:
         return parse_scenario(data, str(path))

@@ -10,6 +10,7 @@ import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -54,7 +55,7 @@ class Status:
         return self.code == COMPLETED
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Result:
     """One row per output time; layouts as in docs/paper_notes.md."""
 
@@ -71,6 +72,37 @@ class Result:
     wall_time: float
     scenario: Scenario
     metrics: dict[str, float]  # METRICS, computed in C at every step after the transient
+
+    def __repr__(self) -> str:
+        return (
+            f"Result(scenario={self.scenario.name!r}, rows={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s, "
+            f"steps={self.steps}, status={self.status.reason!r})"
+        )
+
+    def to_dataframe(self):
+        """A pandas DataFrame: a row per output time, a column per named entry (with its unit)."""
+        import pandas as pd
+
+        from aerialmanip_cg.export import csv_header, table
+
+        return pd.DataFrame(table(self), columns=csv_header())
+
+    def save(self, out: str | Path) -> list[Path]:
+        """What `aerialmanip-cg simulate` writes: results.npz, results.csv, summary.json, figures."""
+        from aerialmanip_cg.export import write_results
+        from aerialmanip_cg.figures import write_figures
+        from aerialmanip_cg.summary import summarize
+
+        out = Path(out)
+        return write_results(self, summarize(self), out) + write_figures(self, out)
+
+    def plot(self, out: str | Path | None = None) -> dict:
+        """The figures of Figures 4-9 (matplotlib Figure objects, by file name); with out, also written."""
+        from aerialmanip_cg.figures import figures, write_figures
+
+        if out is not None:
+            write_figures(self, Path(out))
+        return figures(self)
 
     @property
     def p_e(self) -> np.ndarray:

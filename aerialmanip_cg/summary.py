@@ -1,8 +1,11 @@
 """Figures of merit of a closed-loop run: errors, actuator ranges, saturation, status."""
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from aerialmanip_cg.simulation import Result
+if TYPE_CHECKING:
+    from aerialmanip_cg.simulation import Result
 
 
 def _error_stats(err: np.ndarray) -> dict[str, float | None]:
@@ -13,7 +16,7 @@ def _error_stats(err: np.ndarray) -> dict[str, float | None]:
     return {"max": float(norm.max()), "rms": float(np.sqrt(np.mean(norm**2)))}
 
 
-def summarize(result: Result) -> dict:
+def summarize(result: "Result") -> dict:
     """Max and RMS end-effector and UAV errors (whole run, after the transient), ranges, status."""
     after = result.t >= result.scenario.simulation.transient
     ee, uav = result.end_effector_error, result.uav_error

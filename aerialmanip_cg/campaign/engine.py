@@ -17,7 +17,6 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -56,16 +55,11 @@ class CampaignResult:
     out: Path | None = None
 
 
-def package_version() -> str:
-    try:
-        return version("aerialmanip-cg")
-    except PackageNotFoundError:
-        return "unknown"
-
-
 def identity() -> dict[str, str]:
     """What a process runs: the package version and the hash of the compiled C."""
-    return {"version": package_version(), "code_hash": _core.code_hash()}
+    from aerialmanip_cg import __version__
+
+    return {"version": __version__, "code_hash": _core.code_hash()}
 
 
 def columns(campaign: Campaign) -> list[str]:

@@ -399,5 +399,8 @@ def parse_campaign(data: dict, path: str, document: dict | None = None) -> Campa
 
 
 def load_campaign(path: str | Path) -> Campaign:
-    """Read and validate a campaign TOML file (docs/campaigns.md)."""
+    """Read and validate a campaign TOML file, or a shipped campaign by name (docs/campaigns.md)."""
+    from aerialmanip_cg.builtin import resolve
+
+    path = resolve(path, "campaigns")
     return parse_campaign(read_toml(path, "campaign"), str(path))

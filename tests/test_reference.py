@@ -1,0 +1,99 @@
+"""docs/reference.md against the parser: the same keys, the same required ones, the same defaults."""
+
+import ast
+import re
+import tomllib
+from dataclasses import fields
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import aerialmanip_cg as am
+from aerialmanip_cg.scenario import STATE_BLOCKS, parse_scenario
+
+
+def page_tables() -> dict[str, dict[str, dict[str, str]]]:
+    """section -> key -> {type, unit, default, range}, from the page's markdown tables."""
+    text = (ROOT / "docs" / "reference.md").read_text()
+    out = {}
+    for section, body in re.findall(r"^### (.+?)\n(.*?)(?=^### |^## |\Z)", text, re.S | re.M):
+        rows = [r for r in body.splitlines() if r.startswith("| ") and not r.startswith("| key") and "---" not in r]
+        out[section] = {}
+        for r in rows:
+            key, typ, unit, default, rng = (c.strip() for c in r.strip("|").split("|"))
+            out[section][key] = {"type": typ, "unit": unit, "default": default, "range": rng}
+    return out
+
+
+PARSED = {
+    "top level": {"name", "description"},
+    "[plant]": {f.name for f in fields(am.Plant)},
+    "[controller_model]": {f.name for f in fields(am.Plant)},
+    "[gains]": {f.name for f in fields(am.Gains)},
+    "[limits]": {f.name for f in fields(am.Limits)},
+    "[reference]": {"p_e0", "p", "psi", "sines"},
+    "[[reference.sines]]": {f.name for f in fields(am.scenario.Sine)} - {"where"},
+    "[wind]": {f.name for f in fields(am.scenario.Wind)},
+    "[initial]": set(STATE_BLOCKS) | {"seed", "spread"},
+    "[simulation]": {f.name for f in fields(am.scenario.Simulation)},
+}
+
+
+def test_every_key_of_every_table_is_on_the_page():
+    page = page_tables()
+    assert set(page) == set(PARSED)
+    for section, keys in PARSED.items():
+        assert set(page[section]) == keys, section
+
+
+def _document():
+    return tomllib.loads((ROOT / "scenarios" / "default.toml").read_text())
+
+
+def _cases():
+    for section, rows in page_tables().items():
+        if section in ("top level", "[controller_model]", "[[reference.sines]]"):
+            continue
+        table = section.strip("[]")
+        for key, row in rows.items():
+            yield pytest.param(table, key, row["default"], id=f"{table}.{key}")
+
+
+@pytest.mark.parametrize("table, key, default", list(_cases()))
+def test_required_keys_and_defaults_match_the_parser(table, key, default):
+    doc = _document()
+    doc[table].pop(key, None)
+    if table == "simulation" and key in ("step",):  # the default step does not divide the duration
+        doc[table]["duration"] = 20.0
+    if default == "required":
+        with pytest.raises(am.ScenarioError, match=f"missing key '{key}'"):
+            parse_scenario(doc, "x.toml")
+        return
+    s = parse_scenario(doc, "x.toml")
+    value = {
+        "initial": s.initial,
+        "simulation": s.simulation,
+        "wind": s.wind,
+        "reference": s.reference,
+        "limits": s.limits,
+        "gains": s.gains,
+        "plant": s.plant,
+    }[table]
+    if table == "initial" and key in STATE_BLOCKS:
+        i = STATE_BLOCKS.index(key)
+        got = value.nominal[3 * i : 3 * i + 3]
+    elif key == "spread":
+        got = {} if not np.any(value.spread) else value.spread
+    else:
+        got = getattr(value, key)
+    expected = ast.literal_eval(default)
+    if isinstance(got, tuple):
+        got = list(got)
+    assert (
+        np.array_equal(
+            np.asarray(got, dtype=object if isinstance(expected, (str, dict)) else float),
+            np.asarray(expected, dtype=object if isinstance(expected, (str, dict)) else float),
+        )
+        or got == expected
+    ), (key, got, expected)
