@@ -67,7 +67,8 @@ PY ?= $(if $(wildcard $(BIN)/python),$(BIN)/python,$(PYTHON))
 HOST_CFLAGS := -O2 -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Werror -Igenerated
 ARM_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2 -std=c99
 
-build/firmware_scenario.txt build/qemu_states.h: examples/firmware/write_scenario.py scenarios/default.toml
+# The data files come from the package: a fresh clone sets it up first.
+build/firmware_scenario.txt build/qemu_states.h: examples/firmware/write_scenario.py scenarios/default.toml | $(STAMP)
 	$(PY) examples/firmware/write_scenario.py scenarios/default.toml build
 
 build/firmware-example: examples/firmware/main.c generated/amcg_model.c generated/amcg_controller.c build/firmware_scenario.txt
@@ -79,10 +80,11 @@ build/firmware-example-f32: examples/firmware/main.c generated/amcg_model.c gene
 firmware-example: build/firmware-example build/firmware-example-f32
 
 ## The single-precision controller on an emulated Cortex-M4F (QEMU mps2-an386, semihosting).
-build/firmware-qemu.elf: examples/firmware/qemu/startup.c examples/firmware/qemu/main.c examples/firmware/qemu/link.ld generated/amcg32_controller.c build/qemu_states.h
+build/firmware-qemu.elf: examples/firmware/qemu/startup.c examples/firmware/qemu/main.c examples/firmware/qemu/link.ld generated/amcg32_controller.c build/qemu_states.h | firmware-deps
 	arm-none-eabi-gcc $(ARM_FLAGS) -Wall -Wextra -Werror -Igenerated -Ibuild --specs=rdimon.specs -nostartfiles \
 	  -T examples/firmware/qemu/link.ld examples/firmware/qemu/startup.c examples/firmware/qemu/main.c \
 	  generated/amcg32_controller.c -lm -o $@
 
-firmware-qemu: build/firmware-qemu.elf
-	qemu-system-arm -M mps2-an386 -nographic -semihosting-config enable=on,target=native -kernel $< | tail -n 2
+## Prints PASS or FAIL (and exits 0 or 1) after comparing the emulated outputs with the host's.
+firmware-qemu: firmware-deps build/firmware-qemu.elf
+	$(PY) examples/firmware/qemu/compare.py build/firmware-qemu.elf build/qemu_states.h

@@ -46,5 +46,5 @@ setup(
             extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"],
             depends=HEADERS,
         )
-    ]
+    ],
 )

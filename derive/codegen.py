@@ -60,6 +60,16 @@ def _symbols():
     )
 
 
+def body_rates(model: LagrangianModel) -> tuple[dict[str, ca.SX], dict[str, ca.SX]]:
+    """Euler rates from gyro rates, theta_dot = Omega^-1(theta) omega, from the Omega of the model,
+    with |cos pitch| (Omega^-1 is singular where it vanishes)."""
+    theta, omega = ca.SX.sym("theta", 3), ca.SX.sym("omega", 3)
+    x = ca.vertcat(ca.SX.zeros(3), theta, ca.SX.zeros(12))
+    bm = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), ca.SX.zeros(len(layout.PLANT)))
+    theta_dot = ca.mtimes(bm.sx(model.kinematics.Omega_inv), omega)
+    return {"theta": theta, "omega": omega}, {"theta_dot": theta_dot, "cos_pitch": ca.fabs(ca.cos(theta[1]))}
+
+
 def runtime_functions(model: LagrangianModel) -> list[Generated]:
     """Every function of the runtime core, in a fixed order."""
     out: list[Generated] = []
@@ -74,6 +84,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         {"x": x, "u": u, "w": w, "plant": plant},
         {"x_dot": bm.rhs(), "health": ca.vertcat(bm.cond_J, ca.fabs(ca.cos(x[4])))},
         "Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|).",
+    )
+    add(
+        "euler_rates",
+        *body_rates(model),
+        "theta_dot = Omega(theta)^-1 omega, omega in the body frame (4c).",
     )
     q = ca.SX.sym("q", 3)
     arm = BoundModel(model, ca.vertcat(ca.SX.zeros(6), q, ca.SX.zeros(9)), u, w, plant)
@@ -294,7 +309,10 @@ def main(argv: list[str] | None = None) -> int:
         {name: g.function for name, g in by_name.items()},
         DEFAULT_SCENARIO,
         lambda precision, saturation: _banner(
-            "aerialmanip-cg firmware controller unit.", precision, [by_name[f"control_{saturation}"]], (source,)
+            "aerialmanip-cg firmware controller unit.",
+            precision,
+            [by_name[f"control_{saturation}"], by_name["euler_rates"]],
+            (source,),
         ),
         args.out,
     )

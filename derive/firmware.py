@@ -16,6 +16,8 @@ from derive import layout
 from derive.c_emitter import DOUBLE, FLOAT, Precision, count_operations, emit_function
 
 PARAMS = layout.PLANT + layout.GAINS + layout.LIMITS
+# Below this |cos pitch| the Euler-rate map Omega^-1 amplifies gyro noise by more than 1000.
+MIN_COS_PITCH = 1e-3
 
 HEADER = """\
 #ifndef {GUARD}
@@ -57,7 +59,8 @@ enum {{
   {PU}_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
   {PU}_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
   {PU}_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
-  {PU}_ERR_VC_DOWN = 6            /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
+  {PU}_ERR_VC_DOWN = 6,           /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
+  {PU}_ERR_EULER_SINGULAR = 7     /* |cos pitch| < {PU}_MIN_COS_PITCH: ZYX Euler rates undefined */
 }};
 
 /* Plant parameters (Table 2), gains (Table 3 style) and limits. */
@@ -81,6 +84,13 @@ int {P}_controller_step(const {P}_params *p, const {P}_real x[{NX}], const {P}_r
 int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}],
                                    {P}_real u[{NU}], {P}_real diagnostics[{ND}]);
 
+/* Euler rates for the state from the gyros' body rates: theta_dot = Omega(theta)^-1 omega, the
+ * inverse of omega = Omega(theta) theta_dot of (4c) (S(omega) = R^T R_dot), generated from the
+ * model's own Omega. Returns {PU}_OK, {PU}_ERR_INPUT_NOT_FINITE, or {PU}_ERR_EULER_SINGULAR
+ * when |cos pitch| < {PU}_MIN_COS_PITCH (theta_dot is then zero). */
+#define {PU}_MIN_COS_PITCH {MIN_COS}
+int {P}_theta_dot_from_body_rates(const {P}_real theta[3], const {P}_real omega[3], {P}_real theta_dot[3]);
+
 /* A short name for an error code. */
 const char *{P}_error_name(int code);
 
@@ -101,19 +111,25 @@ SOURCE = """\
 #include "{P}_controller.h"
 
 {BODY}
+{RATES}
 void {P}_params_default({P}_params *p) {{
 {DEFAULTS}
 }}
 
-/* NaN fails every comparison, so a NaN parameter is caught here too. Beyond the signs: J_uav
- * positive definite (Sylvester's criterion) and K_Q >= 1, the checks of load_scenario. */
+/* NaN fails every comparison, so a NaN parameter is caught here too. */
 static int params_positive(const {P}_params *p) {{
+  return {POSITIVE};
+}}
+
+/* What only amcg_params_check looks at, once: J_uav positive definite (Sylvester's criterion) and
+ * K_Q >= 1, as load_scenario asks. The step needs neither to stay safe (the controller does not
+ * use J_uav, and K_Q < 1 fails every step with the safe output), so it does not pay for them. */
+static int params_consistent(const {P}_params *p) {{
   const {P}_real minor2 = p->J_xx * p->J_yy - p->J_xy * p->J_xy;
   const {P}_real det = p->J_xx * (p->J_yy * p->J_zz - p->J_yz * p->J_yz)
                      - p->J_xy * (p->J_xy * p->J_zz - p->J_yz * p->J_xz)
                      + p->J_xz * (p->J_xy * p->J_yz - p->J_yy * p->J_xz);
-  return {POSITIVE}
-      && minor2 > {ZERO} && det > {ZERO} && p->K_Q >= {ONE};
+  return minor2 > {ZERO} && det > {ZERO} && p->K_Q >= {ONE};
 }}
 
 int {P}_params_check(const {P}_params *p) {{
@@ -121,7 +137,7 @@ int {P}_params_check(const {P}_params *p) {{
   unsigned i;
   for (i = 0; i < sizeof finite / sizeof finite[0]; ++i)
     if (!isfinite(finite[i])) return {PU}_ERR_BAD_PARAMS;
-  return params_positive(p) ? {PU}_OK : {PU}_ERR_BAD_PARAMS;
+  return params_positive(p) && params_consistent(p) ? {PU}_OK : {PU}_ERR_BAD_PARAMS;
 }}
 
 static int all_finite(const {P}_real *v, int n) {{
@@ -175,6 +191,16 @@ int {P}_controller_step(const {P}_params *p, const {P}_real x[{NX}], const {P}_r
   return {P}_controller_step_diagnostics(p, x, r, u, diagnostics);
 }}
 
+int {P}_theta_dot_from_body_rates(const {P}_real theta[3], const {P}_real omega[3], {P}_real theta_dot[3]) {{
+  {P}_real cos_pitch;
+  theta_dot[0] = theta_dot[1] = theta_dot[2] = {ZERO};
+  if (!all_finite(theta, 3) || !all_finite(omega, 3)) return {PU}_ERR_INPUT_NOT_FINITE;
+  cos_pitch = {COS}(theta[1]);
+  if (!(cos_pitch >= {PU}_MIN_COS_PITCH || cos_pitch <= -{PU}_MIN_COS_PITCH)) return {PU}_ERR_EULER_SINGULAR;
+  {P}_rates_eval(theta, omega, theta_dot, &cos_pitch);
+  return {PU}_OK;
+}}
+
 const char *{P}_error_name(int code) {{
   switch (code) {{
     case {PU}_OK: return "ok";
@@ -184,6 +210,7 @@ const char *{P}_error_name(int code) {{
     case {PU}_ERR_VC_LOW: return "|v_c| below its bound";
     case {PU}_ERR_OUTPUT_NOT_FINITE: return "output not finite";
     case {PU}_ERR_VC_DOWN: return "v_c points down";
+    case {PU}_ERR_EULER_SINGULAR: return "Euler rates singular (pitch near +-pi/2)";
     default: return "unknown error";
   }}
 }}
@@ -232,6 +259,7 @@ def with_params(control: ca.Function) -> ca.Function:
 
 def write_unit(
     control: ca.Function,
+    rates: ca.Function,
     saturation: str,
     defaults: dict[str, float],
     precision: Precision,
@@ -247,6 +275,7 @@ def write_unit(
         struct_inputs={"p": (f"{prefix}_params", PARAMS)},
         restrict=True,
     )
+    rates_code = emit_function(rates, f"{prefix}_rates_eval", precision, storage="static ").code
     lit = precision.literal
     positive = ("M", "J_xx", "J_yy", "J_zz", "m", "l1", "l2", "l3", "g") + layout.GAINS + ("T_max", "K_Q")
     summed = [f"x[{i}]" for i in range(len(layout.STATE))] + [f"r[{i}]" for i in range(len(layout.REFERENCE))]
@@ -280,6 +309,9 @@ def write_unit(
         "NCHECK": len(summed),
         "USUM": " + ".join(f"u[{i}]" for i in range(len(layout.INPUT))),
         "BODY": emitted.code,
+        "RATES": rates_code,
+        "MIN_COS": lit(MIN_COS_PITCH),
+        "COS": "cos" + precision.math_suffix,
     }
     (out_dir / f"{prefix}_controller.h").write_text(banner + "\n" + HEADER.format(**subst))
     (out_dir / f"{prefix}_controller.c").write_text(banner + "\n" + SOURCE.format(**subst))
@@ -296,5 +328,6 @@ def write_firmware(functions: dict[str, ca.Function], scenario: Path, banner, ou
     data = tomllib.loads(scenario.read_text())
     saturation = data["gains"].get("saturation", "quadratic")
     control, defaults = functions[f"control_{saturation}"], default_values(data)
+    rates = functions["euler_rates"]
     for precision, prefix in ((DOUBLE, "amcg"), (FLOAT, "amcg32")):
-        write_unit(control, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir)
+        write_unit(control, rates, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir)

@@ -19,6 +19,7 @@
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: float.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 374
+ *   euler_rates: 19
  */
 
 #include <math.h>
@@ -477,6 +478,38 @@ static void amcg32_control_eval(const float x[restrict 18], const float r[restri
   diagnostics[6] = a0;
 }
 
+static void amcg32_rates_eval(const float theta[3], const float omega[3], float theta_dot[3], float cos_pitch[1]) {
+  float a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0 = theta[1];
+  a1 = cosf(a0);
+  a2 = theta[0];
+  a3 = cosf(a2);
+  a4 = a3 / a1;
+  a0 = sinf(a0);
+  a5 = a4 * a0;
+  a6 = omega[2];
+  a5 = a5 * a6;
+  a2 = sinf(a2);
+  a7 = a2 / a1;
+  a0 = a7 * a0;
+  a8 = omega[1];
+  a0 = a0 * a8;
+  a9 = omega[0];
+  a0 = a9 + a0;
+  a0 = a0 + a5;
+  theta_dot[0] = a0;
+  a0 = a2 * a6;
+  a2 = a3 * a8;
+  a0 = a2 - a0;
+  theta_dot[1] = a0;
+  a0 = a4 * a6;
+  a2 = a7 * a8;
+  a0 = a2 + a0;
+  theta_dot[2] = a0;
+  a0 = fabsf(a1);
+  cos_pitch[0] = a0;
+}
+
 void amcg32_params_default(amcg32_params *p) {
   p->M = 1.05f;
   p->J_xx = 0.0082f;
@@ -506,18 +539,23 @@ void amcg32_params_default(amcg32_params *p) {
   p->v_c_min = 2.0f;
 }
 
-/* NaN fails every comparison, so a NaN parameter is caught here too. Beyond the signs: J_uav
- * positive definite (Sylvester's criterion) and K_Q >= 1, the checks of load_scenario. */
+/* NaN fails every comparison, so a NaN parameter is caught here too. */
 static int params_positive(const amcg32_params *p) {
+  return p->M > 0.0f && p->J_xx > 0.0f && p->J_yy > 0.0f && p->J_zz > 0.0f && p->m > 0.0f && p->l1 > 0.0f
+      && p->l2 > 0.0f && p->l3 > 0.0f && p->g > 0.0f && p->k1_star > 0.0f && p->k2_star > 0.0f && p->lambda1_star > 0.0f
+      && p->lambda2_star > 0.0f && p->eps_bar > 0.0f && p->eps > 0.0f && p->k_P > 0.0f && p->k_D > 0.0f && p->T_max > 0.0f
+      && p->K_Q > 0.0f && p->v_c_min >= 0.0f;
+}
+
+/* What only amcg_params_check looks at, once: J_uav positive definite (Sylvester's criterion) and
+ * K_Q >= 1, as load_scenario asks. The step needs neither to stay safe (the controller does not
+ * use J_uav, and K_Q < 1 fails every step with the safe output), so it does not pay for them. */
+static int params_consistent(const amcg32_params *p) {
   const amcg32_real minor2 = p->J_xx * p->J_yy - p->J_xy * p->J_xy;
   const amcg32_real det = p->J_xx * (p->J_yy * p->J_zz - p->J_yz * p->J_yz)
                      - p->J_xy * (p->J_xy * p->J_zz - p->J_yz * p->J_xz)
                      + p->J_xz * (p->J_xy * p->J_yz - p->J_yy * p->J_xz);
-  return p->M > 0.0f && p->J_xx > 0.0f && p->J_yy > 0.0f && p->J_zz > 0.0f && p->m > 0.0f && p->l1 > 0.0f
-      && p->l2 > 0.0f && p->l3 > 0.0f && p->g > 0.0f && p->k1_star > 0.0f && p->k2_star > 0.0f && p->lambda1_star > 0.0f
-      && p->lambda2_star > 0.0f && p->eps_bar > 0.0f && p->eps > 0.0f && p->k_P > 0.0f && p->k_D > 0.0f && p->T_max > 0.0f
-      && p->K_Q > 0.0f && p->v_c_min >= 0.0f
-      && minor2 > 0.0f && det > 0.0f && p->K_Q >= 1.0f;
+  return minor2 > 0.0f && det > 0.0f && p->K_Q >= 1.0f;
 }
 
 int amcg32_params_check(const amcg32_params *p) {
@@ -525,7 +563,7 @@ int amcg32_params_check(const amcg32_params *p) {
   unsigned i;
   for (i = 0; i < sizeof finite / sizeof finite[0]; ++i)
     if (!isfinite(finite[i])) return AMCG32_ERR_BAD_PARAMS;
-  return params_positive(p) ? AMCG32_OK : AMCG32_ERR_BAD_PARAMS;
+  return params_positive(p) && params_consistent(p) ? AMCG32_OK : AMCG32_ERR_BAD_PARAMS;
 }
 
 static int all_finite(const amcg32_real *v, int n) {
@@ -584,6 +622,16 @@ int amcg32_controller_step(const amcg32_params *p, const amcg32_real x[18], cons
   return amcg32_controller_step_diagnostics(p, x, r, u, diagnostics);
 }
 
+int amcg32_theta_dot_from_body_rates(const amcg32_real theta[3], const amcg32_real omega[3], amcg32_real theta_dot[3]) {
+  amcg32_real cos_pitch;
+  theta_dot[0] = theta_dot[1] = theta_dot[2] = 0.0f;
+  if (!all_finite(theta, 3) || !all_finite(omega, 3)) return AMCG32_ERR_INPUT_NOT_FINITE;
+  cos_pitch = cosf(theta[1]);
+  if (!(cos_pitch >= AMCG32_MIN_COS_PITCH || cos_pitch <= -AMCG32_MIN_COS_PITCH)) return AMCG32_ERR_EULER_SINGULAR;
+  amcg32_rates_eval(theta, omega, theta_dot, &cos_pitch);
+  return AMCG32_OK;
+}
+
 const char *amcg32_error_name(int code) {
   switch (code) {
     case AMCG32_OK: return "ok";
@@ -593,6 +641,7 @@ const char *amcg32_error_name(int code) {
     case AMCG32_ERR_VC_LOW: return "|v_c| below its bound";
     case AMCG32_ERR_OUTPUT_NOT_FINITE: return "output not finite";
     case AMCG32_ERR_VC_DOWN: return "v_c points down";
+    case AMCG32_ERR_EULER_SINGULAR: return "Euler rates singular (pitch near +-pi/2)";
     default: return "unknown error";
   }
 }

@@ -19,6 +19,7 @@
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 374
+ *   euler_rates: 19
  */
 
 #include <math.h>
@@ -477,6 +478,38 @@ static void amcg_control_eval(const double x[restrict 18], const double r[restri
   diagnostics[6] = a0;
 }
 
+static void amcg_rates_eval(const double theta[3], const double omega[3], double theta_dot[3], double cos_pitch[1]) {
+  double a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0 = theta[1];
+  a1 = cos(a0);
+  a2 = theta[0];
+  a3 = cos(a2);
+  a4 = a3 / a1;
+  a0 = sin(a0);
+  a5 = a4 * a0;
+  a6 = omega[2];
+  a5 = a5 * a6;
+  a2 = sin(a2);
+  a7 = a2 / a1;
+  a0 = a7 * a0;
+  a8 = omega[1];
+  a0 = a0 * a8;
+  a9 = omega[0];
+  a0 = a9 + a0;
+  a0 = a0 + a5;
+  theta_dot[0] = a0;
+  a0 = a2 * a6;
+  a2 = a3 * a8;
+  a0 = a2 - a0;
+  theta_dot[1] = a0;
+  a0 = a4 * a6;
+  a2 = a7 * a8;
+  a0 = a2 + a0;
+  theta_dot[2] = a0;
+  a0 = fabs(a1);
+  cos_pitch[0] = a0;
+}
+
 void amcg_params_default(amcg_params *p) {
   p->M = 1.05;
   p->J_xx = 0.0082;
@@ -506,18 +539,23 @@ void amcg_params_default(amcg_params *p) {
   p->v_c_min = 2.0;
 }
 
-/* NaN fails every comparison, so a NaN parameter is caught here too. Beyond the signs: J_uav
- * positive definite (Sylvester's criterion) and K_Q >= 1, the checks of load_scenario. */
+/* NaN fails every comparison, so a NaN parameter is caught here too. */
 static int params_positive(const amcg_params *p) {
+  return p->M > 0.0 && p->J_xx > 0.0 && p->J_yy > 0.0 && p->J_zz > 0.0 && p->m > 0.0 && p->l1 > 0.0
+      && p->l2 > 0.0 && p->l3 > 0.0 && p->g > 0.0 && p->k1_star > 0.0 && p->k2_star > 0.0 && p->lambda1_star > 0.0
+      && p->lambda2_star > 0.0 && p->eps_bar > 0.0 && p->eps > 0.0 && p->k_P > 0.0 && p->k_D > 0.0 && p->T_max > 0.0
+      && p->K_Q > 0.0 && p->v_c_min >= 0.0;
+}
+
+/* What only amcg_params_check looks at, once: J_uav positive definite (Sylvester's criterion) and
+ * K_Q >= 1, as load_scenario asks. The step needs neither to stay safe (the controller does not
+ * use J_uav, and K_Q < 1 fails every step with the safe output), so it does not pay for them. */
+static int params_consistent(const amcg_params *p) {
   const amcg_real minor2 = p->J_xx * p->J_yy - p->J_xy * p->J_xy;
   const amcg_real det = p->J_xx * (p->J_yy * p->J_zz - p->J_yz * p->J_yz)
                      - p->J_xy * (p->J_xy * p->J_zz - p->J_yz * p->J_xz)
                      + p->J_xz * (p->J_xy * p->J_yz - p->J_yy * p->J_xz);
-  return p->M > 0.0 && p->J_xx > 0.0 && p->J_yy > 0.0 && p->J_zz > 0.0 && p->m > 0.0 && p->l1 > 0.0
-      && p->l2 > 0.0 && p->l3 > 0.0 && p->g > 0.0 && p->k1_star > 0.0 && p->k2_star > 0.0 && p->lambda1_star > 0.0
-      && p->lambda2_star > 0.0 && p->eps_bar > 0.0 && p->eps > 0.0 && p->k_P > 0.0 && p->k_D > 0.0 && p->T_max > 0.0
-      && p->K_Q > 0.0 && p->v_c_min >= 0.0
-      && minor2 > 0.0 && det > 0.0 && p->K_Q >= 1.0;
+  return minor2 > 0.0 && det > 0.0 && p->K_Q >= 1.0;
 }
 
 int amcg_params_check(const amcg_params *p) {
@@ -525,7 +563,7 @@ int amcg_params_check(const amcg_params *p) {
   unsigned i;
   for (i = 0; i < sizeof finite / sizeof finite[0]; ++i)
     if (!isfinite(finite[i])) return AMCG_ERR_BAD_PARAMS;
-  return params_positive(p) ? AMCG_OK : AMCG_ERR_BAD_PARAMS;
+  return params_positive(p) && params_consistent(p) ? AMCG_OK : AMCG_ERR_BAD_PARAMS;
 }
 
 static int all_finite(const amcg_real *v, int n) {
@@ -584,6 +622,16 @@ int amcg_controller_step(const amcg_params *p, const amcg_real x[18], const amcg
   return amcg_controller_step_diagnostics(p, x, r, u, diagnostics);
 }
 
+int amcg_theta_dot_from_body_rates(const amcg_real theta[3], const amcg_real omega[3], amcg_real theta_dot[3]) {
+  amcg_real cos_pitch;
+  theta_dot[0] = theta_dot[1] = theta_dot[2] = 0.0;
+  if (!all_finite(theta, 3) || !all_finite(omega, 3)) return AMCG_ERR_INPUT_NOT_FINITE;
+  cos_pitch = cos(theta[1]);
+  if (!(cos_pitch >= AMCG_MIN_COS_PITCH || cos_pitch <= -AMCG_MIN_COS_PITCH)) return AMCG_ERR_EULER_SINGULAR;
+  amcg_rates_eval(theta, omega, theta_dot, &cos_pitch);
+  return AMCG_OK;
+}
+
 const char *amcg_error_name(int code) {
   switch (code) {
     case AMCG_OK: return "ok";
@@ -593,6 +641,7 @@ const char *amcg_error_name(int code) {
     case AMCG_ERR_VC_LOW: return "|v_c| below its bound";
     case AMCG_ERR_OUTPUT_NOT_FINITE: return "output not finite";
     case AMCG_ERR_VC_DOWN: return "v_c points down";
+    case AMCG_ERR_EULER_SINGULAR: return "Euler rates singular (pitch near +-pi/2)";
     default: return "unknown error";
   }
 }

@@ -19,6 +19,7 @@
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 374
+ *   euler_rates: 19
  */
 
 #ifndef AMCG_CONTROLLER_H
@@ -60,7 +61,8 @@ enum {
   AMCG_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
   AMCG_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
   AMCG_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
-  AMCG_ERR_VC_DOWN = 6            /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
+  AMCG_ERR_VC_DOWN = 6,           /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
+  AMCG_ERR_EULER_SINGULAR = 7     /* |cos pitch| < AMCG_MIN_COS_PITCH: ZYX Euler rates undefined */
 };
 
 /* Plant parameters (Table 2), gains (Table 3 style) and limits. */
@@ -108,6 +110,13 @@ int amcg_controller_step(const amcg_params *p, const amcg_real x[18], const amcg
 /* The same, also writing the diagnostics: p_e (3), p_e_dot (3), cond J, |v_c|, theta_c (3). */
 int amcg_controller_step_diagnostics(const amcg_params *p, const amcg_real x[18], const amcg_real r[13],
                                    amcg_real u[7], amcg_real diagnostics[11]);
+
+/* Euler rates for the state from the gyros' body rates: theta_dot = Omega(theta)^-1 omega, the
+ * inverse of omega = Omega(theta) theta_dot of (4c) (S(omega) = R^T R_dot), generated from the
+ * model's own Omega. Returns AMCG_OK, AMCG_ERR_INPUT_NOT_FINITE, or AMCG_ERR_EULER_SINGULAR
+ * when |cos pitch| < AMCG_MIN_COS_PITCH (theta_dot is then zero). */
+#define AMCG_MIN_COS_PITCH 0.001
+int amcg_theta_dot_from_body_rates(const amcg_real theta[3], const amcg_real omega[3], amcg_real theta_dot[3]);
 
 /* A short name for an error code. */
 const char *amcg_error_name(int code);

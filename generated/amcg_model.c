@@ -18,6 +18,7 @@
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   plant_rhs: 470
+ *   euler_rates: 19
  *   arm: 88
  *   signals: 103
  *   reference_derivatives: 105
@@ -583,6 +584,38 @@ void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], co
   health[0] = a0;
   a0 = fabs(a34);
   health[1] = a0;
+}
+
+void amcg_euler_rates(const double theta[3], const double omega[3], double theta_dot[3], double cos_pitch[1]) {
+  double a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
+  a0 = theta[1];
+  a1 = cos(a0);
+  a2 = theta[0];
+  a3 = cos(a2);
+  a4 = a3 / a1;
+  a0 = sin(a0);
+  a5 = a4 * a0;
+  a6 = omega[2];
+  a5 = a5 * a6;
+  a2 = sin(a2);
+  a7 = a2 / a1;
+  a0 = a7 * a0;
+  a8 = omega[1];
+  a0 = a0 * a8;
+  a9 = omega[0];
+  a0 = a9 + a0;
+  a0 = a0 + a5;
+  theta_dot[0] = a0;
+  a0 = a2 * a6;
+  a2 = a3 * a8;
+  a0 = a2 - a0;
+  theta_dot[1] = a0;
+  a0 = a4 * a6;
+  a2 = a7 * a8;
+  a0 = a2 + a0;
+  theta_dot[2] = a0;
+  a0 = fabs(a1);
+  cos_pitch[0] = a0;
 }
 
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]) {
@@ -31018,6 +31051,13 @@ static void amcg_plant_rhs_v(const double *const *in, double *const *out) {
 static const int amcg_plant_rhs_in[] = {18, 7, 9, 15};
 static const int amcg_plant_rhs_out[] = {18, 2};
 
+static void amcg_euler_rates_v(const double *const *in, double *const *out) {
+  amcg_euler_rates(in[0], in[1], out[0], out[1]);
+}
+
+static const int amcg_euler_rates_in[] = {3, 3};
+static const int amcg_euler_rates_out[] = {3, 1};
+
 static void amcg_arm_v(const double *const *in, double *const *out) {
   amcg_arm(in[0], in[1], out[0], out[1], out[2]);
 }
@@ -31139,6 +31179,7 @@ static const int amcg_cl_jacobian_quintic_out[] = {324};
 
 const amcg_function amcg_functions[] = {
   {"plant_rhs", 4, 2, amcg_plant_rhs_in, amcg_plant_rhs_out, amcg_plant_rhs_v},
+  {"euler_rates", 2, 2, amcg_euler_rates_in, amcg_euler_rates_out, amcg_euler_rates_v},
   {"arm", 2, 3, amcg_arm_in, amcg_arm_out, amcg_arm_v},
   {"signals", 2, 2, amcg_signals_in, amcg_signals_out, amcg_signals_v},
   {"reference_derivatives", 2, 4, amcg_reference_derivatives_in, amcg_reference_derivatives_out, amcg_reference_derivatives_v},
@@ -31158,7 +31199,7 @@ const amcg_function amcg_functions[] = {
   {"cl_jacobian_quintic", 6, 1, amcg_cl_jacobian_quintic_in, amcg_cl_jacobian_quintic_out, amcg_cl_jacobian_quintic_v}
 };
 
-const int amcg_n_functions = 18;
+const int amcg_n_functions = 19;
 static const char *const amcg_names_state[] = {"p_x", "p_y", "p_z", "phi", "theta", "psi", "q1", "q2", "q3", "p_x_dot", "p_y_dot", "p_z_dot", "phi_dot", "theta_dot", "psi_dot", "q1_dot", "q2_dot", "q3_dot"};
 static const char *const amcg_names_input[] = {"tau_q1", "tau_q2", "tau_q3", "T", "tau_x", "tau_y", "tau_z"};
 static const char *const amcg_names_disturbance[] = {"d_x", "d_y", "d_z", "d_e_x", "d_e_y", "d_e_z", "d_omega_x", "d_omega_y", "d_omega_z"};

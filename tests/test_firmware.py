@@ -240,6 +240,45 @@ def test_cpp_caller_links_the_c_units(check_params):
         assert run([str(exe)]).stdout.split() == ["0", "0"]
 
 
+def test_gyro_rates_become_euler_rates(root, build, rng):
+    """amcg_theta_dot_from_body_rates against the independent Omega of tests/oracle.py; the
+    singular pitch and non-finite input get their codes and a zero output."""
+    from oracle import euler_rates
+
+    exe = build / "body_rates"
+    run(
+        [
+            "gcc",
+            *STRICT,
+            "-O2",
+            f"-I{root / 'generated'}",
+            str(root / "tests/firmware/body_rates.c"),
+            str(root / "generated/amcg_controller.c"),
+            str(root / "generated/amcg32_controller.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ]
+    )
+    theta = rng.uniform([-1.2, -1.4, -3.1], [1.2, 1.4, 3.1], (200, 3))
+    omega = rng.normal(0, 2.0, (200, 3))
+    rows = np.vstack([np.hstack([theta, omega]), [0.1, np.pi / 2, 0.2, 1, 1, 1], [np.nan, 0, 0, 1, 1, 1]])
+    text = "\n".join(" ".join(repr(float(v)) for v in r) for r in rows)
+    out = np.array(
+        [
+            [float(v) for v in line.split()]
+            for line in run([str(exe)], input=f"{len(rows)}\n{text}\n").stdout.splitlines()
+        ]
+    )
+    expected = np.array([np.linalg.solve(euler_rates(t), w) for t, w in zip(theta, omega, strict=True)])
+    assert (out[:200, 0] == 0).all() and (out[:200, 4] == 0).all()
+    np.testing.assert_allclose(out[:200, 1:4], expected, rtol=1e-12, atol=1e-12)
+    scale = np.abs(expected).max(axis=1, keepdims=True)
+    assert (np.abs(out[:200, 5:8] - expected) / scale).max() < 2e-4  # float, with 1/cos pitch up to 6
+    assert out[200, 0] == out[200, 4] == 7 and not out[200, [1, 2, 3, 5, 6, 7]].any()
+    assert out[201, 0] == out[201, 4] == 1 and not out[201, [1, 2, 3, 5, 6, 7]].any()
+
+
 def test_params_default_are_default_toml(default, evaluator):
     x = default.initial.draw()[None]
     r = default.reference.at_rest()[None]

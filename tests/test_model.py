@@ -87,3 +87,17 @@ def test_energy_drift_along_accurate_integration(paper):
     assert drift < 1e-10, f"relative energy drift {drift:.2e}"
     spring = np.array([0.5 * K * np.sum((x[6:9] - q0) ** 2) for x in sol.y.T])
     assert spring.max() - spring.min() > 1e-4 * abs(total[0]), "the springs must exchange energy"
+
+
+def test_euler_rates_from_body_rates_invert_omega(rng):
+    """The generated euler_rates (the firmware's gyro helper) against the oracle's Omega."""
+    from oracle import euler_rates
+
+    from aerialmanip_cg.core import call
+
+    theta = rng.uniform([-1.5, -1.5, -3.1], [1.5, 1.5, 3.1], (500, 3))
+    omega = rng.normal(0, 3.0, (500, 3))
+    (theta_dot, cos_pitch), _ = call("euler_rates", 500, [theta, omega])
+    for t, w, td in zip(theta, omega, theta_dot, strict=True):
+        np.testing.assert_allclose(euler_rates(t) @ td, w, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(cos_pitch[:, 0], np.abs(np.cos(theta[:, 1])))
