@@ -48,8 +48,64 @@ def _simulate(args) -> int:
 
     scenario = load_scenario(args.scenario)
     out = _output_folder(Path(args.out) if args.out else Path("out") / scenario.name)
-    result = simulate(scenario, seed=args.seed, duration=args.duration, output_every=args.output_every)
-    return _report_run(result, out, args.no_plots)
+    if not args.quiet:
+        _warn(scenario, args.duration)
+    result = simulate(
+        scenario,
+        seed=args.seed,
+        duration=args.duration,
+        output_every=args.output_every,
+        progress=None if args.quiet else _ProgressLine("simulating"),
+    )
+    return _report_run(result, out, args.no_plots, args.format, args.dpi)
+
+
+class _ProgressLine:
+    """A line on stderr for a task that takes more than a second, when stderr is a terminal."""
+
+    def __init__(self, what: str):
+        import time
+
+        self.what, self.start, self.clock = what, time.monotonic(), time.monotonic
+        self.shown = False
+
+    def __call__(self, fraction: float) -> None:
+        if not sys.stderr.isatty() or self.clock() - self.start < 1.0:
+            return
+        end = "\n" if fraction >= 1.0 else ""
+        print(f"\r{self.what}: {100 * min(fraction, 1.0):5.1f} %", end=end, file=sys.stderr, flush=True)
+        self.shown = fraction < 1.0
+
+
+def _warn(scenario, duration: float | None) -> None:
+    """Warnings that do not stop a run: a step beyond RK4's stability at hover, a run shorter
+    than its transient."""
+    from aerialmanip_cg.gains.stability import hover_jacobians, rk4_max_step
+
+    sim = scenario.simulation
+    duration = sim.duration if duration is None else duration
+    if duration <= sim.transient:
+        print(
+            f"warning: the run ({duration:g} s) ends before its transient ({sim.transient:g} s): "
+            "the after-transient figures will be empty",
+            file=sys.stderr,
+        )
+    if sim.integrator != "rk4":
+        return
+    import numpy as np
+
+    q = scenario.initial.nominal[6:9][None]
+    try:
+        (A,) = hover_jacobians(scenario, q, scenario.reference.p_e0[None])
+        h_max = rk4_max_step(np.linalg.eigvals(A))
+    except ValueError:
+        return  # a singular nominal pose: the run itself will say so
+    if sim.step > h_max:
+        print(
+            f"warning: step {sim.step:g} s exceeds the largest stable RK4 step {h_max:.3g} s at hover "
+            "(verify-gains checks it along the reference)",
+            file=sys.stderr,
+        )
 
 
 def _output_folder(out: Path) -> Path:
@@ -60,7 +116,7 @@ def _output_folder(out: Path) -> Path:
     return out
 
 
-def _report_run(result, out: Path, no_plots: bool) -> int:
+def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 110) -> int:
     """Write a run's files and print what it did. The folder keeps only this run's outputs: the
     files an earlier run wrote there (and only those) are removed first."""
     from aerialmanip_cg.export import RESULT_FILES, write_results
@@ -73,7 +129,7 @@ def _report_run(result, out: Path, no_plots: bool) -> int:
         (out / name).unlink(missing_ok=True)
     files = write_results(result, summary, out)
     if not no_plots:
-        files += write_figures(result, out)
+        files += write_figures(result, out, fmt, dpi)
     ee, uav = summary["end_effector_error_m"], summary["uav_error_m"]
     print(f"scenario {scenario.name}: {result.status.reason}")
     print(
@@ -231,6 +287,25 @@ EPILOG = (
 )
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows a default where there is one (not for flags, nor for options that default to the
+    scenario's own value)."""
+
+    def _get_help_string(self, action):
+        if action.default in (None, False) or action.default is argparse.SUPPRESS:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _with_defaults(add_parser):
+    """Subcommands whose --help shows each default and the exit statuses."""
+
+    def add(name, **kw):
+        return add_parser(name, formatter_class=_Help, epilog=EPILOG, **kw)
+
+    return add
+
+
 def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
 
@@ -239,15 +314,19 @@ def parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser = _with_defaults(sub.add_parser)
     lst = sub.add_parser("scenarios", help="list the scenarios and campaigns that ship with the package")
     lst.set_defaults(run=_scenarios)
     s = sub.add_parser("simulate", help="closed-loop run of a scenario: data, summary and figures")
     s.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (default, paper, ...)")
     s.add_argument("--out", help="output folder (default out/<scenario name>)")
     s.add_argument("--seed", type=_nonnegative_int, help="seed of the random initial state")
-    s.add_argument("--duration", type=_positive_float, help="simulated time [s]")
+    s.add_argument("--duration", type=_positive_float, help="simulated time [s] (default: the scenario's)")
     s.add_argument("--output-every", type=_positive_int, help="record every N-th step (1: every step)")
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
+    s.add_argument("--format", choices=("png", "pdf", "svg"), default="png", help="figure format")
+    s.add_argument("--dpi", type=_positive_int, default=110, help="figure resolution (png)")
+    s.add_argument("--quiet", action="store_true", help="no progress line and no warnings on stderr")
     s.set_defaults(run=_simulate)
     v = sub.add_parser("verify-gains", help="the paper's gain conditions and local stability")
     v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")

@@ -1,4 +1,5 @@
-"""The paper's Figures 4-9 for a run: UAV error, end-effector tracking and error, thrust, torques.
+"""Figures of a run: the paper's Figures 4-9 (UAV error, end-effector tracking and error, thrust,
+torques), the joint angles, the attitude against theta_c, the wind, cond J against K_Q.
 
 Figures are matplotlib.figure.Figure objects built without pyplot: importing this module
 changes no global backend, so notebooks keep their inline plots. A run that stopped early has
@@ -16,14 +17,23 @@ from aerialmanip_cg.files import save_figure
 if TYPE_CHECKING:
     from aerialmanip_cg.simulation import Result
 
-FIGURE_FILES = (
-    "fig4_uav_position_error.png",
-    "fig5_end_effector_tracking.png",
-    "fig6_end_effector_error.png",
-    "fig7_thrust.png",
-    "fig8_uav_torques.png",
-    "fig9_joint_torques.png",
+# The paper's Figures 4-9, then four more: the arm's joints, the attitude against its reference
+# theta_c, the wind, and cond J against K_Q.
+FIGURE_STEMS = (
+    "fig4_uav_position_error",
+    "fig5_end_effector_tracking",
+    "fig6_end_effector_error",
+    "fig7_thrust",
+    "fig8_uav_torques",
+    "fig9_joint_torques",
+    "joint_angles",
+    "attitude",
+    "wind",
+    "cond_J",
 )
+FORMATS = ("png", "pdf", "svg")
+# Every figure file a run can leave, whatever its format (a new run removes the old ones).
+FIGURE_FILES = tuple(f"{stem}.{fmt}" for stem in FIGURE_STEMS for fmt in FORMATS)
 
 AXES = ("x", "y", "z")
 REFERENCE_COLOURS = ("C3", "C4", "C5")
@@ -60,22 +70,22 @@ def _mark_stop(ax, result: "Result") -> None:
 
 
 def figures(result: "Result") -> dict[str, Figure]:
-    """The six figures, by file name."""
+    """The figures, by file stem (FIGURE_STEMS)."""
     t, name = result.t, result.scenario.name
     specs = {}
 
     fig, ax = _figure(rf"UAV position error $p - p^\star$ ({name}; cf. paper Fig. 4)", "error [m]")
     _lines(ax, t, result.uav_error, [rf"$\tilde p_{a}$" for a in AXES])
-    specs[FIGURE_FILES[0]] = fig, ax
+    specs[FIGURE_STEMS[0]] = fig, ax
 
     fig, ax = _figure(rf"End-effector position $p_e$ and reference $p_e^\star$ ({name}; cf. Fig. 5)", "position [m]")
     _lines(ax, t, result.p_e, [rf"$p_{{e,{a}}}$" for a in AXES])
     _lines(ax, t, result.r[:, 0:3], [rf"$p^\star_{{e,{a}}}$" for a in AXES], style="--", colours=REFERENCE_COLOURS)
-    specs[FIGURE_FILES[1]] = fig, ax
+    specs[FIGURE_STEMS[1]] = fig, ax
 
     fig, ax = _figure(rf"End-effector position error $p_e - p_e^\star$ ({name}; cf. Fig. 6)", "error [m]")
     _lines(ax, t, result.end_effector_error, [rf"$\tilde p_{{e,{a}}}$" for a in AXES])
-    specs[FIGURE_FILES[2]] = fig, ax
+    specs[FIGURE_STEMS[2]] = fig, ax
 
     fig, ax = _figure(f"UAV thrust $T$ ({name}; cf. Fig. 7)", "thrust [N]")
     ax.plot(t, result.u[:, 3], color="C0", label="$T$")
@@ -83,15 +93,36 @@ def figures(result: "Result") -> dict[str, Figure]:
     T_max = result.scenario.limits.T_max
     if np.isfinite(T_max) and T_max < 2 * np.nanmax(result.u[:, 3], initial=0.0):
         ax.axhline(T_max, color="k", linestyle=":", label=r"$T_{max}$")
-    specs[FIGURE_FILES[3]] = fig, ax
+    specs[FIGURE_STEMS[3]] = fig, ax
 
     fig, ax = _figure(rf"UAV torques $\tau$ ({name}; cf. Fig. 8)", "torque [N m]")
     _lines(ax, t, result.u[:, 4:7], [rf"$\tau_{a}$" for a in AXES])
-    specs[FIGURE_FILES[4]] = fig, ax
+    specs[FIGURE_STEMS[4]] = fig, ax
 
     fig, ax = _figure(rf"Joint torques $\tau_q$ ({name}; cf. Fig. 9)", "torque [N m]")
     _lines(ax, t, result.u[:, 0:3], [rf"$\tau_{{q{k + 1}}}$" for k in range(3)])
-    specs[FIGURE_FILES[5]] = fig, ax
+    specs[FIGURE_STEMS[5]] = fig, ax
+
+    fig, ax = _figure(rf"Joint angles $q$ ({name})", "angle [rad]")
+    _lines(ax, t, result.x[:, 6:9], [rf"$q_{k + 1}$" for k in range(3)])
+    specs[FIGURE_STEMS[6]] = fig, ax
+
+    fig, ax = _figure(rf"Attitude $\theta$ and its reference $\theta_c$ (18) ({name})", "angle [rad]")
+    names = (r"\phi", r"\vartheta", r"\psi")
+    _lines(ax, t, result.x[:, 3:6], [rf"${n}$" for n in names])
+    _lines(ax, t, result.theta_c, [rf"${n}_c$" for n in names], style="--", colours=REFERENCE_COLOURS)
+    specs[FIGURE_STEMS[7]] = fig, ax
+
+    fig, ax = _figure(rf"Wind: force on the UAV $d$ and on the end-effector $d_e$ ({name})", "force [N]")
+    _lines(ax, t, result.w[:, 0:3], [rf"$d_{a}$" for a in AXES])
+    _lines(ax, t, result.w[:, 3:6], [rf"$d_{{e,{a}}}$" for a in AXES], style="--", colours=REFERENCE_COLOURS)
+    specs[FIGURE_STEMS[8]] = fig, ax
+
+    fig, ax = _figure(rf"Arm conditioning cond $J$ and the bound $K_Q$ of (5) ({name})", "cond J")
+    ax.plot(t, result.cond_J, color="C0", label=r"cond $J$")
+    if np.isfinite(result.scenario.limits.K_Q):
+        ax.axhline(result.scenario.limits.K_Q, color="k", linestyle=":", label="$K_Q$")
+    specs[FIGURE_STEMS[9]] = fig, ax
 
     for _, ax in specs.values():
         _mark_stop(ax, result)
@@ -99,6 +130,8 @@ def figures(result: "Result") -> dict[str, Figure]:
     return {name: fig for name, (fig, _) in specs.items()}
 
 
-def write_figures(result: "Result", out: Path) -> list[Path]:
-    """Six PNG files matching Figures 4-9 of the paper, each written atomically."""
-    return [save_figure(fig, Path(out) / name, dpi=110) for name, fig in figures(result).items()]
+def write_figures(result: "Result", out: Path, fmt: str = "png", dpi: int = 110) -> list[Path]:
+    """Every figure as a file of the format fmt (png, pdf or svg), each written atomically."""
+    if fmt not in FORMATS:
+        raise ValueError(f"figure format must be one of {', '.join(FORMATS)}, got {fmt!r}")
+    return [save_figure(fig, Path(out) / f"{stem}.{fmt}", dpi=dpi) for stem, fig in figures(result).items()]

@@ -7,7 +7,7 @@ ZYX singularity, a non-finite state. Python only allocates the output and names 
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -279,7 +279,13 @@ def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last
 _SIZES = {"t": 1, "x": 18, "u": 7, "w": 9, "r": 13, "diag": len(LAYOUTS["diagnostics"])}
 
 
-def _run_one(scenario: Scenario, seed: int | None, duration: float | None, output_every: int | None) -> Result:
+def _run_one(
+    scenario: Scenario,
+    seed: int | None,
+    duration: float | None,
+    output_every: int | None,
+    progress: Callable[[float], None] | None = None,
+) -> Result:
     p = plan(scenario, duration, output_every)
     sim = scenario.simulation
     x = scenario.initial.draw(seed)
@@ -295,6 +301,8 @@ def _run_one(scenario: Scenario, seed: int | None, duration: float | None, outpu
         views = tuple(b[rows:] for b in bufs.values())
         state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, capacity - rows, views)
         rows += state["rows"]
+        if progress is not None:
+            progress(state["t"] / p.config["t_end"])
         if state["code"] == BUFFER_FULL:
             capacity *= 2
             bufs = {k: np.concatenate([b[:rows], np.empty((capacity - rows, b.shape[1]))]) for k, b in bufs.items()}
@@ -329,15 +337,17 @@ def simulate(
     duration: float | None = None,
     output_every: int | None = None,
     workers: int | None = None,
+    progress: Callable[[float], None] | None = None,
 ) -> Result | list[Result]:
     """Closed-loop run(s) of a scenario, or of a sequence of scenarios in parallel threads.
 
     seed overrides the scenario's initial-state seed; duration and output_every override its
     [simulation] table. The compiled core is reentrant and releases the GIL, so `workers`
-    threads run scenarios truly in parallel.
+    threads run scenarios truly in parallel. progress, for one scenario, is called with the
+    fraction done every VISIT_BUDGET steps.
     """
     if isinstance(scenario, Scenario):
-        return _run_one(scenario, seed, duration, output_every)
+        return _run_one(scenario, seed, duration, output_every, progress)
     scenarios = list(scenario)
     if not all(isinstance(s, Scenario) for s in scenarios):
         raise TypeError("simulate takes a Scenario or a sequence of Scenarios")

@@ -1,0 +1,72 @@
+"""The package as a user meets it: the Result API, shipped scenarios, figures, help and warnings."""
+
+import subprocess
+import sys
+import tomllib
+
+import numpy as np
+
+import aerialmanip_cg as am
+from aerialmanip_cg import cli
+from aerialmanip_cg.export import RESULT_FILES, csv_header
+from aerialmanip_cg.figures import FIGURE_STEMS
+
+
+def _main(args, capsys):
+    try:
+        code = cli.main([str(a) for a in args])
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_load_scenario_from_a_name_a_string_and_a_dict(root):
+    text = (root / "scenarios" / "default.toml").read_text()
+    from_file = am.load_scenario(root / "scenarios" / "default.toml")
+    for source in ("default", text, tomllib.loads(text)):
+        s = am.load_scenario(source)
+        assert s.plant.values() == from_file.plant.values() and s.gains == from_file.gains
+
+
+def test_result_api(default, tmp_path):
+    res = am.simulate(default, duration=2.0)
+    assert len(repr(res)) < 200 and "completed" in repr(res)
+    frame = res.to_dataframe()
+    assert list(frame.columns) == csv_header() and len(frame) == res.t.size
+    np.testing.assert_array_equal(frame.iloc[:, 0].to_numpy(), res.t)
+    assert list(res.plot()) == list(FIGURE_STEMS)
+    written = {p.name for p in res.save(tmp_path)}
+    assert written == set(RESULT_FILES) | {f"{stem}.png" for stem in FIGURE_STEMS}
+    assert np.load(tmp_path / "results.npz")["x"].shape == res.x.shape
+
+
+def test_figures_do_not_switch_the_backend():
+    code = (
+        "import aerialmanip_cg.figures, aerialmanip_cg.campaign.figures, sys; print('matplotlib.pyplot' in sys.modules)"
+    )
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
+
+
+def test_figure_formats_and_help(root, tmp_path, capsys):
+    code, _, _ = _main(["simulate", "default", "--out", tmp_path, "--duration", "6", "--format", "svg"], capsys)
+    assert code == 0 and {p.name for p in tmp_path.glob("*.svg")} == {f"{s}.svg" for s in FIGURE_STEMS}
+    code, out, _ = _main(["simulate", "--help"], capsys)
+    assert code == 0 and "(default: png)" in out and "exit status:" in out
+    code, out, _ = _main(["--version"], capsys)
+    assert code == 0 and out.strip() == f"aerialmanip-cg {am.__version__}"
+    code, out, _ = _main(["scenarios"], capsys)
+    assert code == 0 and "default" in out and "wind_and_model_error" in out
+
+
+def test_warnings_for_an_unstable_step_and_a_short_run(root, tmp_path, capsys):
+    big = tmp_path / "big.toml"
+    big.write_text((root / "scenarios" / "default.toml").read_text().replace("step = 0.004 ", "step = 0.025 "))
+    code, _, err = _main(["simulate", big, "--out", tmp_path / "o", "--no-plots"], capsys)
+    assert "exceeds the largest stable RK4 step" in err
+    code, _, err = _main(["simulate", "default", "--out", tmp_path / "o", "--no-plots", "--duration", "2"], capsys)
+    assert code == 0 and "ends before its transient" in err
+    code, _, err = _main(
+        ["simulate", "default", "--out", tmp_path / "o", "--no-plots", "--duration", "2", "--quiet"], capsys
+    )
+    assert err == ""
