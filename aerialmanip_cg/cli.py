@@ -44,10 +44,11 @@ def _nonnegative_int(text: str) -> int:
 
 
 def _simulate(args) -> int:
-    from aerialmanip_cg.simulation import simulate
+    from aerialmanip_cg.simulation import plan, simulate
 
     scenario = load_scenario(args.scenario)
     out = _output_folder(Path(args.out) if args.out else Path("out") / scenario.name)
+    plan(scenario, args.duration, args.output_every)  # bad requests fail before any warning
     if not args.quiet:
         _warn(scenario, args.duration)
     result = simulate(
@@ -57,7 +58,25 @@ def _simulate(args) -> int:
         output_every=args.output_every,
         progress=None if args.quiet else _ProgressLine("simulating"),
     )
-    return _report_run(result, out, args.no_plots, args.format, args.dpi)
+    code = _report_run(result, out, args.no_plots, args.format, args.dpi)
+    if args.animate:
+        from aerialmanip_cg.animation import Frames, animate
+
+        print(f"  wrote {animate(Frames.of(result), out / 'animation.gif')}")
+    return code
+
+
+def _animate(args) -> int:
+    from aerialmanip_cg.animation import Frames, animate
+    from aerialmanip_cg.simulation import simulate
+
+    source = Path(args.source)
+    if source.is_dir():
+        frames = Frames.load(source)
+    else:
+        frames = Frames.of(simulate(load_scenario(args.source)))
+    print(f"wrote {animate(frames, Path(args.out), fps=args.fps, speed=args.speed)}")
+    return EXIT_OK
 
 
 class _ProgressLine:
@@ -327,7 +346,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--format", choices=("png", "pdf", "svg"), default="png", help="figure format")
     s.add_argument("--dpi", type=_positive_int, default=110, help="figure resolution (png)")
     s.add_argument("--quiet", action="store_true", help="no progress line and no warnings on stderr")
+    s.add_argument("--animate", action="store_true", help="also write animation.gif (aerialmanip-cg animate)")
     s.set_defaults(run=_simulate)
+    a = sub.add_parser("animate", help="a 3-D animation of a run: the vehicle, the arm, the target, the wind")
+    a.add_argument("source", help="a scenario (file or shipped name), or a folder `simulate` wrote")
+    a.add_argument("--out", required=True, help="FILE.gif (Pillow) or FILE.mp4 (needs ffmpeg)")
+    a.add_argument("--speed", type=_positive_float, default=1.0, help="playback speed, 1 = real time")
+    a.add_argument("--fps", type=_positive_float, default=20.0, help="frames per second")
+    a.set_defaults(run=_animate)
     v = sub.add_parser("verify-gains", help="the paper's gain conditions and local stability")
     v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     v.add_argument("--json", action="store_true", help="machine-readable output")

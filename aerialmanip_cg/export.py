@@ -23,7 +23,12 @@ UNITS = {
 
 
 def result_arrays(result: "Result") -> dict[str, np.ndarray]:
+    """The arrays of results.npz; params is the closed-loop parameter vector of the run (its
+    entries named by aerialmanip_cg.core.CLOSED_LOOP_PARAMS), so the run can be redrawn."""
+    from aerialmanip_cg.simulation import closed_loop_params
+
     return {
+        "params": closed_loop_params(result.scenario),
         "t": result.t,
         "x": result.x,
         "u": result.u,

@@ -27,6 +27,7 @@ from derive.closed_loop import (
 from derive.controller import control
 from derive.dynamics import LagrangianModel, derive_model
 from derive.firmware import write_firmware
+from derive.kinematics import rot_y, rot_z
 from derive.plant import BoundModel
 from derive.saturation import SATURATIONS
 
@@ -70,6 +71,21 @@ def body_rates(model: LagrangianModel) -> tuple[dict[str, ca.SX], dict[str, ca.S
     return {"theta": theta, "omega": omega}, {"theta_dot": theta_dot, "cos_pitch": ca.fabs(ca.cos(theta[1]))}
 
 
+def drawing(model: LagrangianModel) -> tuple[dict[str, ca.SX], dict[str, ca.SX]]:
+    """The points an animation draws, from the same kinematics as the model: the arm's base p_b,
+    its shoulder (after link 1), its elbow (after link 2) and the end-effector, inertial, and R."""
+    x, plant = ca.SX.sym("x", 18), ca.SX.sym("plant", len(layout.PLANT))
+    bm = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
+    q, p = model.symbols.x[6:9, 0], x[0:3]
+    l1, l2 = (model.symbols.param(n) for n in ("l1", "l2"))
+    p_b = sp.Matrix([model.symbols.param(n) for n in ("p_b_x", "p_b_y", "p_b_z")])
+    shoulder = p_b + rot_z(q[0]) * sp.Matrix([0, 0, l1])
+    elbow = shoulder + rot_z(q[0]) * rot_y(q[1]) * sp.Matrix([l2, 0, 0])
+    R = bm.R
+    points = [p + ca.mtimes(R, bm.sx(v)) for v in (p_b, shoulder, elbow)] + [bm.p_e()]
+    return {"x": x, "plant": plant}, {"points": ca.vertcat(*points), "R": R}
+
+
 def runtime_functions(model: LagrangianModel) -> list[Generated]:
     """Every function of the runtime core, in a fixed order."""
     out: list[Generated] = []
@@ -89,6 +105,11 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         "euler_rates",
         *body_rates(model),
         "theta_dot = Omega(theta)^-1 omega, omega in the body frame (4c).",
+    )
+    add(
+        "drawing",
+        *drawing(model),
+        "For figures: the arm's base, shoulder, elbow and end-effector (inertial), R(theta).",
     )
     q = ca.SX.sym("q", 3)
     arm = BoundModel(model, ca.vertcat(ca.SX.zeros(6), q, ca.SX.zeros(9)), u, w, plant)

@@ -19,6 +19,7 @@
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   plant_rhs: 470
  *   euler_rates: 19
+ *   drawing: 116
  *   arm: 88
  *   signals: 103
  *   reference_derivatives: 105
@@ -616,6 +617,163 @@ void amcg_euler_rates(const double theta[3], const double omega[3], double theta
   theta_dot[2] = a0;
   a0 = fabs(a1);
   cos_pitch[0] = a0;
+}
+
+void amcg_drawing(const double x[18], const double plant[15], double points[12], double R[9]) {
+  double a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15;
+  double a16, a17, a18, a19, a20, a21, a22, a23, a24;
+  a0 = x[5];
+  a1 = cos(a0);
+  a2 = x[3];
+  a3 = cos(a2);
+  a4 = a3 * a1;
+  a5 = x[4];
+  a6 = sin(a5);
+  a7 = a4 * a6;
+  a0 = sin(a0);
+  a2 = sin(a2);
+  a8 = a2 * a0;
+  a7 = a8 + a7;
+  R[6] = a7;
+  a9 = plant[10];
+  a10 = a7 * a9;
+  a11 = a3 * a0;
+  a12 = a1 * a2;
+  a13 = a12 * a6;
+  a13 = a13 - a11;
+  R[3] = a13;
+  a14 = plant[9];
+  a15 = a13 * a14;
+  a5 = cos(a5);
+  a1 = a1 * a5;
+  R[0] = a1;
+  a16 = plant[8];
+  a17 = a1 * a16;
+  a15 = a17 + a15;
+  a10 = a15 + a10;
+  a17 = x[0];
+  a10 = a17 + a10;
+  points[0] = a10;
+  a10 = a11 * a6;
+  a10 = a10 - a12;
+  R[7] = a10;
+  a11 = a10 * a9;
+  a8 = a8 * a6;
+  a4 = a4 + a8;
+  R[4] = a4;
+  a8 = a4 * a14;
+  a0 = a5 * a0;
+  R[1] = a0;
+  a12 = a0 * a16;
+  a8 = a12 + a8;
+  a11 = a8 + a11;
+  a12 = x[1];
+  a11 = a12 + a11;
+  points[1] = a11;
+  a3 = a3 * a5;
+  R[8] = a3;
+  a11 = a3 * a9;
+  a2 = a5 * a2;
+  R[5] = a2;
+  a5 = a2 * a14;
+  a18 = a6 * a16;
+  a5 = a5 - a18;
+  a11 = a5 + a11;
+  a18 = x[2];
+  a11 = a18 + a11;
+  points[2] = a11;
+  a11 = plant[11];
+  a9 = a11 + a9;
+  a11 = a7 * a9;
+  a11 = a15 + a11;
+  a11 = a17 + a11;
+  points[3] = a11;
+  a11 = a10 * a9;
+  a8 = a8 + a11;
+  a8 = a12 + a8;
+  points[4] = a8;
+  a8 = a3 * a9;
+  a5 = a5 + a8;
+  a5 = a18 + a5;
+  points[5] = a5;
+  a5 = x[6];
+  a8 = sin(a5);
+  a11 = x[7];
+  a15 = cos(a11);
+  a19 = plant[12];
+  a20 = a19 * a15;
+  a20 = a20 * a8;
+  a20 = a14 + a20;
+  a21 = a13 * a20;
+  a5 = cos(a5);
+  a22 = a19 * a5;
+  a22 = a22 * a15;
+  a22 = a16 + a22;
+  a23 = a1 * a22;
+  a21 = a23 + a21;
+  a11 = sin(a11);
+  a23 = a19 * a11;
+  a23 = a9 - a23;
+  a24 = a7 * a23;
+  a21 = a21 + a24;
+  a21 = a17 + a21;
+  points[6] = a21;
+  a21 = a4 * a20;
+  a24 = a0 * a22;
+  a21 = a24 + a21;
+  a24 = a10 * a23;
+  a21 = a21 + a24;
+  a21 = a12 + a21;
+  points[7] = a21;
+  a21 = a3 * a23;
+  a20 = a2 * a20;
+  a22 = a6 * a22;
+  a20 = a20 - a22;
+  a20 = a20 + a21;
+  a20 = a18 + a20;
+  points[8] = a20;
+  a20 = x[8];
+  a21 = sin(a20);
+  a22 = plant[13];
+  a23 = a22 * a15;
+  a23 = a23 * a21;
+  a20 = cos(a20);
+  a20 = a22 * a20;
+  a19 = a19 + a20;
+  a20 = a19 * a11;
+  a9 = a9 - a20;
+  a9 = a9 - a23;
+  a7 = a7 * a9;
+  a11 = a22 * a11;
+  a11 = a11 * a21;
+  a15 = a19 * a15;
+  a11 = a15 - a11;
+  a8 = a11 * a8;
+  a8 = a14 + a8;
+  a13 = a13 * a8;
+  a5 = a11 * a5;
+  a5 = a16 + a5;
+  a1 = a1 * a5;
+  a1 = a1 + a13;
+  a1 = a1 + a7;
+  a1 = a17 + a1;
+  points[9] = a1;
+  a1 = a10 * a9;
+  a4 = a4 * a8;
+  a0 = a0 * a5;
+  a0 = a0 + a4;
+  a0 = a0 + a1;
+  a0 = a12 + a0;
+  points[10] = a0;
+  a0 = a6 * a5;
+  a1 = a2 * a8;
+  a0 = a1 - a0;
+  a1 = a3 * a9;
+  a0 = a0 + a1;
+  a0 = a18 + a0;
+  points[11] = a0;
+  a0 = -a6;
+  R[2] = a0;
 }
 
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]) {
@@ -31058,6 +31216,13 @@ static void amcg_euler_rates_v(const double *const *in, double *const *out) {
 static const int amcg_euler_rates_in[] = {3, 3};
 static const int amcg_euler_rates_out[] = {3, 1};
 
+static void amcg_drawing_v(const double *const *in, double *const *out) {
+  amcg_drawing(in[0], in[1], out[0], out[1]);
+}
+
+static const int amcg_drawing_in[] = {18, 15};
+static const int amcg_drawing_out[] = {12, 9};
+
 static void amcg_arm_v(const double *const *in, double *const *out) {
   amcg_arm(in[0], in[1], out[0], out[1], out[2]);
 }
@@ -31180,6 +31345,7 @@ static const int amcg_cl_jacobian_quintic_out[] = {324};
 const amcg_function amcg_functions[] = {
   {"plant_rhs", 4, 2, amcg_plant_rhs_in, amcg_plant_rhs_out, amcg_plant_rhs_v},
   {"euler_rates", 2, 2, amcg_euler_rates_in, amcg_euler_rates_out, amcg_euler_rates_v},
+  {"drawing", 2, 2, amcg_drawing_in, amcg_drawing_out, amcg_drawing_v},
   {"arm", 2, 3, amcg_arm_in, amcg_arm_out, amcg_arm_v},
   {"signals", 2, 2, amcg_signals_in, amcg_signals_out, amcg_signals_v},
   {"reference_derivatives", 2, 4, amcg_reference_derivatives_in, amcg_reference_derivatives_out, amcg_reference_derivatives_v},
@@ -31199,7 +31365,7 @@ const amcg_function amcg_functions[] = {
   {"cl_jacobian_quintic", 6, 1, amcg_cl_jacobian_quintic_in, amcg_cl_jacobian_quintic_out, amcg_cl_jacobian_quintic_v}
 };
 
-const int amcg_n_functions = 19;
+const int amcg_n_functions = 20;
 static const char *const amcg_names_state[] = {"p_x", "p_y", "p_z", "phi", "theta", "psi", "q1", "q2", "q3", "p_x_dot", "p_y_dot", "p_z_dot", "phi_dot", "theta_dot", "psi_dot", "q1_dot", "q2_dot", "q3_dot"};
 static const char *const amcg_names_input[] = {"tau_q1", "tau_q2", "tau_q3", "T", "tau_x", "tau_y", "tau_z"};
 static const char *const amcg_names_disturbance[] = {"d_x", "d_y", "d_z", "d_e_x", "d_e_y", "d_e_z", "d_omega_x", "d_omega_y", "d_omega_z"};

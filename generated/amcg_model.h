@@ -19,6 +19,7 @@
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   plant_rhs: 470
  *   euler_rates: 19
+ *   drawing: 116
  *   arm: 88
  *   signals: 103
  *   reference_derivatives: 105
@@ -187,6 +188,8 @@ extern "C" {
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
 /* theta_dot = Omega(theta)^-1 omega, omega in the body frame (4c). */
 void amcg_euler_rates(const double theta[3], const double omega[3], double theta_dot[3], double cos_pitch[1]);
+/* For figures: the arm's base, shoulder, elbow and end-effector (inertial), R(theta). */
+void amcg_drawing(const double x[18], const double plant[15], double points[12], double R[9]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
 /* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */

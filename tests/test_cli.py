@@ -70,3 +70,38 @@ def test_warnings_for_an_unstable_step_and_a_short_run(root, tmp_path, capsys):
         ["simulate", "default", "--out", tmp_path / "o", "--no-plots", "--duration", "2", "--quiet"], capsys
     )
     assert err == ""
+
+
+def test_drawing_points_are_the_arm(default, rng):
+    """The generated points the animation draws: links of lengths l1, l2, l3 from p + R p_b, ending
+    at the model's end-effector (checked with the oracle's rotation)."""
+    from oracle import Oracle, random_states, rotation
+
+    from aerialmanip_cg.core import call
+    from aerialmanip_cg.plant import plant_vector
+
+    oracle = Oracle(default.plant)
+    x = random_states(rng, 50, oracle.arm)
+    (points, R), _ = call("drawing", 50, [x, plant_vector(default.plant)], n_checked=1)
+    points = points.reshape(50, 4, 3)
+    for xi, pts, Ri in zip(x, points, R, strict=True):
+        np.testing.assert_allclose(Ri.reshape(3, 3).T, rotation(xi[3:6]), atol=1e-14)
+        np.testing.assert_allclose(pts[0], xi[0:3] + rotation(xi[3:6]) @ default.plant.p_b, atol=1e-14)
+        np.testing.assert_allclose(pts[3], oracle.end_effector(xi)[0], atol=1e-14)
+        lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        np.testing.assert_allclose(lengths, default.plant.l, rtol=1e-12)
+
+
+def test_animate_a_scenario_and_a_results_folder(tmp_path, capsys):
+    from PIL import Image
+
+    code, _, err = _main(["simulate", "default", "--out", tmp_path / "run", "--duration", "1", "--no-plots"], capsys)
+    assert code == 0, err
+    code, _, err = _main(["animate", tmp_path / "run", "--out", tmp_path / "a.gif", "--fps", "10"], capsys)
+    assert code == 0, err
+    with Image.open(tmp_path / "a.gif") as im:
+        assert im.n_frames == 11  # 1 s at 10 frames per second, both ends
+    code, _, err = _main(["animate", tmp_path / "run", "--out", tmp_path / "a.avi"], capsys)
+    assert code == 2 and ".gif or an .mp4" in err
+    code, _, err = _main(["animate", tmp_path, "--out", tmp_path / "b.gif"], capsys)
+    assert code == 2 and "not the results of a run" in err

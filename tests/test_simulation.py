@@ -150,7 +150,7 @@ def test_cli_writes_results_and_exit_codes(root, tmp_path):
     assert run.returncode == 0, run.stderr
     names = sorted(p.name for p in out.iterdir())
     assert {"results.npz", "results.csv", "summary.json"} <= set(names)
-    assert len([n for n in names if n.endswith(".png")]) == 6
+    assert len([n for n in names if n.endswith(".png")]) == 10  # Figures 4-9 and four more
     data = np.load(out / "results.npz")
     assert data["x"].shape[1] == 18 and data["u"].shape[1] == 7 and data["r"].shape[1] == 13
     summary = json.loads((out / "summary.json").read_text())

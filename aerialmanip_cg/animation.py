@@ -1,0 +1,150 @@
+"""A 3-D animation of a run: the quadcopter's body and rotors, the arm's links and joints, the
+end-effector and its target, fading trails, the time and the wind's direction.
+
+The arm's points come from the generated `drawing` function (the model's own kinematics). The
+rotors are drawn at ROTOR_ARM from the centre in an x layout: the paper's model has no rotor
+geometry, so this is a picture only. GIF through Pillow (which matplotlib needs anyway); MP4
+when ffmpeg is on the PATH.
+"""
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, call
+
+ROTOR_ARM = 0.2  # m, drawing only
+TRAIL = 2.0  # s of trail behind the UAV, the end-effector and the target
+
+
+@dataclass(frozen=True)
+class Frames:
+    """What an animation needs of a run: times, states, references, wind, the plant block."""
+
+    t: np.ndarray
+    x: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    plant: np.ndarray  # the "plant" block of the closed-loop parameter vector
+    name: str
+    status: str
+
+    @classmethod
+    def of(cls, result) -> "Frames":
+        from aerialmanip_cg.simulation import closed_loop_params
+
+        return cls(
+            result.t,
+            result.x,
+            result.r,
+            result.w,
+            _plant_block(closed_loop_params(result.scenario)),
+            result.scenario.name,
+            result.status.reason,
+        )
+
+    @classmethod
+    def load(cls, folder: Path) -> "Frames":
+        """From a folder `aerialmanip-cg simulate` wrote (results.npz keeps the parameter vector)."""
+        path = Path(folder) / "results.npz"
+        try:
+            with np.load(path) as data:
+                arrays = {k: data[k] for k in ("t", "x", "r", "w", "params")}
+        except (OSError, KeyError, ValueError) as exc:
+            raise ValueError(f"{path}: not the results of a run ({exc})") from None
+        return cls(
+            arrays["t"], arrays["x"], arrays["r"], arrays["w"], _plant_block(arrays["params"]), Path(folder).name, ""
+        )
+
+
+def _plant_block(params: np.ndarray) -> np.ndarray:
+    return np.array([v for (block, _), v in zip(CLOSED_LOOP_PARAMS, params, strict=True) if block == "plant"])
+
+
+def _rows_for(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
+    """The output row shown in each frame: real time times speed, fps frames per second."""
+    times = np.arange(t[0], t[-1] + 1e-12, speed / fps)
+    return np.minimum(np.searchsorted(t, times), t.size - 1)
+
+
+def animate(frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0, dpi: int = 80) -> Path:
+    """Write the animation to out (.gif or .mp4); returns out."""
+    out = Path(out)
+    if out.suffix not in (".gif", ".mp4"):
+        raise ValueError(f"{out}: the animation is a .gif or an .mp4")
+    if out.suffix == ".mp4" and shutil.which("ffmpeg") is None:
+        raise ValueError(f"{out}: writing MP4 needs ffmpeg on the PATH; write a .gif instead")
+    if not (fps > 0 and speed > 0):
+        raise ValueError(f"fps and speed must be positive, got {fps} and {speed}")
+    n = frames.t.size
+    (points, R), _ = call("drawing", n, [np.ascontiguousarray(frames.x), frames.plant], n_checked=1)
+    points = points.reshape(n, 4, 3)
+    R = R.reshape(n, 3, 3).transpose(0, 2, 1)  # column-major to (row, column)
+    corners = ROTOR_ARM / np.sqrt(2) * np.array([[1, 1, 0], [-1, -1, 0], [1, -1, 0], [-1, 1, 0]])
+    rotors = frames.x[:, None, 0:3] + np.einsum("nij,kj->nki", R, corners)
+    rows = _rows_for(frames.t, fps, speed)
+    trail_rows = max(1, int(TRAIL / max(np.median(np.diff(frames.t)) if n > 1 else 1.0, 1e-9)))
+
+    fig = Figure(figsize=(6.4, 5.6))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(projection="3d")
+    everything = np.vstack([frames.x[:, 0:3], points.reshape(-1, 3), frames.r[:, 0:3], rotors.reshape(-1, 3)])
+    centre = (everything.max(axis=0) + everything.min(axis=0)) / 2
+    half = max((everything.max(axis=0) - everything.min(axis=0)).max() / 2, 0.3)
+    for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+        set_lim(c - half, c + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(
+        f"{frames.name}" + (f": {frames.status}" if frames.status and frames.status != "completed" else ""), fontsize=9
+    )
+    (body1,) = ax.plot([], [], [], color="0.2", linewidth=2.5)
+    (body2,) = ax.plot([], [], [], color="0.2", linewidth=2.5)
+    (rotor_dots,) = ax.plot([], [], [], "o", color="C0", markersize=7, alpha=0.7)
+    (arm_line,) = ax.plot([], [], [], "-o", color="C1", linewidth=2, markersize=4)
+    (ee_dot,) = ax.plot([], [], [], "o", color="C3", markersize=6, label="end-effector $p_e$")
+    (target_dot,) = ax.plot([], [], [], "x", color="C2", markersize=8, label=r"target $p_e^\star$")
+    (uav_trail,) = ax.plot([], [], [], color="0.4", linewidth=0.8, alpha=0.5)
+    (ee_trail,) = ax.plot([], [], [], color="C3", linewidth=1.0, alpha=0.6)
+    (target_trail,) = ax.plot([], [], [], "--", color="C2", linewidth=0.8, alpha=0.6)
+    (wind_arrow,) = ax.plot([], [], [], color="C9", linewidth=2)
+    text = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=9)
+    ax.legend(loc="upper right", fontsize=7)
+    corner = centre + np.array([-0.8 * half, -0.8 * half, 0.8 * half])
+
+    def draw(k: int):
+        i = rows[k]
+        lo = max(0, i - trail_rows)
+        for line, a, b in ((body1, rotors[i, 0], rotors[i, 1]), (body2, rotors[i, 2], rotors[i, 3])):
+            line.set_data_3d(*np.column_stack([a, b]))
+        rotor_dots.set_data_3d(*rotors[i].T)
+        arm_line.set_data_3d(*np.vstack([frames.x[i, 0:3], points[i]]).T)
+        ee_dot.set_data_3d(*points[i, 3:4].T)
+        target_dot.set_data_3d(*frames.r[i : i + 1, 0:3].T)
+        uav_trail.set_data_3d(*frames.x[lo : i + 1, 0:3].T)
+        ee_trail.set_data_3d(*points[lo : i + 1, 3].T)
+        target_trail.set_data_3d(*frames.r[lo : i + 1, 0:3].T)
+        d = frames.w[i, 0:3]
+        norm = np.linalg.norm(d)
+        arrow = d / norm * 0.3 * half if norm > 0 else np.zeros(3)
+        wind_arrow.set_data_3d(*np.column_stack([corner, corner + arrow]))
+        text.set_text(f"t = {frames.t[i]:5.2f} s   wind {norm:.2f} N (arrow, top corner)   x{speed:g}")
+        return ()
+
+    animation = FuncAnimation(fig, draw, frames=len(rows), interval=1000 / fps, blit=False)
+    writer = PillowWriter(fps=fps) if out.suffix == ".gif" else FFMpegWriter(fps=fps)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
+    try:
+        animation.save(tmp, writer=writer, dpi=dpi)
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
