@@ -10,6 +10,7 @@ when ffmpeg is on the PATH.
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
@@ -17,6 +18,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, call
+
+if TYPE_CHECKING:
+    from aerialmanip_cg.simulation import Result
 
 ROTOR_ARM = 0.2  # m, drawing only
 TRAIL = 2.0  # s of trail behind the UAV, the end-effector and the target
@@ -35,7 +39,7 @@ class Frames:
     status: str
 
     @classmethod
-    def of(cls, result) -> "Frames":
+    def of(cls, result: "Result") -> "Frames":
         from aerialmanip_cg.simulation import closed_loop_params
 
         return cls(

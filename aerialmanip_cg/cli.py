@@ -86,14 +86,12 @@ class _ProgressLine:
         import time
 
         self.what, self.start, self.clock = what, time.monotonic(), time.monotonic
-        self.shown = False
 
     def __call__(self, fraction: float) -> None:
         if not sys.stderr.isatty() or self.clock() - self.start < 1.0:
             return
         end = "\n" if fraction >= 1.0 else ""
         print(f"\r{self.what}: {100 * min(fraction, 1.0):5.1f} %", end=end, file=sys.stderr, flush=True)
-        self.shown = fraction < 1.0
 
 
 def _warn(scenario, duration: float | None) -> None:
@@ -174,7 +172,10 @@ def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 
 def _verify_gains(args) -> int:
     from aerialmanip_cg.gains import format_report, verify_gains
 
-    report = verify_gains(load_scenario(args.scenario))
+    progress = None if args.quiet else _ProgressLine("verifying gains")
+    report = verify_gains(load_scenario(args.scenario), progress=progress)
+    if progress is not None:
+        progress(1.0)
     if args.plot:
         from aerialmanip_cg.gains.maps import write_gain_maps
 
@@ -358,6 +359,7 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     v.add_argument("--json", action="store_true", help="machine-readable output")
     v.add_argument("--plot", help="PNG file for the admissible-gain maps (a second one is written beside it)")
+    v.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     v.set_defaults(run=_verify_gains)
     t = sub.add_parser("tune", help="search gains that pass every condition and the evidence")
     t.add_argument("scenario", help="scenario TOML file")

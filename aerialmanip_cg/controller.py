@@ -1,6 +1,7 @@
 """control: the paper's controller (6)-(25), evaluated by the compiled core."""
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from aerialmanip_cg import _core
 from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, as_rows, batch_size, cached_pack, call, index, pack_checks
@@ -26,7 +27,9 @@ def controller_vectors(gains: Gains, limits: Limits | None) -> tuple[np.ndarray,
     return cached_pack(gains, "gains"), cached_pack(limits or _NO_LIMITS, "limits")
 
 
-def control_with_diagnostics(x, r, gains: Gains, plant: Plant, limits: Limits | None = None):
+def control_with_diagnostics(
+    x: ArrayLike, r: ArrayLike, gains: Gains, plant: Plant, limits: Limits | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(u, diagnostics), each one row or a batch; diagnostics as in derive/layout.py DIAGNOSTICS."""
     g, lim = controller_vectors(gains, limits)
     params = plant_vector(plant)
@@ -52,6 +55,6 @@ def control_with_diagnostics(x, r, gains: Gains, plant: Plant, limits: Limits | 
     return (u[0], diag[0]) if single else (u, diag)
 
 
-def control(x, r, gains: Gains, plant: Plant, limits: Limits | None = None) -> np.ndarray:
+def control(x: ArrayLike, r: ArrayLike, gains: Gains, plant: Plant, limits: Limits | None = None) -> np.ndarray:
     """u = (tau_q, T, tau) of (6), (18), (23); T limited to [0, T_max] when limits are given."""
     return control_with_diagnostics(x, r, gains, plant, limits)[0]

@@ -11,6 +11,10 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 
 def atomic_write(path: Path, data: bytes) -> None:
@@ -31,7 +35,7 @@ def atomic_write_with(path: Path, write: Callable) -> None:
         raise
 
 
-def save_figure(fig, path: Path, **savefig) -> Path:
+def save_figure(fig: "Figure", path: Path, **savefig: Any) -> Path:
     """A matplotlib figure as a file, atomically (the format from the suffix)."""
     buf = io.BytesIO()
     fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", **savefig)
@@ -39,7 +43,7 @@ def save_figure(fig, path: Path, **savefig) -> Path:
     return Path(path)
 
 
-def strict(value):
+def strict(value: Any) -> Any:
     """value with each non-finite float replaced by None, and a "<key>_note" beside it saying why."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -55,5 +59,5 @@ def strict(value):
     return value
 
 
-def write_json(path: Path, value) -> None:
+def write_json(path: Path, value: Any) -> None:
     atomic_write(path, (json.dumps(strict(value), indent=2, allow_nan=False) + "\n").encode())

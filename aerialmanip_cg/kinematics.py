@@ -9,6 +9,7 @@ from the planar two-link geometry is refined by Newton's method on the compiled 
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from aerialmanip_cg.core import as_rows, call
 from aerialmanip_cg.plant import plant_vector
@@ -22,7 +23,7 @@ class ArmPose:
     cond_J: np.ndarray  # (n,)
 
 
-def arm(q, plant: Plant) -> ArmPose:
+def arm(q: ArrayLike, plant: Plant) -> ArmPose:
     """f_kin(q), J(q) and cond J for one pose or a batch (n, 3)."""
     rows = as_rows("q", q, 3, "q = (q1, q2, q3)")
     (f, J, cond), _ = call("arm", rows.shape[0], [rows, plant_vector(plant)], n_checked=1)

@@ -1,6 +1,7 @@
 """plant_rhs: model (4) as derived (derive/dynamics.py), evaluated by the compiled core."""
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from aerialmanip_cg import _core
 from aerialmanip_cg.core import FUNCTIONS, as_rows, batch_size, cached_pack, call, pack_checks
@@ -26,7 +27,7 @@ def plant_vector(plant: Plant) -> np.ndarray:
     return cached_pack(plant, "plant")
 
 
-def plant_rhs(x, u, w, plant: Plant) -> np.ndarray:
+def plant_rhs(x: ArrayLike, u: ArrayLike, w: ArrayLike, plant: Plant) -> np.ndarray:
     """x_dot = f(x, u, w) of the Lagrangian model; one vector or a batch (n, 18).
 
     Raises ValueError for a wrong shape, a non-finite input, or a state where the model is

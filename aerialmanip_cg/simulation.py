@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,9 @@ COMPLETED, LEFT_Q, VC_LOW, PITCH, NOT_FINITE, STEP_UNDERFLOW, VC_DOWN, BUFFER_FU
         "paused",
     )
 )
+if TYPE_CHECKING:
+    import pandas as pd
+
 METHODS = {name: code for code, name in enumerate(_core.methods())}
 # Points the driver visits per call: between calls Python sees Ctrl-C (about 0.1 s of RK4 steps).
 VISIT_BUDGET = 50_000
@@ -79,7 +83,7 @@ class Result:
             f"steps={self.steps}, status={self.status.reason!r})"
         )
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> "pd.DataFrame":
         """A pandas DataFrame: a row per output time, a column per named entry (with its unit)."""
         import pandas as pd
 

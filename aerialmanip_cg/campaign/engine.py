@@ -18,9 +18,13 @@ from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
+
+if TYPE_CHECKING:
+    import distributed
 
 from aerialmanip_cg import _core
 from aerialmanip_cg.campaign import storage
@@ -151,7 +155,7 @@ def _on_threads(
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def check_workers(client) -> None:
+def check_workers(client: "distributed.Client") -> None:
     """Every Dask worker must run the same package and C as this process."""
     mine = identity()
     theirs = client.run(identity)
@@ -235,7 +239,7 @@ def run_campaign(
     campaign: Campaign,
     *,
     workers: int | None = None,
-    client=None,
+    client: "distributed.Client | None" = None,
     out: str | Path | None = None,
     progress: bool = False,
     chunk_size: int | None = None,

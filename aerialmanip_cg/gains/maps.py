@@ -1,14 +1,20 @@
 """Admissible gains: which (eps, eps_bar) pass the sufficient conditions and local stability,
 and which (k_P, k_D) pass local stability; PNG maps of both."""
 
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from aerialmanip_cg.gains.bounds import Bound, Disturbances
 from aerialmanip_cg.gains.conditions import sufficient_conditions
 from aerialmanip_cg.gains.stability import local_stability, sample_indices
 from aerialmanip_cg.scenario import Scenario
+
+if TYPE_CHECKING:
+    from aerialmanip_cg.gains.report import Report
 
 EPS_GRID = np.geomspace(0.005, 1.0, 21)
 ATTITUDE_SPAN = np.geomspace(1 / 30, 30, 21)
@@ -24,11 +30,21 @@ def _relative_margin(rows) -> float:
     return min(r.margin / max(abs(r.lhs), abs(r.rhs), 1e-12) for r in rows if r.id in SCALED_ROWS)
 
 
-def admissible_gains(s: Scenario, bounds, poses, pos, dist) -> dict:
+def admissible_gains(
+    s: Scenario,
+    bounds: dict[str, Bound],
+    poses: dict,
+    pos: np.ndarray,
+    dist: Disturbances,
+    progress: Callable[[float], None] | None = None,
+) -> dict:
+    """The two grids; progress, when given, is called with the fraction done after each row."""
     n = len(EPS_GRID)
     idx = sample_indices(s, poses, 3)
     sufficient, stable, margin = np.zeros((n, n), bool), np.zeros((n, n), bool), np.full((n, n), -np.inf)
+    report = progress or (lambda fraction: None)
     for i, eps in enumerate(EPS_GRID):
+        report(0.5 * i / n)
         for j, eps_bar in enumerate(EPS_GRID):
             trial = _with_gains(s, eps=float(eps), eps_bar=float(eps_bar))
             rows, _ = sufficient_conditions(trial, bounds, poses, dist)
@@ -39,6 +55,7 @@ def admissible_gains(s: Scenario, bounds, poses, pos, dist) -> dict:
     kd = s.gains.k_D * ATTITUDE_SPAN
     abscissa = np.zeros((n, n))
     for i, k_P in enumerate(kp):
+        report(0.5 + 0.5 * i / n)
         for j, k_D in enumerate(kd):
             loc = local_stability(_with_gains(s, k_P=float(k_P), k_D=float(k_D)), poses, pos, idx)
             abscissa[i, j] = loc.spectral_abscissa
@@ -87,38 +104,39 @@ def admissible_gains(s: Scenario, bounds, poses, pos, dist) -> dict:
     }
 
 
-def write_gain_maps(report, path: Path) -> list[Path]:
+def write_gain_maps(report: "Report", path: Path) -> list[Path]:
     """Two PNG maps: (eps, eps_bar) at path, (k_P, k_D) beside it (stem + '_attitude')."""
-    import matplotlib
+    from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from aerialmanip_cg.files import save_figure
 
     maps = report.maps
     if maps is None:
         raise ValueError("no admissible-gain maps: the reference is out of the arm's reach")
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     g = maps["scenario_gains"]
     code = maps["sufficient"].astype(int) + 2 * maps["stable"].astype(int)
-    fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
-    cmap = matplotlib.colors.ListedColormap(["#d9d9d9", "#fdd49e", "#9ecae1", "#31a354"])
+    fig = Figure(figsize=(6.5, 5), layout="constrained")
+    ax = fig.subplots()
+    cmap = ListedColormap(["#d9d9d9", "#fdd49e", "#9ecae1", "#31a354"])
     ax.pcolormesh(maps["eps_bar"], maps["eps"], code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("eps_bar (arm, (8))")
-    ax.set_ylabel("eps (UAV, (20))")
+    ax.set_xlabel(r"$\bar\epsilon$ (arm, (8))")
+    ax.set_ylabel(r"$\epsilon$ (UAV, (20))")
     ax.set_title(f"Admissible (eps, eps_bar): {report.scenario}")
     ax.plot(g.eps_bar, g.eps, "k*", markersize=12, label="scenario")
     handles = [
-        matplotlib.patches.Patch(color=cmap(k), label=lab)
+        Patch(color=cmap(k), label=lab)
         for k, lab in enumerate(["neither", "sufficient conditions only", "locally stable only", "both"])
     ]
     ax.legend(handles=handles + ax.get_legend_handles_labels()[0][:1], loc="lower left", fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
     att = path.with_name(path.stem + "_attitude" + path.suffix)
-    fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
+    fig = Figure(figsize=(6.5, 5), layout="constrained")
+    ax = fig.subplots()
     mesh = ax.pcolormesh(
         maps["k_D"],
         maps["k_P"],
@@ -132,11 +150,10 @@ def write_gain_maps(report, path: Path) -> list[Path]:
     fig.colorbar(mesh, ax=ax, label="spectral abscissa [1/s] (< 0: locally stable)")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("k_D [s]")
-    ax.set_ylabel("k_P [N m/rad]")
+    ax.set_xlabel("$k_D$ [s]")
+    ax.set_ylabel("$k_P$ [N m/rad]")
     ax.set_title(f"Local stability over (k_P, k_D): {report.scenario}")
     ax.plot(g.k_D, g.k_P, "k*", markersize=12, label="scenario")
     ax.legend(loc="lower left", fontsize=8)
-    fig.savefig(att, dpi=110)
-    plt.close(fig)
+    save_figure(fig, att, dpi=110)
     return [path, att]

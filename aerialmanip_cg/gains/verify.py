@@ -9,6 +9,7 @@ trajectory, which the reference alone cannot promise.
 """
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 from aerialmanip_cg.gains.bounds import ELBOW_BRANCH, arm_poses, disturbances, reference_bounds
@@ -92,8 +93,11 @@ def run_row(s: Scenario) -> Condition:
     )
 
 
-def verify_gains(scenario: Scenario, *, maps: bool = True, runs: bool = True) -> Report:
-    """Every row for a scenario; maps adds the admissible-gain grids, runs the "run" evidence."""
+def verify_gains(
+    scenario: Scenario, *, maps: bool = True, runs: bool = True, progress: Callable[[float], None] | None = None
+) -> Report:
+    """Every row for a scenario; maps adds the admissible-gain grids (progress follows them), runs
+    the "run" evidence."""
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
     dist = disturbances(scenario)
@@ -122,6 +126,6 @@ def verify_gains(scenario: Scenario, *, maps: bool = True, runs: bool = True) ->
     if maps and poses["reachable"]:
         from aerialmanip_cg.gains.maps import admissible_gains
 
-        report.maps = admissible_gains(scenario, bounds, poses, pos, dist)
+        report.maps = admissible_gains(scenario, bounds, poses, pos, dist, progress)
         report.suggestions += report.maps["notes"]
     return report
