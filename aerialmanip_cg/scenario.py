@@ -397,10 +397,10 @@ _REQUIRED = object()
 class _Table:
     """One TOML table: its keys by name, with defaults, and the unknown ones reported."""
 
-    def __init__(self, data: Any, where: str):
+    def __init__(self, data: Any, where: str, top: bool = False):
         if not isinstance(data, dict):
             raise ScenarioError(f"{where} must be a table")
-        self.data, self.where, self.used = data, where, set()
+        self.data, self.where, self.used, self.top = data, where, set(), top
 
     def get(self, key: str, default: Any = _REQUIRED) -> Any:
         self.used.add(key)
@@ -411,7 +411,7 @@ class _Table:
         return self.data[key]
 
     def table(self, key: str, default: Any = _REQUIRED) -> "_Table":
-        where = f"[{key}]" if self.where.endswith(".toml") or "[" not in self.where else f"{self.where[:-1]}.{key}]"
+        where = f"[{key}]" if self.top else f"{self.where[:-1]}.{key}]"
         return _Table(self.get(key, default), where)
 
     def done(self) -> None:
@@ -501,8 +501,7 @@ def default_name(source: str) -> str:
 
 def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     """A Scenario from the parsed TOML document."""
-    top = _Table(data, source)
-    top.where = source
+    top = _Table(data, source, top=True)
     name = top.get("name", default_name(source))
     top.get("description", "")
     sections = {key: top.table(key) for key in ("plant", "gains", "limits", "reference")}

@@ -159,9 +159,13 @@ class Plan:
     params: np.ndarray
 
     @property
-    def rk4_rows(self) -> int:
-        """Output rows of a fixed-step run: every output_every-th step, the last one and the start."""
-        return self.config["n_steps"] // self.config["output_every"] + 2
+    def rows(self) -> int:
+        """Output rows to allocate: for RK4 exactly every output_every-th step, the last one and the
+        start; for BS23 as many as steps of max_step, and a margin (the buffer grows if needed)."""
+        c = self.config
+        if c["method"] == METHODS["rk4"]:
+            return c["n_steps"] // c["output_every"] + 2
+        return int(c["t_end"] / c["h_max"]) // c["output_every"] + 16
 
 
 # Requests checked before any work: the steps of one run, and the memory of its output rows.
@@ -198,17 +202,10 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         raise ScenarioError(f"output_every must be an integer from 1 to 2^62, got {every!r}")
     if sim.integrator == "rk4":
         n_steps = _steps(duration, sim.step)
-        rows = n_steps // every + 2
+    elif duration / sim.max_step > MAX_STEPS:
+        raise ScenarioError(f"duration {duration:g} s needs more than {MAX_STEPS:.0e} steps of max_step")
     else:
-        if duration / sim.max_step > MAX_STEPS:
-            raise ScenarioError(f"duration {duration:g} s needs more than {MAX_STEPS:.0e} steps of max_step")
-        n_steps, rows = 1, int(duration / sim.max_step) // every + 16
-    if rows * ROW_BYTES > MAX_OUTPUT_BYTES:
-        raise ScenarioError(
-            f"{rows} output rows need {rows * ROW_BYTES / 2**30:.1f} GiB, more than the "
-            f"{MAX_OUTPUT_BYTES / 2**30:.0f} GiB allowed: record fewer with --output-every "
-            f"{math.ceil(rows * ROW_BYTES / MAX_OUTPUT_BYTES) * every}"
-        )
+        n_steps = 1
     sat = scenario.gains.saturation
     stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
     config = {
@@ -226,7 +223,14 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         "max_pitch": scenario.limits.max_pitch,
         "transient": sim.transient,
     }
-    return Plan(FUNCTIONS[f"{stepper}_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0], config, closed_loop_params(scenario))
+    p = Plan(FUNCTIONS[f"{stepper}_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0], config, closed_loop_params(scenario))
+    if p.rows * ROW_BYTES > MAX_OUTPUT_BYTES:
+        raise ScenarioError(
+            f"{p.rows} output rows need {p.rows * ROW_BYTES / 2**30:.1f} GiB, more than the "
+            f"{MAX_OUTPUT_BYTES / 2**30:.0f} GiB allowed: record fewer with --output-every "
+            f"{math.ceil(p.rows * ROW_BYTES / MAX_OUTPUT_BYTES) * every}"
+        )
+    return p
 
 
 def metrics(state: dict) -> dict[str, float]:
@@ -293,10 +297,7 @@ def _run_one(
     p = plan(scenario, duration, output_every)
     sim = scenario.simulation
     x = scenario.initial.draw(seed)
-    if sim.integrator == "rk4":
-        capacity = p.rk4_rows
-    else:
-        capacity = int(p.config["t_end"] / sim.max_step) // p.config["output_every"] + 16
+    capacity = p.rows
     bufs = {k: np.empty((capacity, n)) for k, n in _SIZES.items()}
     rows = 0
     state = _core.start_state(0.0, sim.step)

@@ -40,6 +40,20 @@ def random_reference(rng, oracle, x):
     )
 
 
+def arm_feedback(sigma, oracle, x, r, G):
+    """kappa_bar of (7)-(8): the nested saturation on the end-effector error, from the oracle's p_e."""
+    p_e, p_e_dot = oracle.end_effector(x)
+    return nested(
+        sigma,
+        p_e - r[0:3],
+        p_e_dot - r[3:6],
+        G.eps_bar * G.k1_star,
+        G.eps_bar * G.k2_star,
+        G.lambda1_star,
+        G.eps_bar * G.lambda2_star,
+    )
+
+
 def uav_feedback(x, r, G):
     """kappa of (20): the nested saturation on the UAV position error, with p* constant."""
     return nested(
@@ -64,16 +78,7 @@ def test_end_effector_error_dynamics(paper, rng, saturation):
         w = rng.normal(0, 0.5, 9)
         u = am.control(x, r, gains, paper.plant)
         x_dot = am.plant_rhs(x, u, w, paper.plant)
-        p_e, p_e_dot = oracle.end_effector(x)
-        kappa_bar = nested(
-            SIGMA[saturation],
-            p_e - r[0:3],
-            p_e_dot - r[3:6],
-            G.eps_bar * G.k1_star,
-            G.eps_bar * G.k2_star,
-            G.lambda1_star,
-            G.eps_bar * G.lambda2_star,
-        )
+        kappa_bar = arm_feedback(SIGMA[saturation], oracle, x, r, G)
         lhs = paper.plant.m * (oracle.end_effector_acceleration(x, x_dot) - r[6:9])
         np.testing.assert_allclose(lhs, -kappa_bar + w[3:6], rtol=1e-9, atol=1e-9)
 
@@ -117,16 +122,7 @@ def test_attitude_reference_points_thrust_along_v_c(paper, rng):
 def expected_v_c(x, r, G, plant, oracle):
     """v_c of (13)-(14), from the oracle's end-effector and (7), (20) written here:
     M g e3 + m (p_e*'' + g e3) - kappa_bar - kappa."""
-    p_e, p_e_dot = oracle.end_effector(x)
-    kappa_bar = nested(
-        sigma_quadratic,
-        p_e - r[0:3],
-        p_e_dot - r[3:6],
-        G.eps_bar * G.k1_star,
-        G.eps_bar * G.k2_star,
-        G.lambda1_star,
-        G.eps_bar * G.lambda2_star,
-    )
+    kappa_bar = arm_feedback(sigma_quadratic, oracle, x, r, G)
     e3 = np.array([0.0, 0.0, 1.0])
     return plant.M * plant.g * e3 + plant.m * (r[6:9] + plant.g * e3) - kappa_bar - uav_feedback(x, r, G)
 
