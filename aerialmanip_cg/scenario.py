@@ -62,20 +62,27 @@ def _number(where: str, key: str, value: Any, *, positive=False, nonnegative=Fal
 def _array(where: str, key: str, value: Any, shape: tuple[int, ...], *, positive=False, nonnegative=False):
     """A finite float array of the given shape, as a read-only copy."""
     what = "a list of 3 numbers" if shape == (3,) else ("a 3x3 list of lists" if shape == (3, 3) else f"{shape}")
+    if not (isinstance(value, np.ndarray) and value.dtype.kind in "fiu"):
+        # numpy would read True as 1.0 and "2" as 2.0: refuse them first (two levels: 3x3 at most)
+        if isinstance(value, np.ndarray):
+            items = value.ravel().tolist()
+        elif isinstance(value, (list, tuple)):
+            items = [v for row in value for v in (row if isinstance(row, (list, tuple)) else (row,))]
+        else:
+            items = [value]
+        if any(isinstance(v, (bool, str, np.bool_)) for v in items):
+            raise ScenarioError(f"{where}: '{key}' must hold numbers only, got {value!r}")
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ScenarioError(f"{where}: '{key}' must be {what}, got {value!r}") from None
     if a.shape != shape:
         raise ScenarioError(f"{where}: '{key}' must be {what}, got {value!r}")
-    flat = np.asarray(value, dtype=object).ravel() if not isinstance(value, np.ndarray) else a.ravel()
-    if any(isinstance(v, (bool, str)) for v in flat):
-        raise ScenarioError(f"{where}: '{key}' must hold numbers only, got {value!r}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ScenarioError(f"{where}: '{key}' must be finite, got {a.tolist()}")
-    if positive and np.any(a <= 0):
+    if positive and (a <= 0).any():
         raise ScenarioError(f"{where}: every entry of '{key}' must be positive, got {a.tolist()}")
-    if nonnegative and np.any(a < 0):
+    if nonnegative and (a < 0).any():
         raise ScenarioError(f"{where}: every entry of '{key}' must be non-negative, got {a.tolist()}")
     a.flags.writeable = False
     return a
@@ -124,10 +131,11 @@ class Plant:
         _set(self, "p_b", _array(w, "p_b", self.p_b, (3,)))
         _set(self, "l", _array(w, "l", self.l, (3,), positive=True))
         J = _array(w, "J_uav", self.J_uav, (3, 3))
-        if not np.allclose(J, J.T, rtol=0, atol=1e-12 * np.abs(J).max()):
+        if np.abs(J - J.T).max() > 1e-12 * np.abs(J).max():
             raise ScenarioError(f"{w}: 'J_uav' must be symmetric, got {J.tolist()}")
-        eig = np.linalg.eigvalsh(J)
-        if eig.min() <= 0:
+        # Sylvester's criterion (cheap); the eigenvalues only for the message.
+        if not (J[0, 0] > 0 and J[0, 0] * J[1, 1] - J[0, 1] ** 2 > 0 and np.linalg.det(J) > 0):
+            eig = np.linalg.eigvalsh(J)
             raise ScenarioError(f"{w}: 'J_uav' must be positive definite (eigenvalues {eig.tolist()})")
         _set(self, "J_uav", J)
 
