@@ -1,9 +1,9 @@
 """Campaign files: a scenario, how many runs, the sampling design, the dispersed parameters with
 their distributions, the failure thresholds and the acceptance (docs/campaigns.md).
 
-Every run's scenario is the base scenario's TOML document with the run's values written in at
-their dotted paths, parsed by the same parser as a scenario file: a drawn value is checked
-exactly as a value typed into a file is.
+Every run's scenario is the base scenario with the run's values in the tables their dotted paths
+name, each changed table rebuilt by its constructor: a drawn value is checked exactly as a value
+typed into a file is (the constructors hold the checks of the scenario parser).
 """
 
 import copy
@@ -11,7 +11,7 @@ import hashlib
 import json
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -106,19 +106,20 @@ class Dispersion:
         value = getattr(table, self.key)
         return value if self.index is None else value[self.index]
 
-    def write(self, doc: dict, value: float, scenario: Scenario) -> None:
-        """Write a drawn value into the scenario document doc (a deep copy of the base)."""
-        nominal = self.nominal(scenario)
+    def changes(self, value: float, base: Scenario, pending: dict) -> None:
+        """Record in pending (field values by table) what the drawn value changes in base's table."""
+        nominal = self.nominal(base)
         new = np.asarray(nominal, dtype=float) * value if self.relative else value
-        table = doc.setdefault(self.table, {})
+        fields = pending.setdefault(self.table, {})
         if self.key == "sines":
-            table["sines"][self.index][self.sub] = float(new)
+            sines = fields.setdefault("sines", list(base.reference.sines))
+            sines[self.index] = replace(sines[self.index], **{self.sub: float(new)})
         elif self.index is not None:
-            vector = list(np.asarray(getattr(getattr(scenario, self.table), self.key), dtype=float))
+            vector = np.array(fields.get(self.key, getattr(getattr(base, self.table), self.key)), dtype=float)
             vector[self.index] = float(new)
-            table[self.key] = vector
+            fields[self.key] = vector
         else:
-            table[self.key] = np.asarray(new).tolist() if np.ndim(new) else float(new)
+            fields[self.key] = new if np.ndim(new) else float(new)
 
 
 @dataclass(frozen=True)
@@ -144,26 +145,23 @@ class Campaign:
         return tuple(d.name for d in self.dispersions)
 
     def scenario_for(self, values: dict[str, float], run: int | None = None) -> Scenario:
-        """The scenario with the dispersed values written in; CampaignError names a bad draw."""
-        doc = self._writable_copy()
+        """The base scenario with the dispersed values in their tables. Each changed table is
+        rebuilt by its constructor, which checks it as the scenario parser does; CampaignError
+        names a bad draw. plant.* changes leave the controller's model as it was."""
+        pending: dict[str, dict] = {}
         for d in self.dispersions:
-            d.write(doc, values[d.name], self.scenario)
+            d.changes(values[d.name], self.scenario, pending)
         try:
-            return parse_scenario(doc, self.scenario_path)
+            tables = {}
+            for table, fields in pending.items():
+                if "sines" in fields:
+                    fields["sines"] = tuple(fields["sines"])
+                tables[table] = replace(getattr(self.scenario, table), **fields)
+            return replace(self.scenario, **tables)
         except ScenarioError as exc:
             where = f"run {run}" if run is not None else "a draw"
             drawn = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
             raise CampaignError(f"{self.path}: {where} ({drawn}) makes an invalid scenario: {exc}") from None
-
-    def _writable_copy(self) -> dict:
-        """The base document, copied as deep as the dispersions write (a deepcopy costs more than
-        the run's whole Python side)."""
-        doc = dict(self.document)
-        for table in {d.table for d in self.dispersions}:
-            doc[table] = dict(doc.get(table, {}))
-        if any(d.key == "sines" for d in self.dispersions):
-            doc["reference"]["sines"] = [dict(sine) for sine in doc["reference"]["sines"]]
-        return doc
 
     def failed(self, status: str, metrics: dict[str, float]) -> bool:
         """A run fails when it stopped early (a guard) or a metric crosses its [failure] bound."""
