@@ -68,7 +68,7 @@ HOST_CFLAGS := -O2 -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Werror -Igenerate
 ARM_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2 -std=c99
 
 # The data files come from the package: a fresh clone sets it up first.
-build/firmware_scenario.txt build/qemu_states.h: examples/firmware/write_scenario.py scenarios/default.toml | $(STAMP)
+build/firmware_scenario.txt build/qemu_states.h: examples/firmware/write_scenario.py scenarios/default.toml generated/amcg_model.h | $(STAMP)
 	$(PY) examples/firmware/write_scenario.py scenarios/default.toml build
 
 build/firmware-example: examples/firmware/main.c generated/amcg_model.c generated/amcg_controller.c build/firmware_scenario.txt

@@ -36,13 +36,28 @@ def result_arrays(result: "Result") -> dict[str, np.ndarray]:
         "r": result.r,
         "p_e": result.p_e,
         "diagnostics": result.diagnostics,
+        **_truth_arrays(result),
     }
 
 
-def csv_header() -> list[str]:
+def _truth_arrays(result: "Result") -> dict[str, np.ndarray]:
+    """The truth plant's extra outputs the run has: rotor thrusts and commands, measurements."""
+    arrays = {"rotors": result.rotors, "rotor_commands": result.rotor_commands, "measured": result.measured}
+    return {k: v for k, v in arrays.items() if v is not None}
+
+
+def csv_header(result: "Result | None" = None) -> list[str]:
+    """Column names with units: t, x, u, w, r, diagnostics, then the truth plant's extra outputs
+    that result has (rotor thrusts f_k, commands f_cmd_k, measured state y_<name>)."""
     cols = ["t [s]"]
     for block in ("state", "input", "disturbance", "reference", "diagnostics"):
         cols += [f"{n} [{u}]" for n, u in zip(LAYOUTS[block], UNITS[block], strict=True)]
+    extra = _truth_arrays(result) if result is not None else {}
+    if "rotors" in extra:
+        cols += [f"{n} [N]" for n in LAYOUTS["rotor_state"]]
+        cols += [f"{n.replace('f_', 'f_cmd_')} [N]" for n in LAYOUTS["rotor_state"]]
+    if "measured" in extra:
+        cols += [f"y_{n} [{u}]" for n, u in zip(LAYOUTS["state"], UNITS["state"], strict=True)]
     return cols
 
 
@@ -50,8 +65,9 @@ RESULT_FILES = ("results.npz", "results.csv", "summary.json")
 
 
 def table(result: "Result") -> np.ndarray:
-    """The columns of csv_header(), a row per output time."""
-    return np.column_stack([result.t, result.x, result.u, result.w, result.r, result.diagnostics])
+    """The columns of csv_header(result), a row per output time."""
+    extra = list(_truth_arrays(result).values())
+    return np.column_stack([result.t, result.x, result.u, result.w, result.r, result.diagnostics, *extra])
 
 
 def write_results(result: "Result", summary: dict, out: Path) -> list[Path]:
@@ -59,7 +75,7 @@ def write_results(result: "Result", summary: dict, out: Path) -> list[Path]:
     npz, csv, js = (out / name for name in RESULT_FILES)
     atomic_write_with(npz, lambda f: np.savez_compressed(f, **result_arrays(result)))
     text = io.StringIO()
-    np.savetxt(text, table(result), delimiter=",", header=",".join(csv_header()), comments="", fmt="%.10g")
+    np.savetxt(text, table(result), delimiter=",", header=",".join(csv_header(result)), comments="", fmt="%.10g")
     atomic_write(csv, text.getvalue().encode())
     write_json(js, summary)
     return [npz, csv, js]

@@ -31,9 +31,12 @@ FIGURE_STEMS = (
     "wind",
     "cond_J",
 )
+# With the truth plant (docs/truth_plant.md): the rotors' thrusts with their limits ([rotors]), and
+# what the controller measured against the truth ([sensing]).
+TRUTH_FIGURE_STEMS = ("rotor_thrusts", "measurement_error")
 FORMATS = ("png", "pdf", "svg")
 # Every figure file a run can leave, whatever its format (a new run removes the old ones).
-FIGURE_FILES = tuple(f"{stem}.{fmt}" for stem in FIGURE_STEMS for fmt in FORMATS)
+FIGURE_FILES = tuple(f"{stem}.{fmt}" for stem in FIGURE_STEMS + TRUTH_FIGURE_STEMS for fmt in FORMATS)
 
 AXES = ("x", "y", "z")
 REFERENCE_COLOURS = ("C3", "C4", "C5")
@@ -124,10 +127,28 @@ def figures(result: "Result") -> dict[str, Figure]:
         ax.axhline(result.scenario.limits.K_Q, color="k", linestyle=":", label="$K_Q$")
     specs[FIGURE_STEMS[9]] = fig, ax
 
+    specs.update(_truth_figures(result))
     for _, ax in specs.values():
         _mark_stop(ax, result)
         ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
     return {name: fig for name, (fig, _) in specs.items()}
+
+
+def _truth_figures(result: "Result") -> dict[str, tuple[Figure, object]]:
+    t, name, specs = result.t, result.scenario.name, {}
+    if result.rotors is not None:
+        rotors = result.scenario.rotors
+        fig, ax = _figure(f"Rotor thrusts $f_k$ and the mixer's commands ({name})", "thrust [N]")
+        _lines(ax, t, result.rotors, [f"$f_{k + 1}$" for k in range(4)])
+        _lines(ax, t, result.rotor_commands, [rf"$f_{{{k + 1},cmd}}$" for k in range(4)], style="--")
+        for limit, label in ((rotors.f_min, "$f_{min}$"), (rotors.f_max, "$f_{max}$")):
+            ax.axhline(limit, color="k", linestyle=":", label=label)
+        specs[TRUTH_FIGURE_STEMS[0]] = fig, ax
+    if result.measured is not None:
+        fig, ax = _figure(f"Measured minus true UAV position, noise and delay ({name})", "error [m]")
+        _lines(ax, t, result.measured[:, 0:3] - result.x[:, 0:3], [rf"$y_{{p_{a}}} - p_{a}$" for a in AXES])
+        specs[TRUTH_FIGURE_STEMS[1]] = fig, ax
+    return specs
 
 
 def write_figures(result: "Result", out: Path, fmt: str = "png", dpi: int = 110) -> list[Path]:

@@ -161,6 +161,117 @@ class Plant:
 
 
 @dataclass(frozen=True)
+class Links:
+    """[plant.links]: the arm's link masses (kg), centres of mass (fraction of each link's length
+    from its proximal joint) and principal inertias about the centres, in each link's frame (kg m^2).
+    The simulated plant only: the controller keeps the paper's massless links (docs/truth_plant.md)."""
+
+    mass: np.ndarray
+    com: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
+    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+    TABLE = "[plant.links]"
+
+    def __post_init__(self):
+        w = self.TABLE
+        _set(self, "mass", _array(w, "mass", self.mass, (3,), nonnegative=True))
+        com = _array(w, "com", self.com, (3,), nonnegative=True)
+        if (com > 1).any():
+            raise ScenarioError(f"{w}: 'com' holds fractions of each link's length, in [0, 1], got {com.tolist()}")
+        _set(self, "com", com)
+        inertia = _array(w, "inertia", self.inertia, (3, 3), nonnegative=True)
+        for i, (a, b, c) in enumerate(inertia):
+            # Principal moments of a rigid body satisfy the triangle inequalities.
+            if a + b < c or b + c < a or c + a < b:
+                raise ScenarioError(
+                    f"{w}: 'inertia' of link {i + 1} is not a rigid body's (each principal moment must be at most "
+                    f"the sum of the other two), got {[a, b, c]}"
+                )
+        _set(self, "inertia", inertia)
+
+    def values(self) -> dict[str, float]:
+        out = {f"m_{i + 1}": self.mass[i] for i in range(3)}
+        out.update({f"c_{i + 1}": self.com[i] for i in range(3)})
+        for i in range(3):
+            out.update({f"I_{i + 1}_{a}": self.inertia[i, k] for k, a in enumerate(("xx", "yy", "zz"))})
+        return out
+
+
+# Rotor layouts: the azimuth of rotor 1 from the body's x axis.
+ROTOR_LAYOUTS = {"+": 0.0, "x": math.pi / 4}
+
+
+@dataclass(frozen=True)
+class Rotors:
+    """[rotors]: four rotors in an "x" or "+" layout, the mixer's limits and first-order motors
+    (docs/truth_plant.md). The controller's (T, tau) go through the mixer; it does not know."""
+
+    arm_length: float
+    torque_per_thrust: float
+    f_max: float
+    time_constant: float
+    f_min: float = 0.0
+    layout: str = "x"
+
+    def __post_init__(self):
+        w = "[rotors]"
+        _choice(w, "layout", self.layout, tuple(ROTOR_LAYOUTS))
+        for name in ("arm_length", "torque_per_thrust", "f_max", "time_constant"):
+            _set(self, name, _number(w, name, getattr(self, name), positive=True))
+        _set(self, "f_min", _number(w, "f_min", self.f_min, nonnegative=True))
+        if not self.f_min < self.f_max:
+            raise ScenarioError(f"{w}: 'f_min' ({self.f_min}) must be below 'f_max' ({self.f_max})")
+
+    def values(self) -> dict[str, float]:
+        return {
+            "enabled": 1.0,
+            "azimuth": ROTOR_LAYOUTS[self.layout],
+            "arm_length": self.arm_length,
+            "torque_per_thrust": self.torque_per_thrust,
+            "f_min": self.f_min,
+            "f_max": self.f_max,
+            "time_constant": self.time_constant,
+        }
+
+    @staticmethod
+    def absent() -> dict[str, float]:
+        """The rotor block without rotors: the plant takes (T, tau) as commanded (finite placeholders)."""
+        return {
+            "enabled": 0.0,
+            "azimuth": 0.0,
+            "arm_length": 1.0,
+            "torque_per_thrust": 1.0,
+            "f_min": 0.0,
+            "f_max": 1.0,
+            "time_constant": 1.0,
+        }
+
+
+# The longest measurement delay, in control periods (the driver keeps delay + 1 past measurements).
+MAX_DELAY = 10_000
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """[sensing]: with control = "sampled", the controller sees the state plus zero-mean Gaussian
+    noise of standard deviation noise_std (the state's layout and units), delay control periods
+    late. The noise comes from numpy's default generator seeded with seed (docs/truth_plant.md)."""
+
+    noise_std: np.ndarray = field(default_factory=lambda: np.zeros(18))
+    delay: int = 0
+    seed: int = 0
+
+    def __post_init__(self):
+        w = "[sensing]"
+        _set(self, "noise_std", _array(w, "noise_std", self.noise_std, (18,), nonnegative=True))
+        delay = self.delay
+        if isinstance(delay, (float, np.floating)) and float(delay).is_integer():
+            delay = int(delay)  # a campaign's drawn value
+        _set(self, "delay", _integer(w, "delay", delay, 0, MAX_DELAY))
+        _set(self, "seed", _integer(w, "seed", self.seed, 0, 2**63 - 1))
+
+
+@dataclass(frozen=True)
 class Gains:
     """Table 3 of the paper: the starred gains of (9), eps_bar (8), eps (20), k_P and k_D (25)."""
 
@@ -373,6 +484,9 @@ class Scenario:
     simulation: Simulation
     source: str = ""
     controller_model: Plant | None = None
+    links: Links | None = None
+    rotors: Rotors | None = None
+    sensing: Sensing | None = None
 
     def __post_init__(self):
         check_name(self.name)
@@ -391,6 +505,24 @@ class Scenario:
             _set(self, "controller_model", self.plant)
         elif not isinstance(self.controller_model, Plant):
             raise ScenarioError(f"controller_model must be a Plant, got {type(self.controller_model).__name__}")
+        for f, kind in (("links", Links), ("rotors", Rotors), ("sensing", Sensing)):
+            if not isinstance(getattr(self, f), (kind, type(None))):
+                raise ScenarioError(f"{f} must be a {kind.__name__} or None, got {type(getattr(self, f)).__name__}")
+        sim = self.simulation
+        if self.truth_plant and sim.integrator != "rk4":
+            raise ScenarioError('[plant.links], [rotors] and [sensing] need [simulation] integrator = "rk4"')
+        if self.sensing is not None and sim.control != "sampled":
+            raise ScenarioError('[sensing] needs [simulation] control = "sampled": the controller measures once a step')
+        if self.rotors is not None and self.rotors.time_constant < sim.step:
+            raise ScenarioError(
+                f"[rotors]: 'time_constant' ({self.rotors.time_constant} s) is shorter than the step "
+                f"({sim.step} s): RK4 cannot follow the motors; use step <= {self.rotors.time_constant}"
+            )
+
+    @property
+    def truth_plant(self) -> bool:
+        """Whether the simulated plant has effects beyond the paper's model (docs/truth_plant.md)."""
+        return self.links is not None or self.rotors is not None or self.sensing is not None
 
     def with_changes(self, **tables) -> "Scenario":
         """A copy with some tables replaced (e.g. gains=replace(s.gains, eps=0.05))."""
@@ -513,6 +645,9 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     name = top.get("name", default_name(source))
     top.get("description", "")
     sections = {key: top.table(key) for key in ("plant", "gains", "limits", "reference")}
+    links = sections["plant"].table("links", None) if "links" in sections["plant"].data else None
+    rotors = top.table("rotors", None) if "rotors" in data else None
+    sensing = top.table("sensing", None) if "sensing" in data else None
     model = top.table("controller_model", {})
     wind = top.table("wind", {})
     initial = top.table("initial", {})
@@ -530,6 +665,11 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         initial=_initial(initial),
         simulation=_simple(simulation, Simulation, ("duration",)),
         source=source,
+        links=_simple(links, Links, ("mass",)) if links is not None else None,
+        rotors=_simple(rotors, Rotors, ("arm_length", "torque_per_thrust", "f_max", "time_constant"))
+        if rotors is not None
+        else None,
+        sensing=_simple(sensing, Sensing) if sensing is not None else None,
     )
 
 

@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, index, pack_closed_loop
-from aerialmanip_cg.scenario import Scenario, ScenarioError
+from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, cached_pack, call, index, pack_closed_loop
+from aerialmanip_cg.scenario import Rotors, Scenario, ScenarioError, Sensing
 
 # Status codes and integrators, named by the driver (simulate.c).
 STATUS_NAMES: tuple[str, ...] = _core.statuses()
@@ -43,7 +43,17 @@ METHODS = {name: code for code, name in enumerate(_core.methods())}
 # Points the driver visits per call: between calls Python sees Ctrl-C (about 0.1 s of RK4 steps).
 VISIT_BUDGET = 50_000
 # The run's figures of merit, computed in C over the points at t >= transient (simulate.h).
-METRICS = ("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms", "thrust_max", "cond_J_max", "v_c_min")
+# rotor_saturation is the fraction of all steps at which the mixer limited a rotor (0 without [rotors]).
+METRICS = (
+    "ee_error_max",
+    "ee_error_rms",
+    "uav_error_max",
+    "uav_error_rms",
+    "thrust_max",
+    "cond_J_max",
+    "v_c_min",
+    "rotor_saturation",
+)
 
 
 @dataclass(frozen=True)
@@ -61,7 +71,12 @@ class Status:
 
 @dataclass(frozen=True, repr=False)
 class Result:
-    """One row per output time; layouts as in docs/paper_notes.md."""
+    """One row per output time; layouts as in docs/paper_notes.md.
+
+    With the truth plant (docs/truth_plant.md): rotors and rotor_commands are the rotors' thrusts
+    and the mixer's commands (N, one column per rotor) when the scenario has [rotors], measured
+    is the state the controller saw when it has [sensing]; otherwise they are None.
+    """
 
     t: np.ndarray
     x: np.ndarray
@@ -76,6 +91,10 @@ class Result:
     wall_time: float
     scenario: Scenario
     metrics: dict[str, float]  # METRICS, computed in C at every step after the transient
+    rotors: np.ndarray | None = None
+    rotor_commands: np.ndarray | None = None
+    measured: np.ndarray | None = None
+    rotor_saturated_steps: int = 0
 
     def __repr__(self) -> str:
         return (
@@ -89,7 +108,7 @@ class Result:
 
         from aerialmanip_cg.export import csv_header, table
 
-        return pd.DataFrame(table(self), columns=csv_header())
+        return pd.DataFrame(table(self), columns=csv_header(self))
 
     def save(self, out: str | Path) -> list[Path]:
         """What `aerialmanip-cg simulate` writes: results.npz, results.csv, summary.json, figures."""
@@ -144,6 +163,8 @@ def closed_loop_params(scenario: Scenario) -> np.ndarray:
             "limits": scenario.limits.values(),
             "reference_params": scenario.reference.values(),
             "wind": scenario.wind.values(),
+            "links": scenario.links.values() if scenario.links else dict.fromkeys(LAYOUTS["links"], 0.0),
+            "rotors": scenario.rotors.values() if scenario.rotors else Rotors.absent(),
         }
     )
 
@@ -151,12 +172,15 @@ def closed_loop_params(scenario: Scenario) -> np.ndarray:
 @dataclass(frozen=True)
 class Plan:
     """What the driver needs for one run of a scenario: the two generated functions, the
-    configuration by field name (amcg_sim_config) and the parameter vector."""
+    configuration by field name (amcg_sim_config), the parameter vector, and for the truth plant
+    its state size and the sensing."""
 
     rk4: int
     rhs: int
     config: dict
     params: np.ndarray
+    n_state: int = 18
+    sensing: Sensing | None = None
 
     @property
     def rows(self) -> int:
@@ -171,7 +195,7 @@ class Plan:
 # Requests checked before any work: the steps of one run, and the memory of its output rows.
 MAX_STEPS = 10**8  # about two minutes of RK4 steps
 MAX_OUTPUT_BYTES = 2 << 30
-ROW_BYTES = 8 * (1 + 18 + 7 + 9 + 13 + len(LAYOUTS["diagnostics"]))
+ROW_BYTES = 8 * (1 + 18 + 7 + 9 + 13 + len(LAYOUTS["diagnostics"]) + 4 + 4 + 18)
 
 
 def _steps(duration: float, h: float) -> int:
@@ -208,6 +232,9 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         n_steps = 1
     sat = scenario.gains.saturation
     stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
+    if scenario.truth_plant:
+        arm = "links" if scenario.links is not None else "paper"
+        stepper = f"truth_{arm}_rk4_sampled" if sim.control == "sampled" else f"truth_{arm}_rk4"
     config = {
         "method": METHODS[sim.integrator],
         "t_origin": 0.0,
@@ -223,7 +250,14 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         "max_pitch": scenario.limits.max_pitch,
         "transient": sim.transient,
     }
-    p = Plan(FUNCTIONS[f"{stepper}_{sat}"][0], FUNCTIONS[f"cl_rhs_{sat}"][0], config, closed_loop_params(scenario))
+    p = Plan(
+        FUNCTIONS[f"{stepper}_{sat}"][0],
+        FUNCTIONS[f"cl_rhs_{sat}"][0],
+        config,
+        closed_loop_params(scenario),
+        len(LAYOUTS["truth_state"]) if scenario.truth_plant else 18,
+        scenario.sensing,
+    )
     if p.rows * ROW_BYTES > MAX_OUTPUT_BYTES:
         raise ScenarioError(
             f"{p.rows} output rows need {p.rows * ROW_BYTES / 2**30:.1f} GiB, more than the "
@@ -246,16 +280,66 @@ def metrics(state: dict) -> dict[str, float]:
         "thrust_max": state["thrust_max"],
         "cond_J_max": state["cond_J_max"],
         "v_c_min": state["v_c_min"],
+        "rotor_saturation": state["rotor_saturated"] / max(state["step"], 1),
     }
 
 
+class Measurement:
+    """The sensing of one run: the noise rows, drawn in step order from the run's generator (so a
+    run's noise does not depend on how the driver's calls split it), and the delay line."""
+
+    N_STATE = 18
+
+    def __init__(self, sensing: Sensing, points: int):
+        self.points = points  # the run's points: steps + 1
+        self.rng = np.random.default_rng(sensing.seed)
+        self.std = sensing.noise_std
+        self.noise = np.empty((0, self.N_STATE))
+        self.first = 0
+        self.history = np.zeros((sensing.delay + 1, self.N_STATE))
+
+    def at(self, step: int) -> tuple[np.ndarray, int, np.ndarray]:
+        """The driver's sensing argument from step on: noise rows for VISIT_BUDGET steps, or to the end."""
+        self.noise = self.noise[max(0, step - self.first) :]
+        self.first = step
+        missing = min(VISIT_BUDGET + 1, self.points - step) - self.noise.shape[0]
+        if missing > 0:
+            fresh = self.rng.standard_normal((missing, self.N_STATE)) * self.std
+            self.noise = np.ascontiguousarray(np.concatenate([self.noise, fresh]))
+        return self.noise, self.first, self.history
+
+
+def initial_state(scenario: Scenario, x0: np.ndarray) -> np.ndarray:
+    """The driver's initial state: x0, and with the truth plant the rotor thrusts, which start at
+    the mixer's commands for the control at x0 (zero without [rotors])."""
+    if not scenario.truth_plant:
+        return np.array(x0, dtype=np.float64)
+    f0 = np.zeros(len(LAYOUTS["rotor_state"]))
+    if scenario.rotors is not None:
+        x0 = np.asarray(x0, dtype=np.float64)
+        (r0, _), _ = call("signals", 1, [np.zeros(1), closed_loop_params(scenario)])
+        inputs = [cached_pack(scenario.gains, "gains"), cached_pack(scenario.controller_model, "plant")]
+        (u0, _), _ = call(
+            f"control_{scenario.gains.saturation}", 1, [x0, r0[0], *inputs, cached_pack(scenario.limits, "limits")]
+        )
+        (command, _), _ = call("rotor_mixer", 1, [u0[0], cached_pack(scenario.rotors, "rotors")])
+        f0 = command[0]
+    return np.concatenate([np.asarray(x0, dtype=np.float64), f0])
+
+
+def _sensing_arg(measurement: Measurement | None, state: dict):
+    return None if measurement is None else measurement.at(state["step"])
+
+
 def run_metrics(p: Plan, x0: np.ndarray) -> dict:
-    """A run for its metrics only: nothing recorded. Returns the driver's final state."""
+    """A run for its metrics only: nothing recorded. x0 is initial_state's. Returns the driver's
+    final state."""
     x = np.array(x0, dtype=np.float64)
     state = _core.start_state(0.0, p.config["h"])
-    none = (None,) * 6
+    none = (None,) * 9
+    measurement = Measurement(p.sensing, p.config["n_steps"] + 1) if p.sensing is not None else None
     while True:
-        state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, 0, none)
+        state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, 0, none, _sensing_arg(measurement, state))
         if state["code"] != PAUSED:
             return state
 
@@ -284,7 +368,17 @@ def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last
     return f"unknown status {code}"
 
 
-_SIZES = {"t": 1, "x": 18, "u": 7, "w": 9, "r": 13, "diag": len(LAYOUTS["diagnostics"])}
+_SIZES = {
+    "t": 1,
+    "x": 18,
+    "u": 7,
+    "w": 9,
+    "r": 13,
+    "diag": len(LAYOUTS["diagnostics"]),
+    "rotors": 4,
+    "rotor_command": 4,
+    "y": 18,
+}
 
 
 def _run_one(
@@ -296,25 +390,34 @@ def _run_one(
 ) -> Result:
     p = plan(scenario, duration, output_every)
     sim = scenario.simulation
-    x = scenario.initial.draw(seed)
+    x = initial_state(scenario, scenario.initial.draw(seed))
     capacity = p.rows
-    bufs = {k: np.empty((capacity, n)) for k, n in _SIZES.items()}
+    kept = {k for k in _SIZES if k not in ("rotors", "rotor_command", "y")}
+    kept |= {"rotors", "rotor_command"} if scenario.rotors is not None else set()
+    kept |= {"y"} if scenario.sensing is not None else set()
+    bufs = {k: np.empty((capacity, n)) if k in kept else None for k, n in _SIZES.items()}
+    measurement = Measurement(p.sensing, p.config["n_steps"] + 1) if p.sensing is not None else None
     rows = 0
     state = _core.start_state(0.0, sim.step)
     start = time.perf_counter()
     while True:
-        views = tuple(b[rows:] for b in bufs.values())
-        state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, capacity - rows, views)
+        views = tuple(b[rows:] if b is not None else None for b in bufs.values())
+        state = _core.simulate(
+            p.rk4, p.rhs, p.config, p.params, x, state, capacity - rows, views, _sensing_arg(measurement, state)
+        )
         rows += state["rows"]
         if progress is not None:
             progress(state["t"] / p.config["t_end"])
         if state["code"] == BUFFER_FULL:
             capacity *= 2
-            bufs = {k: np.concatenate([b[:rows], np.empty((capacity - rows, b.shape[1]))]) for k, b in bufs.items()}
+            bufs = {
+                k: np.concatenate([b[:rows], np.empty((capacity - rows, b.shape[1]))]) if b is not None else None
+                for k, b in bufs.items()
+            }
         elif state["code"] != PAUSED:
             break
     wall = time.perf_counter() - start
-    out = {k: b[:rows] for k, b in bufs.items()}
+    out = {k: b[:rows] if b is not None else None for k, b in bufs.items()}
     code = state["code"]
     t_stop = float(out["t"][-1, 0])
     status = Status(code, _reason(code, t_stop, scenario, out["diag"][-1], out["x"][-1]), t_stop)
@@ -332,6 +435,10 @@ def _run_one(
         wall_time=wall,
         scenario=scenario,
         metrics=metrics(state),
+        rotors=out["rotors"],
+        rotor_commands=out["rotor_command"],
+        measured=out["y"],
+        rotor_saturated_steps=state["rotor_saturated"],
     )
 
 

@@ -45,4 +45,20 @@ def summarize(result: "Result") -> dict:
         "thrust_saturated_steps": result.thrust_saturated_steps,
         "cond_J_max": float(result.cond_J.max()),
         "v_c_norm_min_N": float(result.v_c_norm.min()),
+        **_truth_summary(result),
     }
+
+
+def _truth_summary(result: "Result") -> dict:
+    """What the truth plant adds (docs/truth_plant.md): which effects, and the rotors' figures."""
+    s = result.scenario
+    if not s.truth_plant:
+        return {}
+    out = {"truth_plant": {name: getattr(s, name) is not None for name in ("links", "rotors", "sensing")}}
+    if result.rotors is not None:
+        out["rotor_saturated_steps"] = result.rotor_saturated_steps
+        out["rotor_thrust_N"] = {"min": result.rotors.min(axis=0).tolist(), "max": result.rotors.max(axis=0).tolist()}
+    if result.measured is not None:
+        error = result.measured - result.x
+        out["measurement_error_rms"] = np.sqrt(np.mean(error**2, axis=0)).tolist()
+    return out

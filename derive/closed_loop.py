@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from derive import layout
+from derive import layout, rotors
 from derive.controller import control
 from derive.dynamics import LagrangianModel
 from derive.plant import BoundModel
@@ -117,5 +117,93 @@ def rk4_step_sampled(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, param
 
     def held(tau, state):
         return BoundModel(model, state, first.u, wind(tau, blocks["wind"]), blocks["plant"]).rhs()
+
+    return _rk4(held, t, h, x, first.x_dot), first
+
+
+# --- the truth plant: links, rotors and sensing the controller does not model -------------------
+
+PlantFunction = Callable[[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX], ca.SX]
+
+
+@dataclass(frozen=True)
+class TruthLoop:
+    """The closed loop on the truth plant at (t, x): x holds the state and the rotor thrusts
+    (layout.TRUTH_STATE); rotor_command and saturated are the mixer's (zero without rotors)."""
+
+    x_dot: ca.SX
+    u: ca.SX
+    w: ca.SX
+    r: ca.SX
+    diagnostics: ca.SX
+    rotor_command: ca.SX
+    saturated: ca.SX
+
+
+def paper_plant(model: LagrangianModel) -> PlantFunction:
+    """The paper's model (4) as a plant function of (x, u, w, plant, links); links unused."""
+    return lambda x, u, w, plant, links: BoundModel(model, x, u, w, plant).rhs()
+
+
+def rotor_command(u: ca.SX, rotors_params: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The mixer's rotor commands and saturation flag for the controller's u; zero without rotors."""
+    command, saturated = rotors.mix(u[3], u[4:7], rotors_params)
+    on = rotors.enabled(rotors_params)
+    return ca.if_else(on, command, 0), ca.if_else(on, saturated, 0)
+
+
+def truth_rhs(plant: PlantFunction, x: ca.SX, u: ca.SX, command: ca.SX, w: ca.SX, blocks: dict) -> ca.SX:
+    """x_dot of the truth plant: with rotors, the plant takes the rotors' actual thrust and torques
+    and the rotors lag behind their commands; without, it takes u and the rotor states stay."""
+    f = x[18 : 18 + layout.N_ROTORS]
+    thrust, tau = rotors.wrench(f, blocks["rotors"])
+    on = rotors.enabled(blocks["rotors"])
+    applied = ca.if_else(on, ca.vertcat(u[0:3], thrust, tau), u)
+    x_dot = plant(x[0:18], applied, w, blocks["plant"], blocks["links"])
+    return ca.vertcat(x_dot, ca.if_else(on, rotors.lag(f, command, blocks["rotors"]), 0))
+
+
+def truth_closed_loop(
+    model: LagrangianModel, plant: PlantFunction, t: ca.SX, x: ca.SX, y: ca.SX, params: ca.SX, sigma
+) -> TruthLoop:
+    """The controller, computed from the measured state y with the plant of block "model", on the
+    truth plant at x. Diagnostics as in closed_loop, from the true state."""
+    blocks = split_params(params)
+    r = reference(t, blocks["reference_params"])
+    w = wind(t, blocks["wind"])
+    ctrl = control(
+        BoundModel(model, y, ca.SX.zeros(7), ca.SX.zeros(9), blocks["model"]),
+        r,
+        blocks["gains"],
+        blocks["limits"],
+        sigma,
+    )
+    command, saturated = rotor_command(ctrl.u, blocks["rotors"])
+    truth = BoundModel(model, x[0:18], ctrl.u, w, blocks["plant"])
+    own = layout.DIAGNOSTICS.index("v_c_norm")
+    diagnostics = ca.vertcat(truth.p_e(), truth.p_e_dot(), truth.cond_J, ctrl.diagnostics[own:])
+    return TruthLoop(truth_rhs(plant, x, ctrl.u, command, w, blocks), ctrl.u, w, r, diagnostics, command, saturated)
+
+
+def truth_rk4_step(model: LagrangianModel, plant: PlantFunction, t, h, x, params, sigma) -> tuple[ca.SX, TruthLoop]:
+    """RK4 on the truth plant with the controller inside every stage, seeing the exact state."""
+
+    def f(tau, state):
+        return truth_closed_loop(model, plant, tau, state, state[0:18], params, sigma)
+
+    first = f(t, x)
+    return _rk4(lambda tau, state: f(tau, state).x_dot, t, h, x, first.x_dot), first
+
+
+def truth_rk4_step_sampled(
+    model: LagrangianModel, plant: PlantFunction, t, h, x, y, params, sigma
+) -> tuple[ca.SX, TruthLoop]:
+    """RK4 on the truth plant with the control computed at t from the measurement y and held over
+    the step, the mixer's rotor commands with it; the wind still varies within the step."""
+    first = truth_closed_loop(model, plant, t, x, y, params, sigma)
+    blocks = split_params(params)
+
+    def held(tau, state):
+        return truth_rhs(plant, state, first.u, first.rotor_command, wind(tau, blocks["wind"]), blocks)
 
     return _rk4(held, t, h, x, first.x_dot), first

@@ -17,18 +17,24 @@ from derive.c_emitter import DOUBLE, Precision, Signature, count_operations, emi
 from derive.closed_loop import (
     closed_loop,
     n_closed_loop_params,
+    paper_plant,
     reference,
     reference_derivatives,
     rk4_step,
     rk4_step_sampled,
+    rotor_command,
     split_params,
+    truth_rhs,
+    truth_rk4_step,
+    truth_rk4_step_sampled,
     wind,
 )
 from derive.controller import control
 from derive.dynamics import LagrangianModel, derive_model
 from derive.firmware import write_firmware
 from derive.kinematics import rot_y, rot_z
-from derive.plant import BoundModel
+from derive.plant import BoundModel, link_plant
+from derive.rotors import mix
 from derive.saturation import SATURATIONS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -144,6 +150,37 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
             "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
         ),
     )
+    links_fn = link_plant(model)
+    links = ca.SX.sym("links", len(layout.LINKS))
+    rotors = ca.SX.sym("rotors", len(layout.ROTORS))
+    add(
+        "link_plant_rhs",
+        {"x": x, "u": u, "w": w, "plant": plant, "links": links},
+        {"x_dot": links_fn(x, u, w, plant, links)},
+        "The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links).",
+    )
+    command, saturated = mix(u[3], u[4:7], rotors)
+    add(
+        "rotor_mixer",
+        {"u": u, "rotors": rotors},
+        {"command": command, "saturated": saturated},
+        "The mixer: rotor thrust commands for (T, tau) = u[3:7], and 1 where it saturated.",
+    )
+    x_truth = ca.SX.sym("x", len(layout.TRUTH_STATE))
+    truth_blocks = {"plant": plant, "links": links, "rotors": rotors}
+    command, saturated = rotor_command(u, rotors)
+    add(
+        "truth_plant_rhs",
+        {"x": x_truth, "u": u, "w": w, "plant": plant, "links": links, "rotors": rotors},
+        {
+            "x_dot": truth_rhs(links_fn, x_truth, u, command, w, truth_blocks),
+            "command": command,
+            "saturated": saturated,
+        },
+        "The whole simulated plant, links and rotors, on (state, rotor thrusts) for the command u.",
+    )
+    plants = {"paper": paper_plant(model), "links": links_fn}
+    y = ca.SX.sym("y", 18)
     for sat_name, sigma in SATURATIONS.items():
         s = ca.SX.sym("s")
         add(
@@ -174,6 +211,22 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
                 {"t": t, "h": h, "x": x, "params": params},
                 {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
                 doc,
+            )
+        for variant, plant_fn in plants.items():
+            truth_outputs = ("u", "w", "r", "diagnostics", "rotor_command", "saturated")
+            x_next, first = truth_rk4_step(model, plant_fn, t, h, x_truth, params, sigma)
+            add(
+                f"truth_{variant}_rk4_{sat_name}",
+                {"t": t, "h": h, "x": x_truth, "params": params},
+                {"x_next": x_next, **{k: getattr(first, k) for k in truth_outputs}},
+                f"One RK4 step of the closed loop on the truth plant ({variant} arm, rotors): signals at the start.",
+            )
+            x_next, first = truth_rk4_step_sampled(model, plant_fn, t, h, x_truth, y, params, sigma)
+            add(
+                f"truth_{variant}_rk4_sampled_{sat_name}",
+                {"t": t, "h": h, "x": x_truth, "y": y, "params": params},
+                {"x_next": x_next, **{k: getattr(first, k) for k in truth_outputs}},
+                f"One RK4 step on the truth plant ({variant} arm, rotors), the control from the measurement y, held.",
             )
         x_dot = BoundModel(model, x, ctrl.u, w, plant).rhs()
         add(
@@ -218,6 +271,10 @@ def _layout_c() -> tuple[str, str]:
         ("limits", layout.LIMITS),
         ("reference_params", layout.REFERENCE_PARAMS),
         ("wind", layout.WIND),
+        ("links", layout.LINKS),
+        ("rotors", layout.ROTORS),
+        ("rotor_state", layout.ROTOR_STATE),
+        ("truth_state", layout.TRUTH_STATE),
         ("diagnostics", layout.DIAGNOSTICS),
         ("closed_loop_params", layout.CLOSED_LOOP_PARAMS),
     ]

@@ -86,9 +86,27 @@ DIAGNOSTICS = (
     "psi_c",
 )
 
+# The simulated plant's effects that the controller does not model (docs/truth_plant.md).
+# Links: mass m_i (kg), centre of mass c_i (fraction of the link's length from its proximal joint)
+# and principal inertia about the centre of mass in the link's frame (kg m^2), links 1 to 3.
+LINKS = (
+    tuple(f"m_{i}" for i in (1, 2, 3))
+    + tuple(f"c_{i}" for i in (1, 2, 3))
+    + tuple(f"I_{i}_{axis}" for i in (1, 2, 3) for axis in ("xx", "yy", "zz"))
+)
+# Rotors: enabled (1) or not (0, the plant takes (T, tau) as commanded), the azimuth of rotor 1
+# (0 for the "+" layout, pi/4 for "x"), arm length (m), yaw torque per newton of thrust (m), the
+# thrust range of one rotor (N) and the motors' first-order time constant (s).
+N_ROTORS = 4
+ROTORS = ("enabled", "azimuth", "arm_length", "torque_per_thrust", "f_min", "f_max", "time_constant")
+# The simulated state of the truth plant: the state, then each rotor's thrust (N).
+ROTOR_STATE = tuple(f"f_{k}" for k in range(1, N_ROTORS + 1))
+TRUTH_STATE = STATE + ROTOR_STATE
+
 # The closed-loop parameter vector, block by block: the true plant (what is simulated), the
 # controller's model of it (what (6)-(25) use; equal to the plant unless a scenario says
-# otherwise), gains, limits, reference and wind. The generated header lists every entry by
+# otherwise), gains, limits, reference, wind, and the truth plant's links and rotors (read by the
+# truth-plant functions only). The generated header lists every entry by
 # dotted name ("plant.M", "model.M", ...), from which the runtime packs the vector.
 CLOSED_LOOP_BLOCKS = (
     ("plant", PLANT),
@@ -97,5 +115,7 @@ CLOSED_LOOP_BLOCKS = (
     ("limits", LIMITS),
     ("reference_params", REFERENCE_PARAMS),
     ("wind", WIND),
+    ("links", LINKS),
+    ("rotors", ROTORS),
 )
 CLOSED_LOOP_PARAMS = tuple(f"{block}.{name}" for block, names in CLOSED_LOOP_BLOCKS for name in names)

@@ -1,18 +1,27 @@
-"""The plant x_dot = f(x, u, w, plant) in CasADi, from the Lagrangian model (SymPy)."""
+"""The plant x_dot = f(x, u, w, plant) in CasADi, from the Lagrangian model (SymPy).
+
+BoundModel.rhs is the paper's model (4) in its structured form, the controller's model and the
+default simulated plant. link_plant is the simulated plant with massive links (links.py): Kane's
+equations written out (kane_plant, the form generated), checked against Hamel's equations formed
+by differentiating the energy (hamel_plant), and reducing to rhs with massless links.
+"""
 
 import casadi as ca
+import numpy as np
 import sympy as sp
 
+from derive import layout
 from derive.dynamics import Kinematics, LagrangianModel, structured_accelerations
+from derive.links import Body, BodyEnergy, arm_bodies, body_energy
 from derive.sympy_to_casadi import Translator
 
 
 class BoundModel:
     """The symbolic model bound to CasADi symbols x, u, w and plant."""
 
-    def __init__(self, model: LagrangianModel, x: ca.SX, u: ca.SX, w: ca.SX, plant: ca.SX):
+    def __init__(self, model: LagrangianModel, x: ca.SX, u: ca.SX, w: ca.SX, plant: ca.SX, extra: dict | None = None):
         s = model.symbols
-        bindings = {}
+        bindings = dict(extra or {})
         for sym_vec, sx in ((s.x, x), (s.u, u), (s.w, w), (s.plant, plant)):
             bindings.update({sym_vec[i]: sx[i] for i in range(sym_vec.rows)})
         self.model = model
@@ -66,3 +75,130 @@ class BoundModel:
         M, m, g = self.param("M"), self.param("m"), self.param("g")
         accel = structured_accelerations(self.kinematics(), self.x, self.u, self.w, M, m, g, ca.vertcat, ca.solve)
         return ca.vertcat(self.x[9:18], *accel)
+
+
+def hamel_accelerations(kinetic: ca.SX, power: ca.SX, nu: ca.SX, q: ca.SX) -> ca.SX:
+    """nu_dot from Hamel's equations of a floating base in the body-frame quasi-velocities
+    nu = (v, omega, q_dot), with p = dK/dnu = (p_v, p_w, p_q) and Q = d(power)/dnu:
+
+        d/dt p_v + omega x p_v             = Q_v
+        d/dt p_w + omega x p_w + v x p_v   = Q_w
+        d/dt p_q - dK/dq                   = Q_q
+
+    K = (1/2) nu^T M(q) nu, so d/dt p = M nu_dot + (dp/dq) q_dot and the system is linear in
+    nu_dot, with M symmetric positive definite (solved by LDL^T). nu and q must be symbols.
+    """
+    v, omega, q_dot = nu[0:3], nu[3:6], nu[6:9]
+    momentum = ca.gradient(kinetic, nu)
+    p_v, p_w = momentum[0:3], momentum[3:6]
+    mass = ca.jacobian(momentum, nu)
+    transport = ca.vertcat(ca.cross(omega, p_v), ca.cross(omega, p_w) + ca.cross(v, p_v), -ca.gradient(kinetic, q))
+    rhs = ca.gradient(power, nu) - ca.jtimes(momentum, q, q_dot) - transport
+    D, LT, perm = ca.ldl(mass)
+    return ca.ldl_solve(rhs, D, LT, perm)
+
+
+def hamel_plant(model: LagrangianModel, energy: BodyEnergy) -> ca.Function:
+    """x_dot = f(x, u, w, plant, links) of the UAV, the end-effector and three massive links:
+    Hamel's equations in nu = (R^T p_dot, Omega theta_dot, q_dot), then
+    p_ddot = R (v_dot + omega x v) and theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot)."""
+    x, u, w = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9)
+    plant, links = ca.SX.sym("plant", len(layout.PLANT)), ca.SX.sym("links", len(layout.LINKS))
+    nu = ca.SX.sym("nu", 9)
+    extra = {energy.links[i]: links[i] for i in range(links.numel())}
+    extra.update({energy.nu[i]: nu[i] for i in range(9)})
+    bm = BoundModel(model, x, u, w, plant, extra)
+    nu_dot = hamel_accelerations(bm.tr.expr(energy.kinetic), bm.tr.expr(energy.power), nu, x[6:9])
+    k = bm.kinematics()
+    v, omega = ca.mtimes(k.R.T, x[9:12]), ca.mtimes(k.Omega, x[12:15])
+    nu_dot = ca.substitute(nu_dot, nu, ca.vertcat(v, omega, x[15:18]))
+    p_ddot = ca.mtimes(k.R, nu_dot[0:3] + ca.cross(omega, v))
+    theta_ddot = ca.mtimes(k.Omega_inv, nu_dot[3:6] - k.Omega_dot_rates)
+    return ca.Function(
+        "hamel_plant",
+        [x, u, w, plant, links],
+        [ca.vertcat(x[9:18], p_ddot, theta_ddot, nu_dot[6:9])],
+        ["x", "u", "w", "plant", "links"],
+        ["x_dot"],
+        {"cse": True},
+    )
+
+
+def _skew(r: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(0, -r[2], r[1]), ca.horzcat(r[2], 0, -r[0]), ca.horzcat(-r[1], r[0], 0))
+
+
+def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Body]) -> ca.Function:
+    """x_dot = f(x, u, w, plant, links) by Kane's equations in nu = (v, omega, q_dot), v = R^T p_dot:
+
+        sum_b J_b^T (D_b J_b nu_dot + h_b) = sum_b J_b^T wrench_b + (0, 0, tau_q),
+
+    over the UAV and the bodies the arm carries, each with J_b = [[I, -S(r_b), J_b], [0, I, G_b]]
+    (its centre's velocity and its angular velocity, UAV frame), D_b = diag(m_b I, I_b) and the
+    velocity-product wrench h_b = (m_b a_b, I_b alpha_b + w_b x I_b w_b), where with nu_dot = 0
+    a_b = omega x v + omega x (omega x r_b) + 2 omega x J_b q_dot + J_dot_b q_dot and
+    alpha_b = G_dot_b q_dot + omega x G_b q_dot, w_b = omega + G_b q_dot. The wrenches are gravity,
+    thrust, torques and wind. Then p_ddot = R (v_dot + omega x v) and
+    theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot). derive checks it against
+    hamel_accelerations, the same physics by differentiation of the energy.
+    """
+    x, u, w = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9)
+    plant, links = ca.SX.sym("plant", len(layout.PLANT)), ca.SX.sym("links", len(layout.LINKS))
+    bm = BoundModel(model, x, u, w, plant, {links_symbols[i]: links[i] for i in range(links.numel())})
+    k = bm.kinematics()
+    M, g = bm.param("M"), bm.param("g")
+    q_dot = x[15:18]
+    v, omega = ca.mtimes(k.R.T, x[9:12]), ca.mtimes(k.Omega, x[12:15])
+    gravity = -g * k.R.T[:, 2]
+    mass = ca.diagcat(M * ca.SX.eye(3), k.J_uav, ca.SX.zeros(3, 3))
+    rhs = ca.vertcat(
+        u[3] * ca.DM([0, 0, 1]) + ca.mtimes(k.R.T, w[0:3]) + M * gravity - M * ca.cross(omega, v),
+        u[4:7] + w[6:9] - ca.cross(omega, ca.mtimes(k.J_uav, omega)),
+        u[0:3],
+    )
+    eye, zero = ca.SX.eye(3), ca.SX.zeros(3, 3)
+    for index, body in enumerate(bodies):
+        r, J, G, inertia = (bm.sx(getattr(body, n)) for n in ("r", "J", "G", "inertia"))
+        m = bm.tr.expr(body.mass)
+        Jq, Gq = ca.mtimes(J, q_dot), ca.mtimes(G, q_dot)
+        a = ca.cross(omega, v) + ca.cross(omega, ca.cross(omega, r)) + 2 * ca.cross(omega, Jq) + bm.sx(body.J_dot_rates)
+        spin = omega + Gq
+        alpha = bm.sx(body.G_dot_rates) + ca.cross(omega, Gq)
+        force = m * (gravity - a)
+        if index == 0:  # the end-effector takes the wind d_e
+            force = force + ca.mtimes(k.R.T, w[3:6])
+        torque = -(ca.mtimes(inertia, alpha) + ca.cross(spin, ca.mtimes(inertia, spin)))
+        jac = ca.vertcat(ca.horzcat(eye, -_skew(r), J), ca.horzcat(zero, eye, G))
+        rhs = rhs + ca.mtimes(jac.T, ca.vertcat(force, torque))
+        mass = mass + ca.mtimes(jac.T, ca.mtimes(ca.diagcat(m * eye, inertia), jac))
+    D, LT, perm = ca.ldl(mass)
+    nu_dot = ca.ldl_solve(rhs, D, LT, perm)
+    p_ddot = ca.mtimes(k.R, nu_dot[0:3] + ca.cross(omega, v))
+    theta_ddot = ca.mtimes(k.Omega_inv, nu_dot[3:6] - k.Omega_dot_rates)
+    return ca.Function(
+        "kane_plant",
+        [x, u, w, plant, links],
+        [ca.vertcat(x[9:18], p_ddot, theta_ddot, nu_dot[6:9])],
+        ["x", "u", "w", "plant", "links"],
+        ["x_dot"],
+        {"cse": True},
+    )
+
+
+def link_plant(model: LagrangianModel, check_points: int = 20) -> ca.Function:
+    """kane_plant, checked at random states, inputs and links against hamel_plant."""
+    energy = body_energy(model)
+    kane = kane_plant(model, energy.links, arm_bodies(model, energy.links))
+    hamel = hamel_plant(model, energy)
+    rng = np.random.default_rng(20201005)
+    for _ in range(check_points):
+        x = np.concatenate([rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 3) + [0, -0.5, 2.0], rng.uniform(-1, 1, 9)])
+        u, w = rng.uniform(-2, 2, 7), rng.uniform(-1, 1, 9)
+        J = rng.uniform(0.005, 0.05, 3)
+        plant = np.array([1.0, J[0], 0, 0, J[1], 0, J[2], 0.1, 0.1, 0.05, -0.02, 0.1, 0.2, 0.2, 9.81])
+        links = np.concatenate([rng.uniform(0.01, 0.1, 3), rng.uniform(0, 1, 3), rng.uniform(1e-6, 1e-3, 9)])
+        a = np.asarray(kane(x, u, w, plant, links)).ravel()
+        b = np.asarray(hamel(x, u, w, plant, links)).ravel()
+        if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max()):
+            raise AssertionError(f"Kane's and Hamel's equations disagree at x = {x}, links = {links}")
+    return kane

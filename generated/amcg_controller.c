@@ -12,7 +12,9 @@
  *   derive/firmware.py
  *   derive/kinematics.py
  *   derive/layout.py
+ *   derive/links.py
  *   derive/plant.py
+ *   derive/rotors.py
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   scenarios/default.toml (amcg_params_default)

@@ -12,7 +12,9 @@
  *   derive/firmware.py
  *   derive/kinematics.py
  *   derive/layout.py
+ *   derive/links.py
  *   derive/plant.py
+ *   derive/rotors.py
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
@@ -23,11 +25,18 @@
  *   arm: 88
  *   signals: 103
  *   reference_derivatives: 105
+ *   link_plant_rhs: 1599
+ *   rotor_mixer: 181
+ *   truth_plant_rhs: 1844
  *   saturation_quadratic: 19
  *   control_quadratic: 374
  *   cl_rhs_quadratic: 892
  *   cl_rk4_quadratic: 3261
  *   cl_rk4_sampled_quadratic: 2291
+ *   truth_paper_rk4_quadratic: 4206
+ *   truth_paper_rk4_sampled_quadratic: 2761
+ *   truth_links_rk4_quadratic: 8929
+ *   truth_links_rk4_sampled_quadratic: 7484
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
  *   saturation_quintic: 28
@@ -35,6 +44,10 @@
  *   cl_rhs_quintic: 940
  *   cl_rk4_quintic: 3453
  *   cl_rk4_sampled_quintic: 2339
+ *   truth_paper_rk4_quintic: 4398
+ *   truth_paper_rk4_sampled_quintic: 2809
+ *   truth_links_rk4_quintic: 9121
+ *   truth_links_rk4_sampled_quintic: 7532
  *   closed_loop_quintic: 756
  *   cl_jacobian_quintic: 6381
  */
@@ -163,6 +176,58 @@ extern "C" {
 #define AMCG_WIND_force_uav 6
 #define AMCG_WIND_force_ee 7
 #define AMCG_WIND_torque 8
+#define AMCG_N_LINKS 15
+#define AMCG_LINKS_m_1 0
+#define AMCG_LINKS_m_2 1
+#define AMCG_LINKS_m_3 2
+#define AMCG_LINKS_c_1 3
+#define AMCG_LINKS_c_2 4
+#define AMCG_LINKS_c_3 5
+#define AMCG_LINKS_I_1_xx 6
+#define AMCG_LINKS_I_1_yy 7
+#define AMCG_LINKS_I_1_zz 8
+#define AMCG_LINKS_I_2_xx 9
+#define AMCG_LINKS_I_2_yy 10
+#define AMCG_LINKS_I_2_zz 11
+#define AMCG_LINKS_I_3_xx 12
+#define AMCG_LINKS_I_3_yy 13
+#define AMCG_LINKS_I_3_zz 14
+#define AMCG_N_ROTORS 7
+#define AMCG_ROTORS_enabled 0
+#define AMCG_ROTORS_azimuth 1
+#define AMCG_ROTORS_arm_length 2
+#define AMCG_ROTORS_torque_per_thrust 3
+#define AMCG_ROTORS_f_min 4
+#define AMCG_ROTORS_f_max 5
+#define AMCG_ROTORS_time_constant 6
+#define AMCG_N_ROTOR_STATE 4
+#define AMCG_ROTOR_STATE_f_1 0
+#define AMCG_ROTOR_STATE_f_2 1
+#define AMCG_ROTOR_STATE_f_3 2
+#define AMCG_ROTOR_STATE_f_4 3
+#define AMCG_N_TRUTH_STATE 22
+#define AMCG_TRUTH_STATE_p_x 0
+#define AMCG_TRUTH_STATE_p_y 1
+#define AMCG_TRUTH_STATE_p_z 2
+#define AMCG_TRUTH_STATE_phi 3
+#define AMCG_TRUTH_STATE_theta 4
+#define AMCG_TRUTH_STATE_psi 5
+#define AMCG_TRUTH_STATE_q1 6
+#define AMCG_TRUTH_STATE_q2 7
+#define AMCG_TRUTH_STATE_q3 8
+#define AMCG_TRUTH_STATE_p_x_dot 9
+#define AMCG_TRUTH_STATE_p_y_dot 10
+#define AMCG_TRUTH_STATE_p_z_dot 11
+#define AMCG_TRUTH_STATE_phi_dot 12
+#define AMCG_TRUTH_STATE_theta_dot 13
+#define AMCG_TRUTH_STATE_psi_dot 14
+#define AMCG_TRUTH_STATE_q1_dot 15
+#define AMCG_TRUTH_STATE_q2_dot 16
+#define AMCG_TRUTH_STATE_q3_dot 17
+#define AMCG_TRUTH_STATE_f_1 18
+#define AMCG_TRUTH_STATE_f_2 19
+#define AMCG_TRUTH_STATE_f_3 20
+#define AMCG_TRUTH_STATE_f_4 21
 #define AMCG_N_DIAGNOSTICS 11
 #define AMCG_DIAGNOSTICS_p_e_x 0
 #define AMCG_DIAGNOSTICS_p_e_y 1
@@ -175,14 +240,16 @@ extern "C" {
 #define AMCG_DIAGNOSTICS_phi_c 8
 #define AMCG_DIAGNOSTICS_theta_c 9
 #define AMCG_DIAGNOSTICS_psi_c 10
-#define AMCG_N_CLOSED_LOOP_PARAMS 75
+#define AMCG_N_CLOSED_LOOP_PARAMS 97
 #define AMCG_CLOSED_LOOP_PLANT_OFFSET 0
 #define AMCG_CLOSED_LOOP_MODEL_OFFSET 15
 #define AMCG_CLOSED_LOOP_GAINS_OFFSET 30
 #define AMCG_CLOSED_LOOP_LIMITS_OFFSET 38
 #define AMCG_CLOSED_LOOP_REFERENCE_PARAMS_OFFSET 41
 #define AMCG_CLOSED_LOOP_WIND_OFFSET 66
-#define AMCG_N_CLOSED_LOOP_PARAMS 75
+#define AMCG_CLOSED_LOOP_LINKS_OFFSET 75
+#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 90
+#define AMCG_N_CLOSED_LOOP_PARAMS 97
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
@@ -193,19 +260,33 @@ void amcg_drawing(const double x[18], const double plant[15], double points[12],
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
 /* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_signals(const double t[1], const double params[75], double r[13], double w[9]);
+void amcg_signals(const double t[1], const double params[97], double r[13], double w[9]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
+/* The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links). */
+void amcg_link_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], const double links[15], double x_dot[18]);
+/* The mixer: rotor thrust commands for (T, tau) = u[3:7], and 1 where it saturated. */
+void amcg_rotor_mixer(const double u[7], const double rotors[7], double command[4], double saturated[1]);
+/* The whole simulated plant, links and rotors, on (state, rotor thrusts) for the command u. */
+void amcg_truth_plant_rhs(const double x[22], const double u[7], const double w[9], const double plant[15], const double links[15], const double rotors[7], double x_dot[22], double command[4], double saturated[1]);
 /* The quadratic saturation function and its derivative. */
 void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
 /* Controller (6)-(25) with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[75], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
+void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+/* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
+void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+/* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
+void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+/* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
+void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -215,11 +296,19 @@ void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]
 /* Controller (6)-(25) with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[75], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[75], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+/* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
+void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+/* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
+void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+/* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
+void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+/* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
+void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

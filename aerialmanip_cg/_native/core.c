@@ -195,7 +195,8 @@ static const field config_fields[] = {
 static const field state_fields[] = {
     STATE_FIELD(code, 'i'),     STATE_FIELD(step, 'l'),       STATE_FIELD(t, 'd'),
     STATE_FIELD(h, 'd'),        STATE_FIELD(rows, 'l'),       STATE_FIELD(visits, 'l'),
-    STATE_FIELD(thrust_saturated, 'l'), STATE_FIELD(rejected, 'l'), STATE_FIELD(pending, 'i'),
+    STATE_FIELD(thrust_saturated, 'l'), STATE_FIELD(rotor_saturated, 'l'), STATE_FIELD(rejected, 'l'),
+    STATE_FIELD(pending, 'i'),
     METRIC_FIELD(count, 'l'),   METRIC_FIELD(ee_error_max, 'd'), METRIC_FIELD(ee_error_sumsq, 'd'),
     METRIC_FIELD(uav_error_max, 'd'), METRIC_FIELD(uav_error_sumsq, 'd'), METRIC_FIELD(thrust_max, 'd'),
     METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'), {NULL, 0, 0}};
@@ -262,44 +263,73 @@ static PyObject *struct_dict(const field *fields, const void *base) {
   return out;
 }
 
-/* simulate(rk4_index, rhs_index, config, params, x, state, outputs) -> state
+/* simulate(rk4_index, rhs_index, config, params, x, state, capacity, outputs, sensing) -> state
  * config: a dict of the fields of amcg_sim_config; state: a dict of the fields of amcg_sim_state
- * (start_state() gives a fresh one), x the state vector, updated in place. outputs = (t, x, u,
- * w, r, diag) with the row capacity, each None to skip it; t None records nothing (metrics only).
+ * (start_state() gives a fresh one), x the state vector (the step function's size), updated in
+ * place. outputs = (t, x, u, w, r, diag, rotors, rotor_command, y) with the row capacity, each None
+ * to skip it; t None records nothing (metrics only). sensing: None, or (noise, first, history)
+ * for a step function that takes a measurement (amcg_sim_sensing; the delay is history's rows - 1);
+ * None there means the controller sees the state.
  * Returns the new state dict. */
 static PyObject *py_simulate(PyObject *self, PyObject *args) {
-  int rk4_index, rhs_index, ok = 1;
-  PyObject *config_obj, *state_obj, *params_obj, *x_obj, *outs;
+  int rk4_index, rhs_index, ok = 1, measured;
+  PyObject *config_obj, *state_obj, *params_obj, *x_obj, *outs, *sensing_obj;
   amcg_sim_config cfg;
   amcg_sim_state st;
   amcg_sim_output out;
+  amcg_sim_sensing sensing;
   buffers b;
   const double *params;
+  const amcg_function *rk4;
   double *x;
-  Py_ssize_t len, cap;
+  Py_ssize_t len, cap, n_state;
   (void)self;
   b.count = 0;
   memset(&cfg, 0, sizeof cfg);
   memset(&st, 0, sizeof st);
-  if (!PyArg_ParseTuple(args, "iiOOOOnO!", &rk4_index, &rhs_index, &config_obj, &params_obj, &x_obj, &state_obj,
-                        &cap, &PyTuple_Type, &outs))
+  memset(&sensing, 0, sizeof sensing);
+  if (!PyArg_ParseTuple(args, "iiOOOOnO!O", &rk4_index, &rhs_index, &config_obj, &params_obj, &x_obj, &state_obj,
+                        &cap, &PyTuple_Type, &outs, &sensing_obj))
     return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config") || !fill_struct(state_obj, state_fields, &st, "state"))
     return NULL;
   if (rk4_index < 0 || rk4_index >= amcg_n_functions || rhs_index < 0 || rhs_index >= amcg_n_functions)
     return PyErr_Format(PyExc_IndexError, "no such function");
+  rk4 = &amcg_functions[rk4_index];
+  n_state = rk4->n_in >= 4 ? rk4->in_sizes[2] : 0;
+  measured = rk4->n_in == 5;
+  if ((n_state != AMCG_N_STATE && n_state != AMCG_N_TRUTH_STATE) || (rk4->n_out != 5 && rk4->n_out != 7))
+    return PyErr_Format(PyExc_ValueError, "%s is not an RK4 step function", rk4->name);
   if (cfg.method < 0 || cfg.method >= AMCG_N_METHODS)
     return PyErr_Format(PyExc_ValueError, "unknown integrator %d", cfg.method);
+  if (cfg.method != AMCG_RK4 && n_state != AMCG_N_STATE)
+    return PyErr_Format(PyExc_ValueError, "the truth plant runs with RK4 only");
   if (cfg.output_every < 1) return PyErr_Format(PyExc_ValueError, "output_every must be at least 1");
   if (cfg.visit_budget < 0) return PyErr_Format(PyExc_ValueError, "visit_budget must be non-negative");
   if (cap < 0) return PyErr_Format(PyExc_ValueError, "negative capacity");
-  if (PyTuple_GET_SIZE(outs) != 6) return PyErr_Format(PyExc_TypeError, "six output buffers expected");
+  if (PyTuple_GET_SIZE(outs) != 9) return PyErr_Format(PyExc_TypeError, "nine output buffers expected");
+  if (!measured && sensing_obj != Py_None)
+    return PyErr_Format(PyExc_ValueError, "%s takes no measurement: sensing must be None", rk4->name);
   params = get_doubles(&b, params_obj, 0, &len);
   if (!params) goto fail;
   if (len != AMCG_N_CLOSED_LOOP_PARAMS) { PyErr_SetString(PyExc_ValueError, "wrong parameter count"); goto fail; }
   x = get_doubles(&b, x_obj, 1, &len);
   if (!x) goto fail;
-  if (len != AMCG_N_STATE) { PyErr_SetString(PyExc_ValueError, "state must have 18 values"); goto fail; }
+  if (len != n_state) { PyErr_Format(PyExc_ValueError, "state must have %zd values", n_state); goto fail; }
+  if (sensing_obj != Py_None) {
+    PyObject *noise_obj, *history_obj;
+    Py_ssize_t first;
+    if (!PyArg_ParseTuple(sensing_obj, "OnO", &noise_obj, &first, &history_obj)) goto fail;
+    sensing.noise = get_doubles(&b, noise_obj, 0, &len);
+    if (!sensing.noise) goto fail;
+    if (len % AMCG_N_STATE != 0 || first < 0) { PyErr_SetString(PyExc_ValueError, "noise rows of 18"); goto fail; }
+    sensing.rows = (long)(len / AMCG_N_STATE);
+    sensing.first = (long)first;
+    sensing.history = get_doubles(&b, history_obj, 1, &len);
+    if (!sensing.history) goto fail;
+    if (len == 0 || len % AMCG_N_STATE != 0) { PyErr_SetString(PyExc_ValueError, "history rows of 18"); goto fail; }
+    sensing.delay = (long)(len / AMCG_N_STATE) - 1;
+  }
   out.capacity = (long)cap;
   out.t = optional_out(&b, PyTuple_GET_ITEM(outs, 0), cap, &ok);
   out.x = optional_out(&b, PyTuple_GET_ITEM(outs, 1), cap * AMCG_N_STATE, &ok);
@@ -307,12 +337,15 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   out.w = optional_out(&b, PyTuple_GET_ITEM(outs, 3), cap * AMCG_N_DISTURBANCE, &ok);
   out.r = optional_out(&b, PyTuple_GET_ITEM(outs, 4), cap * AMCG_N_REFERENCE, &ok);
   out.diag = optional_out(&b, PyTuple_GET_ITEM(outs, 5), cap * AMCG_N_DIAGNOSTICS, &ok);
+  out.rotors = optional_out(&b, PyTuple_GET_ITEM(outs, 6), cap * AMCG_N_ROTOR_STATE, &ok);
+  out.rotor_command = optional_out(&b, PyTuple_GET_ITEM(outs, 7), cap * AMCG_N_ROTOR_STATE, &ok);
+  out.y = optional_out(&b, PyTuple_GET_ITEM(outs, 8), cap * AMCG_N_STATE, &ok);
   if (!ok) goto fail;
-  memcpy(st.x, x, sizeof st.x);
+  memcpy(st.x, x, sizeof(double) * (size_t)n_state);
   Py_BEGIN_ALLOW_THREADS
-  amcg_simulate(&amcg_functions[rk4_index], &amcg_functions[rhs_index], &cfg, params, &st, &out);
+  amcg_simulate(rk4, &amcg_functions[rhs_index], &cfg, params, sensing_obj != Py_None ? &sensing : NULL, &st, &out);
   Py_END_ALLOW_THREADS
-  memcpy(x, st.x, sizeof st.x);
+  memcpy(x, st.x, sizeof(double) * (size_t)n_state);
   release(&b);
   return struct_dict(state_fields, &st);
 fail:
@@ -323,7 +356,7 @@ fail:
 /* start_state(t0, h0) -> a fresh state dict (amcg_sim_start); the state vector is passed apart. */
 static PyObject *py_start_state(PyObject *self, PyObject *args) {
   amcg_sim_state st;
-  double t0, h0, x0[AMCG_N_STATE] = {0};
+  double t0, h0, x0[AMCG_N_TRUTH_STATE] = {0};
   (void)self;
   if (!PyArg_ParseTuple(args, "dd", &t0, &h0)) return NULL;
   amcg_sim_start(&st, t0, x0, h0);

@@ -17,7 +17,21 @@ const char *const amcg_method_names[AMCG_N_METHODS] = {"rk4", "bs23"};
 
 typedef struct {
   double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], r[AMCG_N_REFERENCE], diag[AMCG_N_DIAGNOSTICS];
+  double rotor_command[AMCG_N_ROTOR_STATE], saturated, y[AMCG_N_STATE];
 } signals;
+
+/* The shape of an RK4 step function (simulate.h). */
+typedef struct {
+  int n_state, measured, truth;
+} stepper;
+
+static stepper stepper_of(const amcg_function *f) {
+  stepper k;
+  k.measured = f->n_in == 5;
+  k.truth = f->n_out == 7;
+  k.n_state = f->in_sizes[2];
+  return k;
+}
 
 static int all_finite(const double *v, int n) {
   int i;
@@ -66,9 +80,13 @@ static void accumulate(amcg_sim_metrics *m, const double *x, const signals *s) {
   m->v_c_min = fmin(m->v_c_min, s->diag[AMCG_DIAGNOSTICS_v_c_norm]);
 }
 
-static void record(amcg_sim_output *out, long row, double t, const double *x, const signals *s) {
+static void record(amcg_sim_output *out, long row, double t, const double *x, const signals *s, int truth) {
   out->t[row] = t;
   if (out->x) memcpy(out->x + row * AMCG_N_STATE, x, sizeof(double) * AMCG_N_STATE);
+  if (truth && out->rotors) memcpy(out->rotors + row * AMCG_N_ROTOR_STATE, x + AMCG_N_STATE, sizeof s->rotor_command);
+  if (truth && out->rotor_command)
+    memcpy(out->rotor_command + row * AMCG_N_ROTOR_STATE, s->rotor_command, sizeof s->rotor_command);
+  if (out->y) memcpy(out->y + row * AMCG_N_STATE, s->y, sizeof s->y);
   if (out->u) memcpy(out->u + row * AMCG_N_INPUT, s->u, sizeof s->u);
   if (out->w) memcpy(out->w + row * AMCG_N_DISTURBANCE, s->w, sizeof s->w);
   if (out->r) memcpy(out->r + row * AMCG_N_REFERENCE, s->r, sizeof s->r);
@@ -79,7 +97,7 @@ static void record(amcg_sim_output *out, long row, double t, const double *x, co
  * buffer or a spent budget stops before anything is counted: the same point is visited again
  * on resume. */
 static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, amcg_sim_output *out,
-                 const signals *s, int last) {
+                 const signals *s, int last, int truth) {
   int verdict = guard(params, cfg, st->x, s);
   int stop = verdict != AMCG_RUNNING || last;
   int keep = out->t != NULL && (stop || st->step % cfg->output_every == 0);
@@ -92,27 +110,51 @@ static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_stat
     return 1;
   }
   st->visits++;
-  if (keep) record(out, st->rows++, st->t, st->x, s);
+  if (keep) record(out, st->rows++, st->t, st->x, s, truth);
   if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] > LIMIT(params, T_max)) st->thrust_saturated++;
+  if (truth && s->saturated > 0.5) st->rotor_saturated++;
   if (verdict != AMCG_NOT_FINITE && st->t >= cfg->transient) accumulate(&st->metrics, st->x, s);
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;
   return stop;
 }
 
-static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const double *params, amcg_sim_state *st,
-                    amcg_sim_output *out) {
-  double x_next[AMCG_N_STATE];
+/* y of the current step (simulate.h); 0 when its noise row is not in the buffer. */
+static int measure(const amcg_sim_sensing *m, const amcg_sim_state *st, double *y) {
+  long row = st->step - m->first, slot = st->step % (m->delay + 1);
+  long source = st->step >= m->delay ? (st->step - m->delay) % (m->delay + 1) : 0;
+  double *h = m->history + slot * AMCG_N_STATE;
+  int i;
+  if (row < 0 || row >= m->rows) return 0;
+  for (i = 0; i < AMCG_N_STATE; ++i) h[i] = st->x[i] + m->noise[row * AMCG_N_STATE + i];
+  memcpy(y, m->history + source * AMCG_N_STATE, sizeof(double) * AMCG_N_STATE);
+  return 1;
+}
+
+static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const double *params,
+                    const amcg_sim_sensing *sensing, amcg_sim_state *st, amcg_sim_output *out) {
+  double x_next[AMCG_N_TRUTH_STATE];
   signals s;
-  double *res[5];
-  const double *arg[4];
+  double *res[7];
+  const double *arg[5];
+  stepper k = stepper_of(rk4);
+  int n = 0;
+  arg[n++] = &st->t; arg[n++] = &cfg->h; arg[n++] = st->x;
+  if (k.measured) arg[n++] = s.y;
+  arg[n] = params;
   res[0] = x_next; res[1] = s.u; res[2] = s.w; res[3] = s.r; res[4] = s.diag;
-  arg[0] = &st->t; arg[1] = &cfg->h; arg[2] = st->x; arg[3] = params;
+  res[5] = s.rotor_command; res[6] = &s.saturated;
+  /* Without sensing the controller sees the state: y is the state itself. */
   for (;;) {
     st->t = cfg->t_origin + (double)st->step * cfg->h;
+    if (k.measured && sensing) {
+      if (!measure(sensing, st, s.y)) { st->code = AMCG_PAUSED; return; }
+    } else {
+      memcpy(s.y, st->x, sizeof s.y);
+    }
     rk4->entry(arg, res);
-    if (visit(cfg, params, st, out, &s, st->step >= cfg->n_steps)) return;
-    memcpy(st->x, x_next, sizeof x_next);
+    if (visit(cfg, params, st, out, &s, st->step >= cfg->n_steps, k.truth)) return;
+    memcpy(st->x, x_next, sizeof(double) * k.n_state);
     st->step++;
   }
 }
@@ -135,7 +177,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
     rhs->entry(arg, res);                                                                    \
   } while (0)
   EVAL(st->t, st->x, k1, s);
-  if (st->pending && visit(cfg, params, st, out, &s, st->t >= cfg->t_end)) return;
+  if (st->pending && visit(cfg, params, st, out, &s, st->t >= cfg->t_end, 0)) return;
   for (;;) {
     double h = fmin(st->h, cfg->h_max), err = 0.0;
     int last = 0;
@@ -160,7 +202,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
       st->step++;
       st->pending = 1;
       st->h = h * fmin(5.0, fmax(0.2, 0.9 * pow(fmax(err, 1e-12), -1.0 / 3.0)));
-      if (visit(cfg, params, st, out, &s, last)) return;
+      if (visit(cfg, params, st, out, &s, last, 0)) return;
     } else {
       st->rejected++;
       st->h = h * fmax(0.2, 0.9 * pow(err, -1.0 / 3.0));
@@ -170,7 +212,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
         } else {
           st->code = AMCG_STEP_UNDERFLOW;
         }
-        if (out->t && st->rows < out->capacity) record(out, st->rows++, st->t, st->x, &s);
+        if (out->t && st->rows < out->capacity) record(out, st->rows++, st->t, st->x, &s, 0);
         return;
       }
     }
@@ -179,12 +221,13 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
 }
 
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
-                   const double *params, amcg_sim_state *state, amcg_sim_output *out) {
+                   const double *params, const amcg_sim_sensing *sensing, amcg_sim_state *state,
+                   amcg_sim_output *out) {
   state->rows = 0;
   state->visits = 0;
   state->code = AMCG_RUNNING;
   if (cfg->method == AMCG_RK4)
-    run_rk4(rk4, cfg, params, state, out);
+    run_rk4(rk4, cfg, params, sensing, state, out);
   else
     run_bs23(rhs, cfg, params, state, out);
 }

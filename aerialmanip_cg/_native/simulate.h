@@ -1,4 +1,10 @@
-/* Closed-loop integration driver over the generated core: reentrant, no heap, no globals. */
+/* Closed-loop integration driver over the generated core: reentrant, no heap, no globals.
+ *
+ * Two kinds of RK4 step functions drive it, told apart by their arguments:
+ *   the paper's plant, (t, h, x[18], params) -> (x_next, u, w, r, diagnostics), and
+ *   the truth plant, (t, h, x[22], [y[18],] params) -> (x_next, u, w, r, diagnostics,
+ *   rotor_command, saturated), whose state appends the rotor thrusts; with the y argument the
+ *   controller sees the measurement y (amcg_sim_sensing) instead of the state. */
 #ifndef AMCG_SIMULATE_H
 #define AMCG_SIMULATE_H
 
@@ -50,26 +56,40 @@ typedef struct {
   int code;
   long step;            /* steps taken so far (accepted, for BS23) */
   double t, h;          /* current time and (BS23) proposed step */
-  double x[AMCG_N_STATE];
+  double x[AMCG_N_TRUTH_STATE]; /* the first AMCG_N_STATE, or all with the truth plant */
   long rows;            /* rows written by this call */
   long visits;          /* points visited by this call */
   long thrust_saturated;/* steps at which T_c > T_max */
+  long rotor_saturated; /* steps at which the mixer limited a rotor */
   long rejected;        /* BS23 rejected steps */
   int pending;          /* the current point is not yet checked and recorded (1 at the start) */
   amcg_sim_metrics metrics;
 } amcg_sim_state;
 
-/* Output rows: t (1), x (18), u (7), w (9), r (13), diagnostics. With t NULL nothing is
+/* Output rows: t (1), x (18), u (7), w (9), r (13), diagnostics, and with the truth plant the
+ * rotor thrusts (4), the rotor commands (4) and the measurement y (18). With t NULL nothing is
  * recorded (a run for its metrics only); otherwise each of the others may be NULL. */
 typedef struct {
   long capacity;
-  double *t, *x, *u, *w, *r, *diag;
+  double *t, *x, *u, *w, *r, *diag, *rotors, *rotor_command, *y;
 } amcg_sim_output;
+
+/* What the controller measures at step k: y_k = x_k + noise row k, delayed by `delay` steps
+ * (y_0 until k reaches the delay). noise holds rows first .. first + rows - 1 (18 values
+ * each); a step beyond them pauses the run (AMCG_PAUSED) for the caller to supply more. history
+ * holds delay + 1 rows of 18, kept by the caller between calls. */
+typedef struct {
+  const double *noise;
+  long first, rows, delay;
+  double *history;
+} amcg_sim_sensing;
 
 /* A fresh state at (t0, x0): metrics empty, the first point pending. */
 void amcg_sim_start(amcg_sim_state *state, double t0, const double *x0, double h0);
 
+/* sensing: NULL (the controller sees the state), or the measurement of a step function that takes y. */
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
-                   const double *params, amcg_sim_state *state, amcg_sim_output *out);
+                   const double *params, const amcg_sim_sensing *sensing, amcg_sim_state *state,
+                   amcg_sim_output *out);
 
 #endif

@@ -1,6 +1,7 @@
 """The random numbers of a campaign, reproducible by run index.
 
-Run i draws its initial state from numpy.random.SeedSequence(seed, spawn_key=(i, 0)). Its
+Run i draws its initial state from numpy.random.SeedSequence(seed, spawn_key=(i, 0)), and with
+[sensing] its noise from the seed that SeedSequence(seed, spawn_key=(i, 2)) generates. Its
 dispersed values are ppf(u) of a point u of the unit cube: with sampling = "random", u comes
 from SeedSequence(seed, spawn_key=(i, 1)); with "sobol", u is point i of one scrambled Sobol'
 sequence; with "lhs", row i of one Latin hypercube of all the runs. Either way a run's numbers
@@ -15,13 +16,18 @@ from scipy.stats import qmc
 
 from aerialmanip_cg.campaign.spec import Campaign
 
-INITIAL_STREAM, DESIGN_STREAM = 0, 1
+INITIAL_STREAM, DESIGN_STREAM, NOISE_STREAM = 0, 1, 2
 # The key of the one generator that scrambles the Sobol' sequence or builds the hypercube.
 _DESIGN_KEY = (2**32 - 1,)
 
 
 def run_rng(seed: int, run: int, stream: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(run, stream)))
+
+
+def run_seed(seed: int, run: int, stream: int) -> int:
+    """A non-negative 63-bit integer seed for run `run`'s stream (the sensing noise's [sensing] seed)."""
+    return int(np.random.SeedSequence(seed, spawn_key=(run, stream)).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
 def _design_rng(seed: int) -> np.random.Generator:

@@ -29,11 +29,20 @@ if TYPE_CHECKING:
 from aerialmanip_cg import _core
 from aerialmanip_cg.campaign import storage
 from aerialmanip_cg.campaign.analysis import summarize
-from aerialmanip_cg.campaign.design import INITIAL_STREAM, run_rng, unit_design, values_of
+from aerialmanip_cg.campaign.design import INITIAL_STREAM, NOISE_STREAM, run_rng, run_seed, unit_design, values_of
 from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
 from aerialmanip_cg.campaign.spec import Campaign, CampaignError, parse_campaign
 from aerialmanip_cg.scenario import InitialState, Scenario
-from aerialmanip_cg.simulation import METRICS, STATUS_NAMES, Result, metrics, plan, run_metrics, simulate
+from aerialmanip_cg.simulation import (
+    METRICS,
+    STATUS_NAMES,
+    Result,
+    initial_state,
+    metrics,
+    plan,
+    run_metrics,
+    simulate,
+)
 
 # Target wall time of one chunk, and the bounds of its size in runs.
 CHUNK_SECONDS = 1.0
@@ -71,8 +80,11 @@ def columns(campaign: Campaign) -> list[str]:
 
 
 def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[Scenario, np.ndarray]:
-    """Run `run`'s scenario, from its dispersed values, and its initial state."""
+    """Run `run`'s scenario, from its dispersed values (and its own sensing noise seed), and its
+    initial state."""
     scenario = campaign.scenario_for(values, run=run)
+    if scenario.sensing is not None:
+        scenario = replace(scenario, sensing=replace(scenario.sensing, seed=run_seed(campaign.seed, run, NOISE_STREAM)))
     x0 = scenario.initial.draw_with(run_rng(campaign.seed, run, INITIAL_STREAM))
     return scenario, x0
 
@@ -80,7 +92,7 @@ def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[S
 def run_one(campaign: Campaign, run: int, values: dict[str, float]) -> dict:
     """One run, for its row of the table (metrics computed in C, no trajectory kept)."""
     scenario, x0 = run_setup(campaign, run, values)
-    state = run_metrics(plan(scenario), x0)
+    state = run_metrics(plan(scenario), initial_state(scenario, x0))
     m = metrics(state)
     status = STATUS_NAMES[state["code"]]
     return {"run": run, **values, "status": status, "t_stop": state["t"], **m, "failed": campaign.failed(status, m)}

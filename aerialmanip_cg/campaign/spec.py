@@ -18,7 +18,18 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from aerialmanip_cg.scenario import GAIN_NAMES, Limits, Plant, Scenario, ScenarioError, Wind, parse_scenario, read_toml
+from aerialmanip_cg.scenario import (
+    GAIN_NAMES,
+    Limits,
+    Links,
+    Plant,
+    Rotors,
+    Scenario,
+    ScenarioError,
+    Wind,
+    parse_scenario,
+    read_toml,
+)
 from aerialmanip_cg.simulation import METRICS
 
 SAMPLINGS = ("random", "sobol", "lhs")
@@ -38,7 +49,14 @@ _KEYS = {
     "limits": tuple(Limits.__dataclass_fields__),
     "wind": tuple(Wind.__dataclass_fields__),
     "reference": ("p_e0", "p", "psi", "sines"),
+    "links": tuple(Links.__dataclass_fields__),
+    "rotors": tuple(k for k in Rotors.__dataclass_fields__ if k != "layout"),
+    "sensing": ("noise_std", "delay"),
 }
+# The truth plant's tables (docs/truth_plant.md): a campaign names the links as in the file.
+_TABLE_PATHS = {"plant.links.": "links."}
+# Keys that take whole numbers, dispersed by a choice of them.
+_INTEGER_KEYS = {("sensing", "delay")}
 _SINE_KEYS = ("amplitude", "frequency", "phase")
 _PATH = re.compile(r"^(?P<table>\w+)\.(?P<key>\w+)(?:\[(?P<index>\d+)\])?(?:\.(?P<sub>\w+))?$")
 
@@ -292,15 +310,22 @@ def _distribution(r: _Reader) -> tuple[Distribution, bool]:
 
 
 def _dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
-    m = _PATH.match(name) if isinstance(name, str) else None
+    path = name
+    for written, table_path in _TABLE_PATHS.items():
+        if isinstance(name, str) and name.startswith(written):
+            path = table_path + name[len(written) :]
+    m = _PATH.match(path) if isinstance(path, str) else None
     if m is None:
         raise CampaignError(f'{where}: \'{name}\' is not a dotted path such as "plant.m" or "reference.p_e0[2]"')
     table, key, sub = m["table"], m["key"], m["sub"]
     index = int(m["index"]) if m["index"] is not None else None
     if table not in _KEYS:
         raise CampaignError(f"{where}: '{name}': table '{table}' cannot be dispersed (one of {', '.join(_KEYS)})")
+    shown = "plant.links" if table == "links" else table
     if key not in _KEYS[table]:
-        raise CampaignError(f"{where}: '{name}': [{table}] has no key '{key}' (one of {', '.join(_KEYS[table])})")
+        raise CampaignError(f"{where}: '{name}': [{shown}] has no key '{key}' (one of {', '.join(_KEYS[table])})")
+    if getattr(base, table) is None:
+        raise CampaignError(f"{where}: '{name}': the scenario has no [{shown}] table to disperse; add one")
     if key == "sines":
         n = len(base.reference.sines)
         if index is None or index >= n or sub not in _SINE_KEYS:
@@ -311,6 +336,10 @@ def _dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion
     elif sub is not None:
         raise CampaignError(f"{where}: '{name}': '{key}' has no fields")
     distribution, relative = _distribution(_Reader(value, f"{where} '{name}'"))
+    if (table, key) in _INTEGER_KEYS and (
+        distribution.kind != "choice" or relative or not all(float(v).is_integer() for v in distribution.get("values"))
+    ):
+        raise CampaignError(f"{where}: '{name}' takes whole numbers: disperse it with a choice of integer values")
     d = Dispersion(name, table, key, index, sub, distribution, relative)
     shape = np.shape(getattr(getattr(base, table), key)) if key != "sines" else ()
     if index is not None and key != "sines" and (len(shape) != 1 or index >= shape[0]):

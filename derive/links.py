@@ -1,0 +1,136 @@
+"""The arm's links as rigid bodies: their kinetic and potential energy (SymPy).
+
+For the simulated plant only (docs/truth_plant.md); the controller keeps the paper's massless
+links. Link i has mass m_i, its centre of mass at the fraction c_i of its length from its
+proximal joint, and principal inertia diag(I_i_xx, I_i_yy, I_i_zz) about that centre in its
+own frame, as f_kin composes the arm (kinematics.arm_kinematics):
+
+    link 1: frame R3(q1),            from p_b,                 along e3, length l1
+    link 2: frame R3(q1) R2(q2),     from the shoulder p_b + l1 e3, along e1, length l2
+    link 3: frame R3(q1) R2(q2 + q3), from the elbow,          along e1, length l3
+
+all in the UAV's body frame. A link's kinetic energy is (1/2) m_i |v_ci|^2 + (1/2) w_i^T I_i w_i,
+with v_ci = v + omega x r_ci + r_ci_dot its centre's velocity in the body frame and
+w_i = R_i^T omega + vee(R_i^T R_i_dot) its angular velocity in its own frame. In these body-frame
+quasi-velocities the kinetic energy depends on q alone; plant.py forms the equations of motion
+from it.
+"""
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from derive import layout
+from derive.dynamics import LagrangianModel
+from derive.kinematics import rot_y, rot_z, vee
+
+E1, E3 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 0, 1])
+
+
+# Names of the quasi-velocities' symbols, distinct from the state's (SymPy identifies equal names).
+NU = ("nu_v_x", "nu_v_y", "nu_v_z", "nu_omega_x", "nu_omega_y", "nu_omega_z", "nu_q1_dot", "nu_q2_dot", "nu_q3_dot")
+
+
+@dataclass(frozen=True)
+class BodyEnergy:
+    """Energy and power of the whole vehicle in the quasi-velocities nu = (v, omega, q_dot), with
+    v = R^T p_dot and omega the body velocities of the UAV: K(nu, q) does not depend on p or theta.
+
+    power is that of every force (thrust, torques, wind, and gravity on each body), linear in nu,
+    so its gradient in nu is the generalized force. Symbolic in the model's x, u, w and plant
+    symbols, in nu and in links (layout.LINKS).
+    """
+
+    nu: sp.Matrix
+    links: sp.Matrix
+    kinetic: sp.Expr
+    power: sp.Expr
+
+
+def link_frames(q: sp.Matrix, lengths: tuple, p_b: sp.Matrix) -> list[tuple[sp.Matrix, sp.Matrix, sp.Matrix]]:
+    """(R_i, proximal joint, unit axis) of each link in the body frame; the axis in the link's frame."""
+    R1 = rot_z(q[0])
+    R2 = R1 * rot_y(q[1])
+    R3 = R1 * rot_y(q[1] + q[2])
+    shoulder = p_b + R1 * E3 * lengths[0]
+    elbow = shoulder + R2 * E1 * lengths[1]
+    return [(R1, p_b, E3), (R2, shoulder, E1), (R3, elbow, E1)]
+
+
+def link_symbols() -> sp.Matrix:
+    return sp.Matrix([sp.Symbol(n, real=True) for n in layout.LINKS])
+
+
+def body_energy(model: LagrangianModel) -> BodyEnergy:
+    """K and the power of the UAV, the end-effector point mass and the three links (module docstring)."""
+    s = model.symbols
+    P = s.param
+    nu = sp.Matrix([sp.Symbol(n, real=True) for n in NU])
+    links = link_symbols()
+    L = lambda name: links[layout.LINKS.index(name)]  # noqa: E731
+    v, omega, q, q_dot = nu[0:3, 0], nu[3:6, 0], s.q, nu[6:9, 0]
+    u, w = s.u, s.w
+    gravity = -P("g") * (model.kinematics.R.T * E3)  # per unit mass, body frame
+
+    def point_velocity(r: sp.Matrix) -> sp.Matrix:
+        """Body-frame velocity of a point fixed to the arm at r(q) (body frame)."""
+        return v + omega.cross(r) + r.jacobian(q) * q_dot
+
+    f_kin = model.arm.f_kin
+    v_e = point_velocity(f_kin)
+    kinetic = P("M") * v.dot(v) / 2 + (omega.T * s.J_uav * omega)[0] / 2 + P("m") * v_e.dot(v_e) / 2
+    R_T = model.kinematics.R.T
+    power = (
+        (u[3] * E3 + R_T * w[0:3, 0] + P("M") * gravity).dot(v)
+        + (u[4:7, 0] + w[6:9, 0]).dot(omega)
+        + u[0:3, 0].dot(q_dot)
+        + (R_T * w[3:6, 0] + P("m") * gravity).dot(v_e)
+    )
+    lengths = (P("l1"), P("l2"), P("l3"))
+    for i, (R_i, joint, axis) in enumerate(link_frames(q, lengths, s.p_b), start=1):
+        v_i = point_velocity(joint + R_i * axis * L(f"c_{i}") * lengths[i - 1])
+        R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
+        w_i = R_i.T * omega + vee(sp.simplify(R_i.T * R_i_dot))
+        inertia = sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")))
+        kinetic += L(f"m_{i}") * v_i.dot(v_i) / 2 + (w_i.T * inertia * w_i)[0] / 2
+        power += (L(f"m_{i}") * gravity).dot(v_i)
+    return BodyEnergy(nu=nu, links=links, kinetic=kinetic, power=power)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A body carried by the arm, in the UAV's body frame: its centre r(q), the Jacobians of its
+    velocity relative to the UAV, r_dot = J q_dot and w_rel = G q_dot, the velocity products
+    J_dot q_dot and G_dot q_dot, its mass and its inertia about its centre (R_i I_i R_i^T)."""
+
+    r: sp.Matrix
+    J: sp.Matrix
+    J_dot_rates: sp.Matrix
+    G: sp.Matrix
+    G_dot_rates: sp.Matrix
+    mass: sp.Expr
+    inertia: sp.Matrix
+
+
+def _rates_product(jacobian: sp.Matrix, q: sp.Matrix, q_dot: sp.Matrix) -> sp.Matrix:
+    return (jacobian * q_dot).jacobian(q) * q_dot
+
+
+def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
+    """The end-effector point mass and the three links, symbolic in q, q_dot, plant and links."""
+    s = model.symbols
+    P = s.param
+    L = lambda name: links[layout.LINKS.index(name)]  # noqa: E731
+    q, q_dot = s.q, s.rates[6:9, 0]
+    zero = sp.zeros(3, 3)
+    f_kin = model.arm.f_kin
+    bodies = [Body(f_kin, model.arm.J, _rates_product(model.arm.J, q, q_dot), zero, sp.zeros(3, 1), P("m"), zero)]
+    lengths = (P("l1"), P("l2"), P("l3"))
+    for i, (R_i, joint, axis) in enumerate(link_frames(q, lengths, s.p_b), start=1):
+        r = joint + R_i * axis * L(f"c_{i}") * lengths[i - 1]
+        J = r.jacobian(q)
+        R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
+        G = vee(sp.simplify(R_i_dot * R_i.T)).jacobian(q_dot)
+        inertia = R_i * sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz"))) * R_i.T
+        bodies.append(Body(r, J, _rates_product(J, q, q_dot), G, _rates_product(G, q, q_dot), L(f"m_{i}"), inertia))
+    return bodies
