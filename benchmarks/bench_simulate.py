@@ -3,6 +3,12 @@
 Prints wall time, real-time factor, memory, and the ratio to the baseline (solve_ivp RK23 with
 max_step 0.01 s, like the paper's ode23). simulate() is shown twice: with the scenario's RK4 and
 with the Bogacki-Shampine 3(2) pair at max_step 0.01 s, the baseline's own algorithm.
+
+Then the truth plant (docs/truth_plant.md): the default run on the paper's model (the baseline),
+with each effect of scenarios/truth.toml alone, and with all three. [sensing] needs the control
+sampled, so those rows are also shown against the paper's model with the control sampled (the
+like-for-like comparison, whose controller runs once a step instead of at every RK4 stage). The
+target is all three under 3 times the default run.
 """
 
 import resource
@@ -71,5 +77,35 @@ def main() -> None:
     )
 
 
+def truth_plant() -> None:
+    s = am.load_scenario(ROOT / "scenarios" / "default.toml")
+    truth = am.load_scenario(ROOT / "scenarios" / "truth.toml")
+    sampled = replace(s, simulation=replace(s.simulation, control="sampled"))
+    # (scenario, its baseline): links and rotors work with either control; sensing needs it sampled.
+    cases = {
+        "default run, paper model": (s, None),
+        "  + [plant.links]": (replace(s, links=truth.links), "default run, paper model"),
+        "  + [rotors]": (replace(s, rotors=truth.rotors), "default run, paper model"),
+        "control sampled, paper model": (sampled, "default run, paper model"),
+        "  + [sensing]": (replace(sampled, sensing=truth.sensing), "control sampled, paper model"),
+        "  all three (truth.toml)": (truth, "control sampled, paper model"),
+    }
+    times = {}
+    for _ in range(2):  # interleaved, so a change of the machine's speed hits every case alike
+        for name, (scenario, _) in cases.items():
+            t, res = best_of(lambda scenario=scenario: am.simulate(scenario), 10)
+            times[name] = min(times.get(name, t), t)
+            assert res.status.ok, (name, res.status.reason)
+    default = times["default run, paper model"]
+    print(f"truth plant, default scenario (20 s), best of 20 runs; sampled control at {1 / s.simulation.step:g} Hz")
+    for name, (_, base) in cases.items():
+        against = f", {times[name] / times[base]:4.2f}x {base}" if base and base != "default run, paper model" else ""
+        print(f"  {name:30s}: {times[name] * 1e3:7.2f} ms  ({times[name] / default:4.2f}x the default run{against})")
+    ratio = times["  all three (truth.toml)"] / default
+    verdict = "met" if ratio < 3 else "MISSED"
+    print(f"  target, all three under 3x the default run on the paper model: {ratio:.2f}x, {verdict}")
+
+
 if __name__ == "__main__":
     main()
+    truth_plant()

@@ -117,20 +117,28 @@ def _rates_product(jacobian: sp.Matrix, q: sp.Matrix, q_dot: sp.Matrix) -> sp.Ma
 
 
 def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
-    """The end-effector point mass and the three links, symbolic in q, q_dot, plant and links."""
+    """The three links, symbolic in q, q_dot, plant and links, with the end-effector's point mass
+    fused into link 3, at whose end it sits: mass m_3 + m, centre at the fraction
+    (m_3 c_3 + m) / (m_3 + m) of the link, and the parallel-axis term
+    mu = m_3 m (1 - c_3)^2 l_3^2 / (m_3 + m) added to the two moments across the link (yy, zz).
+    One body fewer to differentiate; with massless links it is the paper's point mass."""
     s = model.symbols
     P = s.param
     L = lambda name: links[layout.LINKS.index(name)]  # noqa: E731
     q, q_dot = s.q, s.rates[6:9, 0]
-    zero = sp.zeros(3, 3)
-    f_kin = model.arm.f_kin
-    bodies = [Body(f_kin, model.arm.J, _rates_product(model.arm.J, q, q_dot), zero, sp.zeros(3, 1), P("m"), zero)]
     lengths = (P("l1"), P("l2"), P("l3"))
+    bodies = []
     for i, (R_i, joint, axis) in enumerate(link_frames(q, lengths, s.p_b), start=1):
-        r = joint + R_i * axis * L(f"c_{i}") * lengths[i - 1]
+        mass, c = L(f"m_{i}"), L(f"c_{i}")
+        moments = [L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")]
+        if i == 3:
+            total = mass + P("m")
+            mu = mass * P("m") * (1 - c) ** 2 * lengths[2] ** 2 / total
+            mass, c, moments = total, (mass * c + P("m")) / total, [moments[0], moments[1] + mu, moments[2] + mu]
+        r = joint + R_i * axis * c * lengths[i - 1]
         J = r.jacobian(q)
         R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
         G = vee(sp.simplify(R_i_dot * R_i.T)).jacobian(q_dot)
-        inertia = R_i * sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz"))) * R_i.T
-        bodies.append(Body(r, J, _rates_product(J, q, q_dot), G, _rates_product(G, q, q_dot), L(f"m_{i}"), inertia))
+        inertia = R_i * sp.diag(*moments) * R_i.T
+        bodies.append(Body(r, J, _rates_product(J, q, q_dot), G, _rates_product(G, q, q_dot), mass, inertia))
     return bodies

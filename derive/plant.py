@@ -133,12 +133,12 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
 
         sum_b J_b^T (D_b J_b nu_dot + h_b) = sum_b J_b^T wrench_b + (0, 0, tau_q),
 
-    over the UAV and the bodies the arm carries, each with J_b = [[I, -S(r_b), J_b], [0, I, G_b]]
+    over the UAV and the bodies the arm carries (links.arm_bodies), each with J_b = [[I, -S(r_b), J_b], [0, I, G_b]]
     (its centre's velocity and its angular velocity, UAV frame), D_b = diag(m_b I, I_b) and the
     velocity-product wrench h_b = (m_b a_b, I_b alpha_b + w_b x I_b w_b), where with nu_dot = 0
     a_b = omega x v + omega x (omega x r_b) + 2 omega x J_b q_dot + J_dot_b q_dot and
     alpha_b = G_dot_b q_dot + omega x G_b q_dot, w_b = omega + G_b q_dot. The wrenches are gravity,
-    thrust, torques and wind. Then p_ddot = R (v_dot + omega x v) and
+    thrust, torques and wind (d_e at the end-effector). Then p_ddot = R (v_dot + omega x v) and
     theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot). derive checks it against
     hamel_accelerations, the same physics by differentiation of the energy.
     """
@@ -156,8 +156,11 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
         u[4:7] + w[6:9] - ca.cross(omega, ca.mtimes(k.J_uav, omega)),
         u[0:3],
     )
+    # The wind on the end-effector acts at f_kin, through that point's Jacobian.
+    d_e = ca.mtimes(k.R.T, w[3:6])
+    rhs = rhs + ca.vertcat(d_e, ca.cross(bm.f_kin, d_e), ca.mtimes(bm.J.T, d_e))
     eye, zero = ca.SX.eye(3), ca.SX.zeros(3, 3)
-    for index, body in enumerate(bodies):
+    for body in bodies:
         r, J, G, inertia = (bm.sx(getattr(body, n)) for n in ("r", "J", "G", "inertia"))
         m = bm.tr.expr(body.mass)
         Jq, Gq = ca.mtimes(J, q_dot), ca.mtimes(G, q_dot)
@@ -165,8 +168,6 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
         spin = omega + Gq
         alpha = bm.sx(body.G_dot_rates) + ca.cross(omega, Gq)
         force = m * (gravity - a)
-        if index == 0:  # the end-effector takes the wind d_e
-            force = force + ca.mtimes(k.R.T, w[3:6])
         torque = -(ca.mtimes(inertia, alpha) + ca.cross(spin, ca.mtimes(inertia, spin)))
         jac = ca.vertcat(ca.horzcat(eye, -_skew(r), J), ca.horzcat(zero, eye, G))
         rhs = rhs + ca.mtimes(jac.T, ca.vertcat(force, torque))

@@ -25,9 +25,9 @@
  *   arm: 88
  *   signals: 103
  *   reference_derivatives: 105
- *   link_plant_rhs: 1599
+ *   link_plant_rhs: 1404
  *   rotor_mixer: 181
- *   truth_plant_rhs: 1844
+ *   truth_plant_rhs: 1649
  *   saturation_quadratic: 19
  *   control_quadratic: 374
  *   cl_rhs_quadratic: 892
@@ -35,8 +35,8 @@
  *   cl_rk4_sampled_quadratic: 2291
  *   truth_paper_rk4_quadratic: 4206
  *   truth_paper_rk4_sampled_quadratic: 2761
- *   truth_links_rk4_quadratic: 8929
- *   truth_links_rk4_sampled_quadratic: 7484
+ *   truth_links_rk4_quadratic: 8125
+ *   truth_links_rk4_sampled_quadratic: 6680
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
  *   saturation_quintic: 28
@@ -46,8 +46,8 @@
  *   cl_rk4_sampled_quintic: 2339
  *   truth_paper_rk4_quintic: 4398
  *   truth_paper_rk4_sampled_quintic: 2809
- *   truth_links_rk4_quintic: 9121
- *   truth_links_rk4_sampled_quintic: 7532
+ *   truth_links_rk4_quintic: 8317
+ *   truth_links_rk4_sampled_quintic: 6728
  *   closed_loop_quintic: 756
  *   cl_jacobian_quintic: 6381
  */
