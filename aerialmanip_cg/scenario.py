@@ -163,12 +163,13 @@ class Plant:
 @dataclass(frozen=True)
 class Links:
     """[plant.links]: the arm's link masses (kg), centres of mass (fraction of each link's length
-    from its proximal joint) and principal inertias about the centres, in each link's frame (kg m^2).
+    from its proximal joint) and principal inertias about the centres, in each link's frame (kg m^2);
+    inertia None means uniform thin rods, m l^2 / 12 about the two axes across each link.
     The simulated plant only: the controller keeps the paper's massless links (docs/truth_plant.md)."""
 
     mass: np.ndarray
     com: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
-    inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    inertia: np.ndarray | None = None
 
     TABLE = "[plant.links]"
 
@@ -179,6 +180,8 @@ class Links:
         if (com > 1).any():
             raise ScenarioError(f"{w}: 'com' holds fractions of each link's length, in [0, 1], got {com.tolist()}")
         _set(self, "com", com)
+        if self.inertia is None:
+            return
         inertia = _array(w, "inertia", self.inertia, (3, 3), nonnegative=True)
         for i, (a, b, c) in enumerate(inertia):
             # Principal moments of a rigid body satisfy the triangle inequalities.
@@ -189,11 +192,20 @@ class Links:
                 )
         _set(self, "inertia", inertia)
 
-    def values(self) -> dict[str, float]:
+    def moments(self, lengths: np.ndarray) -> np.ndarray:
+        """The principal moments, rows per link: as given, or those of uniform rods of these lengths
+        (link 1 lies along its z axis, links 2 and 3 along their x axes)."""
+        if self.inertia is not None:
+            return self.inertia
+        across = self.mass * np.asarray(lengths) ** 2 / 12
+        return np.array([[across[0], across[0], 0.0], [0.0, across[1], across[1]], [0.0, across[2], across[2]]])
+
+    def values(self, lengths: np.ndarray) -> dict[str, float]:
         out = {f"m_{i + 1}": self.mass[i] for i in range(3)}
         out.update({f"c_{i + 1}": self.com[i] for i in range(3)})
+        inertia = self.moments(lengths)
         for i in range(3):
-            out.update({f"I_{i + 1}_{a}": self.inertia[i, k] for k, a in enumerate(("xx", "yy", "zz"))})
+            out.update({f"I_{i + 1}_{a}": inertia[i, k] for k, a in enumerate(("xx", "yy", "zz"))})
         return out
 
 

@@ -155,6 +155,7 @@ class Result:
 def closed_loop_params(scenario: Scenario) -> np.ndarray:
     """The parameter vector of the generated closed-loop functions: the true plant, the
     controller's model of it, gains, limits, reference and wind."""
+    no_links = dict.fromkeys(LAYOUTS["links"], 0.0)
     return pack_closed_loop(
         {
             "plant": scenario.plant.values(),
@@ -163,7 +164,7 @@ def closed_loop_params(scenario: Scenario) -> np.ndarray:
             "limits": scenario.limits.values(),
             "reference_params": scenario.reference.values(),
             "wind": scenario.wind.values(),
-            "links": scenario.links.values() if scenario.links else dict.fromkeys(LAYOUTS["links"], 0.0),
+            "links": scenario.links.values(scenario.plant.l) if scenario.links else no_links,
             "rotors": scenario.rotors.values() if scenario.rotors else Rotors.absent(),
         }
     )

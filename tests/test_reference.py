@@ -37,7 +37,12 @@ PARSED = {
     "[wind]": {f.name for f in fields(am.scenario.Wind)},
     "[initial]": set(STATE_BLOCKS) | {"seed", "spread"},
     "[simulation]": {f.name for f in fields(am.scenario.Simulation)},
+    "[plant.links]": {f.name for f in fields(am.scenario.Links)},
+    "[rotors]": {f.name for f in fields(am.scenario.Rotors)},
+    "[sensing]": {f.name for f in fields(am.scenario.Sensing)},
 }
+# The truth plant's tables are checked on the scenario that has them.
+TRUTH_TABLES = {"plant.links": ("plant", "links"), "rotors": ("rotors",), "sensing": ("sensing",)}
 
 
 def test_every_key_of_every_table_is_on_the_page():
@@ -47,8 +52,15 @@ def test_every_key_of_every_table_is_on_the_page():
         assert set(page[section]) == keys, section
 
 
-def _document():
-    return tomllib.loads((ROOT / "scenarios" / "default.toml").read_text())
+def _document(table: str):
+    name = "truth.toml" if table in TRUTH_TABLES else "default.toml"
+    return tomllib.loads((ROOT / "scenarios" / name).read_text())
+
+
+def _table(doc: dict, table: str) -> dict:
+    for part in TRUTH_TABLES.get(table, (table,)):
+        doc = doc[part]
+    return doc
 
 
 def _cases():
@@ -62,8 +74,8 @@ def _cases():
 
 @pytest.mark.parametrize("table, key, default", list(_cases()))
 def test_required_keys_and_defaults_match_the_parser(table, key, default):
-    doc = _document()
-    doc[table].pop(key, None)
+    doc = _document(table)
+    _table(doc, table).pop(key, None)
     if table == "simulation" and key in ("step",):  # the default step does not divide the duration
         doc[table]["duration"] = 20.0
     if default == "required":
@@ -79,6 +91,9 @@ def test_required_keys_and_defaults_match_the_parser(table, key, default):
         "limits": s.limits,
         "gains": s.gains,
         "plant": s.plant,
+        "plant.links": s.links,
+        "rotors": s.rotors,
+        "sensing": s.sensing,
     }[table]
     if table == "initial" and key in STATE_BLOCKS:
         i = STATE_BLOCKS.index(key)
@@ -87,6 +102,11 @@ def test_required_keys_and_defaults_match_the_parser(table, key, default):
         got = {} if not np.any(value.spread) else value.spread
     else:
         got = getattr(value, key)
+    if default == "uniform rods":
+        assert got is None and value.moments(s.plant.l)[1, 1] == value.mass[1] * s.plant.l[1] ** 2 / 12
+        return
+    if default.startswith("[0.0, ..., 0.0]"):
+        default = str([0.0] * 18)
     expected = ast.literal_eval(default)
     if isinstance(got, tuple):
         got = list(got)

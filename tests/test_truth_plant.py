@@ -30,7 +30,7 @@ def random_links(rng) -> Links:
 
 def link_plant(x, u, w, plant, links):
     (x_dot,), bad = call(
-        "link_plant_rhs", len(x), [x, u, w, cached_pack(plant, "plant"), pack("links", links.values())]
+        "link_plant_rhs", len(x), [x, u, w, cached_pack(plant, "plant"), pack("links", links.values(plant.l))]
     )
     assert bad < 0
     return x_dot
@@ -189,7 +189,7 @@ def test_rotor_wrench_reaches_the_plant(default, rng):
             u,
             w,
             cached_pack(default.plant, "plant"),
-            pack("links", Links(mass=np.zeros(3)).values()),
+            pack("links", Links(mass=np.zeros(3)).values(default.plant.l)),
             pack("rotors", ROTORS.values()),
         ],
     )
@@ -288,6 +288,8 @@ def test_truth_tables_from_a_file(default):
     )
     s = am.load_scenario(text + "\n")
     assert s.links.com.tolist() == [0.5] * 3 and s.rotors.layout == "+" and s.sensing.delay == 1
+    rods = s.links.moments(s.plant.l)  # uniform rods by default
+    np.testing.assert_allclose(rods[1], [0.0, 0.01 * 0.2**2 / 12, 0.01 * 0.2**2 / 12])
     res = am.simulate(s)
     assert res.status.ok and res.rotors is not None and res.measured is not None
     frame = res.to_dataframe()
@@ -300,3 +302,90 @@ def test_truth_tables_from_a_file(default):
 
 def test_layouts_name_the_rotor_state():
     assert LAYOUTS["truth_state"] == LAYOUTS["state"] + LAYOUTS["rotor_state"]
+
+
+TRUTH_CAMPAIGN = """
+scenario = "truth.toml"
+runs = 12
+seed = 5
+[dispersions]
+"plant.links.mass[1]" = { distribution = "uniform", low = 0.0, high = 0.02 }
+"rotors.time_constant" = { distribution = "uniform", low = 0.01, high = 0.05 }
+"sensing.noise_std" = { distribution = "uniform", scale = [0.5, 2.0] }
+"sensing.delay" = { distribution = "choice", values = [0, 1, 2] }
+[failure]
+ee_error_max = 0.08
+"""
+
+
+def _truth_campaign(root, folder, text=TRUTH_CAMPAIGN):
+    scenario = (root / "scenarios" / "truth.toml").read_text()
+    (folder / "truth.toml").write_text(
+        scenario.replace("duration = 20.0", "duration = 2.0").replace("transient = 5.0", "transient = 0.5")
+    )
+    path = folder / "campaign.toml"
+    path.write_text(text)
+    return path
+
+
+def test_campaigns_disperse_the_truth_plant(root, tmp_path):
+    from aerialmanip_cg.campaign import load_campaign, replay, run_campaign
+    from aerialmanip_cg.campaign.design import unit_design, values_of
+    from aerialmanip_cg.campaign.engine import run_setup
+
+    campaign = load_campaign(_truth_campaign(root, tmp_path))
+    values = values_of(campaign, unit_design(campaign, 0, 2))
+    (s0, _), (s1, _) = (run_setup(campaign, k, v) for k, v in enumerate(values))
+    base = campaign.scenario
+    assert s0.links.mass[1] == values[0]["plant.links.mass[1]"] and s0.links.mass[0] == base.links.mass[0]
+    assert s0.rotors.time_constant == values[0]["rotors.time_constant"]
+    np.testing.assert_allclose(s0.sensing.noise_std, base.sensing.noise_std * values[0]["sensing.noise_std"])
+    assert s0.sensing.delay == values[0]["sensing.delay"] and isinstance(s0.sensing.delay, int)
+    assert s0.sensing.seed != s1.sensing.seed  # each run its own noise
+    result = run_campaign(campaign, workers=2, out=tmp_path / "out", figures=False)
+    assert len(result.runs) == 12 and "rotor_saturation" in result.runs.columns
+    row = result.runs.iloc[7]
+    res = replay(tmp_path / "out", 7)
+    assert res.measured is not None and res.rotors is not None
+    for key, value in res.metrics.items():
+        assert (math.isnan(value) and math.isnan(row[key])) or value == row[key], key
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        (
+            '"sensing.delay" = { distribution = "choice", values = [0, 1, 2] }',
+            '"sensing.delay" = { distribution = "uniform", low = 0, high = 2 }',
+            "whole numbers",
+        ),
+        ("values = [0, 1, 2]", "values = [0, 1.5]", "whole numbers"),
+        ('"plant.links.mass[1]"', '"plant.links.masses[1]"', "no key 'masses'"),
+        ('"rotors.time_constant"', '"rotors.layout"', "no key 'layout'"),
+        ('"sensing.noise_std"', '"plant.links.inertia"', "write it out"),
+    ],
+)
+def test_bad_truth_dispersions_are_named(root, tmp_path, old, new, message):
+    from aerialmanip_cg.campaign import CampaignError, load_campaign
+
+    with pytest.raises(CampaignError, match=message):
+        load_campaign(_truth_campaign(root, tmp_path, TRUTH_CAMPAIGN.replace(old, new)))
+
+
+def test_a_missing_truth_table_is_named(root, tmp_path):
+    from aerialmanip_cg.campaign import CampaignError, load_campaign
+
+    path = _truth_campaign(root, tmp_path)
+    text = (tmp_path / "truth.toml").read_text()
+    (tmp_path / "truth.toml").write_text(text[: text.index("[rotors]")] + text[text.index("[sensing]") :])
+    with pytest.raises(CampaignError, match=r"no \[rotors\] table"):
+        load_campaign(path)
+
+
+def test_truth_scenario_is_the_default_plus_the_truth_plant(default, root):
+    truth = am.load_scenario(root / "scenarios" / "truth.toml")
+    paper = replace(truth, links=None, rotors=None, sensing=None)
+    np.testing.assert_array_equal(simulation.closed_loop_params(paper), simulation.closed_loop_params(default))
+    assert truth.simulation == replace(default.simulation, control="sampled") and truth.limits == default.limits
+    for key in ("nominal", "spread", "seed"):
+        np.testing.assert_array_equal(getattr(truth.initial, key), getattr(default.initial, key))

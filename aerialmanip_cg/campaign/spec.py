@@ -326,6 +326,8 @@ def _dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion
         raise CampaignError(f"{where}: '{name}': [{shown}] has no key '{key}' (one of {', '.join(_KEYS[table])})")
     if getattr(base, table) is None:
         raise CampaignError(f"{where}: '{name}': the scenario has no [{shown}] table to disperse; add one")
+    if key != "sines" and getattr(getattr(base, table), key) is None:
+        raise CampaignError(f"{where}: '{name}': the scenario leaves '{key}' to its default; write it out to disperse")
     if key == "sines":
         n = len(base.reference.sines)
         if index is None or index >= n or sub not in _SINE_KEYS:

@@ -81,6 +81,9 @@ def run_row(s: Scenario) -> Condition:
         note = f"{len(failed)} of {len(runs)} runs stopped; {which}: {reason}"
     else:
         note = f"the scenario's run and {EXTRA_SEEDS} more initial states (seeds 0..{EXTRA_SEEDS - 1}) complete"
+    if s.truth_plant:
+        tables = [t for t, on in (("[plant.links]", s.links), ("[rotors]", s.rotors), ("[sensing]", s.sensing)) if on]
+        note += f", on the truth plant ({', '.join(tables)})"
     return Condition(
         "run",
         "simulated runs complete (no guard fires)",
