@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 # `test` and `codegen` extras (pytest, ruff; CasADi and SymPy, pinned).
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
-SOURCES := pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h $(wildcard aerialmanip_cg/_native/*)
+SOURCES := pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h generated/amcg_lanes.c $(wildcard aerialmanip_cg/_native/*)
 
 .PHONY: setup setup-dev codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu
 

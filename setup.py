@@ -5,14 +5,60 @@ so that processes that must run the same code (campaign workers) can check that 
 """
 
 import hashlib
+import platform
 import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
 from pathlib import Path
 
 from setuptools import Extension, setup
 from setuptools.command.build_py import build_py
 
-SOURCES = ["generated/amcg_model.c", "aerialmanip_cg/_native/simulate.c", "aerialmanip_cg/_native/core.c"]
-HEADERS = ["generated/amcg_model.h", "aerialmanip_cg/_native/simulate.h"]
+NATIVE = "aerialmanip_cg/_native"
+SOURCES = [
+    "generated/amcg_model.c",
+    f"{NATIVE}/simulate.c",
+    f"{NATIVE}/core.c",
+    f"{NATIVE}/lanes_avx512.c",
+    f"{NATIVE}/lanes_avx2.c",
+]
+HEADERS = [
+    "generated/amcg_model.h",
+    "generated/amcg_lanes.c",
+    f"{NATIVE}/simulate.h",
+    f"{NATIVE}/lanes.h",
+    f"{NATIVE}/lane_driver.c",
+]
+
+# The lane core needs GCC on x86-64 Linux and glibc's vector math library with atan2 (2.35 and
+# later); elsewhere the extension is built without it and campaigns use the scalar core.
+_PROBE = """
+typedef double v8 __attribute__((vector_size(64)));
+typedef double v4 __attribute__((vector_size(32)));
+extern v8 _ZGVeN8vv_atan2(v8, v8);
+extern v4 _ZGVdN4vv_atan2(v4, v4);
+int main(void) { return (_ZGVeN8vv_atan2 == 0) + (_ZGVdN4vv_atan2 == 0); }
+"""
+
+
+def lane_core_buildable() -> bool:
+    if sys.platform != "linux" or platform.machine() not in ("x86_64", "AMD64"):
+        return False
+    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text(_PROBE)
+        try:
+            version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
+            built = subprocess.run([cc, str(src), "-o", str(Path(tmp) / "probe"), "-lmvec", "-lm"], capture_output=True)
+        except (OSError, subprocess.CalledProcessError):
+            return False
+    return built.returncode == 0 and "clang" not in version.lower()
+
+
+LANES = lane_core_buildable()
 
 
 def code_hash(paths: list[str]) -> str:
@@ -42,8 +88,10 @@ setup(
             "aerialmanip_cg._core",
             sources=SOURCES,
             include_dirs=["generated", "aerialmanip_cg/_native"],
-            define_macros=[("AMCG_CODE_HASH", f'"{code_hash(SOURCES + HEADERS)}"')],
-            extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"],
+            define_macros=[("AMCG_CODE_HASH", f'"{code_hash(SOURCES + HEADERS)}"')]
+            + ([("AMCG_LANE_BUILD", "1")] if LANES else []),
+            extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"] + (["-fopenmp-simd"] if LANES else []),
+            libraries=["mvec", "m"] if LANES else [],
             depends=HEADERS,
         )
     ],

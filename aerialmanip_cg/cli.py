@@ -165,6 +165,13 @@ def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 
         f"  thrust {summary['thrust_N']['min']:.3f} .. {summary['thrust_N']['max']:.3f} N, "
         f"saturated at {result.thrust_saturated_steps} steps; max cond J {summary['cond_J_max']:.3f}"
     )
+    if "truth_plant" in summary:
+        tables = {"links": "[plant.links]", "rotors": "[rotors]", "sensing": "[sensing]"}
+        effects = ", ".join(tables[k] for k, on in summary["truth_plant"].items() if on)
+        line = f"  truth plant: {effects}"
+        if "rotor_thrust_N" in summary:
+            line += f"; the mixer limited a rotor at {summary['rotor_saturated_steps']} steps"
+        print(line)
     print(f"  wrote {len(files)} files to {out}/")
     return EXIT_OK if result.status.ok else EXIT_FAILED
 
@@ -229,6 +236,7 @@ def _campaign(args) -> int:
             resume=args.resume,
             figures=not args.no_plots,
             chunk_size=args.chunk_size,
+            lanes=args.lanes,
         )
     except KeyboardInterrupt:
         kept = len(list((out / "runs").glob("part-*.parquet")))
@@ -247,6 +255,8 @@ def _campaign(args) -> int:
         f"campaign {args.spec}: {s['runs']} runs, {s['failures']} failed "
         f"(p = {s['failure_probability']:.4f}, 95 % interval [{low:.4f}, {high:.4f}])"
     )
+    core = "the scalar core" if result.lanes == 1 else f"the {result.lanes}-lane {result.instruction_set} core"
+    print(f"  ran on {core}")
     print("  statuses: " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
     for key in ("ee_error_max", "uav_error_max"):
         p = s["percentiles"][key]
@@ -374,6 +384,11 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
     c.add_argument("--dask", metavar="local[:N]|ADDRESS", help="run on a Dask cluster instead of local threads")
     c.add_argument("--chunk-size", type=_positive_int, help="runs per task (default: about a second of work)")
+    c.add_argument(
+        "--lanes",
+        type=_positive_int,
+        help="runs per instruction stream on the lane core (default: the widest this CPU has; 1: the scalar core)",
+    )
     c.add_argument("--resume", action="store_true", help="run only the chunks an interrupted campaign left")
     c.add_argument("--no-plots", action="store_true", help="skip the figures")
     c.add_argument("--quiet", action="store_true", help="no progress bar")

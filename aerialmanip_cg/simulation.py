@@ -182,6 +182,7 @@ class Plan:
     params: np.ndarray
     n_state: int = 18
     sensing: Sensing | None = None
+    step: str = ""  # the RK4 step function's name
 
     @property
     def rows(self) -> int:
@@ -258,6 +259,7 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         closed_loop_params(scenario),
         len(LAYOUTS["truth_state"]) if scenario.truth_plant else 18,
         scenario.sensing,
+        f"{stepper}_{sat}",
     )
     if p.rows * ROW_BYTES > MAX_OUTPUT_BYTES:
         raise ScenarioError(

@@ -289,3 +289,65 @@ def count_operations(f: ca.Function) -> int:
     """Arithmetic and math operations, without inputs, outputs and constants."""
     skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_ASSIGN}
     return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
+
+
+# Math the lane loops call through the vector math library (glibc's libmvec has each since 2.35).
+LANE_MATH = ("sin", "cos", "tan", "asin", "acos", "atan", "exp", "log", "atan2", "pow")
+_LANE_ARITY = {"atan2": 2, "pow": 2}
+
+
+@dataclass(frozen=True)
+class _LanePrecision(Precision):
+    """Double precision whose math calls go to the SIMD-declared names of lane_math_declarations."""
+
+    def call(self, name: str) -> str:
+        return f"amcg_lane_{name}" if name in LANE_MATH else name
+
+
+LANE_DOUBLE = _LanePrecision("double", "", np.float64)
+
+
+def emit_lane_function(f: ca.Function, name: str, lanes: str, storage: str = "static ") -> Emitted:
+    """f over `lanes` independent evaluations at once (double precision), every argument laid
+    out [element][lane] with `lanes` a C constant.
+
+    The body is the scalar function's inside one loop over the lanes, which the compiler
+    vectorizes (``#pragma omp simd``): each local becomes a vector register, and the math calls
+    go to the vector math library through lane_math_declarations(). IEEE semantics are kept (no
+    fast-math), so a NaN in one lane stays in that lane.
+    """
+    sig = signature(f, name)
+    outputs = [n for n, _ in sig.outputs]
+    body, n_slots, used = _statements(
+        *_graph(f), lambda arg, element: f"{sig.inputs[arg][0]}[{element}][l]", outputs, LANE_DOUBLE
+    )
+    stores = tuple(f"  {n}[" for n in outputs)
+    body = [line.replace("] = ", "][l] = ", 1) if line.startswith(stores) else line for line in body]
+    args = [f"const double (*restrict {n})[{lanes}]" for n, _ in sig.inputs]
+    args += [f"double (*restrict {n})[{lanes}]" for n in outputs]
+    prototype = f"void {name}({', '.join(args)})"
+    lines = [f"{storage}{prototype} {{", "  int l;"]
+    lines += [f"  (void){n};" for i, (n, _) in enumerate(sig.inputs) if i not in used]
+    lines += ["#pragma omp simd", f"  for (l = 0; l < {lanes}; ++l) {{"]
+    for start in range(0, n_slots, 16):
+        lines.append(f"    double {', '.join(f'a{i}' for i in range(start, min(start + 16, n_slots)))};")
+    lines += ["  " + line for line in body]
+    lines += ["  }", "}"]
+    return Emitted(sig, prototype, "\n".join(lines) + "\n", n_slots)
+
+
+def lane_math_declarations() -> str:
+    """LANE_MATH declared SIMD-callable (OpenMP) under names of their own bound to libm's symbols,
+    so that GCC calls the vector variants (libmvec: _ZGVeN8v_sin, _ZGVdN4v_sin, ...) rather than
+    scalar libm in a loop. Own names, because GCC fuses sin and cos of one argument into sincos,
+    which has no vector variant, and glibc's math.h declares the variants only under fast-math;
+    const (they are, without errno), because a loop with calls that may write memory is not
+    if-converted, so its ternaries would keep it scalar."""
+    out = []
+    for fn in LANE_MATH:
+        params = ", ".join(["double"] * _LANE_ARITY.get(fn, 1))
+        out.append(
+            "#pragma omp declare simd notinbranch\n"
+            f'extern double amcg_lane_{fn}({params}) __asm__("{fn}") __attribute__((const, nothrow));'
+        )
+    return "\n".join(out)

@@ -13,7 +13,15 @@ import casadi as ca
 import sympy as sp
 
 from derive import layout
-from derive.c_emitter import DOUBLE, Precision, Signature, count_operations, emit_function
+from derive.c_emitter import (
+    DOUBLE,
+    Precision,
+    Signature,
+    count_operations,
+    emit_function,
+    emit_lane_function,
+    lane_math_declarations,
+)
 from derive.closed_loop import (
     closed_loop,
     n_closed_loop_params,
@@ -351,6 +359,13 @@ typedef struct {{
   int size;
   const char *const *names;
 }} amcg_layout;
+
+/* The lane variants of LANE_STEPS (amcg_lanes.c, compiled once per instruction set with
+ * AMCG_LANES lanes): the same entry shape, every array [element][AMCG_LANES]. */
+typedef struct {{
+  const char *name;
+  amcg_entry entry;
+}} amcg_lane_function;
 extern const amcg_layout amcg_layouts[];
 extern const int amcg_n_layouts;
 
@@ -374,6 +389,47 @@ extern const int amcg_n_layouts;
     (out_dir / "amcg_model.c").write_text(source)
 
 
+# The steps campaigns run, generated in lane form too (write_lanes).
+LANE_STEPS = ("cl_rk4", "cl_rk4_sampled")
+
+
+def write_lanes(functions: list[Generated], out_dir: Path) -> None:
+    """amcg_lanes.c: LANE_STEPS of every saturation over AMCG_LANES runs at once. The file is not
+    compiled alone: aerialmanip_cg/_native/lanes_<isa>.c include it with AMCG_LANES, the
+    instruction set and AMCG_LANE_ISA(name), which names its registry for that set."""
+    lane = [g for g in functions if g.name.rsplit("_", 1)[0] in LANE_STEPS]
+    emitted = [emit_lane_function(g.function, f"amcg_{g.name}_lanes", "AMCG_LANES") for g in lane]
+    wrappers = []
+    for e in emitted:
+        n_in = len(e.signature.inputs)
+        args = [f"(const double (*)[AMCG_LANES])in[{i}]" for i in range(n_in)]
+        args += [f"(double (*)[AMCG_LANES])out[{i}]" for i in range(len(e.signature.outputs))]
+        wrappers.append(
+            f"static void {e.signature.name}_v(const double *const *in, double *const *out) {{\n"
+            f"  {e.signature.name}({', '.join(args)});\n}}"
+        )
+    rows = ",\n".join(f'  {{"{g.name}", amcg_{g.name}_lanes_v}}' for g in lane)
+    banner = _banner("aerialmanip-cg lane core: closed-loop steps over AMCG_LANES runs.", DOUBLE, lane)
+    text = "\n".join(
+        [
+            banner,
+            "#ifndef AMCG_LANES",
+            '#error "included by aerialmanip_cg/_native/lanes_<isa>.c, which sets AMCG_LANES"',
+            "#endif",
+            '#include <math.h>\n#include "amcg_model.h"\n',
+            lane_math_declarations(),
+            "",
+            *[e.code for e in emitted],
+            "\n\n".join(wrappers),
+            "",
+            f"const amcg_lane_function AMCG_LANE_ISA(amcg_lane_functions)[] = {{\n{rows}\n}};",
+            f"const int AMCG_LANE_ISA(amcg_n_lane_functions) = {len(lane)};",
+            "",
+        ]
+    )
+    (out_dir / "amcg_lanes.c").write_text(text)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "generated", help="output folder")
@@ -381,6 +437,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     functions = runtime_functions(derive_model())
     write_runtime(functions, args.out)
+    write_lanes(functions, args.out)
     by_name = {g.name: g for g in functions}
     source = f"{DEFAULT_SCENARIO.relative_to(ROOT).as_posix()} (amcg_params_default)"
     write_firmware(

@@ -330,6 +330,13 @@ typedef struct {
   int size;
   const char *const *names;
 } amcg_layout;
+
+/* The lane variants of LANE_STEPS (amcg_lanes.c, compiled once per instruction set with
+ * AMCG_LANES lanes): the same entry shape, every array [element][AMCG_LANES]. */
+typedef struct {
+  const char *name;
+  amcg_entry entry;
+} amcg_lane_function;
 extern const amcg_layout amcg_layouts[];
 extern const int amcg_n_layouts;
 

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "amcg_model.h"
+#include "lanes.h"
 #include "simulate.h"
 
 #ifndef AMCG_CODE_HASH
@@ -353,6 +354,94 @@ fail:
   return NULL;
 }
 
+/* The lane cores this build has and this CPU runs, widest first. */
+static int lane_cores(amcg_lane_core *cores) {
+  int n = 0;
+#ifdef AMCG_LANE_BUILD
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq")) {
+    amcg_lane_core c = {"avx512", 8, amcg_simulate_lanes_avx512, amcg_lane_functions_avx512,
+                        amcg_n_lane_functions_avx512};
+    cores[n++] = c;
+  }
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
+    amcg_lane_core c = {"avx2", 4, amcg_simulate_lanes_avx2, amcg_lane_functions_avx2, amcg_n_lane_functions_avx2};
+    cores[n++] = c;
+  }
+#else
+  (void)cores;
+#endif
+  return n;
+}
+
+/* lane_cores() -> ((isa, lanes, (function names...)), ...): what simulate_lanes can run here. */
+static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
+  amcg_lane_core cores[2];
+  int n = lane_cores(cores), k, i;
+  PyObject *out = PyTuple_New(n);
+  (void)self; (void)unused;
+  if (!out) return NULL;
+  for (k = 0; k < n; ++k) {
+    PyObject *names = PyTuple_New(cores[k].n_functions);
+    for (i = 0; i < cores[k].n_functions; ++i)
+      PyTuple_SET_ITEM(names, i, PyUnicode_FromString(cores[k].functions[i].name));
+    PyTuple_SET_ITEM(out, k, Py_BuildValue("(siN)", cores[k].isa, cores[k].lanes, names));
+  }
+  return out;
+}
+
+/* simulate_lanes(lanes, name, config, params, x0) -> [state dict per run]
+ * params (n x AMCG_N_CLOSED_LOOP_PARAMS) and x0 (n x 18), C-contiguous float64: n RK4 runs of the
+ * lane function `name` for their metrics (lanes.h). */
+static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
+  int lanes, k, n_cores, i;
+  const char *name;
+  PyObject *config_obj, *params_obj, *x0_obj, *out = NULL;
+  amcg_sim_config cfg;
+  amcg_lane_core cores[2], *core = NULL;
+  amcg_entry entry = NULL;
+  amcg_sim_state *states;
+  buffers b;
+  const double *params, *x0;
+  Py_ssize_t n_params, n_x0, n;
+  (void)self;
+  b.count = 0;
+  memset(&cfg, 0, sizeof cfg);
+  if (!PyArg_ParseTuple(args, "isOOO", &lanes, &name, &config_obj, &params_obj, &x0_obj)) return NULL;
+  if (!fill_struct(config_obj, config_fields, &cfg, "config")) return NULL;
+  if (cfg.method != AMCG_RK4) return PyErr_Format(PyExc_ValueError, "the lane core runs RK4 only");
+  n_cores = lane_cores(cores);
+  for (k = 0; k < n_cores; ++k)
+    if (cores[k].lanes == lanes) core = &cores[k];
+  if (!core) return PyErr_Format(PyExc_ValueError, "no %d-lane core on this machine", lanes);
+  for (i = 0; i < core->n_functions; ++i)
+    if (strcmp(core->functions[i].name, name) == 0) entry = core->functions[i].entry;
+  if (!entry) return PyErr_Format(PyExc_ValueError, "no lane form of %s", name);
+  params = get_doubles(&b, params_obj, 0, &n_params);
+  x0 = params ? get_doubles(&b, x0_obj, 0, &n_x0) : NULL;
+  if (!x0) goto done;
+  n = n_x0 / AMCG_N_STATE;
+  if (n_x0 % AMCG_N_STATE != 0 || n_params != n * AMCG_N_CLOSED_LOOP_PARAMS) {
+    PyErr_SetString(PyExc_ValueError, "params and x0 must hold the same runs");
+    goto done;
+  }
+  states = PyMem_Calloc((size_t)(n > 0 ? n : 1), sizeof *states);
+  if (!states) { PyErr_NoMemory(); goto done; }
+  Py_BEGIN_ALLOW_THREADS
+  core->run(entry, &cfg, (long)n, params, x0, states);
+  Py_END_ALLOW_THREADS
+  out = PyList_New(n);
+  for (k = 0; out && k < n; ++k) {
+    PyObject *d = struct_dict(state_fields, &states[k]);
+    if (!d) { Py_CLEAR(out); break; }
+    PyList_SET_ITEM(out, k, d);
+  }
+  PyMem_Free(states);
+done:
+  release(&b);
+  return out;
+}
+
 /* start_state(t0, h0) -> a fresh state dict (amcg_sim_start); the state vector is passed apart. */
 static PyObject *py_start_state(PyObject *self, PyObject *args) {
   amcg_sim_state st;
@@ -398,6 +487,8 @@ static PyMethodDef methods[] = {
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
     {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},
     {"start_state", py_start_state, METH_VARARGS, "start_state(t0, h0) -> a fresh driver state."},
+    {"lane_cores", py_lane_cores, METH_NOARGS, "The lane cores this build and CPU run: (isa, lanes, names)."},
+    {"simulate_lanes", py_simulate_lanes, METH_VARARGS, "Many RK4 runs for their metrics on a lane core."},
     {"statuses", py_statuses, METH_NOARGS, "Names of the driver's status codes, by code."},
     {"methods", py_methods, METH_NOARGS, "Names of the integrators, by code."},
     {"code_hash", py_code_hash, METH_NOARGS, "SHA-256 of the C sources this extension was built from."},

@@ -15,10 +15,7 @@ const char *const amcg_method_names[AMCG_N_METHODS] = {"rk4", "bs23"};
 
 #define LIMIT(params, name) ((params)[AMCG_CLOSED_LOOP_LIMITS_OFFSET + AMCG_LIMITS_##name])
 
-typedef struct {
-  double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], r[AMCG_N_REFERENCE], diag[AMCG_N_DIAGNOSTICS];
-  double rotor_command[AMCG_N_ROTOR_STATE], saturated, y[AMCG_N_STATE];
-} signals;
+typedef amcg_sim_signals signals;
 
 /* The shape of an RK4 step function (simulate.h). */
 typedef struct {
@@ -56,8 +53,7 @@ void amcg_sim_start(amcg_sim_state *st, double t0, const double *x0, double h0) 
   st->metrics.v_c_min = INFINITY;
 }
 
-/* The guard verdict at one state, with its signals. */
-static int guard(const double *params, const amcg_sim_config *cfg, const double *x, const signals *s) {
+int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const double *x, const signals *s) {
   if (!all_finite(x, AMCG_N_STATE) || !all_finite(s->u, AMCG_N_INPUT) || !all_finite(s->diag, AMCG_N_DIAGNOSTICS))
     return AMCG_NOT_FINITE;
   if (fabs(x[4]) > cfg->max_pitch) return AMCG_PITCH;
@@ -98,7 +94,7 @@ static void record(amcg_sim_output *out, long row, double t, const double *x, co
  * on resume. */
 static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, amcg_sim_output *out,
                  const signals *s, int last, int truth) {
-  int verdict = guard(params, cfg, st->x, s);
+  int verdict = amcg_sim_guard(params, cfg, st->x, s);
   int stop = verdict != AMCG_RUNNING || last;
   int keep = out->t != NULL && (stop || st->step % cfg->output_every == 0);
   if (keep && st->rows == out->capacity) {
@@ -111,12 +107,17 @@ static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_stat
   }
   st->visits++;
   if (keep) record(out, st->rows++, st->t, st->x, s, truth);
+  amcg_sim_settle(cfg, params, st, s, verdict, stop, truth);
+  return stop;
+}
+
+void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, const signals *s,
+                     int verdict, int stop, int truth) {
   if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] > LIMIT(params, T_max)) st->thrust_saturated++;
   if (truth && s->saturated > 0.5) st->rotor_saturated++;
   if (verdict != AMCG_NOT_FINITE && st->t >= cfg->transient) accumulate(&st->metrics, st->x, s);
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;
-  return stop;
 }
 
 /* y of the current step (simulate.h); 0 when its noise row is not in the buffer. */

@@ -84,6 +84,20 @@ typedef struct {
   double *history;
 } amcg_sim_sensing;
 
+/* The signals of one step function evaluation, at the start of the step. */
+typedef struct {
+  double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], r[AMCG_N_REFERENCE], diag[AMCG_N_DIAGNOSTICS];
+  double rotor_command[AMCG_N_ROTOR_STATE], saturated, y[AMCG_N_STATE];
+} amcg_sim_signals;
+
+/* The guard verdict at a state with its signals: AMCG_RUNNING, or the status that stops the run. */
+int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const double *x, const amcg_sim_signals *s);
+
+/* What a visited point adds to the run: the saturation counts, the metrics after the transient,
+ * and with stop the final status (verdict's, or completed). The lane driver shares it. */
+void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, const amcg_sim_signals *s,
+                     int verdict, int stop, int truth);
+
 /* A fresh state at (t0, x0): metrics empty, the first point pending. */
 void amcg_sim_start(amcg_sim_state *state, double t0, const double *x0, double h0);
 

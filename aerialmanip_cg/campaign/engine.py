@@ -47,6 +47,36 @@ from aerialmanip_cg.simulation import (
 # Target wall time of one chunk, and the bounds of its size in runs.
 CHUNK_SECONDS = 1.0
 MAX_CHUNK = 5000
+# Runs handed to the lane core per call, in lane widths: between calls a stopping campaign is seen.
+LANE_BATCH = 64
+
+
+def lane_cores() -> dict[int, str]:
+    """The lane cores this build and CPU run (lanes -> instruction set), widest first; empty
+    without them (another CPU or C library), or when AMCG_NO_LANES is set in the environment."""
+    if os.environ.get("AMCG_NO_LANES"):
+        return {}
+    return {lanes: isa for isa, lanes, _ in _core.lane_cores()}
+
+
+def lane_plan(campaign: Campaign, lanes: int | None) -> tuple[int, str]:
+    """(lanes, instruction set) a campaign runs with: lanes=None takes the widest core there is,
+    1 the scalar core. Runs on the truth plant or with bs23 have no lane form: the scalar core."""
+    if lanes is not None and (isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1):
+        raise CampaignError(f"lanes must be a positive integer or None, got {lanes!r}")
+    s = campaign.scenario
+    eligible = not s.truth_plant and s.simulation.integrator == "rk4"
+    cores = lane_cores()
+    if lanes is None:
+        lanes = next(iter(cores), 1) if eligible else 1
+    if lanes == 1:
+        return 1, "scalar"
+    if not eligible:
+        raise CampaignError(f"{campaign.path}: the lane core runs the paper's model with rk4 only: use --lanes 1")
+    if lanes not in cores:
+        have = ", ".join(f"{n} ({isa})" for n, isa in cores.items()) or "none"
+        raise CampaignError(f"no {lanes}-lane core on this machine (it has: {have}; 1 is the scalar core)")
+    return lanes, cores[lanes]
 
 
 class Interrupted(Exception):
@@ -66,6 +96,8 @@ class CampaignResult:
     runs: pd.DataFrame  # one row per run, sorted by run
     summary: dict
     out: Path | None = None
+    lanes: int = 1  # runs per instruction stream (1: the scalar core)
+    instruction_set: str = "scalar"
 
 
 def identity() -> dict[str, str]:
@@ -90,34 +122,72 @@ def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[S
 
 
 def run_one(campaign: Campaign, run: int, values: dict[str, float]) -> dict:
-    """One run, for its row of the table (metrics computed in C, no trajectory kept)."""
+    """One run on the scalar core, for its row of the table (metrics computed in C, no trajectory kept)."""
     scenario, x0 = run_setup(campaign, run, values)
-    state = run_metrics(plan(scenario), initial_state(scenario, x0))
-    m = metrics(state)
-    status = STATUS_NAMES[state["code"]]
-    return {"run": run, **values, "status": status, "t_stop": state["t"], **m, "failed": campaign.failed(status, m)}
+    return _row(campaign, run, values, run_metrics(plan(scenario), initial_state(scenario, x0)))
 
 
-def run_chunk(campaign: Campaign, chunk: Chunk, code_hash: str, stop: threading.Event | None = None) -> pd.DataFrame:
-    """The rows of one chunk; on a worker too, which checks it runs the caller's C."""
+def run_chunk(
+    campaign: Campaign, chunk: Chunk, code_hash: str, lanes: int = 1, stop: threading.Event | None = None
+) -> pd.DataFrame:
+    """The rows of one chunk, on the scalar core or the lane core of `lanes`; on a worker too,
+    which checks it runs the caller's C and has that core."""
     if _core.code_hash() != code_hash:
         raise CampaignError(
             f"this worker's aerialmanip-cg was built from other C (code hash {_core.code_hash()[:12]}, "
             f"the campaign's {code_hash[:12]}): install the same version everywhere"
         )
+    if lanes > 1 and lanes not in lane_cores():
+        raise CampaignError(f"this worker has no {lanes}-lane core: run the campaign with --lanes 1")
+    values = values_of(campaign, chunk.unit)
+    runs = range(chunk.start, chunk.stop)
     rows = []
-    for run, values in zip(range(chunk.start, chunk.stop), values_of(campaign, chunk.unit), strict=True):
+    batch = LANE_BATCH * lanes if lanes > 1 else 1
+    for start in range(0, len(runs), batch):
         if stop is not None and stop.is_set():
             raise Interrupted
-        rows.append(run_one(campaign, run, values))
+        part = runs[start : start + batch]
+        if lanes > 1:
+            rows += run_lanes(campaign, part, values[start : start + batch], lanes)
+        else:
+            rows.append(run_one(campaign, part[0], values[start]))
     return pd.DataFrame(rows, columns=columns(campaign))
 
 
-def pilot_chunk_size(campaign: Campaign) -> int:
-    """Runs per chunk for about CHUNK_SECONDS of work, from the time of one run."""
+def _row(campaign: Campaign, run: int, values: dict[str, float], state: dict) -> dict:
+    m = metrics(state)
+    status = STATUS_NAMES[state["code"]]
+    return {"run": run, **values, "status": status, "t_stop": state["t"], **m, "failed": campaign.failed(status, m)}
+
+
+def run_lanes(campaign: Campaign, runs: range, values: list[dict[str, float]], lanes: int) -> list[dict]:
+    """Rows of runs on the lane core, grouped by step function and configuration (a dispersed
+    max_pitch changes the configuration); each run's row is the one it has in any group."""
+    groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+    for run, v in zip(runs, values, strict=True):
+        scenario, x0 = run_setup(campaign, run, v)
+        p = plan(scenario)
+        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((run, p.params, x0))
+    states = {}
+    for (step, config), members in groups.items():
+        params = np.array([m[1] for m in members])
+        x0 = np.array([m[2] for m in members])
+        done = _core.simulate_lanes(lanes, step, dict(config), params, x0)
+        states.update(zip((m[0] for m in members), done, strict=True))
+    return [_row(campaign, run, v, states[run]) for run, v in zip(runs, values, strict=True)]
+
+
+def pilot_chunk_size(campaign: Campaign, lanes: int = 1) -> int:
+    """Runs per chunk for about CHUNK_SECONDS of work, from the time of one run (of one lane
+    group on the lane core)."""
+    n = min(campaign.runs, lanes)
+    values = values_of(campaign, unit_design(campaign, 0, n))
     start = time.perf_counter()
-    run_one(campaign, 0, values_of(campaign, unit_design(campaign, 0, 1))[0])
-    per_run = max(time.perf_counter() - start, 1e-6)
+    if lanes > 1:
+        run_lanes(campaign, range(n), values, lanes)
+    else:
+        run_one(campaign, 0, values[0])
+    per_run = max(time.perf_counter() - start, 1e-6) / n
     return int(min(MAX_CHUNK, max(1, round(CHUNK_SECONDS / per_run))))
 
 
@@ -148,7 +218,7 @@ def _bounded(submit, chunks: Iterator[Chunk], limit: int, wait_any) -> Iterator[
 
 
 def _on_threads(
-    campaign: Campaign, chunks: Iterator[Chunk], workers: int | None
+    campaign: Campaign, chunks: Iterator[Chunk], workers: int | None, lanes: int
 ) -> Iterator[tuple[Chunk, pd.DataFrame]]:
     stop = threading.Event()
     code = _core.code_hash()
@@ -159,7 +229,7 @@ def _on_threads(
         return wait(futures, return_when=FIRST_COMPLETED).done
 
     try:
-        submit = lambda c: pool.submit(run_chunk, campaign, c, code, stop)  # noqa: E731
+        submit = lambda c: pool.submit(run_chunk, campaign, c, code, lanes, stop)  # noqa: E731
         for chunk, future in _bounded(submit, chunks, n * (1 + IN_FLIGHT_PER_WORKER), wait_any):
             yield chunk, future.result()
     finally:
@@ -182,7 +252,7 @@ def check_workers(client: "distributed.Client") -> None:
             )
 
 
-def _on_dask(campaign: Campaign, chunks: Iterator[Chunk], client) -> Iterator[tuple[Chunk, pd.DataFrame]]:
+def _on_dask(campaign: Campaign, chunks: Iterator[Chunk], client, lanes: int) -> Iterator[tuple[Chunk, pd.DataFrame]]:
     from distributed import wait as dask_wait
 
     check_workers(client)
@@ -192,7 +262,7 @@ def _on_dask(campaign: Campaign, chunks: Iterator[Chunk], client) -> Iterator[tu
     submitted = []
 
     def submit(chunk):
-        future = client.submit(run_chunk, shared, chunk, code, pure=False)
+        future = client.submit(run_chunk, shared, chunk, code, lanes, pure=False)
         submitted.append(future)
         return future
 
@@ -206,12 +276,15 @@ def _on_dask(campaign: Campaign, chunks: Iterator[Chunk], client) -> Iterator[tu
         client.cancel([f for f in submitted if not f.done()])
 
 
-def _metadata(campaign: Campaign, chunk_size: int, backend: str) -> dict:
+def _metadata(campaign: Campaign, chunk_size: int, backend: str, lanes: tuple[int, str]) -> dict:
     return {
         "campaign_file": campaign.path,
         "campaign": campaign.resolved(),
         "spec_hash": campaign.spec_hash(),
         **identity(),
+        # Vector units round the last bits differently from the scalar core and from each other.
+        "lanes": lanes[0],
+        "instruction_set": lanes[1],
         "chunk_size": chunk_size,
         "chunks": math.ceil(campaign.runs / chunk_size),
         "backend": backend,
@@ -226,8 +299,9 @@ def _metadata(campaign: Campaign, chunk_size: int, backend: str) -> dict:
     }
 
 
-def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | None, set[int]]:
-    """Check or start the output folder; returns the chunk size to keep and the finished chunks."""
+def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | None, int | None, set[int]]:
+    """Check or start the output folder; returns the chunk size and lanes to keep and the finished
+    chunks."""
     if out.exists() and not out.is_dir():
         raise CampaignError(f"{out}: the output path exists and is not a folder")
     meta_path = out / "campaign.json"
@@ -239,12 +313,12 @@ def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | Non
             raise CampaignError(f"{out}: the campaign there differs from {campaign.path}: refusing to resume")
         if meta.get("code_hash") != _core.code_hash():
             raise CampaignError(f"{out}: the campaign there ran other C (code hash differs): refusing to resume")
-        return int(meta["chunk_size"]), storage.finished_chunks(out)
+        return int(meta["chunk_size"]), int(meta.get("lanes", 1)), storage.finished_chunks(out)
     # A fresh campaign replaces an earlier one's known outputs, and nothing else.
     shutil.rmtree(out / storage.PARTS, ignore_errors=True)
     for name in ("campaign.json", "summary.json", *FIGURE_NAMES):
         (out / name).unlink(missing_ok=True)
-    return None, set()
+    return None, None, set()
 
 
 def run_campaign(
@@ -257,33 +331,42 @@ def run_campaign(
     chunk_size: int | None = None,
     resume: bool = False,
     figures: bool = True,
+    lanes: int | None = None,
 ) -> CampaignResult:
     """All runs of a campaign; with out, the folder of docs/campaigns.md.
 
     workers: local threads (default: one per core); client: a distributed.Client, which runs
     the chunks on its workers instead. chunk_size: runs per chunk (default: about a second).
-    resume: run only the chunks missing from out, with the chunk size recorded there.
+    resume: run only the chunks missing from out, with the chunk size and lanes recorded there.
+    lanes: runs advanced at once by the lane core (None: the widest this machine has; 1: the
+    scalar core).
     """
     out = Path(out) if out is not None else None
     done: set[int] = set()
     if out is not None:
-        kept, done = _prepare_out(out, campaign, resume)
+        kept, kept_lanes, done = _prepare_out(out, campaign, resume)
         chunk_size = kept or chunk_size
+        lanes = kept_lanes or lanes
     elif resume:
         raise CampaignError("resume needs the output folder of the interrupted campaign")
     if chunk_size is not None and chunk_size < 1:
         raise CampaignError(f"chunk_size must be at least 1, got {chunk_size}")
-    chunk_size = chunk_size or pilot_chunk_size(campaign)
+    lane_choice = lane_plan(campaign, lanes)
+    chunk_size = chunk_size or pilot_chunk_size(campaign, lane_choice[0])
     backend = "dask" if client is not None else "threads"
     if out is not None and not resume:
-        storage.write_json(out / "campaign.json", _metadata(campaign, chunk_size, backend))
+        storage.write_json(out / "campaign.json", _metadata(campaign, chunk_size, backend, lane_choice))
     chunks = make_chunks(campaign, chunk_size, done)
     parts: dict[int, pd.DataFrame] = {}
     runs_done = sum(min(campaign.runs, (k + 1) * chunk_size) - k * chunk_size for k in done)
     bar = _progress(progress, campaign.runs, runs_done)
     failures = 0
     try:
-        stream = _on_dask(campaign, chunks, client) if client is not None else _on_threads(campaign, chunks, workers)
+        n = lane_choice[0]
+        if client is not None:
+            stream = _on_dask(campaign, chunks, client, n)
+        else:
+            stream = _on_threads(campaign, chunks, workers, n)
         for chunk, table in stream:
             if out is not None:
                 storage.write_part(out, chunk.index, table)
@@ -304,7 +387,7 @@ def run_campaign(
         storage.write_json(out / "summary.json", summary)
         if figures:
             write_campaign_figures(table, summary, campaign, out)
-    return CampaignResult(runs=table, summary=summary, out=out)
+    return CampaignResult(runs=table, summary=summary, out=out, lanes=lane_choice[0], instruction_set=lane_choice[1])
 
 
 def _concat(parts: dict[int, pd.DataFrame], campaign: Campaign) -> pd.DataFrame:
