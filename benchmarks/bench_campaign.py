@@ -69,9 +69,10 @@ def cores_alone(campaign, n: int) -> None:
     scalar = min(timed(lambda: [run_metrics(p, x) for p, x in zip(plans, states, strict=True)]) for _ in range(2))
     print(f"scalar core alone, 1 thread: {scalar / n * 1e3:.3f} ms per run ({n} runs)")
     params, x0 = np.array([p.params for p in plans]), np.array(states)
+    last = np.empty_like(x0)
     for lanes, isa in lane_cores().items():
         t = min(
-            timed(lambda lanes=lanes: _core.simulate_lanes(lanes, plans[0].step, plans[0].config, params, x0))
+            timed(lambda lanes=lanes: _core.simulate_lanes(lanes, plans[0].step, plans[0].config, params, x0, last))
             for _ in range(2)
         )
         print(

@@ -19,6 +19,7 @@ from aerialmanip_cg.campaign import CampaignError, load_campaign, replay, run_ca
 from aerialmanip_cg.campaign.analysis import failure_interval, first_order_sobol
 from aerialmanip_cg.campaign.design import unit_design, values_of
 from aerialmanip_cg.campaign.engine import run_setup
+from aerialmanip_cg.simulation import METRICS
 
 SHORT = {"duration = 20.0": "duration = 3.0", "transient = 5.0": "transient = 1.0"}
 
@@ -84,10 +85,15 @@ def test_dask_local_cluster_with_worker_processes(spec, reference_table):
 
 
 def test_runs_are_reproduced_alone_and_replay_matches_the_row(spec, reference_table, tmp_path):
+    """replay runs the scalar core: it gives a scalar campaign's rows exactly, and the lane core's
+    (reference_table, when this machine has one) to 1e-9."""
     campaign = load_campaign(spec)
-    run_campaign(campaign, workers=2, chunk_size=16, out=tmp_path, figures=False)
+    scalar = run_campaign(campaign, workers=2, chunk_size=16, out=tmp_path, figures=False, lanes=1).runs
+    assert (scalar["status"] == reference_table["status"]).all()
+    for key in METRICS:
+        np.testing.assert_allclose(scalar[key], reference_table[key], rtol=1e-9)
     for run in (0, 17, 47):
-        row = reference_table.iloc[run]
+        row = scalar.iloc[run]
         res = replay(tmp_path, run)
         assert res.status.t == pytest.approx(row["t_stop"], abs=1e-12)
         assert (res.status.ok) == (row["status"] == "completed")

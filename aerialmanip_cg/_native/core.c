@@ -390,24 +390,25 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   return out;
 }
 
-/* simulate_lanes(lanes, name, config, params, x0) -> [state dict per run]
- * params (n x AMCG_N_CLOSED_LOOP_PARAMS) and x0 (n x 18), C-contiguous float64: n RK4 runs of the
- * lane function `name` for their metrics (lanes.h). */
+/* simulate_lanes(lanes, name, config, params, x0, x_out) -> [state dict per run]
+ * params (n x AMCG_N_CLOSED_LOOP_PARAMS), x0 and x_out (n x 18), C-contiguous float64: n RK4 runs
+ * of the lane function `name` for their metrics (lanes.h); x_out receives each run's last state. */
 static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   int lanes, k, n_cores, i;
   const char *name;
-  PyObject *config_obj, *params_obj, *x0_obj, *out = NULL;
+  PyObject *config_obj, *params_obj, *x0_obj, *x_out_obj, *out = NULL;
   amcg_sim_config cfg;
   amcg_lane_core cores[2], *core = NULL;
   amcg_entry entry = NULL;
   amcg_sim_state *states;
   buffers b;
   const double *params, *x0;
-  Py_ssize_t n_params, n_x0, n;
+  double *x_out;
+  Py_ssize_t n_params, n_x0, n_x_out, n;
   (void)self;
   b.count = 0;
   memset(&cfg, 0, sizeof cfg);
-  if (!PyArg_ParseTuple(args, "isOOO", &lanes, &name, &config_obj, &params_obj, &x0_obj)) return NULL;
+  if (!PyArg_ParseTuple(args, "isOOOO", &lanes, &name, &config_obj, &params_obj, &x0_obj, &x_out_obj)) return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config")) return NULL;
   if (cfg.method != AMCG_RK4) return PyErr_Format(PyExc_ValueError, "the lane core runs RK4 only");
   n_cores = lane_cores(cores);
@@ -419,9 +420,10 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   if (!entry) return PyErr_Format(PyExc_ValueError, "no lane form of %s", name);
   params = get_doubles(&b, params_obj, 0, &n_params);
   x0 = params ? get_doubles(&b, x0_obj, 0, &n_x0) : NULL;
-  if (!x0) goto done;
+  x_out = x0 ? get_doubles(&b, x_out_obj, 1, &n_x_out) : NULL;
+  if (!x_out) goto done;
   n = n_x0 / AMCG_N_STATE;
-  if (n_x0 % AMCG_N_STATE != 0 || n_params != n * AMCG_N_CLOSED_LOOP_PARAMS) {
+  if (n_x0 % AMCG_N_STATE != 0 || n_params != n * AMCG_N_CLOSED_LOOP_PARAMS || n_x_out != n_x0) {
     PyErr_SetString(PyExc_ValueError, "params and x0 must hold the same runs");
     goto done;
   }
@@ -433,6 +435,7 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   out = PyList_New(n);
   for (k = 0; out && k < n; ++k) {
     PyObject *d = struct_dict(state_fields, &states[k]);
+    memcpy(x_out + k * AMCG_N_STATE, states[k].x, sizeof(double) * AMCG_N_STATE);
     if (!d) { Py_CLEAR(out); break; }
     PyList_SET_ITEM(out, k, d);
   }

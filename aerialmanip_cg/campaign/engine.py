@@ -172,7 +172,7 @@ def run_lanes(campaign: Campaign, runs: range, values: list[dict[str, float]], l
     for (step, config), members in groups.items():
         params = np.array([m[1] for m in members])
         x0 = np.array([m[2] for m in members])
-        done = _core.simulate_lanes(lanes, step, dict(config), params, x0)
+        done = _core.simulate_lanes(lanes, step, dict(config), params, x0, np.empty_like(x0))
         states.update(zip((m[0] for m in members), done, strict=True))
     return [_row(campaign, run, v, states[run]) for run, v in zip(runs, values, strict=True)]
 
