@@ -112,16 +112,18 @@ def hamel_plant(model: LagrangianModel, energy: BodyEnergy) -> ca.Function:
     k = bm.kinematics()
     v, omega = ca.mtimes(k.R.T, x[9:12]), ca.mtimes(k.Omega, x[12:15])
     nu_dot = ca.substitute(nu_dot, nu, ca.vertcat(v, omega, x[15:18]))
+    return _plant_function("hamel_plant", k, [x, u, w, plant, links], nu_dot)
+
+
+def _plant_function(name: str, k: Kinematics, args: list[ca.SX], nu_dot: ca.SX) -> ca.Function:
+    """x_dot = f(x, u, w, plant, links) from nu_dot = (v_dot, omega_dot, q_ddot):
+    p_ddot = R (v_dot + omega x v), theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot)."""
+    x = args[0]
+    v, omega = ca.mtimes(k.R.T, x[9:12]), ca.mtimes(k.Omega, x[12:15])
     p_ddot = ca.mtimes(k.R, nu_dot[0:3] + ca.cross(omega, v))
     theta_ddot = ca.mtimes(k.Omega_inv, nu_dot[3:6] - k.Omega_dot_rates)
-    return ca.Function(
-        "hamel_plant",
-        [x, u, w, plant, links],
-        [ca.vertcat(x[9:18], p_ddot, theta_ddot, nu_dot[6:9])],
-        ["x", "u", "w", "plant", "links"],
-        ["x_dot"],
-        {"cse": True},
-    )
+    x_dot = ca.vertcat(x[9:18], p_ddot, theta_ddot, nu_dot[6:9])
+    return ca.Function(name, args, [x_dot], ["x", "u", "w", "plant", "links"], ["x_dot"], {"cse": True})
 
 
 def _skew(r: ca.SX) -> ca.SX:
@@ -173,17 +175,7 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
         rhs = rhs + ca.mtimes(jac.T, ca.vertcat(force, torque))
         mass = mass + ca.mtimes(jac.T, ca.mtimes(ca.diagcat(m * eye, inertia), jac))
     D, LT, perm = ca.ldl(mass)
-    nu_dot = ca.ldl_solve(rhs, D, LT, perm)
-    p_ddot = ca.mtimes(k.R, nu_dot[0:3] + ca.cross(omega, v))
-    theta_ddot = ca.mtimes(k.Omega_inv, nu_dot[3:6] - k.Omega_dot_rates)
-    return ca.Function(
-        "kane_plant",
-        [x, u, w, plant, links],
-        [ca.vertcat(x[9:18], p_ddot, theta_ddot, nu_dot[6:9])],
-        ["x", "u", "w", "plant", "links"],
-        ["x_dot"],
-        {"cse": True},
-    )
+    return _plant_function("kane_plant", k, [x, u, w, plant, links], ca.ldl_solve(rhs, D, LT, perm))
 
 
 def link_plant(model: LagrangianModel, check_points: int = 20) -> ca.Function:
