@@ -219,8 +219,9 @@ REPLACEMENTS = [
 
 def _mutate(doc: dict, rng: np.random.Generator) -> dict:
     doc = json.loads(json.dumps(doc))
-    tables = [k for k, v in doc.items() if isinstance(v, dict)]
-    table = doc[tables[rng.integers(len(tables))]]
+    tables = [v for v in doc.values() if isinstance(v, dict)]
+    tables += [v for t in tables for v in t.values() if isinstance(v, dict)]  # [plant.links]
+    table = tables[rng.integers(len(tables))]
     keys = list(table)
     kind = rng.integers(4)
     if kind == 0 or not keys:
@@ -233,13 +234,14 @@ def _mutate(doc: dict, rng: np.random.Generator) -> dict:
     return doc
 
 
-def test_mutated_scenarios_fail_cleanly_or_run(root, tmp_path, capsys):
-    base = tomllib.loads((root / "scenarios/default.toml").read_text())
+@pytest.mark.parametrize("name, count", [("default", 300), ("truth", 200)])
+def test_mutated_scenarios_fail_cleanly_or_run(root, tmp_path, capsys, name, count):
+    base = tomllib.loads((root / f"scenarios/{name}.toml").read_text())
     base["simulation"]["duration"] = 0.2
     base["reference"].pop("sines")  # arrays of tables are exercised by test_scenario.py
     rng = np.random.default_rng(2026)
     outcomes = {0: 0, 1: 0, 2: 0}
-    for k in range(300):
+    for k in range(count):
         path = tmp_path / f"m{k}.toml"
         path.write_text(_toml(_mutate(base, rng)))
         command = ["simulate", path, "--out", tmp_path / "out", "--no-plots"] if k % 15 else ["verify-gains", path]
@@ -253,6 +255,6 @@ def test_mutated_scenarios_fail_cleanly_or_run(root, tmp_path, capsys):
             assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
         else:
             assert out  # a run or a report was printed
-    assert outcomes[2] >= 150 and outcomes[0] + outcomes[1] >= 10, outcomes
+    assert outcomes[2] >= count // 2 and outcomes[0] + outcomes[1] >= 10, outcomes
     assert not any(p.name.endswith(".tmp") for p in (tmp_path / "out").iterdir())
     os.sync()

@@ -146,3 +146,16 @@ def test_campaigns_on_the_lane_core(root, tmp_path):
     assert (lanes.runs["status"] == scalar.runs["status"]).all() and lanes.runs["failed"].equals(scalar.runs["failed"])
     for key in METRICS:
         np.testing.assert_allclose(lanes.runs[key], scalar.runs[key], rtol=1e-9)
+
+
+def test_cli_lanes(root, tmp_path):
+    import subprocess
+    import sys
+
+    cli = [sys.executable, "-m", "aerialmanip_cg.cli", "campaign", "wind_and_model_error", "--runs", "16", "--quiet"]
+    bad = subprocess.run([*cli, "--lanes", "3", "--out", str(tmp_path / "a")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "no 3-lane core" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    one = subprocess.run(
+        [*cli, "--lanes", "1", "--no-plots", "--out", str(tmp_path / "b")], capture_output=True, text=True
+    )
+    assert one.returncode in (0, 1) and "ran on the scalar core" in one.stdout, one.stderr
