@@ -31,11 +31,6 @@ def pack(block: str, values: Mapping[str, float]) -> np.ndarray:
     return np.array([values[n] for n in names], dtype=np.float64)
 
 
-def pack_closed_loop(blocks: Mapping[str, Mapping[str, float]]) -> np.ndarray:
-    """The closed-loop parameter vector from each block's values by name (blocks["plant"]["M"], ...)."""
-    return np.array([blocks[block][name] for block, name in CLOSED_LOOP_PARAMS], dtype=np.float64)
-
-
 def cached_pack(obj, block: str) -> np.ndarray:
     """pack(block, obj.values()), computed once per immutable object and kept on it."""
     key = f"_packed_{block}"

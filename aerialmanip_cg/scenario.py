@@ -133,8 +133,14 @@ class Plant:
         J = _array(w, "J_uav", self.J_uav, (3, 3))
         if np.abs(J - J.T).max() > 1e-12 * np.abs(J).max():
             raise ScenarioError(f"{w}: 'J_uav' must be symmetric, got {J.tolist()}")
-        # Sylvester's criterion (cheap); the eigenvalues only for the message.
-        if not (J[0, 0] > 0 and J[0, 0] * J[1, 1] - J[0, 1] ** 2 > 0 and np.linalg.det(J) > 0):
+        # Sylvester's criterion, the determinant written out (a campaign builds a plant per run);
+        # the eigenvalues only for the message.
+        det = (
+            J[0, 0] * (J[1, 1] * J[2, 2] - J[1, 2] ** 2)
+            - J[0, 1] * (J[0, 1] * J[2, 2] - J[1, 2] * J[0, 2])
+            + J[0, 2] * (J[0, 1] * J[1, 2] - J[1, 1] * J[0, 2])
+        )
+        if not (J[0, 0] > 0 and J[0, 0] * J[1, 1] - J[0, 1] ** 2 > 0 and det > 0):
             eig = np.linalg.eigvalsh(J)
             raise ScenarioError(f"{w}: 'J_uav' must be positive definite (eigenvalues {eig.tolist()})")
         _set(self, "J_uav", J)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, cached_pack, call, index, pack_closed_loop
+from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, FUNCTIONS, LAYOUTS, cached_pack, call, index, pack
 from aerialmanip_cg.scenario import Rotors, Scenario, ScenarioError, Sensing
 
 # Status codes and integrators, named by the driver (simulate.c).
@@ -152,22 +152,28 @@ class Result:
         return self.x[:, 0:3] - self.r[:, 9:12]
 
 
+# The closed-loop vector's blocks, in order, and the two that stand for an absent table.
+_BLOCKS = tuple(dict.fromkeys(block for block, _ in CLOSED_LOOP_PARAMS))
+_NO_LINKS = np.zeros(len(LAYOUTS["links"]))
+_NO_ROTORS = pack("rotors", Rotors.absent())
+
+
 def closed_loop_params(scenario: Scenario) -> np.ndarray:
     """The parameter vector of the generated closed-loop functions: the true plant, the
-    controller's model of it, gains, limits, reference and wind."""
-    no_links = dict.fromkeys(LAYOUTS["links"], 0.0)
-    return pack_closed_loop(
-        {
-            "plant": scenario.plant.values(),
-            "model": scenario.controller_model.values(),
-            "gains": scenario.gains.values(),
-            "limits": scenario.limits.values(),
-            "reference_params": scenario.reference.values(),
-            "wind": scenario.wind.values(),
-            "links": scenario.links.values(scenario.plant.l) if scenario.links else no_links,
-            "rotors": scenario.rotors.values() if scenario.rotors else Rotors.absent(),
-        }
-    )
+    controller's model of it, gains, limits, reference, wind, links and rotors. Each table's
+    block is packed once per (immutable) table, so a campaign run repacks only what it changed."""
+    s = scenario
+    parts = {
+        "plant": cached_pack(s.plant, "plant"),
+        "model": cached_pack(s.controller_model, "plant"),
+        "gains": cached_pack(s.gains, "gains"),
+        "limits": cached_pack(s.limits, "limits"),
+        "reference_params": cached_pack(s.reference, "reference_params"),
+        "wind": cached_pack(s.wind, "wind"),
+        "links": pack("links", s.links.values(s.plant.l)) if s.links else _NO_LINKS,
+        "rotors": cached_pack(s.rotors, "rotors") if s.rotors else _NO_ROTORS,
+    }
+    return np.concatenate([parts[block] for block in _BLOCKS])
 
 
 @dataclass(frozen=True)

@@ -389,3 +389,29 @@ def test_truth_scenario_is_the_default_plus_the_truth_plant(default, root):
     assert truth.simulation == replace(default.simulation, control="sampled") and truth.limits == default.limits
     for key in ("nominal", "spread", "seed"):
         np.testing.assert_array_equal(getattr(truth.initial, key), getattr(default.initial, key))
+
+
+def test_closed_loop_vector_holds_each_table_by_name(root):
+    truth = am.load_scenario(root / "scenarios" / "truth.toml")
+    s = replace(truth, controller_model=replace(truth.plant, M=1.2))
+    vector = dict(zip(LAYOUTS["closed_loop_params"], simulation.closed_loop_params(s), strict=True))
+    expected = {
+        "plant.M": 1.05,
+        "model.M": 1.2,
+        "plant.J_zz": 0.0164,
+        "gains.k_P": 5.0,
+        "limits.K_Q": 2.5,
+        "reference_params.p_e0_y": 0.1,
+        "wind.force_ee": 0.02,
+        "links.m_2": 0.01,
+        "links.I_2_yy": 0.01 * 0.2**2 / 12,
+        "rotors.azimuth": math.pi / 4,
+        "rotors.time_constant": 0.03,
+        "rotors.enabled": 1.0,
+    }
+    for name, value in expected.items():
+        assert vector[name] == pytest.approx(value, rel=1e-15), name
+    plain = dict(
+        zip(LAYOUTS["closed_loop_params"], simulation.closed_loop_params(replace(s, rotors=None)), strict=True)
+    )
+    assert plain["rotors.enabled"] == 0.0 and plain["links.m_1"] == 0.01
