@@ -203,7 +203,19 @@ class Plan:
 # Requests checked before any work: the steps of one run, and the memory of its output rows.
 MAX_STEPS = 10**8  # about two minutes of RK4 steps
 MAX_OUTPUT_BYTES = 2 << 30
-ROW_BYTES = 8 * (1 + 18 + 7 + 9 + 13 + len(LAYOUTS["diagnostics"]) + 4 + 4 + 18)
+# The driver's output row: t, x, u, w, r, diagnostics, rotor thrusts, rotor commands, measurement.
+_SIZES = {
+    "t": 1,
+    "x": len(LAYOUTS["state"]),
+    "u": len(LAYOUTS["input"]),
+    "w": len(LAYOUTS["disturbance"]),
+    "r": len(LAYOUTS["reference"]),
+    "diag": len(LAYOUTS["diagnostics"]),
+    "rotors": len(LAYOUTS["rotor_state"]),
+    "rotor_command": len(LAYOUTS["rotor_state"]),
+    "y": len(LAYOUTS["state"]),
+}
+ROW_BYTES = 8 * sum(_SIZES.values())
 
 
 def _steps(duration: float, h: float) -> int:
@@ -375,19 +387,6 @@ def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last
     if code == STEP_UNDERFLOW:
         return f"the adaptive step fell below its minimum at t = {t:.4f} s (stiff or diverging)"
     return f"unknown status {code}"
-
-
-_SIZES = {
-    "t": 1,
-    "x": 18,
-    "u": 7,
-    "w": 9,
-    "r": 13,
-    "diag": len(LAYOUTS["diagnostics"]),
-    "rotors": 4,
-    "rotor_command": 4,
-    "y": 18,
-}
 
 
 def _run_one(
