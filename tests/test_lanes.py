@@ -4,9 +4,11 @@ dispatch on this machine and the scalar fallback."""
 
 import json
 import math
+import subprocess
 from dataclasses import replace
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -159,3 +161,110 @@ def test_cli_lanes(root, tmp_path):
         [*cli, "--lanes", "1", "--no-plots", "--out", str(tmp_path / "b")], capture_output=True, text=True
     )
     assert one.returncode in (0, 1) and "ran on the scalar core" in one.stdout, one.stderr
+
+
+LANE_MAIN = """
+#include <stdio.h>
+#pragma GCC target("avx2,fma")
+{code}
+int main(void) {{
+  double x[3][8], y[2][8], unused[1][8] = {{{{0}}}}, out0[4][8], out1[3][8];
+  int i, l;
+  for (l = 0; l < 8; ++l) {{
+    for (i = 0; i < 3; ++i) if (scanf("%lf", &x[i][l]) != 1) return 2;
+    for (i = 0; i < 2; ++i) if (scanf("%lf", &y[i][l]) != 1) return 2;
+  }}
+  tricky_lanes(x, y, unused, out0, out1);
+  for (l = 0; l < 8; ++l) {{
+    for (i = 0; i < 4; ++i) printf("%.17g ", out0[i][l]);
+    for (i = 0; i < 3; ++i) printf("%.17g ", out1[i][l]);
+  }}
+  return 0;
+}}
+"""
+
+
+@pytest.mark.skipif(4 not in CORES, reason="the lane core needs AVX2 and glibc's libmvec (setup.py)")
+def test_lane_function_vectorizes_and_keeps_each_lane(tmp_path):
+    """The emitter's lane form of a small function with shared subexpressions, a clip, sin and atan2:
+    GCC vectorizes its loop, each lane equals the scalar function's value, a NaN stays in its lane."""
+    from derive.c_emitter import emit_lane_function, lane_math_declarations
+
+    x, y, unused = ca.SX.sym("x", 3), ca.SX.sym("y", 2), ca.SX.sym("unused", 1)
+    s = ca.sin(x[0] * y[0])
+    shared = s * x[1] + y[1]
+    out0 = ca.vertcat(shared, shared * shared + s, 3.5, x[2])
+    out1 = ca.vertcat(ca.fmin(ca.fmax(shared, -0.5), 0.5), shared, ca.atan2(out0[1], x[1]) / (1 + ca.cos(x[0] * y[0])))
+    f = ca.Function("tricky", [x, y, unused], [out0, out1], ["x", "y", "unused"], ["out0", "out1"])
+    code = "#include <math.h>\n" + lane_math_declarations() + "\n" + emit_lane_function(f, "tricky_lanes", "8").code
+    src, exe = tmp_path / "t.c", tmp_path / "t"
+    src.write_text(LANE_MAIN.format(code=code))
+    built = subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-O3",
+            "-fno-math-errno",
+            "-fno-trapping-math",
+            "-fopenmp-simd",
+            "-Wall",
+            "-Werror",
+            "-fopt-info-vec-optimized",
+            str(src),
+            "-lmvec",
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "loop vectorized" in built.stderr
+    rng = np.random.default_rng(8)
+    inputs = rng.uniform(-2, 2, (8, 5))
+    inputs[5, 1] = math.nan
+    got = np.array(
+        subprocess.run(
+            [str(exe)], input=" ".join(map(repr, inputs.ravel().tolist())), capture_output=True, text=True, check=True
+        ).stdout.split(),
+        dtype=float,
+    ).reshape(8, 7)
+    for lane in range(8):
+        expected = np.concatenate(
+            [np.asarray(v, dtype=float).ravel() for v in f(inputs[lane, :3], inputs[lane, 3:], 0)]
+        )
+        if lane == 5:
+            assert np.isnan(got[lane][[0, 1, 4, 5, 6]]).all() and got[lane][2] == 3.5
+        else:
+            np.testing.assert_allclose(got[lane], expected, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.skipif(not CORES, reason="the lane core needs GCC on x86-64 with glibc's libmvec (setup.py)")
+@pytest.mark.parametrize("isa", ["avx512", "avx2"])
+def test_every_generated_lane_step_vectorizes(root, isa):
+    """Each lane function of generated/amcg_lanes.c compiles to one vectorized loop for both instruction
+    sets: a new operation that GCC cannot if-convert or vectorize would silently make it scalar."""
+    out = subprocess.run(
+        [
+            "gcc",
+            "-std=c99",
+            "-O2",
+            "-fno-math-errno",
+            "-fopenmp-simd",
+            "-DAMCG_LANE_BUILD=1",
+            "-fopt-info-vec-optimized",
+            "-c",
+            str(root / f"aerialmanip_cg/_native/lanes_{isa}.c"),
+            f"-I{root / 'generated'}",
+            f"-I{root / 'aerialmanip_cg/_native'}",
+            "-o",
+            "/dev/null",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stderr
+    functions = len(_core.lane_cores()[0][2])
+    lane_loops = [line for line in out.splitlines() if "amcg_lanes.c" in line and "loop vectorized" in line]
+    assert len(lane_loops) == functions, out
