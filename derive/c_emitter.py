@@ -191,13 +191,19 @@ def emit_function(
     args += [f"{precision.real} {n}[{qualifier}{size}]" for n, size in sig.outputs]
     prototype = f"void {name}({', '.join(args)})"
     lines = [f"{storage}{prototype} {{"]
-    for start in range(0, n_slots, 16):
-        names = ", ".join(f"a{i}" for i in range(start, min(start + 16, n_slots)))
-        lines.append(f"  {precision.real} {names};")
+    lines += _declarations(precision.real, n_slots, "  ")
     lines += [f"  (void){n};" for i, (n, _) in enumerate(sig.inputs) if i not in used]
     lines += body
     lines.append("}")
     return Emitted(sig, prototype, "\n".join(lines) + "\n", n_slots)
+
+
+def _declarations(real: str, n_slots: int, indent: str) -> list[str]:
+    """The locals a0 .. a<n_slots - 1>, sixteen to a line."""
+    return [
+        f"{indent}{real} {', '.join(f'a{i}' for i in range(start, min(start + 16, n_slots)))};"
+        for start in range(0, n_slots, 16)
+    ]
 
 
 def _statements(
@@ -329,8 +335,7 @@ def emit_lane_function(f: ca.Function, name: str, lanes: str, storage: str = "st
     lines = [f"{storage}{prototype} {{", "  int l;"]
     lines += [f"  (void){n};" for i, (n, _) in enumerate(sig.inputs) if i not in used]
     lines += ["#pragma omp simd", f"  for (l = 0; l < {lanes}; ++l) {{"]
-    for start in range(0, n_slots, 16):
-        lines.append(f"    double {', '.join(f'a{i}' for i in range(start, min(start + 16, n_slots)))};")
+    lines += _declarations("double", n_slots, "    ")
     lines += ["  " + line for line in body]
     lines += ["  }", "}"]
     return Emitted(sig, prototype, "\n".join(lines) + "\n", n_slots)

@@ -76,6 +76,13 @@ class ClosedLoop:
     diagnostics: ca.SX
 
 
+def _true_diagnostics(truth: BoundModel, ctrl) -> ca.SX:
+    """layout.DIAGNOSTICS: p_e, its velocity and cond J of the true vehicle; |v_c| and theta_c
+    are the controller's own signals."""
+    own = layout.DIAGNOSTICS.index("v_c_norm")
+    return ca.vertcat(truth.p_e(), truth.p_e_dot(), truth.cond_J, ctrl.diagnostics[own:])
+
+
 def closed_loop(
     model: LagrangianModel, t: ca.SX, x: ca.SX, params: ca.SX, sigma: Callable[[ca.SX], ca.SX]
 ) -> ClosedLoop:
@@ -90,8 +97,7 @@ def closed_loop(
     ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), blocks["model"])
     ctrl = control(ctrl_model, r, blocks["gains"], blocks["limits"], sigma)
     truth = BoundModel(model, x, ctrl.u, w, blocks["plant"])
-    own = layout.DIAGNOSTICS.index("v_c_norm")
-    diagnostics = ca.vertcat(truth.p_e(), truth.p_e_dot(), truth.cond_J, ctrl.diagnostics[own:])
+    diagnostics = _true_diagnostics(truth, ctrl)
     return ClosedLoop(x_dot=truth.rhs(), u=ctrl.u, w=w, r=r, diagnostics=diagnostics)
 
 
@@ -180,8 +186,7 @@ def truth_closed_loop(
     )
     command, saturated = rotor_command(ctrl.u, blocks["rotors"])
     truth = BoundModel(model, x[0:18], ctrl.u, w, blocks["plant"])
-    own = layout.DIAGNOSTICS.index("v_c_norm")
-    diagnostics = ca.vertcat(truth.p_e(), truth.p_e_dot(), truth.cond_J, ctrl.diagnostics[own:])
+    diagnostics = _true_diagnostics(truth, ctrl)
     return TruthLoop(truth_rhs(plant, x, ctrl.u, command, w, blocks), ctrl.u, w, r, diagnostics, command, saturated)
 
 
