@@ -7,6 +7,7 @@ The TOML reader adds what only a file can get wrong: a missing key, an unknown k
 a file too large or nested too deeply.
 """
 
+import copy
 import math
 import re
 import tomllib
@@ -490,6 +491,10 @@ class Scenario:
     controller_model is the plant the controller is computed with ([controller_model]); None
     (the default) means the controller knows the true plant. It is kept as given when the plant
     is replaced: a changed plant with the same controller is a model mismatch.
+
+    uncertainty and requirements are the [uncertainty] and [requirements] tables as written: what
+    a verdict on the design covers and what each run must meet. aerialmanip_cg.uncertainty reads
+    them (uncertainty_of), against this scenario.
     """
 
     name: str
@@ -505,9 +510,14 @@ class Scenario:
     links: Links | None = None
     rotors: Rotors | None = None
     sensing: Sensing | None = None
+    uncertainty: dict = field(default_factory=dict, hash=False)
+    requirements: dict = field(default_factory=dict, hash=False)
 
     def __post_init__(self):
         check_name(self.name)
+        for f in ("uncertainty", "requirements"):
+            if not isinstance(getattr(self, f), dict):
+                raise ScenarioError(f"[{f}] must be a table, got {type(getattr(self, f)).__name__}")
         for f, kind in (
             ("plant", Plant),
             ("gains", Gains),
@@ -670,6 +680,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     wind = top.table("wind", {})
     initial = top.table("initial", {})
     simulation = top.table("simulation", {"duration": 20.0})
+    declared = {key: top.table(key, {}).data for key in ("uncertainty", "requirements")}
     top.done()
     plant = _plant(sections["plant"])
     return Scenario(
@@ -688,7 +699,65 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         if rotors is not None
         else None,
         sensing=_simple(sensing, Sensing) if sensing is not None else None,
+        uncertainty=copy.deepcopy(declared["uncertainty"]),
+        requirements=copy.deepcopy(declared["requirements"]),
     )
+
+
+def _plain(value: Any) -> Any:
+    """A table field as TOML writes it: arrays as (nested) lists of floats, numbers as Python's."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
+def _table_of(obj, skip: tuple[str, ...] = ()) -> dict:
+    values = {f.name: getattr(obj, f.name) for f in fields(obj) if f.name not in skip}
+    return {k: _plain(v) for k, v in values.items() if v is not None}
+
+
+def scenario_document(s: Scenario, description: str = "") -> dict:
+    """The TOML document of a scenario, every value written out: parse_scenario of it gives s back
+    (tests/test_uncertainty.py holds the two to that)."""
+    doc: dict[str, Any] = {"name": s.name}
+    if description:
+        doc["description"] = description
+    doc["plant"] = _table_of(s.plant)
+    if s.links is not None:
+        doc["plant"]["links"] = _table_of(s.links)
+    if s.controller_model is not s.plant:
+        doc["controller_model"] = _table_of(s.controller_model)
+    doc["gains"] = _table_of(s.gains)
+    doc["limits"] = _table_of(s.limits)
+    ref = s.reference
+    doc["reference"] = {"p_e0": _plain(ref.p_e0), "p": _plain(ref.p), "psi": ref.psi}
+    if ref.sines:
+        doc["reference"]["sines"] = [_table_of(sine, skip=("where",)) for sine in ref.sines]
+    doc["wind"] = _table_of(s.wind)
+    init = s.initial
+    doc["initial"] = {k: init.nominal[3 * i : 3 * i + 3].tolist() for i, k in enumerate(STATE_BLOCKS)}
+    doc["initial"]["seed"] = init.seed
+    doc["initial"]["spread"] = {k: init.spread[3 * i : 3 * i + 3].tolist() for i, k in enumerate(STATE_BLOCKS)}
+    doc["simulation"] = _table_of(s.simulation)
+    if s.rotors is not None:
+        doc["rotors"] = _table_of(s.rotors)
+    if s.sensing is not None:
+        doc["sensing"] = _table_of(s.sensing)
+    if s.uncertainty:
+        doc["uncertainty"] = copy.deepcopy(s.uncertainty)
+    if s.requirements:
+        doc["requirements"] = copy.deepcopy(s.requirements)
+    return doc
+
+
+def scenario_toml(s: Scenario, header: str = "", description: str = "") -> str:
+    """The scenario as a TOML file, after header (each line written as a comment)."""
+    import tomli_w
+
+    comments = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    return comments + tomli_w.dumps(scenario_document(s, description))
 
 
 def read_toml(path: str | Path, what: str = "scenario") -> dict:

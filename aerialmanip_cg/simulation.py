@@ -43,7 +43,8 @@ METHODS = {name: code for code, name in enumerate(_core.methods())}
 # Points the driver visits per call: between calls Python sees Ctrl-C (about 0.1 s of RK4 steps).
 VISIT_BUDGET = 50_000
 # The run's figures of merit, computed in C over the points at t >= transient (simulate.h).
-# rotor_saturation is the fraction of all steps at which the mixer limited a rotor (0 without [rotors]).
+# rotor_saturation is the fraction of all steps at which the mixer limited a rotor (0 without [rotors]);
+# guard_margin, over every step (the transient too), is negative iff a guard stopped the run (simulate.h).
 METRICS = (
     "ee_error_max",
     "ee_error_rms",
@@ -53,6 +54,7 @@ METRICS = (
     "cond_J_max",
     "v_c_min",
     "rotor_saturation",
+    "guard_margin",
 )
 
 
@@ -292,7 +294,7 @@ def metrics(state: dict) -> dict[str, float]:
     """METRICS from the driver's accumulators; NaN when no point passed the transient."""
     n = state["count"]
     if n == 0:
-        return dict.fromkeys(METRICS, math.nan)
+        return {**dict.fromkeys(METRICS, math.nan), "guard_margin": state["guard_margin"]}
     return {
         "ee_error_max": state["ee_error_max"],
         "ee_error_rms": math.sqrt(state["ee_error_sumsq"] / n),
@@ -302,6 +304,7 @@ def metrics(state: dict) -> dict[str, float]:
         "cond_J_max": state["cond_J_max"],
         "v_c_min": state["v_c_min"],
         "rotor_saturation": state["rotor_saturated"] / max(state["step"], 1),
+        "guard_margin": state["guard_margin"],
     }
 
 
@@ -371,7 +374,7 @@ def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last
         return "completed"
     if code == LEFT_Q:
         cond = last_diag[index("diagnostics", "cond_J")]
-        return f"the arm left Q at t = {t:.4f} s: cond J = {cond:.3g} > K_Q = {lim.K_Q:g}"
+        return f"the arm left Q at t = {t:.4f} s: cond J = {cond:.6g} > K_Q = {lim.K_Q:g}"
     if code == VC_LOW:
         vc = last_diag[index("diagnostics", "v_c_norm")]
         return f"|v_c| = {vc:.3g} N fell below v_c_min = {lim.v_c_min:g} N at t = {t:.4f} s (17)"

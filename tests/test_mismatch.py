@@ -89,7 +89,11 @@ def test_metrics_of_a_run_that_stops_before_the_transient_are_nan(default):
     s = replace(default, limits=replace(default.limits, K_Q=1.5))  # the start pose is outside Q
     res = am.simulate(s)
     assert not res.status.ok and res.status.t < s.simulation.transient
-    assert all(math.isnan(v) for v in res.metrics.values())
+    assert all(math.isnan(v) for k, v in res.metrics.items() if k != "guard_margin")
+    # The guard margin counts every step: the pose it started from is already outside Q.
+    assert (
+        res.metrics["guard_margin"] == pytest.approx((1.5 - res.cond_J[-1]) / 1.5) and res.metrics["guard_margin"] < 0
+    )
 
 
 def _downward(default):

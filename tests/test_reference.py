@@ -40,6 +40,8 @@ PARSED = {
     "[plant.links]": {f.name for f in fields(am.scenario.Links)},
     "[rotors]": {f.name for f in fields(am.scenario.Rotors)},
     "[sensing]": {f.name for f in fields(am.scenario.Sensing)},
+    "[uncertainty]": set(),  # dotted paths, not keys: the grammar of docs/campaigns.md
+    "[requirements]": set(am.simulation.METRICS),
 }
 # The truth plant's tables are checked on the scenario that has them.
 TRUTH_TABLES = {"plant.links": ("plant", "links"), "rotors": ("rotors",), "sensing": ("sensing",)}
@@ -65,7 +67,7 @@ def _table(doc: dict, table: str) -> dict:
 
 def _cases():
     for section, rows in page_tables().items():
-        if section in ("top level", "[controller_model]", "[[reference.sines]]"):
+        if section in ("top level", "[controller_model]", "[[reference.sines]]", "[uncertainty]", "[requirements]"):
             continue
         table = section.strip("[]")
         for key, row in rows.items():

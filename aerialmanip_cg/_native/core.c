@@ -200,7 +200,8 @@ static const field state_fields[] = {
     STATE_FIELD(pending, 'i'),
     METRIC_FIELD(count, 'l'),   METRIC_FIELD(ee_error_max, 'd'), METRIC_FIELD(ee_error_sumsq, 'd'),
     METRIC_FIELD(uav_error_max, 'd'), METRIC_FIELD(uav_error_sumsq, 'd'), METRIC_FIELD(thrust_max, 'd'),
-    METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'), {NULL, 0, 0}};
+    METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'), METRIC_FIELD(guard_margin, 'd'),
+    {NULL, 0, 0}};
 
 static int n_fields(const field *f) {
   int n = 0;

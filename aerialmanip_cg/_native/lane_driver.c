@@ -23,6 +23,7 @@ typedef struct {
   /* Per lane: steps taken, the counts and the metrics' accumulators (amcg_sim_metrics). */
   double step[L], thrust_saturated[L], count[L];
   double ee_max[L], ee_sumsq[L], uav_max[L], uav_sumsq[L], thrust_max[L], cond_J_max[L], v_c_min[L];
+  double guard_margin[L];
 } lanes;
 
 /* Run k's state and parameters into lane l, its counts and metrics empty (amcg_sim_start). */
@@ -34,7 +35,7 @@ static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const doub
   a->step[l] = a->thrust_saturated[l] = a->count[l] = 0.0;
   a->ee_sumsq[l] = a->uav_sumsq[l] = 0.0;
   a->ee_max[l] = a->uav_max[l] = a->thrust_max[l] = a->cond_J_max[l] = -INFINITY;
-  a->v_c_min[l] = INFINITY;
+  a->v_c_min[l] = a->guard_margin[l] = INFINITY;
 }
 
 /* Lane l's run as the scalar driver leaves it. */
@@ -55,6 +56,7 @@ static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
   st->metrics.thrust_max = a->thrust_max[l];
   st->metrics.cond_J_max = a->cond_J_max[l];
   st->metrics.v_c_min = a->v_c_min[l];
+  st->metrics.guard_margin = a->guard_margin[l];
 }
 
 /* The guard verdicts of every lane (amcg_sim_guard). x - x is 0 for a finite x and NaN
@@ -92,6 +94,11 @@ static void settle(lanes *a, const amcg_sim_config *cfg, const int *verdict, con
     double T = a->u[AMCG_INPUT_T][l], cond = a->diag[AMCG_DIAGNOSTICS_cond_J][l];
     double v_c = a->diag[AMCG_DIAGNOSTICS_v_c_norm][l];
     a->thrust_saturated[l] += busy[l] && v_c > LIMIT(a, T_max)[l];
+    if (busy[l]) {
+      double m = amcg_guard_margin(LIMIT(a, K_Q)[l], LIMIT(a, v_c_min)[l], LIMIT(a, T_max)[l], cfg->max_pitch,
+                                   a->x[4][l], cond, v_c, a->diag[AMCG_DIAGNOSTICS_theta_c][l], verdict[l]);
+      a->guard_margin[l] = m < a->guard_margin[l] ? m : a->guard_margin[l];
+    }
     if (!on) continue;
     a->count[l] += 1.0;
     a->ee_max[l] = a->ee_max[l] < ee ? ee : a->ee_max[l];

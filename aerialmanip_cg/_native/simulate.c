@@ -50,7 +50,7 @@ void amcg_sim_start(amcg_sim_state *st, double t0, const double *x0, double h0) 
   memcpy(st->x, x0, sizeof st->x);
   st->metrics.ee_error_max = st->metrics.uav_error_max = -INFINITY;
   st->metrics.thrust_max = st->metrics.cond_J_max = -INFINITY;
-  st->metrics.v_c_min = INFINITY;
+  st->metrics.v_c_min = st->metrics.guard_margin = INFINITY;
 }
 
 int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const double *x, const signals *s) {
@@ -116,6 +116,11 @@ void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_
   if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] > LIMIT(params, T_max)) st->thrust_saturated++;
   if (truth && s->saturated > 0.5) st->rotor_saturated++;
   if (verdict != AMCG_NOT_FINITE && st->t >= cfg->transient) accumulate(&st->metrics, st->x, s);
+  st->metrics.guard_margin =
+      fmin(st->metrics.guard_margin,
+           amcg_guard_margin(LIMIT(params, K_Q), LIMIT(params, v_c_min), LIMIT(params, T_max), cfg->max_pitch,
+                             st->x[4], s->diag[AMCG_DIAGNOSTICS_cond_J], s->diag[AMCG_DIAGNOSTICS_v_c_norm],
+                             s->diag[AMCG_DIAGNOSTICS_theta_c], verdict));
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;
 }

@@ -8,6 +8,9 @@
 #ifndef AMCG_SIMULATE_H
 #define AMCG_SIMULATE_H
 
+#include <float.h>
+#include <math.h>
+
 #include "amcg_model.h"
 
 /* How a call of amcg_simulate ended. amcg_status_names (simulate.c) names each code; the Python
@@ -44,11 +47,13 @@ typedef struct {
 } amcg_sim_config;
 
 /* Figures of merit over the visited points at t >= transient whose signals are finite.
- * Errors are Euclidean norms: |p_e - p_e*| (the true end-effector) and |p - p*|. */
+ * Errors are Euclidean norms: |p_e - p_e*| (the true end-effector) and |p - p*|.
+ * guard_margin is the smallest amcg_guard_margin over every visited point, transient included:
+ * negative iff a guard stopped the run. */
 typedef struct {
   long count;
   double ee_error_max, ee_error_sumsq, uav_error_max, uav_error_sumsq;
-  double thrust_max, cond_J_max, v_c_min;
+  double thrust_max, cond_J_max, v_c_min, guard_margin;
 } amcg_sim_metrics;
 
 /* Where a run stands; in and out, so a full buffer or a pause can be continued. */
@@ -92,6 +97,24 @@ typedef struct {
 
 /* The guard verdict at a state with its signals: AMCG_RUNNING, or the status that stops the run. */
 int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const double *x, const amcg_sim_signals *s);
+
+/* How far a point is from every guard, each distance normalized by its limit:
+ *   min((K_Q - cond J) / K_Q, (|v_c| - v_c_min) / T_max, (max_pitch - |pitch|) / max_pitch,
+ *       (pi/2 - |theta_c|) / (pi/2)),
+ * -inf at a non-finite point, and below zero whenever `verdict` stops the run (the equality
+ * |theta_c| = pi/2 included), so that it is negative iff a guard fires. Inline: the lane driver
+ * evaluates it in its vectorized loop. */
+static inline double amcg_guard_margin(double K_Q, double v_c_min, double T_max, double max_pitch, double pitch,
+                                       double cond_J, double v_c_norm, double theta_c, int verdict) {
+  const double half_pi = 1.57079632679489661923;
+  double m = (K_Q - cond_J) / K_Q, v = (v_c_norm - v_c_min) / T_max;
+  double p = (max_pitch - fabs(pitch)) / max_pitch, up = (half_pi - fabs(theta_c)) / half_pi;
+  m = m < v ? m : v;
+  m = m < p ? m : p;
+  m = m < up ? m : up;
+  if (verdict == AMCG_NOT_FINITE) return -INFINITY;
+  return verdict == AMCG_RUNNING || m < 0.0 ? m : -DBL_MIN;
+}
 
 /* What a visited point adds to the run: the saturation counts, the metrics after the transient,
  * and with stop the final status (verdict's, or completed). The lane driver shares it. */

@@ -15,19 +15,10 @@ import numpy as np
 from scipy.stats import qmc
 
 from aerialmanip_cg.campaign.spec import Campaign
+from aerialmanip_cg.uncertainty import DESIGN_STREAM, run_rng
 
-INITIAL_STREAM, DESIGN_STREAM, NOISE_STREAM = 0, 1, 2
 # The key of the one generator that scrambles the Sobol' sequence or builds the hypercube.
 _DESIGN_KEY = (2**32 - 1,)
-
-
-def run_rng(seed: int, run: int, stream: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(run, stream)))
-
-
-def run_seed(seed: int, run: int, stream: int) -> int:
-    """A non-negative 63-bit integer seed for run `run`'s stream (the sensing noise's [sensing] seed)."""
-    return int(np.random.SeedSequence(seed, spawn_key=(run, stream)).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
 def _design_rng(seed: int) -> np.random.Generator:

@@ -29,34 +29,17 @@ if TYPE_CHECKING:
 from aerialmanip_cg import _core
 from aerialmanip_cg.campaign import storage
 from aerialmanip_cg.campaign.analysis import summarize
-from aerialmanip_cg.campaign.design import INITIAL_STREAM, NOISE_STREAM, run_rng, run_seed, unit_design, values_of
+from aerialmanip_cg.campaign.design import unit_design, values_of
 from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
 from aerialmanip_cg.campaign.spec import Campaign, CampaignError, parse_campaign
+from aerialmanip_cg.runs import LANE_BATCH, Interrupted, lane_cores, lane_eligible, run_states
 from aerialmanip_cg.scenario import InitialState, Scenario
-from aerialmanip_cg.simulation import (
-    METRICS,
-    STATUS_NAMES,
-    Result,
-    initial_state,
-    metrics,
-    plan,
-    run_metrics,
-    simulate,
-)
+from aerialmanip_cg.simulation import METRICS, STATUS_NAMES, Result, metrics, simulate
+from aerialmanip_cg.uncertainty import INITIAL_STREAM, NOISE_STREAM, margin_of, run_rng, run_seed
 
 # Target wall time of one chunk, and the bounds of its size in runs.
 CHUNK_SECONDS = 1.0
 MAX_CHUNK = 5000
-# Runs handed to the lane core per call, in lane widths: between calls a stopping campaign is seen.
-LANE_BATCH = 64
-
-
-def lane_cores() -> dict[int, str]:
-    """The lane cores this build and CPU run (lanes -> instruction set), widest first; empty
-    without them (another CPU or C library), or when AMCG_NO_LANES is set in the environment."""
-    if os.environ.get("AMCG_NO_LANES"):
-        return {}
-    return {lanes: isa for isa, lanes, _ in _core.lane_cores()}
 
 
 def lane_plan(campaign: Campaign, lanes: int | None) -> tuple[int, str]:
@@ -64,8 +47,7 @@ def lane_plan(campaign: Campaign, lanes: int | None) -> tuple[int, str]:
     1 the scalar core. Runs on the truth plant or with bs23 have no lane form: the scalar core."""
     if lanes is not None and (isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1):
         raise CampaignError(f"lanes must be a positive integer or None, got {lanes!r}")
-    s = campaign.scenario
-    eligible = not s.truth_plant and s.simulation.integrator == "rk4"
+    eligible = lane_eligible(campaign.scenario)
     cores = lane_cores()
     if lanes is None:
         lanes = next(iter(cores), 1) if eligible else 1
@@ -77,10 +59,6 @@ def lane_plan(campaign: Campaign, lanes: int | None) -> tuple[int, str]:
         have = ", ".join(f"{n} ({isa})" for n, isa in cores.items()) or "none"
         raise CampaignError(f"no {lanes}-lane core on this machine (it has: {have}; 1 is the scalar core)")
     return lanes, cores[lanes]
-
-
-class Interrupted(Exception):
-    """Raised inside a chunk when the campaign is being stopped."""
 
 
 @dataclass(frozen=True)
@@ -108,7 +86,7 @@ def identity() -> dict[str, str]:
 
 
 def columns(campaign: Campaign) -> list[str]:
-    return ["run", *campaign.parameters, "status", "t_stop", *METRICS, "failed"]
+    return ["run", *campaign.parameters, "status", "t_stop", *METRICS, "margin", "failed"]
 
 
 def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[Scenario, np.ndarray]:
@@ -123,8 +101,7 @@ def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[S
 
 def run_one(campaign: Campaign, run: int, values: dict[str, float]) -> dict:
     """One run on the scalar core, for its row of the table (metrics computed in C, no trajectory kept)."""
-    scenario, x0 = run_setup(campaign, run, values)
-    return _row(campaign, run, values, run_metrics(plan(scenario), initial_state(scenario, x0)))
+    return run_lanes(campaign, range(run, run + 1), [values], 1)[0]
 
 
 def run_chunk(
@@ -157,24 +134,22 @@ def run_chunk(
 def _row(campaign: Campaign, run: int, values: dict[str, float], state: dict) -> dict:
     m = metrics(state)
     status = STATUS_NAMES[state["code"]]
-    return {"run": run, **values, "status": status, "t_stop": state["t"], **m, "failed": campaign.failed(status, m)}
+    return {
+        "run": run,
+        **values,
+        "status": status,
+        "t_stop": state["t"],
+        **m,
+        "margin": margin_of(m, campaign.failure),
+        "failed": campaign.failed(status, m),
+    }
 
 
 def run_lanes(campaign: Campaign, runs: range, values: list[dict[str, float]], lanes: int) -> list[dict]:
-    """Rows of runs on the lane core, grouped by step function and configuration (a dispersed
-    max_pitch changes the configuration); each run's row is the one it has in any group."""
-    groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
-    for run, v in zip(runs, values, strict=True):
-        scenario, x0 = run_setup(campaign, run, v)
-        p = plan(scenario)
-        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((run, p.params, x0))
-    states = {}
-    for (step, config), members in groups.items():
-        params = np.array([m[1] for m in members])
-        x0 = np.array([m[2] for m in members])
-        done = _core.simulate_lanes(lanes, step, dict(config), params, x0, np.empty_like(x0))
-        states.update(zip((m[0] for m in members), done, strict=True))
-    return [_row(campaign, run, v, states[run]) for run, v in zip(runs, values, strict=True)]
+    """Rows of runs on the lane core of `lanes` (1: the scalar core), in order (runs.run_states)."""
+    setups = [run_setup(campaign, run, v) for run, v in zip(runs, values, strict=True)]
+    states = run_states(setups, lanes)
+    return [_row(campaign, run, v, st) for run, v, st in zip(runs, values, states, strict=True)]
 
 
 def pilot_chunk_size(campaign: Campaign, lanes: int = 1) -> int:

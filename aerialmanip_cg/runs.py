@@ -1,0 +1,139 @@
+"""Many runs for their outcomes only (status, stop time, metrics, margin), nothing recorded.
+
+The runs of the paper's model with RK4 go through the lane core (4 or 8 runs per instruction
+stream, aerialmanip_cg/_native/lanes.h) where this build and CPU have one; the others, and
+`lanes=1`, through the scalar core. Each run's outcome is the one it has in any lane, next to
+any other runs. NumPy only: certificates and searches run here without the campaign stack.
+"""
+
+import os
+import threading
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from aerialmanip_cg import _core
+from aerialmanip_cg.scenario import Scenario, ScenarioError
+from aerialmanip_cg.simulation import METRICS, STATUS_NAMES, initial_state, metrics, plan, run_metrics
+from aerialmanip_cg.uncertainty import failed, margins
+
+# Runs handed to the lane core per call, in lane widths: between calls a stopping search is seen.
+LANE_BATCH = 64
+
+
+class Interrupted(Exception):
+    """Raised inside a batch when its caller is being stopped."""
+
+
+def lane_cores() -> dict[int, str]:
+    """The lane cores this build and CPU run (lanes -> instruction set), widest first; empty
+    without them (another CPU or C library), or when AMCG_NO_LANES is set in the environment."""
+    if os.environ.get("AMCG_NO_LANES"):
+        return {}
+    return {lanes: isa for isa, lanes, _ in _core.lane_cores()}
+
+
+def lane_eligible(scenario: Scenario) -> bool:
+    """Whether runs of the scenario have a lane form: the paper's model with continuous RK4."""
+    return not scenario.truth_plant and scenario.simulation.integrator == "rk4"
+
+
+def widest_lanes(scenario: Scenario) -> int:
+    """The lanes runs of the scenario take by default: the widest core, or 1 (the scalar core)."""
+    return next(iter(lane_cores()), 1) if lane_eligible(scenario) else 1
+
+
+def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int) -> list[dict]:
+    """The driver's final state of each (scenario, x0) run, in order; with lanes > 1 the runs are
+    grouped by step function and configuration (a dispersed max_pitch changes it) per lane call."""
+    if lanes == 1:
+        return [run_metrics(plan(s), initial_state(s, x0)) for s, x0 in runs]
+    if lanes not in lane_cores():
+        raise ScenarioError(f"no {lanes}-lane core on this machine (it has: {lane_cores() or 'none'})")
+    groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+    for k, (s, x0) in enumerate(runs):
+        p = plan(s)
+        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((k, p.params, x0))
+    states: list[dict | None] = [None] * len(runs)
+    for (step, config), members in groups.items():
+        params = np.array([m[1] for m in members])
+        x0 = np.array([m[2] for m in members], dtype=np.float64)
+        done = _core.simulate_lanes(lanes, step, dict(config), params, x0, np.empty_like(x0))
+        for (k, _, _), state in zip(members, done, strict=True):
+            states[k] = state
+    return states
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """Outcomes of runs, one entry per run: status names, stop times, METRICS, the robustness
+    margin (uncertainty.margins) and whether each run failed its requirements."""
+
+    status: np.ndarray
+    t_stop: np.ndarray
+    metrics: dict[str, np.ndarray]
+    margin: np.ndarray
+    failed: np.ndarray
+
+    def __len__(self) -> int:
+        return self.status.size
+
+    @staticmethod
+    def of(states: Sequence[dict], requirements: dict[str, float]) -> "Outcomes":
+        rows = [metrics(s) for s in states]
+        status = np.array([STATUS_NAMES[s["code"]] for s in states], dtype=object)
+        values = {k: np.array([r[k] for r in rows], dtype=float) for k in METRICS}
+        return Outcomes(
+            status=status,
+            t_stop=np.array([s["t"] for s in states], dtype=float),
+            metrics=values,
+            margin=margins(values["guard_margin"], values, requirements),
+            failed=np.array([failed(st, r, requirements) for st, r in zip(status, rows, strict=True)], dtype=bool),
+        )
+
+    @staticmethod
+    def concat(parts: Sequence["Outcomes"]) -> "Outcomes":
+        return Outcomes(
+            status=np.concatenate([p.status for p in parts]),
+            t_stop=np.concatenate([p.t_stop for p in parts]),
+            metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in METRICS},
+            margin=np.concatenate([p.margin for p in parts]),
+            failed=np.concatenate([p.failed for p in parts]),
+        )
+
+
+def run_outcomes(
+    runs: Sequence[tuple[Scenario, np.ndarray]],
+    requirements: dict[str, float],
+    *,
+    lanes: int = 1,
+    workers: int | None = None,
+    stop: threading.Event | None = None,
+) -> Outcomes:
+    """The outcomes of runs, in order, on `workers` threads (default: one per core), each batch
+    of LANE_BATCH lane widths on the lane core of `lanes` (1: the scalar core, a run at a time).
+    With stop set, Interrupted is raised at the next batch."""
+    stop = stop or threading.Event()
+    n = workers or os.cpu_count() or 1
+    # Batches of whole lane widths, at most LANE_BATCH of them, and enough batches for every thread.
+    share = -(-len(runs) // (n * lanes)) * lanes
+    batch = max(lanes, min(LANE_BATCH * lanes if lanes > 1 else 8, share))
+    parts = [runs[i : i + batch] for i in range(0, len(runs), batch)]
+
+    def one(part):
+        if stop is not None and stop.is_set():
+            raise Interrupted
+        return run_states(part, lanes)
+
+    with ThreadPoolExecutor(max_workers=min(n, max(1, len(parts))), thread_name_prefix="amcg-runs") as pool:
+        futures = [pool.submit(one, p) for p in parts]
+        try:
+            states = [s for f in futures for s in f.result()]
+        except BaseException:
+            stop.set()  # a Ctrl-C or an error: running batches end, queued ones never start
+            for f in futures:
+                f.cancel()
+            raise
+    return Outcomes.of(states, requirements)

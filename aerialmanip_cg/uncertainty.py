@@ -1,0 +1,435 @@
+"""The uncertainty a verdict covers and what each run must meet: [uncertainty] and [requirements].
+
+A scenario's [uncertainty] table and a campaign's [dispersions] are one grammar (docs/campaigns.md):
+a dotted path into the scenario ("plant.m", "reference.sines[0].phase", "plant.J_uav" with a
+relative factor) and a distribution. A drawn value is put into its table, which is rebuilt by its
+constructor and so checked as a value typed into a file is. [requirements] and a campaign's
+[failure] bound the run metrics (docs/gain_conditions.md):
+
+    a run fails  iff  a guard stopped it  or  a metric crosses its bound.
+
+The robustness margin of a run is the smallest of its guard margin (computed in C at every
+step, simulate.h) and each requirement's normalized margin; it is negative iff the run fails.
+"""
+
+import math
+import re
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from aerialmanip_cg.scenario import (
+    GAIN_NAMES,
+    Limits,
+    Links,
+    Plant,
+    Rotors,
+    Scenario,
+    ScenarioError,
+    Wind,
+)
+from aerialmanip_cg.simulation import METRICS
+
+# The streams of run i's random numbers: SeedSequence(seed, spawn_key=(i, stream)).
+INITIAL_STREAM, DESIGN_STREAM, NOISE_STREAM = 0, 1, 2
+DISTRIBUTIONS = ("uniform", "normal", "truncnormal", "loguniform", "choice")
+# Requirements bound each metric from above, except these, bounded from below.
+LOWER_BOUNDED = ("v_c_min", "guard_margin")
+# A normal distribution is checked at mean +- this many standard deviations at load time.
+NORMAL_REACH = 6.0
+
+# Dispersible keys of each scenario table. plant.* changes the true plant only; controller_model.*
+# the controller's model; vectors and matrices take a component index or a relative factor.
+_PLANT_KEYS = tuple(Plant.__dataclass_fields__)
+_KEYS = {
+    "plant": _PLANT_KEYS,
+    "controller_model": _PLANT_KEYS,
+    "gains": GAIN_NAMES,
+    "limits": tuple(Limits.__dataclass_fields__),
+    "wind": tuple(Wind.__dataclass_fields__),
+    "reference": ("p_e0", "p", "psi", "sines"),
+    "links": tuple(Links.__dataclass_fields__),
+    "rotors": tuple(k for k in Rotors.__dataclass_fields__ if k != "layout"),
+    "sensing": ("noise_std", "delay"),
+}
+# The truth plant's tables (docs/truth_plant.md): a path names the links as in the file.
+_TABLE_PATHS = {"plant.links.": "links."}
+# Keys that take whole numbers, dispersed by a choice of them.
+_INTEGER_KEYS = {("sensing", "delay")}
+_SINE_KEYS = ("amplitude", "frequency", "phase")
+_PATH = re.compile(r"^(?P<table>\w+)\.(?P<key>\w+)(?:\[(?P<index>\d+)\])?(?:\.(?P<sub>\w+))?$")
+
+
+class UncertaintyError(ScenarioError):
+    """An [uncertainty], [dispersions], [requirements] or [failure] table that cannot be used."""
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A distribution of one number: the value is ppf(u) for u uniform in (0, 1)."""
+
+    kind: str
+    params: tuple[tuple[str, Any], ...]
+
+    def get(self, name: str) -> Any:
+        return dict(self.params)[name]
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        """The inverse CDF, so that every sampling design (random, Sobol, LHS) maps the same way."""
+        u = np.clip(np.asarray(u, dtype=float), 2.0**-53, 1.0 - 2.0**-53)  # ppf(0) of a normal is -inf
+        p = dict(self.params)
+        if self.kind == "uniform":
+            return p["low"] + u * (p["high"] - p["low"])
+        if self.kind == "normal":
+            return stats.norm.ppf(u, loc=p["mean"], scale=p["std"])
+        if self.kind == "truncnormal":
+            a, b = (p["low"] - p["mean"]) / p["std"], (p["high"] - p["mean"]) / p["std"]
+            return stats.truncnorm.ppf(u, a, b, loc=p["mean"], scale=p["std"])
+        if self.kind == "loguniform":
+            return np.exp(math.log(p["low"]) + u * (math.log(p["high"]) - math.log(p["low"])))
+        values = np.asarray(p["values"], dtype=float)
+        return values[np.minimum((u * len(values)).astype(int), len(values) - 1)]
+
+    def reach(self) -> tuple[float, ...]:
+        """Values that bound every draw (both ends; mean +- NORMAL_REACH std for a normal)."""
+        p = dict(self.params)
+        if self.kind == "normal":
+            return p["mean"] - NORMAL_REACH * p["std"], p["mean"] + NORMAL_REACH * p["std"]
+        if self.kind == "choice":
+            return tuple(p["values"])
+        return p["low"], p["high"]
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """One dispersed scenario parameter: its dotted path, distribution and form.
+
+    relative: the drawn number multiplies the nominal value (a scalar, a whole vector or the
+    inertia matrix); otherwise it replaces the value (a scalar or one component).
+    """
+
+    name: str
+    table: str
+    key: str
+    index: int | None
+    sub: str | None
+    distribution: Distribution
+    relative: bool
+
+    def nominal(self, scenario: Scenario) -> Any:
+        table = getattr(scenario, self.table)
+        if self.key == "sines":
+            return getattr(table.sines[self.index], self.sub)
+        value = getattr(table, self.key)
+        return value if self.index is None else value[self.index]
+
+    def changes(self, value: float, base: Scenario, pending: dict) -> None:
+        """Record in pending (field values by table) what the drawn value changes in base's table."""
+        nominal = self.nominal(base)
+        new = np.asarray(nominal, dtype=float) * value if self.relative else value
+        fields = pending.setdefault(self.table, {})
+        if self.key == "sines":
+            sines = fields.setdefault("sines", list(base.reference.sines))
+            sines[self.index] = replace(sines[self.index], **{self.sub: float(new)})
+        elif self.index is not None:
+            vector = np.array(fields.get(self.key, getattr(getattr(base, self.table), self.key)), dtype=float)
+            vector[self.index] = float(new)
+            fields[self.key] = vector
+        else:
+            fields[self.key] = new if np.ndim(new) else float(new)
+
+
+class Reader:
+    """One table of the campaign file: typed reads, and unknown keys reported by name."""
+
+    def __init__(self, data: Any, where: str):
+        if not isinstance(data, dict):
+            raise UncertaintyError(f"{where} must be a table")
+        self.data, self.where, self.used = data, where, set()
+
+    def get(self, key: str, default: Any = ...) -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if default is ...:
+                raise UncertaintyError(f"{self.where}: missing key '{key}'")
+            return default
+        return self.data[key]
+
+    def number(self, key: str, default: Any = ..., *, positive: bool = False) -> float:
+        value = self.get(key, default)
+        if value is None:
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise UncertaintyError(f"{self.where}: '{key}' must be a finite number, got {value!r}")
+        if positive and value <= 0:
+            raise UncertaintyError(f"{self.where}: '{key}' must be positive, got {value!r}")
+        return float(value)
+
+    def integer(self, key: str, default: Any = ..., *, minimum: int = 0, maximum: int | None = None) -> int:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise UncertaintyError(f"{self.where}: '{key}' must be an integer >= {minimum}, got {value!r}")
+        if maximum is not None and value > maximum:
+            raise UncertaintyError(f"{self.where}: '{key}' must be at most {maximum}, got {value}")
+        return value
+
+    def done(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise UncertaintyError(f"{self.where}: unknown key(s) {', '.join(repr(k) for k in unknown)}")
+
+
+def distribution_of(r: Reader) -> tuple[Distribution, bool]:
+    kind = r.get("distribution")
+    if kind not in DISTRIBUTIONS:
+        raise UncertaintyError(f"{r.where}: 'distribution' must be one of {', '.join(DISTRIBUTIONS)}, got {kind!r}")
+    relative = r.get("relative", False)
+    if not isinstance(relative, bool):
+        raise UncertaintyError(f"{r.where}: 'relative' must be true or false, got {relative!r}")
+    scale = r.get("scale", None)
+    if scale is not None:
+        # scale = [a, b]: a uniform factor in [a, b] of the nominal value.
+        ok = isinstance(scale, list) and len(scale) == 2 and all(isinstance(v, (int, float)) for v in scale)
+        if kind != "uniform" or not ok or "low" in r.data or "high" in r.data:
+            raise UncertaintyError(f"{r.where}: 'scale' is [low, high] of a uniform factor, alone, got {scale!r}")
+        params = {"low": float(scale[0]), "high": float(scale[1])}
+        relative = True
+    elif kind == "uniform":
+        params = {"low": r.number("low"), "high": r.number("high")}
+    elif kind == "normal":
+        params = {"mean": r.number("mean"), "std": r.number("std", positive=True)}
+    elif kind == "truncnormal":
+        params = {
+            "mean": r.number("mean"),
+            "std": r.number("std", positive=True),
+            "low": r.number("low"),
+            "high": r.number("high"),
+        }
+    elif kind == "loguniform":
+        params = {"low": r.number("low", positive=True), "high": r.number("high", positive=True)}
+    else:
+        values = r.get("values")
+        if (
+            not isinstance(values, list)
+            or not values
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in values)
+        ):
+            raise UncertaintyError(f"{r.where}: 'values' must be a non-empty list of finite numbers, got {values!r}")
+        params = {"values": [float(v) for v in values]}
+    if "low" in params and not params["low"] < params["high"]:
+        raise UncertaintyError(f"{r.where}: 'low' must be below 'high', got {params['low']} and {params['high']}")
+    r.done()
+    return Distribution(kind, tuple(params.items())), relative
+
+
+def dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
+    path = name
+    for written, table_path in _TABLE_PATHS.items():
+        if isinstance(name, str) and name.startswith(written):
+            path = table_path + name[len(written) :]
+    m = _PATH.match(path) if isinstance(path, str) else None
+    if m is None:
+        raise UncertaintyError(f'{where}: \'{name}\' is not a dotted path such as "plant.m" or "reference.p_e0[2]"')
+    table, key, sub = m["table"], m["key"], m["sub"]
+    index = int(m["index"]) if m["index"] is not None else None
+    if table not in _KEYS:
+        raise UncertaintyError(f"{where}: '{name}': table '{table}' cannot be dispersed (one of {', '.join(_KEYS)})")
+    shown = "plant.links" if table == "links" else table
+    if key not in _KEYS[table]:
+        raise UncertaintyError(f"{where}: '{name}': [{shown}] has no key '{key}' (one of {', '.join(_KEYS[table])})")
+    if getattr(base, table) is None:
+        raise UncertaintyError(f"{where}: '{name}': the scenario has no [{shown}] table to disperse; add one")
+    if key != "sines" and getattr(getattr(base, table), key) is None:
+        raise UncertaintyError(
+            f"{where}: '{name}': the scenario leaves '{key}' to its default; write it out to disperse"
+        )
+    if key == "sines":
+        n = len(base.reference.sines)
+        if index is None or index >= n or sub not in _SINE_KEYS:
+            raise UncertaintyError(
+                f"{where}: '{name}': a sine is reference.sines[k].{'|'.join(_SINE_KEYS)} with k < {n} "
+                "(the scenario's [[reference.sines]])"
+            )
+    elif sub is not None:
+        raise UncertaintyError(f"{where}: '{name}': '{key}' has no fields")
+    distribution, relative = distribution_of(Reader(value, f"{where} '{name}'"))
+    if (table, key) in _INTEGER_KEYS and (
+        distribution.kind != "choice" or relative or not all(float(v).is_integer() for v in distribution.get("values"))
+    ):
+        raise UncertaintyError(f"{where}: '{name}' takes whole numbers: disperse it with a choice of integer values")
+    d = Dispersion(name, table, key, index, sub, distribution, relative)
+    shape = np.shape(getattr(getattr(base, table), key)) if key != "sines" else ()
+    if index is not None and key != "sines" and (len(shape) != 1 or index >= shape[0]):
+        raise UncertaintyError(f"{where}: '{name}': '{key}' has no component {index} (shape {shape})")
+    if index is None and shape and not relative:
+        raise UncertaintyError(
+            f"{where}: '{name}' is a {'x'.join(map(str, shape))} array: disperse one component "
+            f"('{table}.{key}[0]') or give a relative factor (scale = [0.8, 1.2])"
+        )
+    return d
+
+
+def run_rng(seed: int, run: int, stream: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(run, stream)))
+
+
+def run_seed(seed: int, run: int, stream: int) -> int:
+    """A non-negative 63-bit integer seed for run `run`'s stream (the sensing noise's [sensing] seed)."""
+    return int(np.random.SeedSequence(seed, spawn_key=(run, stream)).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def _canonical(d: Dispersion) -> tuple:
+    return (d.table, d.key, d.index, d.sub)
+
+
+def parse_dispersions(table: Any, base: Scenario, where: str) -> tuple[Dispersion, ...]:
+    """The dispersions of a table of them (a scenario's [uncertainty], a campaign's [dispersions]),
+    each checked against base, with no value dispersed twice under two spellings."""
+    r = Reader(table, where)
+    out = tuple(dispersion(k, v, base, where) for k, v in r.data.items())
+    seen: dict[tuple, str] = {}
+    for d in out:
+        key = _canonical(d)
+        whole = (d.table, d.key, None, None)
+        clash = seen.get(key) or (seen.get(whole) if d.index is not None else None)
+        if clash is None and d.index is None and d.key != "sines":
+            clash = next((n for k, n in seen.items() if k[:2] == key[:2]), None)
+        if clash is not None:
+            raise UncertaintyError(f"{where}: '{d.name}' and '{clash}' disperse the same value")
+        seen[key] = d.name
+    check_reach(base, out, where)
+    return out
+
+
+def apply(base: Scenario, dispersions: tuple[Dispersion, ...], values: dict[str, float], where: str) -> Scenario:
+    """base with the drawn values in their tables, each changed table rebuilt by its constructor
+    (the scenario parser's checks); UncertaintyError names a draw that makes an invalid scenario.
+    plant.* changes leave the controller's model as it was."""
+    pending: dict[str, dict] = {}
+    for d in dispersions:
+        d.changes(values[d.name], base, pending)
+    try:
+        tables = {}
+        for table, fields in pending.items():
+            if "sines" in fields:
+                fields["sines"] = tuple(fields["sines"])
+            tables[table] = replace(getattr(base, table), **fields)
+        return replace(base, **tables)
+    except ScenarioError as exc:
+        drawn = ", ".join(f"{k} = {v:.6g}" for k, v in values.items())
+        raise UncertaintyError(f"{where} ({drawn}) makes an invalid scenario: {exc}") from None
+
+
+def nominal_values(base: Scenario, dispersions: tuple[Dispersion, ...]) -> dict[str, float]:
+    """The values that leave base as it is: 1 for a relative factor, the nominal value otherwise."""
+    return {d.name: (1.0 if d.relative else float(d.nominal(base))) for d in dispersions}
+
+
+def check_reach(base: Scenario, dispersions: tuple[Dispersion, ...], where: str) -> None:
+    """Each dispersion alone at the values that bound its draws must make a valid scenario."""
+    nominal = nominal_values(base, dispersions)
+    for d in dispersions:
+        for value in d.distribution.reach():
+            try:
+                apply(base, dispersions, {**nominal, d.name: value}, "a draw")
+            except UncertaintyError as exc:
+                hint = " (a truncnormal bounds the draws)" if d.distribution.kind == "normal" else ""
+                raise UncertaintyError(
+                    f"{where} '{d.name}' can draw {value:.6g}, which makes an invalid "
+                    f"scenario{hint}: {str(exc).split(': ', 2)[-1]}"
+                ) from None
+
+
+def parse_requirements(table: Any, where: str) -> dict[str, float]:
+    """Bounds on the run metrics ([requirements], a campaign's [failure]): metric name -> bound."""
+    r = Reader(table, where)
+    bounds = {k: r.number(k, None) for k in METRICS}
+    r.done()
+    return {k: v for k, v in bounds.items() if v is not None}
+
+
+def failed(status: str, metrics: dict[str, float], requirements: dict[str, float]) -> bool:
+    """A run fails when it stopped early (a guard) or a metric crosses its bound."""
+    if status != "completed":
+        return True
+    for key, bound in requirements.items():
+        value = metrics[key]
+        if not math.isfinite(value) or (value < bound if key in LOWER_BOUNDED else value > bound):
+            return True
+    return False
+
+
+def margins(guard_margin: np.ndarray, metrics: dict[str, np.ndarray], requirements: dict[str, float]) -> np.ndarray:
+    """The robustness margin of runs: the smallest of the guard margin and, for each requirement,
+    (bound - value) / |bound| ((value - bound) / |bound| for a lower bound; |bound| = 1 when it
+    is 0); -inf where a required metric of a run no guard stopped is not finite. Negative iff the
+    run fails (a value at its bound holds, as in failed())."""
+    out = np.array(guard_margin, dtype=float, copy=True)
+    for key, bound in requirements.items():
+        value = np.asarray(metrics[key], dtype=float)
+        scale = abs(bound) if bound != 0 else 1.0
+        m = (value - bound) / scale if key in LOWER_BOUNDED else (bound - value) / scale
+        # A metric that is not finite fails the run (-inf), unless a guard stopped it first: then
+        # the guard's margin, already negative, says how far it went.
+        m = np.where(np.isfinite(value), m, np.where(out < 0, np.inf, -np.inf))
+        out = np.minimum(out, m)
+    return out
+
+
+def margin_of(metrics: dict[str, float], requirements: dict[str, float]) -> float:
+    """The robustness margin of one run from its metrics (margins)."""
+    arrays = {k: np.array([v], dtype=float) for k, v in metrics.items()}
+    return float(margins(arrays["guard_margin"], arrays, requirements)[0])
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """What a verdict on a scenario covers: its [uncertainty] dispersions, its initial state drawn
+    uniformly in [initial.spread], and the [requirements] each run must meet."""
+
+    scenario: Scenario
+    dispersions: tuple[Dispersion, ...]
+    requirements: dict[str, float]
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        return tuple(d.name for d in self.dispersions)
+
+    @property
+    def initial_axes(self) -> np.ndarray:
+        """The state components with a spread: the initial state's share of the search space."""
+        return np.flatnonzero(self.scenario.initial.spread > 0)
+
+    def scenario_for(self, values: dict[str, float]) -> Scenario:
+        return apply(self.scenario, self.dispersions, values, f"{self.scenario.name}: [uncertainty] draw")
+
+    def with_noise_seed(self, scenario: Scenario, seed: int, run: int) -> Scenario:
+        """scenario with run `run`'s own sensing noise seed (when it has [sensing])."""
+        if scenario.sensing is None:
+            return scenario
+        return replace(scenario, sensing=replace(scenario.sensing, seed=run_seed(seed, run, NOISE_STREAM)))
+
+    def draw(self, seed: int, run: int) -> tuple[Scenario, np.ndarray, dict[str, float]]:
+        """Run `run` of the random draws with `seed`, as a certificate and a campaign with
+        sampling = "random" draw it: (scenario, initial state, dispersed values)."""
+        unit = run_rng(seed, run, DESIGN_STREAM).random(len(self.dispersions))
+        values = self.values_at(unit[None])[0]
+        scenario = self.with_noise_seed(self.scenario_for(values), seed, run)
+        return scenario, self.scenario.initial.draw_with(run_rng(seed, run, INITIAL_STREAM)), values
+
+    def values_at(self, unit: np.ndarray) -> list[dict[str, float]]:
+        """Dispersed values of points of the unit cube (one row each, one column per dispersion);
+        the inverse CDFs are evaluated a column at a time."""
+        columns = {d.name: d.distribution.ppf(unit[:, j]) for j, d in enumerate(self.dispersions)}
+        return [{name: float(col[k]) for name, col in columns.items()} for k in range(unit.shape[0])]
+
+
+def uncertainty_of(scenario: Scenario) -> Uncertainty:
+    """The scenario's declared uncertainty and requirements, checked (UncertaintyError names a
+    bad entry)."""
+    source = scenario.source or scenario.name
+    dispersions = parse_dispersions(dict(scenario.uncertainty), scenario, f"{source}: [uncertainty]")
+    requirements = parse_requirements(dict(scenario.requirements), f"{source}: [requirements]")
+    return Uncertainty(scenario, dispersions, requirements)
