@@ -45,6 +45,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
+	$(BIN)/python benchmarks/bench_certificate.py
 
 lint: setup-dev
 	$(BIN)/ruff check .

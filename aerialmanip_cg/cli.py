@@ -43,17 +43,48 @@ def _nonnegative_int(text: str) -> int:
     return value
 
 
+def _confidence(text: str) -> float:
+    """1 - beta, written as 0.999999 or 1-1e-6; returns beta."""
+    try:
+        beta = float(text[2:]) if text.replace(" ", "").startswith("1-") else 1.0 - float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a confidence such as 0.999999 or 1-1e-6: {text!r}") from None
+    if not 0 < beta < 1:
+        raise argparse.ArgumentTypeError(f"the confidence must be strictly between 0 and 1, got {text}")
+    return beta
+
+
+def _risk(text: str) -> float:
+    value = _positive_float(text)
+    if not value < 1:
+        raise argparse.ArgumentTypeError(f"the risk is a probability below 1, got {text}")
+    return value
+
+
+def _drawn(scenario, run: int, seed: int):
+    """Run `run` of the scenario's declared uncertainty drawn with `seed`, pinned (--draw)."""
+    from dataclasses import replace
+
+    from aerialmanip_cg.gains.falsify import pinned
+    from aerialmanip_cg.uncertainty import uncertainty_of
+
+    drawn, x0, _ = uncertainty_of(scenario).draw(seed, run)
+    return replace(pinned(drawn, x0), name=f"{scenario.name[:80]}-draw{run}")
+
+
 def _simulate(args) -> int:
     from aerialmanip_cg.simulation import plan, simulate
 
     scenario = load_scenario(args.scenario)
+    if args.draw is not None:
+        scenario = _drawn(scenario, args.draw, args.seed or 0)
     out = _output_folder(Path(args.out) if args.out else Path("out") / scenario.name)
     plan(scenario, args.duration, args.output_every)  # bad requests fail before any warning
     if not args.quiet:
         _warn(scenario, args.duration)
     result = simulate(
         scenario,
-        seed=args.seed,
+        seed=args.seed if args.draw is None else None,
         duration=args.duration,
         output_every=args.output_every,
         progress=None if args.quiet else _ProgressLine("simulating"),
@@ -179,8 +210,21 @@ def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 
 def _verify_gains(args) -> int:
     from aerialmanip_cg.gains import format_report, verify_gains
 
+    scenario = load_scenario(args.scenario)
+    out = _output_folder(Path(args.out)) if args.out else None
     progress = None if args.quiet else _ProgressLine("verifying gains")
-    report = verify_gains(load_scenario(args.scenario), progress=progress)
+    report = verify_gains(
+        scenario,
+        maps=bool(args.plot),
+        runs=not args.theory_only,
+        strict=args.strict,
+        risk=args.risk,
+        beta=args.confidence,
+        seed=args.seed,
+        budget=args.budget,
+        workers=args.workers,
+        progress=progress,
+    )
     if progress is not None:
         progress(1.0)
     if args.plot:
@@ -188,31 +232,65 @@ def _verify_gains(args) -> int:
 
         for path in write_gain_maps(report, Path(args.plot)):
             print(f"wrote {path}", file=sys.stderr)
+    if out is not None and report.falsification is not None:
+        from aerialmanip_cg.gains.falsify import write_counterexamples
+
+        for path in write_counterexamples(report.falsification, out, scenario):
+            print(f"wrote {path}", file=sys.stderr)
     print(report.to_json() if args.json else format_report(report))
     return EXIT_OK if report.passed else EXIT_FAILED
 
 
+def _falsify(args) -> int:
+    from aerialmanip_cg.gains.falsify import falsify, write_counterexamples
+
+    scenario = load_scenario(args.scenario)
+    out = _output_folder(Path(args.out))
+    result = falsify(
+        scenario,
+        budget=args.budget,
+        seed=args.seed,
+        workers=args.workers,
+        progress=None if args.quiet else _ProgressLine("falsifying"),
+    )
+    print(f"scenario {scenario.name}: {result.claim()} ({result.generations} generations, {result.wall_time:.2f} s)")
+    if result.worst is not None:
+        drawn = ", ".join(f"{k} = {v:.5g}" for k, v in result.worst.values.items())
+        print(f"  smallest margin: {result.worst.note}" + (f"; {drawn}" if drawn else ""))
+    for path in write_counterexamples(result, out, scenario):
+        print(f"  wrote {path} (aerialmanip-cg simulate {path})")
+    return EXIT_FAILED if result.found else EXIT_OK
+
+
 def _tune(args) -> int:
-    from aerialmanip_cg.gains.tune import tune, write_tuned
+    from aerialmanip_cg.gains.tune import OBJECTIVE, tune, write_tuned
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out)
     if out.exists() and out.is_dir():
         raise ValueError(f"{out}: --out must be a file, not a folder")
-    result = tune(scenario, paper_ordering=args.paper_ordering, keep=tuple(args.keep or ()))
-    if not result.passed:
-        print(f"aerialmanip-cg tune: no passing gain set: {result.reason}")
-        return EXIT_FAILED
-    write_tuned(Path(args.scenario), result, out)
-    g = result.gains
-    print(f"wrote {out}: smallest normalized margin {result.margin:.4g} ({result.evaluations} evaluations)")
-    print(
-        "  "
-        + ", ".join(
-            f"{n} = {getattr(g, n):.4g}"
-            for n in ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
-        )
+    if out.exists() and out.resolve() == Path(scenario.source).resolve():
+        raise ValueError(f"{out}: --out is the input scenario; write the tuned design to another file")
+    result = tune(
+        scenario,
+        paper_ordering=args.paper_ordering,
+        keep=tuple(args.keep or ()),
+        seed=args.seed,
+        progress=None if args.quiet else _ProgressLine("tuning"),
     )
+    g = result.gains
+    print(
+        f"tune {scenario.name}: p95 {OBJECTIVE} {result.objective * 1e3:.4g} mm over {result.design_draws} design "
+        f"draws, {result.design_failures} failed (the input gains on the first {result.baseline_draws}: "
+        f"{result.baseline * 1e3:.4g} mm, {result.baseline_failures} failed); {result.evaluations} candidates in "
+        f"{result.rounds} round(s)"
+    )
+    print("  " + ", ".join(f"{n} = {getattr(g, n):.4g}" for n in type(g).__dataclass_fields__ if n != "saturation"))
+    if not result.passed:
+        print(f"aerialmanip-cg tune: no certified design: {result.reason}")
+        return EXIT_FAILED
+    write_tuned(Path(scenario.source), result, out)
+    print(f"wrote {out}: {result.report.verdict()}")
     return EXIT_OK
 
 
@@ -275,6 +353,37 @@ def _campaign(args) -> int:
             f"{acceptance['max_failure_probability']:g}"
         )
         return EXIT_OK if acceptance["passed"] else EXIT_FAILED
+    return EXIT_OK
+
+
+def _compare(args) -> int:
+    from dataclasses import replace
+
+    from aerialmanip_cg.campaign import load_campaign
+    from aerialmanip_cg.campaign.compare import compare
+
+    campaign = load_campaign(args.campaign)
+    if args.runs is not None:
+        campaign = replace(campaign, runs=args.runs)
+    a, b = load_scenario(args.a), load_scenario(args.b)
+    out = _output_folder(Path(args.out) if args.out else Path("out") / f"compare-{a.name}-{b.name}")
+    result = compare(a, b, campaign, workers=args.workers, out=out)
+    s = result.summary
+    m = s["mcnemar"]
+    print(f"compare {a.name} (A) and {b.name} (B) on {s['runs']} paired runs of {args.campaign}")
+    print(
+        f"  failures: A {s['failures']['a']}, B {s['failures']['b']} (A only {m['a_only']}, B only {m['b_only']}, "
+        f"both {m['both']}); McNemar's exact p = {m['p_value']:.3g}"
+    )
+    for key in ("ee_error_max", "uav_error_max"):
+        d = s["paired_difference_b_minus_a"][key]
+        if d["mean"] is not None:
+            low, high = d["ci"]
+            print(
+                f"  {key} B - A: mean {d['mean'] * 1e3:+.3f} mm (95 % [{low * 1e3:+.3f}, {high * 1e3:+.3f}]), "
+                f"median {d['median'] * 1e3:+.3f} mm over {d['runs']} runs"
+            )
+    print(f"  wrote {out}/")
     return EXIT_OK
 
 
@@ -350,7 +459,15 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="closed-loop run of a scenario: data, summary and figures")
     s.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (default, paper, ...)")
     s.add_argument("--out", help="output folder (default out/<scenario name>)")
-    s.add_argument("--seed", type=_nonnegative_int, help="seed of the random initial state")
+    s.add_argument(
+        "--seed", type=_nonnegative_int, help="seed of the random initial state (with --draw: the certificate's seed)"
+    )
+    s.add_argument(
+        "--draw",
+        type=_nonnegative_int,
+        metavar="RUN",
+        help="run RUN of the declared [uncertainty], as verify-gains --seed SEED drew it (its failures' replay)",
+    )
     s.add_argument("--duration", type=_positive_float, help="simulated time [s] (default: the scenario's)")
     s.add_argument("--output-every", type=_positive_int, help="record every N-th step (1: every step)")
     s.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -365,17 +482,40 @@ def parser() -> argparse.ArgumentParser:
     a.add_argument("--speed", type=_positive_float, default=1.0, help="playback speed, 1 = real time")
     a.add_argument("--fps", type=_positive_float, default=20.0, help="frames per second")
     a.set_defaults(run=_animate)
-    v = sub.add_parser("verify-gains", help="the paper's gain conditions and local stability")
+    v = sub.add_parser(
+        "verify-gains",
+        help="a certificate over the declared uncertainty, a falsifier, the paper's conditions, local stability",
+    )
     v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
+    v.add_argument("--risk", type=_risk, default=0.01, help="eps: the certificate bounds P(fail) by it")
+    v.add_argument(
+        "--confidence", type=_confidence, default=1e-6, metavar="1-BETA", help="the certificate's confidence 1 - beta"
+    )
+    v.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the certificate's and falsifier's draws")
+    v.add_argument("--budget", type=_positive_int, default=2000, help="runs of the falsifier")
+    v.add_argument("--strict", action="store_true", help="also require the paper's sufficient conditions")
+    v.add_argument("--theory-only", action="store_true", help="no runs: the conditions and local stability alone")
+    v.add_argument("--out", help="folder for the falsifier's counterexamples (scenario files)")
+    v.add_argument("--workers", type=_positive_int, help="threads for the runs (default: one per core)")
     v.add_argument("--json", action="store_true", help="machine-readable output")
     v.add_argument("--plot", help="PNG file for the admissible-gain maps (a second one is written beside it)")
     v.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     v.set_defaults(run=_verify_gains)
-    t = sub.add_parser("tune", help="search gains that pass every condition and the evidence")
+    f = sub.add_parser("falsify", help="search the declared uncertainty for failing runs; write them as scenarios")
+    f.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
+    f.add_argument("--out", required=True, help="folder for the counterexamples (counterexample-K.toml)")
+    f.add_argument("--budget", type=_positive_int, default=2000, help="runs of the search")
+    f.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the search")
+    f.add_argument("--workers", type=_positive_int, help="threads for the runs (default: one per core)")
+    f.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    f.set_defaults(run=_falsify)
+    t = sub.add_parser("tune", help="robust gains: best tracking with no failing draw, then certified")
     t.add_argument("scenario", help="scenario TOML file")
     t.add_argument("--out", required=True, help="the scenario file to write (the input with new [gains])")
     t.add_argument("--paper-ordering", action="store_true", help="require eps_bar > eps (Section 4)")
     t.add_argument("--keep", nargs="+", metavar="NAME", help="gains held at the scenario's values")
+    t.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the design draws and the certificate")
+    t.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     t.set_defaults(run=_tune)
     c = sub.add_parser("campaign", help="dispersed runs of a scenario: failure probability, sensitivities")
     c.add_argument("spec", help="campaign TOML file (docs/campaigns.md), or a shipped campaign's name")
@@ -393,6 +533,14 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--no-plots", action="store_true", help="skip the figures")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     c.set_defaults(run=_campaign)
+    k = sub.add_parser("compare", help="two designs on the same draws of a campaign: paired statistics")
+    k.add_argument("a", help="design A: a scenario file or a shipped scenario's name")
+    k.add_argument("b", help="design B: a scenario file or a shipped scenario's name")
+    k.add_argument("--campaign", required=True, help="the campaign whose draws both designs fly")
+    k.add_argument("--out", help="output folder (default out/compare-A-B)")
+    k.add_argument("--runs", type=_positive_int, help="number of runs (overrides the campaign file)")
+    k.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
+    k.set_defaults(run=_compare)
     r = sub.add_parser("replay", help="rerun one run of a campaign with every step recorded")
     r.add_argument("campaign_out", metavar="OUT", help="the campaign's output folder")
     r.add_argument("run", type=_nonnegative_int, help="run index")

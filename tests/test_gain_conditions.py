@@ -1,5 +1,5 @@
 """verify-gains: hand-computed values for Tables 2-3, targeted violations, no false pass against
-simulation, tune."""
+fresh simulation, tune."""
 
 import json
 import math
@@ -16,19 +16,21 @@ from aerialmanip_cg.gains import tune, verify_gains
 from aerialmanip_cg.scenario import Wind
 from aerialmanip_cg.simulation import simulate
 
-CONDITIONS = {"5", "9a", "9b", "9c", "d", "9c-uav", "16", "17", "21-left", "21-right", "vc-up", "thrust", "tilt"}
-EVIDENCE = {"local", "rk4", "run"}
+PAPER = {"5", "9a", "9b", "9c", "d", "9c-uav", "16", "17", "21-left", "21-right", "vc-up", "thrust", "tilt"}
+CONDITIONS = PAPER | {"9b-units", "d-units"}
+EVIDENCE = {"local", "rk4"}
 SQRT3 = math.sqrt(3.0)
 
 
 @pytest.fixture(scope="module")
 def paper_report(paper):
-    return verify_gains(paper, maps=False)
+    return verify_gains(paper, maps=False, runs=False)
 
 
 @pytest.fixture(scope="module")
-def certified(root):
-    return am.load_scenario(root / "scenarios" / "certified.toml")
+def retired(root):
+    """The design that passed every row of the old verify-gains (the paper's rows and 9 runs)."""
+    return am.load_scenario(root / "tests" / "data" / "retired_certified.toml")
 
 
 def _d2_amplitude(s):
@@ -85,32 +87,39 @@ def test_paper_tables_are_locally_unstable(paper_report):
     assert loc.fastest_mode.real < -800  # the end-effector velocity loop, m / (2 k2_bar) ~ 1.1 ms
 
 
-def test_default_fails_only_the_uav_loop_rows(default):
-    """The default's gains work in simulation but not by the UAV loop's conditions: 4 k1* lambda1* =
-    4 alone exceeds lambda2* / (4 M) = 0.476, and k2* = 40 < 144 M k1* = 302."""
-    report = verify_gains(default, maps=False)
+def test_default_fails_the_uav_loop_rows_and_the_units_forms(default):
+    """The default's gains work in most runs but not by the UAV loop's conditions: 4 k1* lambda1* =
+    4 alone exceeds lambda2* / (4 M) = 0.476, and k2* = 40 < 144 M k1* = 302. In m/s^2, (9b) reads
+    0.03 / (0.1 x 0.15) + 4 = 6 > 2 / 0.4 = 5."""
+    report = verify_gains(default, maps=False, runs=False)
     assert {c.id for c in report.conditions} == CONDITIONS | EVIDENCE
-    assert {c.id for c in report.conditions if not c.passed} == {"d", "9c-uav"}
+    assert {c.id for c in report.conditions if not c.passed} == {"d", "9c-uav", "9b-units", "d-units"}
     d = report.condition("d")
     assert d.lhs == pytest.approx(0.3 / 0.25 + 4) and d.rhs == pytest.approx(2 / 4.2)
-    assert not report.passed
-    assert all(c.passed for c in report.evidence)
+    units = report.condition("9b-units")
+    assert units.lhs == pytest.approx(0.03 / (0.1 * 0.15) + 4) and units.rhs == pytest.approx(5.0)
+    assert not report.passed and report.locally_stable
 
 
-def test_certified_passes_every_row(certified):
-    report = verify_gains(certified, maps=False)
-    assert {c.id for c in report.conditions if not c.passed} == set()
-    assert report.passed
-    assert report.local.max_stable_rk4_step > certified.simulation.step
-    # The largest stable step agrees with the fastest eigenvalue on the real axis: 2.785 / |lambda|.
+def test_the_old_false_pass_is_refused(retired):
+    """The retired design passes every one of the paper's printed rows and local stability, as it
+    passed the old verify-gains; it leaves Q from some of its own initial states, and the new
+    verdict says so: no certificate, counterexamples found, and (9b) in m/s^2 fails (3.620 > 3.363)."""
+    report = verify_gains(retired, maps=False)
+    assert all(c.passed for c in report.sufficient if c.id in PAPER) and report.locally_stable
+    assert report.condition("9b-units").lhs == pytest.approx(3.620, abs=1e-3)
+    assert report.condition("9b-units").rhs == pytest.approx(3.363, abs=1e-3)
+    assert not report.certificate.holds and report.falsification.found and not report.passed
     assert report.local.max_stable_rk4_step == pytest.approx(2.785 / abs(report.local.fastest_mode), rel=2e-3)
+    # Gamma_eta is not small along the retired design's own run: the assumption of d fails.
+    assert report.sup_gamma_eta_d > 1.0 > report.disturbances["d"]
 
 
-def test_windy_copy_is_refused_naming_d(default, certified):
+def test_windy_copy_is_refused(default, retired):
     """The issue's probe: force_uav 0.2 -> 0.6 leaves Q in simulation; the check must refuse it."""
-    for base in (default, certified):
+    for base in (default, retired):
         windy = replace(base, wind=replace(base.wind, force_uav=0.6))
-        report = verify_gains(windy, maps=False)
+        report = verify_gains(windy, maps=False, risk=0.05, beta=1e-3, budget=200)
         assert not report.passed and not report.condition("d").passed
     assert not simulate(replace(default, wind=replace(default.wind, force_uav=0.6))).status.ok
 
@@ -128,7 +137,8 @@ def _wind(s, **kw):
 
 
 VIOLATIONS = {
-    # what is changed from certified.toml -> the sufficient conditions that must fail
+    # what is changed from the retired design -> the sufficient conditions that must fail (besides
+    # 9b-units, which it fails already)
     "9a": (lambda s: _gains(s, lambda1_star=0.01), {"9a"}),
     "9b": (lambda s: _wind(s, force_ee=0.2), {"9b"}),
     "d": (lambda s: _wind(s, force_uav=0.6), {"d"}),
@@ -144,42 +154,35 @@ VIOLATIONS = {
 
 
 @pytest.mark.parametrize("target", sorted(VIOLATIONS))
-def test_targeted_violations_fail_exactly_their_rows(certified, target):
+def test_targeted_violations_fail_exactly_their_rows(retired, target):
     build, expected = VIOLATIONS[target]
-    report = verify_gains(build(certified), maps=False, runs=False)
-    failed = {c.id for c in report.sufficient if not c.passed}
+    report = verify_gains(build(retired), maps=False, runs=False)
+    failed = {c.id for c in report.sufficient if not c.passed} - {"9b-units", "d-units"}
     assert failed == expected
 
 
-def test_no_false_pass_over_a_grid(certified, default):
-    """Whenever every row passes (conditions and evidence), runs from other initial states complete.
-    The grid varies the wind on the UAV and on the end-effector, the end-effector mass and the gains."""
-    gain_sets = {
-        "certified": certified.gains,
-        "default": default.gains,
-        "certified x1.3 lambda2*": replace(certified.gains, lambda2_star=1.3 * certified.gains.lambda2_star),
-    }
-    passed = failed = 0
-    for f_uav in (0.05, 0.1, 0.2):
-        for f_ee in (0.02, 0.1):
-            for m in (0.08, 0.1, 0.12):
-                for gains in gain_sets.values():
-                    s = replace(
-                        certified,
-                        gains=gains,
-                        wind=replace(certified.wind, force_uav=f_uav, force_ee=f_ee),
-                        plant=replace(certified.plant, m=m),
-                        controller_model=None,
-                    )
-                    s = replace(s, controller_model=s.plant)
-                    if not verify_gains(s, maps=False).passed:
-                        failed += 1
-                        continue
-                    passed += 1
-                    for seed in (101, 202, 303, 404):
-                        res = simulate(replace(s, initial=replace(s.initial, seed=seed)))
-                        assert res.status.ok, (f_uav, f_ee, m, gains, seed, res.status.reason)
-    assert passed >= 3 and failed >= 3, (passed, failed)
+def test_no_false_pass_over_a_grid(root, default):
+    """Whenever verify-gains passes, fresh draws of the declared uncertainty (a seed it never ran)
+    fail no more often than it claims: at most the 1 - 1e-6 quantile of Binomial(300, risk). The
+    grid varies the wind on the UAV, the end-effector mass and the gains, and uses a quick
+    certificate (risk 5 % at confidence 1 - 1e-3: 135 runs) so that passes and failures both occur."""
+    from scipy import stats
+
+    from aerialmanip_cg.gains.certificate import certify
+
+    tuned = am.load_scenario(root / "scenarios" / "certified.toml")
+    verdicts = []
+    for f_uav in (0.1, 0.4):
+        for m in (0.08, 0.12):
+            for gains in (tuned.gains, default.gains):
+                s = replace(tuned, gains=gains, wind=replace(tuned.wind, force_uav=f_uav))
+                s = replace(s, plant=replace(s.plant, m=m), controller_model=None)
+                report = verify_gains(s, maps=False, risk=0.05, beta=1e-3, budget=400)
+                verdicts.append(report.passed)
+                if report.passed:
+                    fresh = certify(s, runs=300, seed=424_242)
+                    assert fresh.failures <= stats.binom.ppf(1 - 1e-6, 300, 0.05), (f_uav, m, gains)
+    assert any(verdicts) and not all(verdicts), verdicts
 
 
 def test_v_c_up_row_agrees_with_simulation(default):
@@ -223,7 +226,8 @@ def test_maps_and_json(tmp_path, root):
             "-m",
             "aerialmanip_cg.cli",
             "verify-gains",
-            str(root / "scenarios/certified.toml"),
+            "default",
+            "--theory-only",
             "--json",
             "--plot",
             str(out),
@@ -231,21 +235,28 @@ def test_maps_and_json(tmp_path, root):
         capture_output=True,
         text=True,
     )
-    assert run.returncode == 0, run.stderr
+    assert run.returncode == 1, run.stderr
     data = json.loads(run.stdout)
     assert {c["id"] for c in data["conditions"]} == CONDITIONS | EVIDENCE
     assert {c["id"] for c in data["conditions"] if c["group"] == "evidence"} == EVIDENCE
     for c in data["conditions"]:
         assert set(c) >= {"id", "group", "equation", "lhs", "rhs", "margin", "pass"}
-    assert data["passed"] and data["local_stability"]["stable"] and data["K_Q"]["reachable"]
+    assert data["theory_only"] and data["certificate"] is None and data["verdict"].startswith("FAIL (theory only")
+    assert data["local_stability"]["stable"] and data["K_Q"]["reachable"]
     assert out.exists() and (tmp_path / "maps_attitude.png").exists()
-    for name in ("paper", "default"):
-        res = subprocess.run(
-            [sys.executable, "-m", "aerialmanip_cg.cli", "verify-gains", str(root / f"scenarios/{name}.toml")],
-            capture_output=True,
-            text=True,
-        )
-        assert res.returncode == 1 and "FAIL" in res.stdout and "Evidence" in res.stdout
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "aerialmanip_cg.cli",
+            "verify-gains",
+            str(root / "scenarios/paper.toml"),
+            "--theory-only",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 1 and "FAIL" in res.stdout and "Local stability" in res.stdout
 
 
 def test_unreachable_reference_is_reported(default):
@@ -256,38 +267,26 @@ def test_unreachable_reference_is_reported(default):
     assert not report.condition("local").passed
 
 
-def test_tune_repairs_broken_gains_and_writes_only_gains(certified, root, tmp_path):
-    """The default's gains on the certified vehicle fail d and 9c-uav; tune finds a passing set,
-    its run completes, and the written file differs from the input only in [gains]."""
-    text = (root / "scenarios" / "certified.toml").read_text()
-    broken_gains = tomllib.loads((root / "scenarios" / "default.toml").read_text())["gains"]
-    lines = [f"{k} = {v!r}" if not isinstance(v, str) else f'{k} = "{v}"' for k, v in broken_gains.items()]
-    start = text.index("\n[gains]") + 1
-    end = text.index("\n[limits]") + 1
-    broken = tmp_path / "broken.toml"
-    broken.write_text(text[:start] + "[gains]\n" + "\n".join(lines) + "\n\n" + text[end:])
-    assert not verify_gains(am.load_scenario(broken), maps=False).passed
-    out = tmp_path / "tuned.toml"
-    cli = subprocess.run(
-        [sys.executable, "-m", "aerialmanip_cg.cli", "tune", str(broken), "--out", str(out), "--keep", "k_D"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert cli.returncode == 0, cli.stdout + cli.stderr
-    tuned = am.load_scenario(out)
-    report = verify_gains(tuned, maps=False)
-    assert report.passed and simulate(tuned).status.ok
-    assert tuned.gains.k_D == broken_gains["k_D"]
-    before, after = tomllib.loads(broken.read_text()), tomllib.loads(out.read_text())
+def test_tune_writes_only_gains_and_beats_its_input(root, tmp_path):
+    """A short robust search from the retired design: on the same design draws it fails no more
+    and tracks better than its input; the written file differs from the input only in [gains] and
+    its header, and a second tune replaces that header instead of adding another."""
+    from aerialmanip_cg.gains.tune import tuned_text
+
+    source = root / "tests" / "data" / "retired_certified.toml"
+    s = am.load_scenario(source)
+    r = tune(s, keep=("k_D",), design_draws=24, evaluations=36, rounds=1, budget=200)
+    assert r.tradeoff and r.objective <= r.baseline and r.gains.k_D == s.gains.k_D
+    text = tuned_text(source.read_text(), r)
+    before, after = tomllib.loads(source.read_text()), tomllib.loads(text)
     assert {k: v for k, v in before.items() if k != "gains"} == {k: v for k, v in after.items() if k != "gains"}
-    assert out.read_text().startswith("# [gains] written by `aerialmanip-cg tune`")
+    assert text.startswith("#: [gains] by `aerialmanip-cg tune`") and "verify-gains:" in text
+    again = tuned_text(text, r)
+    assert again.count("#: [gains] by") == 1
 
 
-def test_tune_says_when_no_gains_exist(paper, certified):
-    r = tune(paper)
-    assert not r.passed and "no gains can pass (21), (17), (9b) and d" in r.reason and "m below" in r.reason
-    r = tune(certified, paper_ordering=True)
-    assert not r.passed and "eps_bar > eps" in r.reason
+def test_tune_refuses_what_it_cannot_search(retired):
     with pytest.raises(am.ScenarioError, match="no gain named"):
-        tune(certified, keep=("k_Q",))
+        tune(retired, keep=("k_Q",))
+    with pytest.raises(am.ScenarioError, match="nothing to tune"):
+        tune(retired, keep=tuple(am.scenario.GAIN_NAMES))

@@ -17,6 +17,9 @@ Computed from the scenario alone (docs/gain_conditions.md derives each row):
   |v_c| <= (M + m) g + m D2* + sqrt(3) (eps_bar + eps) lambda2* <= T_max.
 - tilt: the attitude reference stays inside the pitch guard: the angle of v_c from the vertical,
   at most atan((m D2xy* + sqrt(2) (eps_bar + eps) lambda2*) / v_c,z), is below max_pitch.
+- 9b-units, d-units: (9b) and d as (A.2) and (B.2) give them once divided through by the mass, as
+  9a and 9c are: nu_M / (m eps_bar) + 4 k1* lambda1* < lambda2* / (4 m), and the same with M, eps
+  and nu_M = sup |d| (docs/paper_notes.md item 10). The printed (9b) compares N with m/s^2.
 """
 
 import math
@@ -169,3 +172,33 @@ def sufficient_conditions(
         )
     )
     return rows, v_bar
+
+
+def unit_consistent(s: Scenario, bounds: dict[str, Bound], dist: Disturbances, sup_gamma_d: float) -> list[Condition]:
+    """9b-units and d-units (module docstring); sup_gamma_d is sup |Gamma_eta + d| along the
+    nominal run, printed beside the nu_M that d-units allows (Proposition 2 needs it below)."""
+    p, g = s.plant, s.gains
+    slope = 4 * g.k1_star * g.lambda1_star
+    allowed_e = p.m * g.eps_bar * (g.lambda2_star / (4 * p.m) - slope)
+    allowed = p.M * g.eps * (g.lambda2_star / (4 * p.M) - slope)
+
+    def allows(bound: float, what: str) -> str:
+        return f"holds for {what} < {bound:.4g} N" if bound > 0 else f"no {what} satisfies the row (even 0 fails)"
+
+    return [
+        row(
+            "9b-units",
+            "nu_M/(m eps_bar) + 4 k1* lambda1* < lambda2*/(4 m)",
+            dist.d_e / (p.m * g.eps_bar) + slope,
+            g.lambda2_star / (4 * p.m),
+            note=f"(9b) in m/s^2; nu_M = sup|d_e| = {dist.d_e:.4g} N; {allows(allowed_e, 'sup|d_e|')}",
+        ),
+        row(
+            "d-units",
+            "nu_M/(M eps) + 4 k1* lambda1* < lambda2*/(4 M)",
+            dist.d / (p.M * g.eps) + slope,
+            g.lambda2_star / (4 * p.M),
+            note=f"d in m/s^2; nu_M = sup|d| = {dist.d:.4g} N; along the nominal run sup|Gamma_eta + d| = "
+            f"{sup_gamma_d:.4g} N; {allows(allowed, 'nu_M')}",
+        ),
+    ]

@@ -5,8 +5,16 @@ import math
 from dataclasses import asdict, dataclass, field
 
 from aerialmanip_cg.gains.bounds import Bound
+from aerialmanip_cg.gains.certificate import Certificate
 from aerialmanip_cg.gains.conditions import CONDITION, EVIDENCE, Condition
+from aerialmanip_cg.gains.falsify import Falsification
 from aerialmanip_cg.gains.stability import LocalStability
+
+PAPER_TITLE = (
+    "The paper's sufficient conditions (Propositions 1-2 and the bounds their proofs need); they assume "
+    "q(t) in Q along the trajectory and |Gamma_eta + d| <= nu_M"
+)
+LOCAL_TITLE = "Local stability at the scenario's step (the linearized loop; with sampled control, the discrete one)"
 
 
 @dataclass
@@ -21,11 +29,40 @@ class Report:
     local: LocalStability | None
     suggestions: list[str] = field(default_factory=list)
     maps: dict | None = None
+    sup_gamma_eta_d: float = math.nan  # sup |Gamma_eta + d| along the nominal run (N)
+    strict: bool = False  # the verdict also requires the paper's conditions
+    theory_only: bool = False  # no runs: the verdict is the conditions' and local stability's
+    certificate: Certificate | None = None
+    falsification: Falsification | None = None
+
+    @property
+    def conditions_hold(self) -> bool:
+        return all(c.passed for c in self.sufficient)
+
+    @property
+    def locally_stable(self) -> bool:
+        return bool(self.evidence) and all(c.passed for c in self.evidence)
 
     @property
     def passed(self) -> bool:
-        """Every sufficient condition holds and the evidence agrees."""
-        return all(c.passed for c in self.conditions)
+        """The verdict (gains/verify.py): with runs, the certificate holds, the falsifier finds
+        nothing and the loop is locally stable at its step (and, strict, the conditions hold);
+        theory only, the conditions hold and the loop is locally stable."""
+        if self.theory_only:
+            return self.conditions_hold and self.locally_stable
+        runs_ok = self.certificate is not None and self.certificate.holds
+        runs_ok = runs_ok and self.falsification is not None and not self.falsification.found
+        return runs_ok and self.locally_stable and (self.conditions_hold or not self.strict)
+
+    def verdict(self) -> str:
+        """One line that says what is claimed."""
+        held = sum(c.passed for c in self.sufficient)
+        paper = f"the paper's sufficient conditions: {held} of {len(self.sufficient)} hold"
+        local = "locally stable at its step" if self.locally_stable else "NOT locally stable at its step"
+        if self.theory_only:
+            return f"{'PASS' if self.passed else 'FAIL'} (theory only, no runs): {paper}; {local}"
+        parts = [self.certificate.claim(), self.falsification.claim(), paper, local]
+        return f"{'PASS' if self.passed else 'FAIL'}: " + "; ".join(parts)
 
     @property
     def sufficient(self) -> list[Condition]:
@@ -48,7 +85,14 @@ class Report:
         return {
             "scenario": self.scenario,
             "passed": self.passed,
-            "sufficient_conditions_hold": all(c.passed for c in self.sufficient),
+            "verdict": self.verdict(),
+            "strict": self.strict,
+            "theory_only": self.theory_only,
+            "sufficient_conditions_hold": self.conditions_hold,
+            "locally_stable": self.locally_stable,
+            "sup_gamma_eta_plus_d": _finite(self.sup_gamma_eta_d),
+            "certificate": _certificate(self.certificate),
+            "falsifier": _falsifier(self.falsification),
             "conditions": [
                 {
                     "id": c.id,
@@ -79,6 +123,44 @@ class Report:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False)
 
 
+def _certificate(c: Certificate | None) -> dict | None:
+    if c is None:
+        return None
+    return {
+        "holds": c.holds,
+        "claim": c.claim(),
+        "runs": c.runs,
+        "failures": c.failures,
+        "risk": c.risk,
+        "beta": c.beta,
+        "seed": c.seed,
+        "upper_bound": c.upper,
+        "worst_margin": _finite(c.worst_margin),
+        "failed": [
+            {"run": f.run, "status": f.status, "t_stop": f.t_stop, "margin": _finite(f.margin), "values": f.values}
+            for f in c.failed
+        ],
+    }
+
+
+def _falsifier(f: Falsification | None) -> dict | None:
+    if f is None:
+        return None
+    return {
+        "found": f.found,
+        "claim": f.claim(),
+        "runs": f.runs,
+        "budget": f.budget,
+        "worst_margin": _finite(f.worst_margin),
+        "generations": f.generations,
+        "restarts": f.restarts,
+        "counterexamples": [
+            {"margin": _finite(c.margin), "status": c.status, "t_stop": c.t_stop, "values": c.values}
+            for c in f.counterexamples
+        ],
+    }
+
+
 def _finite(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
@@ -98,10 +180,11 @@ def _table(rows: list[Condition]) -> list[str]:
 def format_report(report: Report) -> str:
     lines = [f"Gain conditions for scenario '{report.scenario}'", ""]
     head = f"{'id':<9}{'equation':<70}{'lhs':>12}{'rhs':>12}{'margin':>12}  verdict"
-    lines += ["Sufficient conditions (Propositions 1-2 and the bounds their proofs need)", head, "-" * len(head)]
+    lines += [PAPER_TITLE, head, "-" * len(head)]
     lines += _table(report.sufficient)
-    lines += ["", "Evidence (beyond the paper: the linearized closed loop and simulated runs)", head, "-" * len(head)]
+    lines += ["", LOCAL_TITLE, head, "-" * len(head)]
     lines += _table(report.evidence)
+    lines += [""] + _runs_lines(report)
     lines += ["", "Derived gains (8), (20): " + ", ".join(f"{k} = {v:.4g}" for k, v in report.derived_gains.items())]
     lines.append(
         "Reference bounds (Assumption 3.1): "
@@ -125,14 +208,28 @@ def format_report(report: Report) -> str:
         )
     if report.suggestions:
         lines += ["", "What to change:"] + [f"  - {s}" for s in report.suggestions]
-    sufficient = all(c.passed for c in report.sufficient)
-    if report.passed:
-        verdict = "all conditions hold, and the evidence agrees"
-    elif sufficient:
-        verdict = "the sufficient conditions hold but the evidence does not: " + ", ".join(
-            c.id for c in report.evidence if not c.passed
-        )
-    else:
-        verdict = "conditions fail: " + ", ".join(c.id for c in report.conditions if not c.passed)
-    lines += ["", "Verdict: " + verdict]
+    lines += ["", "Verdict: " + report.verdict()]
     return "\n".join(lines)
+
+
+def _runs_lines(report: Report) -> list[str]:
+    """The certificate and the falsifier: what they ran and what failed, with how to replay it."""
+    c, f = report.certificate, report.falsification
+    if c is None:
+        return ["Runs: none (--theory-only): nothing is claimed about simulated runs"]
+    lines = [
+        f"Certificate (over the declared uncertainty, seed {c.seed}): {c.claim()}",
+        f"  {c.runs:,} runs on {'the scalar core' if c.lanes == 1 else f'the {c.lanes}-lane core'} in "
+        f"{c.wall_time:.2f} s; smallest margin {c.worst_margin:+.3g}",
+    ]
+    for fail in c.failed[:5]:
+        lines.append(
+            f"  run {fail.run}: {fail.status} at t = {fail.t_stop:.4g} s (margin {fail.margin:+.3g}); replay: "
+            f"aerialmanip-cg simulate SCENARIO --draw {fail.run} --seed {c.seed}"
+        )
+    if len(c.failed) > 5:
+        lines.append(f"  ... and {len(c.failed) - 5} more")
+    lines.append(f"Falsifier (CMA-ES over the uncertainty box, budget {f.budget:,} runs): {f.claim()}")
+    for ex in f.counterexamples:
+        lines.append(f"  counterexample: {ex.note}; " + ", ".join(f"{k} = {v:.5g}" for k, v in ex.values.items()))
+    return lines

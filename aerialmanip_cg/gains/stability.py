@@ -3,6 +3,15 @@
 The Jacobian d x_dot / d x is taken at hover with the end-effector at points along the
 reference, frozen there (w = 0, zero reference derivatives). This is evidence about the
 equilibrium, not one of the paper's sufficient conditions.
+
+With control = "sampled" the controller is evaluated once a step and held, and the loop is the
+discrete map of one RK4 step of x' = A x + B u with u = K x_k held:
+
+    x_{k+1} = [P(h A) + h Q(h A) B K] x_k,  P(z) = 1 + z + z^2/2 + z^3/6 + z^4/24,
+                                            Q(z) = 1 + z/2 + z^2/6 + z^3/24,
+
+stable iff its spectral radius is below 1; A = df/dx and B = df/du of the plant and K = dk/dx of
+the controller come from central differences of the compiled functions.
 """
 
 import math
@@ -10,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aerialmanip_cg.controller import controller_vectors
+from aerialmanip_cg.controller import control, controller_vectors
 from aerialmanip_cg.core import call
 from aerialmanip_cg.kinematics import arm
-from aerialmanip_cg.plant import plant_vector
+from aerialmanip_cg.plant import plant_rhs, plant_vector
 from aerialmanip_cg.scenario import Scenario
 
 
@@ -22,7 +31,7 @@ class LocalStability:
     spectral_abscissa: float
     slowest_mode: complex
     fastest_mode: complex
-    max_stable_rk4_step: float
+    max_stable_rk4_step: float  # the continuous loop's; with sampled control, the discrete loop's
     scenario_step: float
     sample_times: list[float]
     stable: bool
@@ -73,6 +82,61 @@ def hover_jacobians(s: Scenario, q_poses: np.ndarray, targets_inertial: np.ndarr
     return [a.reshape(18, 18).T for a in A]
 
 
+def _central(f, x0: np.ndarray, h: float) -> np.ndarray:
+    """d f / d x at x0 by central differences of the batched f, columns per entry of x0."""
+    n = x0.size
+    points = np.concatenate([x0 + h * np.eye(n), x0 - h * np.eye(n)])
+    values = f(points)
+    return ((values[:n] - values[n:]) / (2 * h)).T
+
+
+def sampled_factors(s: Scenario, q_pose: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, K) of the plant and the controller at hover with the end-effector at target."""
+    x = np.zeros(18)
+    x[0:3] = s.reference.p
+    x[5] = s.reference.psi
+    x[6:9] = q_pose
+    r = np.zeros(13)
+    r[0:3] = target
+    r[9:12] = s.reference.p
+    r[12] = s.reference.psi
+    u = control(x, r, s.gains, s.plant, s.limits)
+    w = np.zeros(9)
+    A = _central(lambda xs: plant_rhs(xs, np.tile(u, (len(xs), 1)), np.tile(w, (len(xs), 1)), s.plant), x, 1e-6)
+    B = _central(lambda us: plant_rhs(np.tile(x, (len(us), 1)), us, np.tile(w, (len(us), 1)), s.plant), u, 1e-6)
+    K = _central(lambda xs: control(xs, np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits), x, 1e-6)
+    return A, B, K
+
+
+def sampled_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, h: float) -> np.ndarray:
+    """One RK4 step of x' = A x + B u with u = K x held over the step (module docstring)."""
+    Z = h * A
+    eye = np.eye(A.shape[0])
+    Z2 = Z @ Z
+    Z3 = Z2 @ Z
+    P = eye + Z + Z2 / 2 + Z3 / 6 + Z3 @ Z / 24
+    Q = eye + Z / 2 + Z2 / 6 + Z3 / 24
+    return P + h * Q @ B @ K
+
+
+def sampled_max_step(factors: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h_guess: float) -> float:
+    """The largest control period h below which every sampled map has spectral radius < 1 (the
+    first loss of stability on a grid up to 4 h_guess, then bisection); inf if none is found."""
+
+    def stable(h: float) -> bool:
+        return all(np.abs(np.linalg.eigvals(sampled_map(A, B, K, h))).max() < 1.0 for A, B, K in factors)
+
+    grid = np.linspace(4 * h_guess / 200, 4 * h_guess, 200)
+    first_bad = next((h for h in grid if not stable(h)), None)
+    if first_bad is None:
+        return math.inf
+    lo, hi = first_bad - grid[0], first_bad
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
 def sample_indices(s: Scenario, poses: dict, n_samples: int) -> np.ndarray:
     """n_samples points spread along the reference, and its worst-conditioned one."""
     idx = np.unique(np.linspace(0, len(poses["t"]) - 1, n_samples).astype(int))
@@ -88,11 +152,15 @@ def local_stability(s: Scenario, poses: dict, pos: np.ndarray, idx: np.ndarray |
     slowest = eigs[np.argmax(eigs.real)]
     fastest = eigs[np.argmax(np.abs(eigs))]
     abscissa = float(eigs.real.max())
+    h_max = rk4_max_step(eigs)
+    if s.simulation.control == "sampled":
+        factors = [sampled_factors(s, poses["q"][i], pos[i]) for i in idx]
+        h_max = sampled_max_step(factors, min(h_max, 10 * s.simulation.step))
     return LocalStability(
         spectral_abscissa=abscissa,
         slowest_mode=complex(slowest),
         fastest_mode=complex(fastest),
-        max_stable_rk4_step=rk4_max_step(eigs),
+        max_stable_rk4_step=h_max,
         scenario_step=s.simulation.step,
         sample_times=[float(poses["t"][i]) for i in idx],
         stable=abscissa < 0,

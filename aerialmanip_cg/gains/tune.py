@@ -1,14 +1,23 @@
-"""tune: gains that pass every sufficient condition and the evidence, with the largest margin.
+"""tune: robust gains. The design that tracks best over draws of the declared uncertainty, with
+none of them failing, then certified on fresh draws (docs/gain_conditions.md).
 
 The search runs over the logarithms of the starred gains, eps_bar, eps, k_P and k_D (less the
 ones held fixed), in a box from 1/100 to 100 times the scenario's values (eps and eps_bar at
-most 1). It maximizes the smallest normalized margin of the sufficient conditions that depend on the
-gains (row 5 does not: it must hold, and does or not whatever the gains), where a
-row's normalized margin is (rhs - lhs) / max(|lhs|, |rhs|): scale-free, at most 1, positive
-when the row holds. Subject to local stability with a margin (spectral abscissa at most
--1 / duration) and the scenario's RK4 step at most RK4_FRACTION of the largest stable step.
-SciPy's differential evolution searches the box, started from the scenario's gains, and
-Nelder-Mead polishes the best point. The result is then checked by verify_gains with its runs.
+most 1). Every candidate flies the same N_design draws of [uncertainty] and [initial.spread]
+(common random numbers, so candidates differ by their gains alone), half of them with the
+initial state at a random vertex of its box, where the falsifier finds failures first. Its score is the objective,
+the p95 of ee_error_max over those runs, when none fails and every run keeps a robustness margin
+of at least MARGIN_BUFFER (room for the draws the design set does not hold, which the falsifier
+looks for); 0.5 m plus the shortfall when one comes closer; otherwise 1 m plus the fraction that
+failed and the depth of the worst margin, so that the search is led back to zero failures.
+Candidates that are not locally stable, or whose RK4 step exceeds RK4_FRACTION of the largest
+stable one, score above every candidate that flies. CMA-ES searches the box from the scenario's
+gains.
+
+The best design is then put to verify_gains (a certificate on fresh draws and the falsifier).
+When that fails, the failing draws and the falsifier's counterexamples join the design draws,
+their number doubles, and the search runs again (at most ROUNDS times): the repetitive scenario
+design of Campi and Garatti.
 """
 
 import math
@@ -17,28 +26,26 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize
 
 from aerialmanip_cg.files import atomic_write
-from aerialmanip_cg.gains.bounds import arm_poses, disturbances, reference_bounds
-from aerialmanip_cg.gains.conditions import sufficient_conditions
-from aerialmanip_cg.gains.feasibility import infeasibility
+from aerialmanip_cg.gains.bounds import arm_poses, reference_bounds
 from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import local_stability, sample_indices
 from aerialmanip_cg.gains.verify import verify_gains
+from aerialmanip_cg.runs import run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import GAIN_NAMES, Gains, Scenario, ScenarioError
+from aerialmanip_cg.uncertainty import uncertainty_of
 
-# The slowest mode must decay within the run: abscissa <= -1 / duration. Slower loops pass the
-# conditions and can still let the arm drift out of Q while they converge (the conditions
-# assume q stays in Q); the runs of the candidates decide.
 RK4_FRACTION = 0.8
-RUN_CANDIDATES = 30  # feasible gain sets whose runs are checked, best first
 BOX = 100.0
 UNIT_GAINS = ("eps", "eps_bar")  # at most 1: (8) and (20) scale the starred gains down
-# Rows the gains cannot move: they must pass, but they do not enter the margin that is maximized.
-GAIN_FREE_ROWS = ("5",)
-# Infeasible points score below every feasible one, ordered by how far they are from feasible.
-_PENALTY = -10.0
+OBJECTIVE = "ee_error_max"
+MARGIN_BUFFER = 0.02
+N_DESIGN = 64
+ROUNDS = 4
+EVALUATIONS = 200  # candidates per round
+# The design draws' seed stream, apart from the certificate's seeds (0, 1, ...).
+_DESIGN_SEED = 10**9
 
 
 @dataclass
@@ -46,13 +53,19 @@ class TuneResult:
     passed: bool
     scenario: Scenario  # the input with the tuned gains (or the input when none was found)
     gains: Gains
-    margin: float  # the smallest normalized margin of the sufficient conditions
-    margins: dict[str, float]  # every row's normalized margin
-    reason: str  # why no gain set passes, when passed is False
+    objective: float  # p95 of ee_error_max over the design draws (m)
+    reason: str  # why no certified design was found, when passed is False
     evaluations: int
     report: Report | None = None
     kept: tuple[str, ...] = ()
     paper_ordering: bool = False
+    design_draws: int = 0
+    rounds: int = 0
+    baseline: float = math.nan  # the input gains' objective on the same draws
+    baseline_failures: int = 0
+    baseline_draws: int = 0
+    design_failures: int = 0  # of the tuned gains, on every design draw (the added ones too)
+    tradeoff: list[tuple[str, float]] = field(default_factory=list)  # (where a candidate stood, best p95 there)
     notes: list[str] = field(default_factory=list)
 
 
@@ -60,127 +73,152 @@ def _trial(s: Scenario, free: tuple[str, ...], z: np.ndarray) -> Scenario:
     return replace(s, gains=replace(s.gains, **{n: float(math.exp(v)) for n, v in zip(free, z, strict=True)}))
 
 
+def _design_draws(u, seed: int, start: int, stop: int) -> list[tuple[Scenario, np.ndarray]]:
+    """Design draws start..stop-1: the odd ones with the initial state moved to a vertex of its box
+    (each spread component at +-spread, the signs from the draw's own generator)."""
+    out = []
+    spread = u.scenario.initial.spread
+    for k in range(start, stop):
+        scenario, x0, _ = u.draw(_DESIGN_SEED + seed, k)
+        if k % 2:
+            signs = np.random.default_rng(np.random.SeedSequence(_DESIGN_SEED + seed, spawn_key=(k, 3))).choice(
+                (-1, 1), 18
+            )
+            x0 = u.scenario.initial.nominal + signs * spread
+        out.append((scenario, x0))
+    return out
+
+
+def _score(outcomes) -> tuple[float, str, float]:
+    """(score, class, p95 objective over the runs that have it) of a candidate's design runs
+    (module docstring); the class names where the candidate stands for the trade-off record."""
+    failures = int(outcomes.failed.sum())
+    values = outcomes.metrics[OBJECTIVE]
+    finite = values[np.isfinite(values)]
+    p95 = float(np.percentile(finite, 95)) if finite.size else math.inf
+    if failures == 0:
+        shortfall = MARGIN_BUFFER - float(outcomes.margin.min())
+        if shortfall <= 0:
+            return p95, "0 failed", p95
+        return 0.5 + shortfall, f"0 failed, margin < {MARGIN_BUFFER:g}", p95
+    depth = float(-np.clip(outcomes.margin, -1.0, 0.0).min())
+    return 1.0 + failures / len(outcomes) + depth, f"{failures} failed", p95
+
+
 def tune(
-    scenario: Scenario, *, paper_ordering: bool = False, keep: tuple[str, ...] = (), seed: int = 0, maxiter: int = 80
+    scenario: Scenario,
+    *,
+    paper_ordering: bool = False,
+    keep: tuple[str, ...] = (),
+    seed: int = 0,
+    design_draws: int = N_DESIGN,
+    evaluations: int = EVALUATIONS,
+    rounds: int = ROUNDS,
+    budget: int | None = None,
+    workers: int | None = None,
+    progress=None,
 ) -> TuneResult:
-    """Search the gains; see the module docstring for the objective and the constraints."""
+    """Search the gains; see the module docstring for the objective, the constraints and the
+    certificate. budget is the falsifier's (verify_gains' default when None)."""
+    import cma
+
     unknown = sorted(set(keep) - set(GAIN_NAMES))
     if unknown:
         raise ScenarioError(f"--keep: no gain named {', '.join(unknown)} (one of {', '.join(GAIN_NAMES)})")
     free = tuple(n for n in GAIN_NAMES if n not in keep)
+    if not free:
+        raise ScenarioError("--keep holds every gain: there is nothing to tune")
+    u = uncertainty_of(scenario)
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
-    dist = disturbances(scenario)
-    reason = infeasibility(scenario, bounds, poses, dist, paper_ordering)
-    if reason is not None or not free:
-        return TuneResult(
-            False,
-            scenario,
-            scenario.gains,
-            -math.inf,
-            {},
-            reason or "every gain is kept",
-            0,
-            kept=tuple(keep),
-            paper_ordering=paper_ordering,
-        )
+    if not poses["reachable"]:
+        return TuneResult(False, scenario, scenario.gains, math.inf, poses["reason"], 0)
     idx = sample_indices(scenario, poses, 4)
-    candidates: dict[tuple, tuple[float, np.ndarray]] = {}  # feasible points met by the search
-    decay = 1.0 / scenario.simulation.duration
-    count = [0]
+    lanes = widest_lanes(scenario)
+    x0 = np.log([getattr(scenario.gains, n) for n in free])
+    low = x0 - math.log(BOX)
+    up = [min(v + math.log(BOX), 0.0) if n in UNIT_GAINS else v + math.log(BOX) for n, v in zip(free, x0, strict=True)]
+    high = np.array(up)
+    x0 = np.clip(x0, low, high)
+    draws = _design_draws(u, seed, 0, design_draws)
+    count = 0
+    seen: dict[str, float] = {}
+    total = rounds * evaluations
 
-    def score(z: np.ndarray) -> float:
-        count[0] += 1
+    def evaluate(z: np.ndarray) -> float:
+        nonlocal count
+        count += 1
+        if progress is not None:
+            progress(min(count / total, 1.0))
         trial = _trial(scenario, free, z)
         g = trial.gains
-        rows, _ = sufficient_conditions(trial, bounds, poses, dist)
-        worst = min(r.normalized_margin for r in rows if r.id not in GAIN_FREE_ROWS)
         if paper_ordering and not g.eps_bar > g.eps:
-            return _PENALTY - math.log(g.eps / g.eps_bar + 1.0)
-        if worst <= 0:
-            return _PENALTY + max(worst, -5.0)
+            return 3.0 + math.log(g.eps / g.eps_bar + 1.0)
         local = local_stability(trial, poses, pos, idx)
-        if local.spectral_abscissa > -decay:
-            return _PENALTY / 2 - min(local.spectral_abscissa + decay, 5.0)
+        if local.spectral_abscissa >= 0:
+            return 2.5 + min(local.spectral_abscissa, 1.0)
         if trial.simulation.integrator == "rk4" and trial.simulation.step > RK4_FRACTION * local.max_stable_rk4_step:
-            return _PENALTY / 4 - min(trial.simulation.step / local.max_stable_rk4_step, 5.0)
-        key = tuple(np.round(z, 2))  # points this close are one candidate
-        if key not in candidates or candidates[key][0] < worst:
-            candidates[key] = (worst, np.array(z))
-        return worst
+            return 2.0 + min(trial.simulation.step / local.max_stable_rk4_step, 1.0)
+        runs = [(replace(s, gains=g), x) for s, x in draws]
+        score, where, p95 = _score(run_outcomes(runs, u.requirements, lanes=lanes, workers=workers))
+        seen[where] = min(seen.get(where, math.inf), p95)
+        return score
 
-    x0 = np.log([getattr(scenario.gains, n) for n in free])
-    box = [
-        (v - math.log(BOX), min(v + math.log(BOX), 0.0) if n in UNIT_GAINS else v + math.log(BOX))
-        for n, v in zip(free, x0, strict=True)
-    ]
-    x0 = np.clip(x0, [b[0] for b in box], [b[1] for b in box])
-    found = optimize.differential_evolution(
-        lambda z: -score(z), box, x0=x0, seed=seed, maxiter=maxiter, popsize=12, tol=1e-8, polish=False
-    )
-    polished = optimize.minimize(
-        lambda z: -score(np.clip(z, *zip(*box, strict=True))),
-        found.x,
-        method="Nelder-Mead",
-        options={"maxfev": 600, "xatol": 1e-4, "fatol": 1e-6},
-    )
-    best = np.clip(polished.x, *zip(*box, strict=True)) if polished.fun < found.fun else found.x
-    score(best)
-    ranked = [z for _, z in sorted(candidates.values(), key=lambda c: -c[0])]
-    if not ranked:
+    base_runs = [(replace(s, gains=scenario.gains), x) for s, x in draws]
+    baseline = run_outcomes(base_runs, u.requirements, lanes=lanes, workers=workers)
+    base_failures, base_p95 = int(baseline.failed.sum()), _score(baseline)[2]
+    best, report, tried = x0, None, 0
+    for tried in range(1, rounds + 1):
+        es = cma.CMAEvolutionStrategy(
+            best, 0.5, {"bounds": [list(low), list(high)], "popsize": 12, "seed": seed + tried, "verbose": -9}
+        )
+        es.optimize(evaluate, maxfun=evaluations)
+        best = np.clip(es.result.xbest, low, high)
         tuned = _trial(scenario, free, best)
-        rows, _ = sufficient_conditions(tuned, bounds, poses, dist)
-        margins = {r.id: r.normalized_margin for r in rows}
-        failing = min((r for r in rows if r.id not in GAIN_FREE_ROWS), key=lambda r: r.normalized_margin)
-        why = (
-            f"the search found no gains that pass: the best point still fails {failing.id} ({failing.equation})"
-            if failing.normalized_margin <= 0
-            else "the sufficient conditions can pass, but not together with local stability (slowest mode "
-            f"faster than 1/duration = {decay:.3g} 1/s) and the RK4 step"
-        )
-        return TuneResult(
-            False,
-            scenario,
-            scenario.gains,
-            failing.normalized_margin,
-            margins,
-            why,
-            count[0],
-            kept=tuple(keep),
-            paper_ordering=paper_ordering,
-        )
-    # The best-scoring candidates, in order, until one passes the runs as well (the conditions
-    # assume the arm stays in Q, which only a run shows).
-    tried = 0
-    for z in ranked[:RUN_CANDIDATES]:
-        tried += 1
-        tuned = _trial(scenario, free, z)
-        report = verify_gains(tuned, maps=False)
+        report = verify_gains(tuned, maps=False, seed=seed, workers=workers, **({"budget": budget} if budget else {}))
         if report.passed:
             break
-    rows = report.sufficient
-    margins = {r.id: r.normalized_margin for r in rows}
-    margin = min(v for k, v in margins.items() if k not in GAIN_FREE_ROWS)
+        # Repetitive scenario design: what failed joins the design draws, which double.
+        more = _design_draws(u, seed, len(draws), 2 * len(draws))
+        failed = [u.draw(seed, f.run)[:2] for f in report.certificate.failed[:16]]
+        examples = [(ex.scenario, ex.x0) for ex in report.falsification.counterexamples]
+        examples.append((report.falsification.worst.scenario, report.falsification.worst.x0))
+        draws = draws + more + failed + examples
+    tuned = _trial(scenario, free, best)
+    final = run_outcomes([(replace(s, gains=tuned.gains), x) for s, x in draws], u.requirements, lanes=lanes)
+    failures, p95 = int(final.failed.sum()), _score(final)[2]
     result = TuneResult(
-        report.passed, tuned, tuned.gains, margin, margins, "", count[0], report, tuple(keep), paper_ordering
+        passed=report.passed,
+        scenario=tuned,
+        gains=tuned.gains,
+        objective=p95,
+        reason="" if report.passed else f"after {tried} rounds the best design still fails: {report.verdict()}",
+        evaluations=count,
+        report=report,
+        kept=tuple(keep),
+        paper_ordering=paper_ordering,
+        design_draws=len(draws),
+        rounds=tried,
+        baseline=base_p95,
+        baseline_failures=base_failures,
+        baseline_draws=len(base_runs),
+        tradeoff=sorted(seen.items(), key=lambda kv: (int(kv[0].split()[0]), kv[0])),
+        design_failures=failures,
     )
-    result.notes.append(f"{len(ranked)} feasible candidates; runs checked for {tried}")
-    if not report.passed:
-        failed = ", ".join(c.id for c in report.conditions if not c.passed)
-        result.reason = (
-            f"the {tried} best gain sets pass the conditions and local stability but not the evidence ({failed}): "
-            f"{next(c.note for c in report.conditions if not c.passed)}"
-        )
+    result.notes.append(f"{failures} of {len(draws)} design draws fail with the tuned gains")
     return result
 
 
 _TABLE = re.compile(r"^\s*\[")
+_HEADER_MARK = "#:"
 
 
 def tuned_text(source: str, result: TuneResult) -> str:
     """The scenario file's text with only its [gains] table replaced, and a header that records
-    the search."""
+    the search, the certificate and the trade-off (an earlier tune's header is replaced)."""
     lines = source.splitlines()
+    while lines and lines[0].startswith(_HEADER_MARK):
+        lines.pop(0)
     start = next((i for i, line in enumerate(lines) if re.match(r"^\s*\[gains\]\s*(#.*)?$", line)), None)
     if start is None:
         raise ScenarioError("the scenario file has no [gains] table to replace")
@@ -189,23 +227,20 @@ def tuned_text(source: str, result: TuneResult) -> str:
         end -= 1
     g = result.gains
     block = ["[gains]"] + [f"{n} = {getattr(g, n)!r}" for n in GAIN_NAMES] + [f'saturation = "{g.saturation}"']
-    worst = min((k for k in result.margins if k not in GAIN_FREE_ROWS), key=result.margins.get)
     searched = ", ".join(n for n in GAIN_NAMES if n not in result.kept)
+    tradeoff = "; ".join(f"{where}: {p * 1e3:.3g} mm" for where, p in result.tradeoff[:6] if math.isfinite(p))
     header = [
-        "# [gains] written by `aerialmanip-cg tune`: differential evolution over the log of",
-        f"# {searched} (kept: {', '.join(result.kept) or 'none'};",
-        f"# paper ordering eps_bar > eps: {'yes' if result.paper_ordering else 'no'}), "
-        f"{result.evaluations} evaluations of the",
-        "# conditions.",
-        f"# Smallest normalized margin (rhs - lhs) / max(|lhs|, |rhs|): {result.margin:.4g}, row {worst}; every row:",
-        "#   " + ", ".join(f"{k} {v:.3g}" for k, v in result.margins.items()),
+        f"{_HEADER_MARK} [gains] by `aerialmanip-cg tune`: CMA-ES over the log of {searched}",
+        f"{_HEADER_MARK} (kept: {', '.join(result.kept) or 'none'}; eps_bar > eps required: "
+        f"{'yes' if result.paper_ordering else 'no'}), {result.evaluations} candidates, {result.rounds} round(s),",
+        f"{_HEADER_MARK} each on the same {result.design_draws} draws of [uncertainty] and [initial.spread].",
+        f"{_HEADER_MARK} Objective, p95 of {OBJECTIVE} over them: {result.objective * 1e3:.4g} mm, "
+        f"{result.design_failures} failed (the input gains on the first {result.baseline_draws}: "
+        f"{result.baseline * 1e3:.4g} mm, {result.baseline_failures} failed).",
+        f"{_HEADER_MARK} Trade-off seen (the best p95 of the candidates in each class): {tradeoff or 'none'}.",
     ]
-    if result.report is not None and result.report.local is not None:
-        loc = result.report.local
-        header.append(
-            f"# Local stability: spectral abscissa {loc.spectral_abscissa:.4g} 1/s; largest stable RK4 step "
-            f"{loc.max_stable_rk4_step:.4g} s."
-        )
+    if result.report is not None:
+        header.append(f"{_HEADER_MARK} verify-gains: {result.report.verdict()}")
     return "\n".join(header + lines[:start] + block + lines[end:]) + "\n"
 
 

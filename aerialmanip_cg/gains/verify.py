@@ -1,27 +1,36 @@
-"""verify_gains: the sufficient conditions from the scenario alone, then the evidence.
+"""verify_gains: the paper's sufficient conditions, local stability, the certificate and the falsifier.
 
-The evidence group is what the paper's theory does not give: "local" (the linearized closed
-loop at hover is stable along the reference), "rk4" (the scenario's step is inside RK4's
-stability region for every mode) and "run" (the scenario's run completes, from its own initial
-state and from EXTRA_SEEDS more draws of its initial spread). A scenario passes only when both
-groups do: sufficient conditions assume, for instance, that the arm stays in Q along the
-trajectory, which the reference alone cannot promise.
+Three groups, each claiming what it can (docs/gain_conditions.md):
+- the paper's sufficient conditions, computed from the scenario alone. They assume what no table
+  can promise: q(t) in Q along the trajectory and |Gamma_eta + d| <= nu_M. Beside them, the
+  unit-consistent (9b) and d, and sup |Gamma_eta + d| measured along the nominal run;
+- local stability at the scenario's step ("local", "rk4"; with sampled control, the discrete
+  zero-order-hold loop);
+- the certificate (gains/certificate.py: P(fail) <= eps at confidence 1 - beta over the declared
+  uncertainty) and the falsifier (gains/falsify.py: a search of that uncertainty for a failing run).
+
+The verdict holds iff the certificate holds, the falsifier finds nothing and the loop is locally
+stable at its step; strict also requires the paper's conditions, theory_only runs nothing and
+judges the conditions and local stability alone.
 """
 
 import math
+import threading
 from collections.abc import Callable
-from dataclasses import replace
+
+import numpy as np
 
 from aerialmanip_cg.gains.bounds import ELBOW_BRANCH, arm_poses, disturbances, reference_bounds
-from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions
+from aerialmanip_cg.gains.certificate import BETA, RISK, certify
+from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions, unit_consistent
+from aerialmanip_cg.gains.falsify import BUDGET, falsify
 from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import LocalStability, local_stability
 from aerialmanip_cg.gains.suggestions import suggestions
+from aerialmanip_cg.kinematics import arm
 from aerialmanip_cg.scenario import Scenario
-from aerialmanip_cg.simulation import simulate
-
-# Initial states drawn besides the scenario's own for the "run" evidence (seeds 0 .. N-1).
-EXTRA_SEEDS = 8
+from aerialmanip_cg.simulation import Result, simulate
+from aerialmanip_cg.uncertainty import uncertainty_of
 
 
 def derived_gains(s: Scenario) -> dict[str, float]:
@@ -57,58 +66,75 @@ def local_rows(s: Scenario, local: LocalStability | None, reason: str) -> list[C
             group=EVIDENCE,
         )
     ]
+    sampled = s.simulation.control == "sampled"
     if s.simulation.integrator == "rk4":
         out.append(
             row(
                 "rk4",
-                "the scenario's step < the largest stable RK4 step",
+                "step < largest stable step, control held (ZOH)" if sampled else "step < the largest stable RK4 step",
                 s.simulation.step,
                 local.max_stable_rk4_step,
-                note=f"fastest mode {local.fastest_mode:.4g} 1/s",
+                note="the discrete loop: RK4 with the control held over the step, spectral radius < 1"
+                if sampled
+                else f"fastest mode {local.fastest_mode:.4g} 1/s",
                 group=EVIDENCE,
             )
         )
     return out
 
 
-def run_row(s: Scenario) -> Condition:
-    """The scenario's own run and EXTRA_SEEDS more draws of its initial state all complete."""
-    runs = simulate([s] + [replace(s, initial=replace(s.initial, seed=k)) for k in range(EXTRA_SEEDS)], workers=2)
-    failed = [(k, r.status.reason) for k, r in enumerate(runs) if not r.status.ok]
-    if failed:
-        k, reason = failed[0]
-        which = "the scenario's own run" if k == 0 else f"the run from initial seed {k - 1}"
-        note = f"{len(failed)} of {len(runs)} runs stopped; {which}: {reason}"
-    else:
-        note = f"the scenario's run and {EXTRA_SEEDS} more initial states (seeds 0..{EXTRA_SEEDS - 1}) complete"
-    if s.truth_plant:
-        tables = [t for t, on in (("[plant.links]", s.links), ("[rotors]", s.rotors), ("[sensing]", s.sensing)) if on]
-        note += f", on the truth plant ({', '.join(tables)})"
-    return Condition(
-        "run",
-        "simulated runs complete (no guard fires)",
-        float(len(failed)),
-        0.0,
-        -float(len(failed)),
-        not failed,
-        note,
-        EVIDENCE,
+def _rotation(theta: np.ndarray) -> np.ndarray:
+    """R(theta) = Rz(psi) Ry(vartheta) Rx(phi) (ZYX) of each row (n, 3) -> (n, 3, 3)."""
+    (cf, ct, cp), (sf, st, sp) = np.cos(theta.T), np.sin(theta.T)
+    return np.stack(
+        [
+            np.stack([cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf], -1),
+            np.stack([sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf], -1),
+            np.stack([-st, ct * sf, ct * cf], -1),
+        ],
+        -2,
     )
 
 
+def gamma_eta_plus_d(result: Result) -> np.ndarray:
+    """|Gamma_eta + d| along a run, Proposition 2:
+    Gamma_eta = [R(theta) - R(theta_c)] [T_c e3 - J^-T(q) tau_q], with T_c = |v_c|."""
+    s = result.scenario
+    J = arm(result.x[:, 6:9], s.plant).J
+    force = -np.linalg.solve(np.transpose(J, (0, 2, 1)), result.u[:, 0:3, None])[..., 0]
+    force[:, 2] += result.v_c_norm
+    dR = _rotation(result.x[:, 3:6]) - _rotation(result.theta_c)
+    return np.linalg.norm(np.einsum("nij,nj->ni", dR, force) + result.w[:, 0:3], axis=1)
+
+
 def verify_gains(
-    scenario: Scenario, *, maps: bool = True, runs: bool = True, progress: Callable[[float], None] | None = None
+    scenario: Scenario,
+    *,
+    maps: bool = True,
+    runs: bool = True,
+    strict: bool = False,
+    risk: float = RISK,
+    beta: float = BETA,
+    seed: int = 0,
+    budget: int = BUDGET,
+    workers: int | None = None,
+    lanes: int | None = None,
+    progress: Callable[[float], None] | None = None,
+    stop: threading.Event | None = None,
 ) -> Report:
-    """Every row for a scenario; maps adds the admissible-gain grids (progress follows them), runs
-    the "run" evidence."""
+    """Every group for a scenario (module docstring). maps adds the admissible-gain grids; runs
+    False is --theory-only; progress is called with the fraction of the runs done."""
+    if runs:
+        uncertainty_of(scenario)  # a bad [uncertainty] or [requirements] fails before any work
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
     dist = disturbances(scenario)
     rows, v_bar = sufficient_conditions(scenario, bounds, poses, dist)
+    nominal = simulate(scenario)
+    sup_gamma = float(np.max(gamma_eta_plus_d(nominal))) if nominal.t.size else math.nan
+    rows += unit_consistent(scenario, bounds, dist, sup_gamma)
     local = local_stability(scenario, poses, pos)
     rows += local_rows(scenario, local, poses["reason"])
-    if runs:
-        rows.append(run_row(scenario))
     report = Report(
         scenario=scenario.name,
         derived_gains=derived_gains(scenario),
@@ -125,10 +151,27 @@ def verify_gains(
         conditions=rows,
         local=local,
         suggestions=suggestions(scenario, rows, bounds, poses, dist, local),
+        sup_gamma_eta_d=sup_gamma,
+        strict=strict,
+        theory_only=not runs,
     )
+    if runs:
+        report.certificate = certify(scenario, risk=risk, beta=beta, seed=seed, workers=workers, lanes=lanes, stop=stop)
+        if progress is not None:
+            progress(report.certificate.runs / (report.certificate.runs + budget))
+        done = report.certificate.runs
+        report.falsification = falsify(
+            scenario,
+            budget=budget,
+            seed=seed,
+            workers=workers,
+            lanes=lanes,
+            stop=stop,
+            progress=None if progress is None else lambda f: progress((done + f * budget) / (done + budget)),
+        )
     if maps and poses["reachable"]:
         from aerialmanip_cg.gains.maps import admissible_gains
 
-        report.maps = admissible_gains(scenario, bounds, poses, pos, dist, progress)
+        report.maps = admissible_gains(scenario, bounds, poses, pos, dist, None)
         report.suggestions += report.maps["notes"]
     return report

@@ -1,0 +1,135 @@
+"""A statistical certificate over the declared uncertainty (docs/gain_conditions.md).
+
+N runs, each from an independent draw of the scenario's [uncertainty] and of its initial state in
+[initial.spread]. Every run is a Bernoulli trial: it fails when a guard fires or a requirement
+fails (uncertainty.failed). If the failure probability were above eps, N runs would all pass with
+probability (1 - eps)^N <= beta for
+
+    N = ceil(ln(1 / beta) / -ln(1 - eps)),
+
+so "no run failed" certifies P(fail) <= eps at confidence 1 - beta: the zero-failure case of the
+one-sided Clopper-Pearson bound, which is also reported for any number of failures. The claim is
+about the declared distribution only: a draw the declaration cannot produce is not covered.
+"""
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
+from aerialmanip_cg.scenario import Scenario, ScenarioError
+from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of
+
+RISK, BETA = 0.01, 1e-6
+# The most runs a certificate may ask for (eps = 1e-4 at beta = 1e-9 needs 207,223).
+MAX_RUNS = 1_000_000
+
+
+def sample_size(risk: float, beta: float) -> int:
+    """N = ceil(ln(1/beta) / -ln(1 - risk)): the runs that certify P(fail) <= risk at 1 - beta."""
+    if not 0 < risk < 1 or not 0 < beta < 1:
+        raise ScenarioError(f"the risk and 1 - confidence must be in (0, 1), got {risk} and {beta}")
+    n = math.ceil(math.log(1.0 / beta) / -math.log1p(-risk))
+    if n > MAX_RUNS:
+        raise ScenarioError(
+            f"risk {risk:g} at confidence 1 - {beta:g} needs {n:,} runs, more than {MAX_RUNS:,}: ask for less"
+        )
+    return n
+
+
+def upper_bound(failures: int, runs: int, beta: float) -> float:
+    """The one-sided Clopper-Pearson upper bound of P(fail) at confidence 1 - beta."""
+    if failures >= runs:
+        return 1.0
+    return float(stats.beta.ppf(1.0 - beta, failures + 1, runs - failures))
+
+
+@dataclass(frozen=True)
+class Failure:
+    """One failed run: replay it with `aerialmanip-cg simulate SCENARIO --draw RUN --seed SEED`."""
+
+    run: int
+    status: str
+    t_stop: float
+    margin: float
+    values: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Certificate:
+    runs: int
+    failures: int
+    risk: float
+    beta: float
+    seed: int
+    upper: float  # Clopper-Pearson upper bound of P(fail) at 1 - beta
+    worst_margin: float
+    lanes: int
+    wall_time: float
+    failed: list[Failure] = field(default_factory=list)
+    outcomes: Outcomes | None = field(default=None, repr=False)
+
+    @property
+    def holds(self) -> bool:
+        return self.failures == 0
+
+    def claim(self) -> str:
+        if self.holds:
+            return (
+                f"P(fail) <= {self.risk:g} at confidence 1 - {self.beta:g} over the declared uncertainty "
+                f"({self.runs:,} runs, 0 failed)"
+            )
+        return (
+            f"no certificate: {self.failures} of {self.runs:,} runs failed (P(fail) <= {self.upper:.3g} at "
+            f"confidence 1 - {self.beta:g})"
+        )
+
+
+def draws(u: Uncertainty, seed: int, runs: range) -> list[tuple[Scenario, np.ndarray]]:
+    """The (scenario, initial state) of each run, drawn with `seed` (Uncertainty.draw)."""
+    return [u.draw(seed, k)[:2] for k in runs]
+
+
+def certify(
+    scenario: Scenario,
+    *,
+    risk: float = RISK,
+    beta: float = BETA,
+    seed: int = 0,
+    workers: int | None = None,
+    lanes: int | None = None,
+    stop: threading.Event | None = None,
+    runs: int | None = None,
+) -> Certificate:
+    """The certificate of the scenario's design over its declared uncertainty; runs overrides N
+    (for a quick look: the claim is then at the confidence N gives)."""
+    u = uncertainty_of(scenario)
+    n = sample_size(risk, beta) if runs is None else runs
+    lanes = widest_lanes(scenario) if lanes is None else lanes
+    start = time.perf_counter()
+    out = run_outcomes(draws(u, seed, range(n)), u.requirements, lanes=lanes, workers=workers, stop=stop)
+    wall = time.perf_counter() - start
+    bad = np.flatnonzero(out.failed)
+    failed = [
+        Failure(int(k), str(out.status[k]), float(out.t_stop[k]), float(out.margin[k]), u.draw(seed, int(k))[2])
+        for k in bad
+    ]
+    if runs is not None:
+        beta = float((1.0 - risk) ** n)  # the confidence that N runs give at this risk
+    return Certificate(
+        runs=n,
+        failures=int(bad.size),
+        risk=risk,
+        beta=beta,
+        seed=seed,
+        upper=upper_bound(int(bad.size), n, beta),
+        worst_margin=float(out.margin.min()),
+        lanes=lanes,
+        wall_time=wall,
+        failed=failed,
+        outcomes=out,
+    )

@@ -1,0 +1,207 @@
+"""A falsifier: a search of the declared uncertainty for the run with the smallest robustness margin.
+
+The search space is the unit cube of the [uncertainty] dispersions (a point u maps to each
+value through its inverse CDF, so the box is each distribution's support, or mean +- 6 std for a
+normal) and of the initial state's components with a spread (u maps to nominal + (2u - 1) spread).
+The objective is the run's robustness margin (uncertainty.margins), negative iff the run fails.
+
+Method: CMA-ES (the `cma` package, with its bound handling) and IPOP restarts. The margin is a
+minimum over time and over guards, continuous but not smooth, and it has no gradient a solver
+could use; CMA-ES needs none, adapts to the correlated, badly scaled directions such a margin has,
+and asks for a whole population at a time, which is one call of the lane core. SciPy's
+differential evolution would do as well on the first two counts but needs more runs for the same
+progress at this dimension (10 to 30).
+
+A run the search finds with a negative margin is a counterexample: a pinned scenario (every
+drawn value and the initial state written in) that `simulate` reproduces.
+"""
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from aerialmanip_cg.files import atomic_write
+from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
+from aerialmanip_cg.scenario import InitialState, Scenario, ScenarioError, scenario_toml
+from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of
+
+BUDGET = 2000
+# The smallest population: CMA-ES's own default (4 + 3 ln n) is smaller than a lane call needs.
+MIN_POPULATION = 32
+# Counterexamples kept: the most negative margins of the generation that found them.
+KEEP = 3
+
+
+@dataclass(frozen=True)
+class Counterexample:
+    margin: float
+    status: str
+    t_stop: float
+    values: dict[str, float]
+    x0: np.ndarray
+    scenario: Scenario  # pinned: its initial state has no spread and every drawn value is written in
+
+    @property
+    def note(self) -> str:
+        return f"margin {self.margin:+.4g}: {self.status} at t = {self.t_stop:.4g} s"
+
+
+@dataclass(frozen=True)
+class Falsification:
+    runs: int
+    budget: int
+    worst_margin: float
+    generations: int
+    restarts: int
+    wall_time: float
+    counterexamples: list[Counterexample] = field(default_factory=list)
+    worst: Counterexample | None = None  # the run with the smallest margin, failed or not
+
+    @property
+    def found(self) -> bool:
+        return bool(self.counterexamples)
+
+    def claim(self) -> str:
+        if self.found:
+            return (
+                f"falsifier: {len(self.counterexamples)} counterexample(s) in {self.runs:,} runs, "
+                f"worst margin {self.worst_margin:+.3g}"
+            )
+        return f"falsifier: {self.runs:,} runs, worst margin {self.worst_margin:+.3g}"
+
+
+class _Space:
+    """Points of the unit cube -> runs of the uncertainty."""
+
+    def __init__(self, u: Uncertainty, seed: int):
+        self.u, self.seed = u, seed
+        self.axes = u.initial_axes
+        self.d = len(u.dispersions)
+        self.dim = self.d + self.axes.size
+
+    def run(self, z: np.ndarray, k: int) -> tuple[Scenario, np.ndarray, dict[str, float]]:
+        values = self.u.values_at(z[None, : self.d])[0] if self.d else {}
+        scenario = self.u.with_noise_seed(self.u.scenario_for(values), self.seed, k)
+        initial = self.u.scenario.initial
+        x0 = initial.nominal.copy()
+        x0[self.axes] += (2.0 * z[self.d :] - 1.0) * initial.spread[self.axes]
+        return scenario, x0, values
+
+
+def pinned(scenario: Scenario, x0: np.ndarray) -> Scenario:
+    """scenario from exactly x0, with no uncertainty left to draw: a counterexample file's scenario."""
+    name = f"{scenario.name[:85]}-counterexample"
+    return replace(scenario, name=name, initial=InitialState(nominal=x0, spread=np.zeros(18), seed=0), uncertainty={})
+
+
+def falsify(
+    scenario: Scenario,
+    *,
+    budget: int = BUDGET,
+    seed: int = 0,
+    workers: int | None = None,
+    lanes: int | None = None,
+    stop: threading.Event | None = None,
+    progress=None,
+) -> Falsification:
+    """Search the declared uncertainty for failing runs with at most `budget` runs; the search
+    stops after the generation that finds one."""
+    import cma
+
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise ScenarioError(f"the falsifier's budget must be a positive number of runs, got {budget!r}")
+    u = uncertainty_of(scenario)
+    space = _Space(u, seed)
+    lanes = widest_lanes(scenario) if lanes is None else lanes
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**32 - 2,)))
+    start = time.perf_counter()
+    evaluated = generations = restarts = 0
+    best: tuple[float, tuple] | None = None
+    found: list[tuple[float, tuple]] = []
+
+    def evaluate(points: np.ndarray) -> Outcomes:
+        nonlocal evaluated, best
+        runs = [space.run(z, evaluated + i) for i, z in enumerate(points)]
+        out = run_outcomes([r[:2] for r in runs], u.requirements, lanes=lanes, workers=workers, stop=stop)
+        for i in range(len(points)):
+            entry = (float(out.margin[i]), (runs[i], str(out.status[i]), float(out.t_stop[i])))
+            if best is None or entry[0] < best[0]:
+                best = entry
+            if out.failed[i]:
+                found.append(entry)
+        evaluated += len(points)
+        if progress is not None:
+            progress(evaluated / budget)
+        return out
+
+    if space.dim == 0:
+        evaluate(np.zeros((1, 0)))  # nothing is uncertain: the one run there is
+    elif space.dim == 1:
+        evaluate(np.linspace(0.0, 1.0, min(budget, 257))[:, None])
+    else:
+        population = max(MIN_POPULATION, 4 + int(3 * math.log(space.dim)))
+        while evaluated < budget and not found:
+            x0 = 0.5 * np.ones(space.dim) if restarts == 0 else rng.uniform(0.2, 0.8, space.dim)
+            options = {
+                "bounds": [0.0, 1.0],
+                "popsize": population,
+                "seed": int(rng.integers(1, 2**31 - 1)),
+                "verbose": -9,
+                "CMA_stds": np.ones(space.dim),
+            }
+            es = cma.CMAEvolutionStrategy(x0, 0.3, options)
+            while evaluated < budget and not found and not es.stop():
+                points = np.clip(np.array(es.ask(number=min(population, budget - evaluated))), 0.0, 1.0)
+                if len(points) < population:  # the budget's last runs: evaluated, not told
+                    evaluate(points)
+                    break
+                # A non-finite run has margin -inf; CMA-ES takes finite values (and the search stops there).
+                es.tell(list(points), list(np.maximum(evaluate(points).margin, -1e6)))
+                generations += 1
+            restarts += 1
+            population *= 2  # IPOP: a larger population explores more of the box
+        restarts -= 1
+    wall = time.perf_counter() - start
+    examples = [_example(entry) for entry in sorted(found, key=lambda e: e[0])[:KEEP]]
+    return Falsification(
+        runs=evaluated,
+        budget=budget,
+        worst_margin=best[0],
+        generations=generations,
+        restarts=max(restarts, 0),
+        wall_time=wall,
+        counterexamples=examples,
+        worst=_example(best),
+    )
+
+
+def _example(entry: tuple[float, tuple]) -> Counterexample:
+    margin, ((scenario, x0, values), status, t_stop) = entry
+    return Counterexample(margin, status, t_stop, values, x0, pinned(scenario, x0))
+
+
+def write_counterexamples(result: Falsification, out: Path, source: Scenario) -> list[Path]:
+    """Each counterexample as a scenario file in out (counterexample-K.toml) that `aerialmanip-cg
+    simulate` reproduces: its initial state and every drawn value written in."""
+    paths = []
+    for k, ex in enumerate(result.counterexamples, start=1):
+        drawn = ", ".join(f"{name} = {v:.10g}" for name, v in ex.values.items()) or "no dispersed values"
+        header = (
+            f"A counterexample to '{source.name}' found by aerialmanip-cg falsify ({result.runs} runs): "
+            f"{ex.note}.\nDrawn: {drawn}.\nThe initial state is pinned (no spread). Generated by aerialmanip-cg "
+            f"{_version()}; reproduce with: aerialmanip-cg simulate {out / f'counterexample-{k}.toml'}"
+        )
+        path = out / f"counterexample-{k}.toml"
+        atomic_write(path, scenario_toml(ex.scenario, header, description=f"counterexample: {ex.note}").encode())
+        paths.append(path)
+    return paths
+
+
+def _version() -> str:
+    from aerialmanip_cg import __version__
+
+    return __version__

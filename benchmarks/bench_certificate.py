@@ -1,0 +1,79 @@
+"""The certificate, the falsifier and verify-gains, each beside a baseline measured in the same run.
+
+    python benchmarks/bench_certificate.py
+
+- The certificate of the default scenario (1,375 runs) against a 1,375-run campaign of the same
+  draws (sampling = "random", the same seed, 2 threads, no files): the target is at most 1.3x.
+- A 2,000-run falsification of the default scenario (the falsifier stops at its first failing
+  generation, so its budget is spent only when it finds nothing: its time per run is printed).
+- verify-gains of the default scenario from start to verdict (theory, certificate, falsifier).
+- Short runs: a campaign whose runs mostly leave Q early (the retired certified gains with K_Q
+  = 2.3), on the lane core against the scalar core, 1 thread.
+"""
+
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def best_of(f, repeat: int = 3) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def main() -> None:
+    import aerialmanip_cg as am
+    from aerialmanip_cg.campaign import run_campaign
+    from aerialmanip_cg.campaign.spec import parse_campaign
+    from aerialmanip_cg.gains.certificate import certify
+    from aerialmanip_cg.gains.falsify import falsify
+    from aerialmanip_cg.runs import lane_cores
+
+    default = am.load_scenario("default")
+    spec = {
+        "scenario": str(ROOT / "scenarios" / "default.toml"),
+        "runs": 1375,
+        "seed": 0,
+        "dispersions": default.uncertainty,
+        "failure": default.requirements,
+    }
+    campaign = parse_campaign(spec, str(ROOT / "campaigns" / "bench.toml"))
+    t_campaign = best_of(lambda: run_campaign(campaign, workers=2, figures=False))
+    t_cert = best_of(lambda: certify(default, workers=2))
+    print(
+        f"certificate of default, 1,375 runs:   {t_cert:.2f} s  (campaign of the same runs {t_campaign:.2f} s: "
+        f"{t_cert / t_campaign:.2f}x, target <= 1.3x)"
+    )
+    falsified = falsify(default, budget=2000, workers=2)
+    start = time.perf_counter()
+    falsify(default, budget=2000, workers=2)
+    t_fals = time.perf_counter() - start
+    print(
+        f"falsifier on default, budget 2,000:   {t_fals:.2f} s for {falsified.runs} runs "
+        f"({1e3 * t_fals / falsified.runs:.2f} ms a run; the certificate {1e3 * t_cert / 1375:.2f} ms a run); "
+        f"found: {falsified.found}"
+    )
+    t_verify = best_of(lambda: am.verify_gains(default, maps=False, workers=2), repeat=2)
+    print(f"verify-gains default (everything):    {t_verify:.2f} s  (target <= 5 s)")
+    retired = am.load_scenario(ROOT / "tests" / "data" / "retired_certified.toml")
+    short = replace(retired, limits=replace(retired.limits, K_Q=2.3))
+    cert = certify(short, runs=400, lanes=1, workers=1)
+    median_stop = statistics.median(cert.outcomes.t_stop)
+    t_scalar = best_of(lambda: certify(short, runs=400, lanes=1, workers=1), repeat=2)
+    for lanes, isa in lane_cores().items():
+        t_lanes = best_of(lambda lanes=lanes: certify(short, runs=400, lanes=lanes, workers=1), repeat=2)
+        print(
+            f"short runs (median stop {median_stop:.2f} s), 400 runs, 1 thread: {isa} {lanes} lanes "
+            f"{1e3 * t_lanes / 400:.3f} ms a run, scalar {1e3 * t_scalar / 400:.3f} ms: {t_scalar / t_lanes:.2f}x"
+        )
+
+
+if __name__ == "__main__":
+    main()
