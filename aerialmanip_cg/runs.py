@@ -111,10 +111,12 @@ def run_outcomes(
     lanes: int = 1,
     workers: int | None = None,
     stop: threading.Event | None = None,
+    pool: ThreadPoolExecutor | None = None,
 ) -> Outcomes:
     """The outcomes of runs, in order, on `workers` threads (default: one per core), each batch
     of LANE_BATCH lane widths on the lane core of `lanes` (1: the scalar core, a run at a time).
-    With stop set, Interrupted is raised at the next batch."""
+    With stop set, Interrupted is raised at the next batch. pool, when given, runs the batches
+    (a caller that calls many times keeps its threads)."""
     stop = stop or threading.Event()
     n = workers or os.cpu_count() or 1
     # Batches of whole lane widths, at most LANE_BATCH of them, and enough batches for every thread.
@@ -127,13 +129,17 @@ def run_outcomes(
             raise Interrupted
         return run_states(part, lanes)
 
-    with ThreadPoolExecutor(max_workers=min(n, max(1, len(parts))), thread_name_prefix="amcg-runs") as pool:
-        futures = [pool.submit(one, p) for p in parts]
-        try:
-            states = [s for f in futures for s in f.result()]
-        except BaseException:
-            stop.set()  # a Ctrl-C or an error: running batches end, queued ones never start
-            for f in futures:
-                f.cancel()
-            raise
+    own = pool is None
+    pool = pool or ThreadPoolExecutor(max_workers=min(n, max(1, len(parts))), thread_name_prefix="amcg-runs")
+    futures = [pool.submit(one, p) for p in parts]
+    try:
+        states = [s for f in futures for s in f.result()]
+    except BaseException:
+        stop.set()  # a Ctrl-C or an error: running batches end, queued ones never start
+        for f in futures:
+            f.cancel()
+        raise
+    finally:
+        if own:
+            pool.shutdown(wait=True)
     return Outcomes.of(states, requirements)

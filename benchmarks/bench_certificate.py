@@ -4,11 +4,13 @@
 
 - The certificate of the default scenario (1,375 runs) against a 1,375-run campaign of the same
   draws (sampling = "random", the same seed, 2 threads, no files): the target is at most 1.3x.
-- A 2,000-run falsification of the default scenario (the falsifier stops at its first failing
-  generation, so its budget is spent only when it finds nothing: its time per run is printed).
-- verify-gains of the default scenario from start to verdict (theory, certificate, falsifier).
-- Short runs: a campaign whose runs mostly leave Q early (the retired certified gains with K_Q
-  = 2.3), on the lane core against the scalar core, 1 thread.
+- A 2,000-run falsification of the certified scenario, which spends its whole budget (on the
+  default the falsifier stops at its first failing generation), beside the certificate's time
+  per run: the target is at most 4 s.
+- verify-gains from start to verdict (theory, certificate, falsifier) of the default scenario
+  (whose falsifier stops early) and of the certified one (whose does not): the target is 5 s.
+- Short runs: runs that mostly leave Q early (the retired certified gains with K_Q = 2.2), on
+  the lane core against the scalar core, 1 thread.
 """
 
 import statistics
@@ -51,19 +53,21 @@ def main() -> None:
         f"certificate of default, 1,375 runs:   {t_cert:.2f} s  (campaign of the same runs {t_campaign:.2f} s: "
         f"{t_cert / t_campaign:.2f}x, target <= 1.3x)"
     )
-    falsified = falsify(default, budget=2000, workers=2)
+    certified = am.load_scenario("certified")
+    falsified = falsify(certified, budget=2000, workers=2)
     start = time.perf_counter()
-    falsify(default, budget=2000, workers=2)
+    falsify(certified, budget=2000, workers=2)
     t_fals = time.perf_counter() - start
     print(
-        f"falsifier on default, budget 2,000:   {t_fals:.2f} s for {falsified.runs} runs "
-        f"({1e3 * t_fals / falsified.runs:.2f} ms a run; the certificate {1e3 * t_cert / 1375:.2f} ms a run); "
-        f"found: {falsified.found}"
+        f"falsifier on certified, budget 2,000: {t_fals:.2f} s for {falsified.runs} runs "
+        f"({1e3 * t_fals / falsified.runs:.2f} ms a run; the certificate {1e3 * t_cert / 1375:.2f} ms a run; "
+        f"target <= 4 s); found: {falsified.found}"
     )
-    t_verify = best_of(lambda: am.verify_gains(default, maps=False, workers=2), repeat=2)
-    print(f"verify-gains default (everything):    {t_verify:.2f} s  (target <= 5 s)")
+    for name, s in (("default", default), ("certified", certified)):
+        t_verify = best_of(lambda s=s: am.verify_gains(s, maps=False, workers=2), repeat=2)
+        print(f"verify-gains {name} (everything): {t_verify:.2f} s  (target <= 5 s)")
     retired = am.load_scenario(ROOT / "tests" / "data" / "retired_certified.toml")
-    short = replace(retired, limits=replace(retired.limits, K_Q=2.3))
+    short = replace(retired, limits=replace(retired.limits, K_Q=2.2))
     cert = certify(short, runs=400, lanes=1, workers=1)
     median_stop = statistics.median(cert.outcomes.t_stop)
     t_scalar = best_of(lambda: certify(short, runs=400, lanes=1, workers=1), repeat=2)

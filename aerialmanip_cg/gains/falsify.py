@@ -5,7 +5,9 @@ value through its inverse CDF, so the box is each distribution's support, or mea
 normal) and of the initial state's components with a spread (u maps to nominal + (2u - 1) spread).
 The objective is the run's robustness margin (uncertainty.margins), negative iff the run fails.
 
-Method: CMA-ES (the `cma` package, with its bound handling) and IPOP restarts. The margin is a
+Method: CMA-ES (the `cma` package) and IPOP restarts, searching R^n through the reflection
+z = 1 - |(x mod 2) - 1|, which folds every point onto the cube and is continuous, so the search
+needs no bound handling of its own. The margin is a
 minimum over time and over guards, continuous but not smooth, and it has no gradient a solver
 could use; CMA-ES needs none, adapts to the correlated, badly scaled directions such a margin has,
 and asks for a whole population at a time, which is one call of the lane core. SciPy's
@@ -17,8 +19,10 @@ drawn value and the initial state written in) that `simulate` reproduces.
 """
 
 import math
+import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -55,7 +59,7 @@ class Falsification:
     runs: int
     budget: int
     worst_margin: float
-    generations: int
+    generations: int  # populations evaluated, each one call of the cores
     restarts: int
     wall_time: float
     counterexamples: list[Counterexample] = field(default_factory=list)
@@ -110,8 +114,6 @@ def falsify(
 ) -> Falsification:
     """Search the declared uncertainty for failing runs with at most `budget` runs; the search
     stops after the generation that finds one."""
-    import cma
-
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ScenarioError(f"the falsifier's budget must be a positive number of runs, got {budget!r}")
     u = uncertainty_of(scenario)
@@ -119,14 +121,17 @@ def falsify(
     lanes = widest_lanes(scenario) if lanes is None else lanes
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**32 - 2,)))
     start = time.perf_counter()
-    evaluated = generations = restarts = 0
+    evaluated = restarts = calls = 0
     best: tuple[float, tuple] | None = None
     found: list[tuple[float, tuple]] = []
 
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1, thread_name_prefix="amcg-falsify")
+
     def evaluate(points: np.ndarray) -> Outcomes:
-        nonlocal evaluated, best
+        nonlocal evaluated, best, calls
+        calls += 1
         runs = [space.run(z, evaluated + i) for i, z in enumerate(points)]
-        out = run_outcomes([r[:2] for r in runs], u.requirements, lanes=lanes, workers=workers, stop=stop)
+        out = run_outcomes([r[:2] for r in runs], u.requirements, lanes=lanes, workers=workers, stop=stop, pool=pool)
         for i in range(len(points)):
             entry = (float(out.margin[i]), (runs[i], str(out.status[i]), float(out.t_stop[i])))
             if best is None or entry[0] < best[0]:
@@ -138,45 +143,54 @@ def falsify(
             progress(evaluated / budget)
         return out
 
-    if space.dim == 0:
-        evaluate(np.zeros((1, 0)))  # nothing is uncertain: the one run there is
-    elif space.dim == 1:
-        evaluate(np.linspace(0.0, 1.0, min(budget, 257))[:, None])
-    else:
-        population = max(MIN_POPULATION, 4 + int(3 * math.log(space.dim)))
-        while evaluated < budget and not found:
-            x0 = 0.5 * np.ones(space.dim) if restarts == 0 else rng.uniform(0.2, 0.8, space.dim)
-            options = {
-                "bounds": [0.0, 1.0],
-                "popsize": population,
-                "seed": int(rng.integers(1, 2**31 - 1)),
-                "verbose": -9,
-                "CMA_stds": np.ones(space.dim),
-            }
-            es = cma.CMAEvolutionStrategy(x0, 0.3, options)
-            while evaluated < budget and not found and not es.stop():
-                points = np.clip(np.array(es.ask(number=min(population, budget - evaluated))), 0.0, 1.0)
-                if len(points) < population:  # the budget's last runs: evaluated, not told
-                    evaluate(points)
-                    break
-                # A non-finite run has margin -inf; CMA-ES takes finite values (and the search stops there).
-                es.tell(list(points), list(np.maximum(evaluate(points).margin, -1e6)))
-                generations += 1
-            restarts += 1
-            population *= 2  # IPOP: a larger population explores more of the box
-        restarts -= 1
+    try:
+        if space.dim == 0:
+            evaluate(np.zeros((1, 0)))  # nothing is uncertain: the one run there is
+        elif space.dim == 1:
+            evaluate(np.linspace(0.0, 1.0, min(budget, 257))[:, None])
+        else:
+            restarts = _search(space.dim, budget, rng, evaluate, lambda: evaluated, lambda: bool(found))
+    finally:
+        pool.shutdown(wait=True)
     wall = time.perf_counter() - start
     examples = [_example(entry) for entry in sorted(found, key=lambda e: e[0])[:KEEP]]
     return Falsification(
         runs=evaluated,
         budget=budget,
         worst_margin=best[0],
-        generations=generations,
-        restarts=max(restarts, 0),
+        generations=calls,
+        restarts=restarts,
         wall_time=wall,
         counterexamples=examples,
         worst=_example(best),
     )
+
+
+def reflect(x: np.ndarray) -> np.ndarray:
+    """R^n onto the unit cube, continuously: 1 - |(x mod 2) - 1| (the identity on [0, 1])."""
+    return 1.0 - np.abs(np.mod(x, 2.0) - 1.0)
+
+
+def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, found) -> int:
+    """CMA-ES with IPOP restarts until the budget is spent or a run fails; returns the restarts."""
+    import cma
+
+    population, restarts = max(MIN_POPULATION, 4 + int(3 * math.log(dim))), 0
+    while True:
+        x0 = 0.5 * np.ones(dim) if restarts == 0 else rng.uniform(0.2, 0.8, dim)
+        options = {"popsize": population, "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9}
+        es = cma.CMAEvolutionStrategy(x0, 0.3, options)
+        while spent() < budget and not found() and not es.stop():
+            x = np.array(es.ask(number=min(population, budget - spent())))
+            margins = evaluate(reflect(x)).margin
+            if len(x) < population:  # the budget's last runs: evaluated, not told
+                break
+            # A non-finite run has margin -inf; CMA-ES takes finite values (and the search stops there).
+            es.tell(list(x), list(np.maximum(margins, -1e6)))
+        if spent() >= budget or found():
+            return restarts
+        restarts += 1
+        population *= 2  # IPOP: a larger population explores more of the box
 
 
 def _example(entry: tuple[float, tuple]) -> Counterexample:
