@@ -2,49 +2,52 @@
 
 Public API: load_scenario, plant_rhs, control, simulate, verify_gains, tune; the truth plant's
 tables Links, Rotors, Sensing (docs/truth_plant.md); campaigns in aerialmanip_cg.campaign.
+
+The names are imported when first used (PEP 562), so that `import aerialmanip_cg.cli` stays
+light and a Ctrl-C while the command line starts is answered like any other.
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
-
-from aerialmanip_cg.controller import control
-from aerialmanip_cg.gains import Report, TuneResult, tune, verify_gains
-from aerialmanip_cg.plant import plant_rhs
-from aerialmanip_cg.scenario import (
-    Gains,
-    Limits,
-    Links,
-    Plant,
-    Rotors,
-    Scenario,
-    ScenarioError,
-    Sensing,
-    load_scenario,
-)
-from aerialmanip_cg.simulation import Result, Status, simulate
 
 try:
     __version__ = version("aerialmanip-cg")
 except PackageNotFoundError:  # a source tree on sys.path without an install
     __version__ = "0+unknown"
 
-__all__ = [
-    "__version__",
-    "Gains",
-    "Limits",
-    "Links",
-    "Plant",
-    "Report",
-    "Result",
-    "Rotors",
-    "Scenario",
-    "ScenarioError",
-    "Sensing",
-    "Status",
-    "TuneResult",
-    "control",
-    "load_scenario",
-    "plant_rhs",
-    "simulate",
-    "tune",
-    "verify_gains",
-]
+# Each public name and the module it lives in.
+_HOME = {
+    "control": "aerialmanip_cg.controller",
+    "Report": "aerialmanip_cg.gains",
+    "TuneResult": "aerialmanip_cg.gains",
+    "tune": "aerialmanip_cg.gains",
+    "verify_gains": "aerialmanip_cg.gains",
+    "plant_rhs": "aerialmanip_cg.plant",
+    "truth_plant_rhs": "aerialmanip_cg.plant",
+    "Gains": "aerialmanip_cg.scenario",
+    "Limits": "aerialmanip_cg.scenario",
+    "Links": "aerialmanip_cg.scenario",
+    "Plant": "aerialmanip_cg.scenario",
+    "Rotors": "aerialmanip_cg.scenario",
+    "Scenario": "aerialmanip_cg.scenario",
+    "ScenarioError": "aerialmanip_cg.scenario",
+    "Sensing": "aerialmanip_cg.scenario",
+    "load_scenario": "aerialmanip_cg.scenario",
+    "Result": "aerialmanip_cg.simulation",
+    "Status": "aerialmanip_cg.simulation",
+    "simulate": "aerialmanip_cg.simulation",
+}
+
+__all__ = ["__version__", *_HOME]
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        value = getattr(import_module(_HOME[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'aerialmanip_cg' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

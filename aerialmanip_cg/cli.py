@@ -8,9 +8,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from aerialmanip_cg.scenario import ScenarioError, load_scenario
-
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def load_scenario(source: str):
+    from aerialmanip_cg.scenario import load_scenario as load
+
+    return load(source)
 
 
 def _positive_float(text: str) -> float:
@@ -31,6 +35,26 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
+
+
+# The most threads or local Dask workers a command starts: far beyond a machine's cores, and far
+# below what makes a process fail to start threads.
+MAX_WORKERS = 256
+
+
+def _workers(text: str) -> int:
+    value = _positive_int(text)
+    if value > MAX_WORKERS:
+        raise argparse.ArgumentTypeError(
+            f"at most {MAX_WORKERS} workers, got {value} (this machine has {_cores()} cores)"
+        )
+    return value
+
+
+def _cores() -> int:
+    import os
+
+    return os.cpu_count() or 1
 
 
 def _nonnegative_int(text: str) -> int:
@@ -158,9 +182,17 @@ def _warn(scenario, duration: float | None) -> None:
 
 def _output_folder(out: Path) -> Path:
     """out, checked before any work: a folder or nothing yet, and writable."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"{out}: --out exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"{out}: --out exists and is not a folder")
+        out.mkdir(parents=True, exist_ok=True)
+    except ValueError as exc:
+        if "null" in str(exc):
+            raise ValueError(f"{str(out)!r}: not a valid folder name (it holds a null byte)") from None
+        raise
+    except OSError as exc:
+        where = f" ({exc.filename})" if exc.filename and str(exc.filename) != str(out) else ""
+        raise ValueError(f"{out}: cannot create the output folder: {exc.strerror}{where}") from None
     return out
 
 
@@ -301,9 +333,9 @@ def _campaign(args) -> int:
 
     campaign = load_campaign(args.spec)
     if args.runs is not None:
-        campaign = replace(campaign, runs=args.runs)
+        campaign = replace(campaign, runs=_runs(args.runs))
     out = Path(args.out) if args.out else Path("out") / ("campaign-" + Path(args.spec).stem)
-    client, cluster = _dask_client(args.dask) if args.dask else (None, None)
+    client, cluster = _dask_client(args.dask) if args.dask is not None else (None, None)
     try:
         result = run_campaign(
             campaign,
@@ -364,7 +396,7 @@ def _compare(args) -> int:
 
     campaign = load_campaign(args.campaign)
     if args.runs is not None:
-        campaign = replace(campaign, runs=args.runs)
+        campaign = replace(campaign, runs=_runs(args.runs))
     a, b = load_scenario(args.a), load_scenario(args.b)
     out = _output_folder(Path(args.out) if args.out else Path("out") / f"compare-{a.name}-{b.name}")
     result = compare(a, b, campaign, workers=args.workers, out=out)
@@ -387,25 +419,65 @@ def _compare(args) -> int:
     return EXIT_OK
 
 
+def _runs(n: int) -> int:
+    """--runs, within the limit a campaign file has."""
+    from aerialmanip_cg.campaign.spec import MAX_RUNS
+
+    if n > MAX_RUNS:
+        raise ValueError(f"--runs {n:,}: at most {MAX_RUNS:,} runs (the run table of 10 million runs is about 2 GB)")
+    return n
+
+
+def _dask_target(target: str) -> tuple[str, int | str]:
+    """("local", N) for local[:N] (N worker processes, 2 by default), or ("address", ADDRESS) for a
+    scheduler at tcp://HOST:PORT or HOST:PORT."""
+    if target == "local" or target.startswith("local:"):
+        count = target.partition(":")[2] or "2"
+        if not count.isdigit() or not 1 <= int(count) <= MAX_WORKERS:
+            raise ValueError(
+                f"--dask {target!r}: local:N takes a number of worker processes from 1 to {MAX_WORKERS}, "
+                f"got {count!r}"
+            )
+        return "local", int(count)
+    scheme, sep, rest = target.partition("://")
+    if not sep:
+        scheme, rest = "tcp", target
+    if scheme != "tcp" or not rest or ":" not in rest or not rest.rpartition(":")[2].isdigit():
+        raise ValueError(
+            f"--dask {target!r}: give local[:N] or a scheduler's tcp://HOST:PORT (tls:// and ucx:// need a "
+            "security or transport setup this command does not make: connect a distributed.Client from Python)"
+        )
+    return "address", f"tcp://{rest}"
+
+
 def _dask_client(target: str):
     """--dask local[:N] starts a LocalCluster of N worker processes; anything else is an address."""
+    import signal
+
     from distributed import Client, LocalCluster
 
-    if target == "local" or target.startswith("local:"):
-        n = _positive_int(target.partition(":")[2] or "2")
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+    kind, value = _dask_target(target)
+    if kind == "local":
+        # The workers inherit an ignored SIGINT: a Ctrl-C stops this process, which closes them,
+        # instead of printing a traceback from each.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            cluster = LocalCluster(n_workers=value, threads_per_worker=1, processes=True, dashboard_address=None)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         return Client(cluster), cluster
     try:
-        return Client(target, timeout=10), None
+        return Client(value, timeout=10), None
     except OSError as exc:
-        raise ValueError(f"cannot reach the Dask scheduler at {target!r}: {exc}") from None
+        raise ValueError(f"cannot reach the Dask scheduler at {value!r}: {exc}") from None
 
 
 def _replay(args) -> int:
     from aerialmanip_cg.campaign import replay
 
+    result = replay(args.campaign_out, args.run, output_every=args.output_every)
     out = _output_folder(Path(args.out) if args.out else Path(args.campaign_out) / f"replay-{args.run}")
-    return _report_run(replay(args.campaign_out, args.run), out, args.no_plots)
+    return _report_run(result, out, args.no_plots)
 
 
 def _scenarios(args) -> int:
@@ -455,7 +527,7 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser = _with_defaults(sub.add_parser)
     lst = sub.add_parser("scenarios", help="list the scenarios and campaigns that ship with the package")
-    lst.set_defaults(run=_scenarios)
+    lst.set_defaults(handler=_scenarios)
     s = sub.add_parser("simulate", help="closed-loop run of a scenario: data, summary and figures")
     s.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name (default, paper, ...)")
     s.add_argument("--out", help="output folder (default out/<scenario name>)")
@@ -475,13 +547,13 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--dpi", type=_positive_int, default=110, help="figure resolution (png)")
     s.add_argument("--quiet", action="store_true", help="no progress line and no warnings on stderr")
     s.add_argument("--animate", action="store_true", help="also write animation.gif (aerialmanip-cg animate)")
-    s.set_defaults(run=_simulate)
+    s.set_defaults(handler=_simulate)
     a = sub.add_parser("animate", help="a 3-D animation of a run: the vehicle, the arm, the target, the wind")
     a.add_argument("source", help="a scenario (file or shipped name), or a folder `simulate` wrote")
     a.add_argument("--out", required=True, help="FILE.gif (Pillow) or FILE.mp4 (needs ffmpeg)")
     a.add_argument("--speed", type=_positive_float, default=1.0, help="playback speed, 1 = real time")
     a.add_argument("--fps", type=_positive_float, default=20.0, help="frames per second")
-    a.set_defaults(run=_animate)
+    a.set_defaults(handler=_animate)
     v = sub.add_parser(
         "verify-gains",
         help="a certificate over the declared uncertainty, a falsifier, the paper's conditions, local stability",
@@ -496,19 +568,19 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--strict", action="store_true", help="also require the paper's sufficient conditions")
     v.add_argument("--theory-only", action="store_true", help="no runs: the conditions and local stability alone")
     v.add_argument("--out", help="folder for the falsifier's counterexamples (scenario files)")
-    v.add_argument("--workers", type=_positive_int, help="threads for the runs (default: one per core)")
+    v.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     v.add_argument("--json", action="store_true", help="machine-readable output")
     v.add_argument("--plot", help="PNG file for the admissible-gain maps (a second one is written beside it)")
     v.add_argument("--quiet", action="store_true", help="no progress line on stderr")
-    v.set_defaults(run=_verify_gains)
+    v.set_defaults(handler=_verify_gains)
     f = sub.add_parser("falsify", help="search the declared uncertainty for failing runs; write them as scenarios")
     f.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     f.add_argument("--out", required=True, help="folder for the counterexamples (counterexample-K.toml)")
     f.add_argument("--budget", type=_positive_int, default=2000, help="runs of the search")
     f.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the search")
-    f.add_argument("--workers", type=_positive_int, help="threads for the runs (default: one per core)")
+    f.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     f.add_argument("--quiet", action="store_true", help="no progress line on stderr")
-    f.set_defaults(run=_falsify)
+    f.set_defaults(handler=_falsify)
     t = sub.add_parser("tune", help="robust gains: best tracking with no failing draw, then certified")
     t.add_argument("scenario", help="scenario TOML file")
     t.add_argument("--out", required=True, help="the scenario file to write (the input with new [gains])")
@@ -516,12 +588,12 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--keep", nargs="+", metavar="NAME", help="gains held at the scenario's values")
     t.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the design draws and the certificate")
     t.add_argument("--quiet", action="store_true", help="no progress line on stderr")
-    t.set_defaults(run=_tune)
+    t.set_defaults(handler=_tune)
     c = sub.add_parser("campaign", help="dispersed runs of a scenario: failure probability, sensitivities")
     c.add_argument("spec", help="campaign TOML file (docs/campaigns.md), or a shipped campaign's name")
     c.add_argument("--out", help="output folder (default out/campaign-<file name>)")
     c.add_argument("--runs", type=_positive_int, help="number of runs (overrides the file)")
-    c.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
+    c.add_argument("--workers", type=_workers, help="local threads (default: one per core)")
     c.add_argument("--dask", metavar="local[:N]|ADDRESS", help="run on a Dask cluster instead of local threads")
     c.add_argument("--chunk-size", type=_positive_int, help="runs per task (default: about a second of work)")
     c.add_argument(
@@ -532,28 +604,40 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--resume", action="store_true", help="run only the chunks an interrupted campaign left")
     c.add_argument("--no-plots", action="store_true", help="skip the figures")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
-    c.set_defaults(run=_campaign)
+    c.set_defaults(handler=_campaign)
     k = sub.add_parser("compare", help="two designs on the same draws of a campaign: paired statistics")
     k.add_argument("a", help="design A: a scenario file or a shipped scenario's name")
     k.add_argument("b", help="design B: a scenario file or a shipped scenario's name")
     k.add_argument("--campaign", required=True, help="the campaign whose draws both designs fly")
     k.add_argument("--out", help="output folder (default out/compare-A-B)")
     k.add_argument("--runs", type=_positive_int, help="number of runs (overrides the campaign file)")
-    k.add_argument("--workers", type=_positive_int, help="local threads (default: one per core)")
-    k.set_defaults(run=_compare)
+    k.add_argument("--workers", type=_workers, help="local threads (default: one per core)")
+    k.set_defaults(handler=_compare)
     r = sub.add_parser("replay", help="rerun one run of a campaign with every step recorded")
     r.add_argument("campaign_out", metavar="OUT", help="the campaign's output folder")
     r.add_argument("run", type=_nonnegative_int, help="run index")
     r.add_argument("--out", help="output folder (default OUT/replay-RUN)")
+    r.add_argument("--output-every", type=_positive_int, default=1, help="record every N-th step")
     r.add_argument("--no-plots", action="store_true", help="skip the figures")
-    r.set_defaults(run=_replay)
+    r.set_defaults(handler=_replay)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; a Ctrl-C anywhere, the package's imports included, exits 130."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("aerialmanip-cg: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(argv: list[str] | None) -> int:
+    from aerialmanip_cg.scenario import ScenarioError
+
     args = parser().parse_args(argv)
     try:
-        return args.run(args)
+        return args.handler(args)
     except BrokenPipeError:  # the reader of stdout went away (| head): nothing left to say
         sys.stderr.close()
         return EXIT_OK

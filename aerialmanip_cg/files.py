@@ -8,6 +8,7 @@ import io
 import json
 import math
 import os
+import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -17,8 +18,33 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
+def regular_file(path: Path, what: str) -> Path:
+    """path, if it names a regular file: ValueError names a missing one, a FIFO, a device or a
+    folder (whose reading would block or make no sense) and a name with a null byte."""
+    try:
+        mode = os.stat(path).st_mode
+    except ValueError:
+        raise ValueError(f"{str(path)!r}: not a valid file name (it holds a null byte)") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the {what} ({exc.strerror})") from None
+    if not stat.S_ISREG(mode):
+        kinds = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"))
+        kind = next((name for test, name in kinds if test(mode)), "a special file")
+        raise ValueError(f"{path}: the {what} is {kind}, not a regular file")
+    return Path(path)
+
+
 def atomic_write(path: Path, data: bytes) -> None:
     atomic_write_with(path, lambda f: f.write(data))
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
 
 
 def atomic_write_with(path: Path, write: Callable) -> None:
@@ -27,6 +53,8 @@ def atomic_write_with(path: Path, write: Callable) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        # mkstemp makes the file 0600; an output gets what open() would give it under the umask.
+        os.fchmod(fd, 0o666 & ~_UMASK)
         with os.fdopen(fd, "wb") as f:
             write(f)
         os.replace(tmp, path)

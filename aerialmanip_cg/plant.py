@@ -1,11 +1,12 @@
-"""plant_rhs: model (4) as derived (derive/dynamics.py), evaluated by the compiled core."""
+"""plant_rhs: model (4) as derived (derive/dynamics.py); truth_plant_rhs: the simulated truth
+plant (docs/truth_plant.md); both evaluated by the compiled core."""
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS, as_rows, batch_size, cached_pack, call, pack_checks
-from aerialmanip_cg.scenario import Plant
+from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, as_rows, batch_size, cached_pack, call, pack, pack_checks
+from aerialmanip_cg.scenario import Plant, Rotors, Scenario
 
 STATE_LAYOUT = "x = (p, theta, q, p_dot, theta_dot, q_dot)"
 INPUT_LAYOUT = "u = (tau_q (3), T, tau (3))"
@@ -70,3 +71,46 @@ def _diagnose(rows, health: np.ndarray) -> str:
     if bad.size:
         return f"pitch at +-pi/2 at row {bad[0]}: the ZYX Euler rates are singular there"
     return "the model produced non-finite values"
+
+
+TRUTH_STATE_LAYOUT = "x = (p, theta, q, p_dot, theta_dot, q_dot, rotor thrusts f_1..f_4)"
+
+
+def truth_blocks(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The packed links and rotors blocks of a scenario; zeros for massless links and the
+    placeholder rotor block when a table is absent (the plant then takes (T, tau) as commanded)."""
+    s = scenario
+    links = pack("links", s.links.values(s.plant.l)) if s.links is not None else np.zeros(len(LAYOUTS["links"]))
+    rotors = cached_pack(s.rotors, "rotors") if s.rotors is not None else pack("rotors", Rotors.absent())
+    return links, rotors
+
+
+def truth_plant_rhs(
+    x: ArrayLike, u: ArrayLike, w: ArrayLike, scenario: Scenario
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x_dot, rotor commands, saturated) of the scenario's truth plant: its links ([plant.links])
+    and rotors ([rotors]) with the mixer, for the controller's command u; one vector or a batch.
+
+    x has 22 entries, the state and the four rotor thrusts (N; their derivatives are zero without
+    [rotors]). saturated is 1 where the mixer limited a rotor. Kane's equations with the links'
+    masses (derive/links.py); with massless links this is model (4) (plant_rhs).
+    """
+    links, rotors = truth_blocks(scenario)
+    rows = [
+        ("x", as_rows("x", x, len(LAYOUTS["truth_state"]), TRUTH_STATE_LAYOUT)),
+        ("u", as_rows("u", u, 7, INPUT_LAYOUT)),
+        ("w", as_rows("w", w, 9, DISTURBANCE_LAYOUT)),
+    ]
+    n = batch_size(rows)
+    for name, a in rows:
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if bad.size:
+            raise ValueError(f"{name} has non-finite entries (row {bad[0]})")
+    (x_dot, command, saturated), _ = call(
+        "truth_plant_rhs", n, [a for _, a in rows] + [plant_vector(scenario.plant), links, rotors]
+    )
+    if not np.all(np.isfinite(x_dot)):
+        raise ValueError("the truth plant produced non-finite values (a singular arm pose or pitch at +-pi/2)")
+    if all(np.ndim(v) == 1 for v in (x, u, w)):
+        return x_dot[0], command[0], saturated[0, 0]
+    return x_dot, command, saturated[:, 0]

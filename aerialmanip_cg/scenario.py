@@ -475,7 +475,7 @@ class Simulation:
 
 def check_name(name: Any) -> str:
     """A scenario name, which names its output folder: refused unless it is a plain file name."""
-    if not isinstance(name, str) or not NAME_PATTERN.match(name):
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
         raise ScenarioError(
             f"'name' must be 1 to 100 letters, digits, '.', '_' or '-' (not starting with '.'), got {name!r}: "
             "it names the output folder"
@@ -762,10 +762,14 @@ def scenario_toml(s: Scenario, header: str = "", description: str = "") -> str:
 
 def read_toml(path: str | Path, what: str = "scenario") -> dict:
     """The parsed TOML document at path; ScenarioError naming the file otherwise."""
-    path = Path(path)
+    from aerialmanip_cg.files import regular_file
+
     try:
+        path = regular_file(Path(path), f"{what} file")
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the {what} file ({exc.strerror})") from None
     if len(raw) > MAX_FILE_BYTES:

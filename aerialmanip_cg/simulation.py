@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, FUNCTIONS, LAYOUTS, cached_pack, call, index, pack
-from aerialmanip_cg.scenario import Rotors, Scenario, ScenarioError, Sensing
+from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, FUNCTIONS, LAYOUTS, cached_pack, call, index
+from aerialmanip_cg.plant import truth_blocks
+from aerialmanip_cg.scenario import Scenario, ScenarioError, Sensing
 
 # Status codes and integrators, named by the driver (simulate.c).
 STATUS_NAMES: tuple[str, ...] = _core.statuses()
@@ -154,10 +155,8 @@ class Result:
         return self.x[:, 0:3] - self.r[:, 9:12]
 
 
-# The closed-loop vector's blocks, in order, and the two that stand for an absent table.
+# The closed-loop vector's blocks, in order.
 _BLOCKS = tuple(dict.fromkeys(block for block, _ in CLOSED_LOOP_PARAMS))
-_NO_LINKS = np.zeros(len(LAYOUTS["links"]))
-_NO_ROTORS = pack("rotors", Rotors.absent())
 
 
 def closed_loop_params(scenario: Scenario) -> np.ndarray:
@@ -165,6 +164,7 @@ def closed_loop_params(scenario: Scenario) -> np.ndarray:
     controller's model of it, gains, limits, reference, wind, links and rotors. Each table's
     block is packed once per (immutable) table, so a campaign run repacks only what it changed."""
     s = scenario
+    links, rotors = truth_blocks(s)
     parts = {
         "plant": cached_pack(s.plant, "plant"),
         "model": cached_pack(s.controller_model, "plant"),
@@ -172,8 +172,8 @@ def closed_loop_params(scenario: Scenario) -> np.ndarray:
         "limits": cached_pack(s.limits, "limits"),
         "reference_params": cached_pack(s.reference, "reference_params"),
         "wind": cached_pack(s.wind, "wind"),
-        "links": pack("links", s.links.values(s.plant.l)) if s.links else _NO_LINKS,
-        "rotors": cached_pack(s.rotors, "rotors") if s.rotors else _NO_ROTORS,
+        "links": links,
+        "rotors": rotors,
     }
     return np.concatenate([parts[block] for block in _BLOCKS])
 

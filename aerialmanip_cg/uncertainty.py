@@ -191,7 +191,8 @@ def distribution_of(r: Reader) -> tuple[Distribution, bool]:
     scale = r.get("scale", None)
     if scale is not None:
         # scale = [a, b]: a uniform factor in [a, b] of the nominal value.
-        ok = isinstance(scale, list) and len(scale) == 2 and all(isinstance(v, (int, float)) for v in scale)
+        ok = isinstance(scale, list) and len(scale) == 2
+        ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in scale)
         if kind != "uniform" or not ok or "low" in r.data or "high" in r.data:
             raise UncertaintyError(f"{r.where}: 'scale' is [low, high] of a uniform factor, alone, got {scale!r}")
         params = {"low": float(scale[0]), "high": float(scale[1])}
@@ -229,7 +230,7 @@ def dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
     for written, table_path in _TABLE_PATHS.items():
         if isinstance(name, str) and name.startswith(written):
             path = table_path + name[len(written) :]
-    m = _PATH.match(path) if isinstance(path, str) else None
+    m = _PATH.fullmatch(path) if isinstance(path, str) else None
     if m is None:
         raise UncertaintyError(f'{where}: \'{name}\' is not a dotted path such as "plant.m" or "reference.p_e0[2]"')
     table, key, sub = m["table"], m["key"], m["sub"]

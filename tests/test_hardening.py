@@ -73,6 +73,10 @@ def test_requests_that_cannot_fit_are_refused_before_work(root, tmp_path, capsys
 
 def test_huge_and_deep_files(tmp_path, capsys):
     code, _, err = _main(["simulate", "/dev/zero"], capsys)
+    assert code == 2 and "is a device, not a regular file" in err
+    huge = tmp_path / "huge.toml"
+    huge.write_bytes(b"# " + b"x" * (2 << 20) + b"\n")
+    code, _, err = _main(["simulate", huge], capsys)
     assert code == 2 and "larger than 1024 KiB" in err
     deep = tmp_path / "deep.toml"
     deep.write_text("a = " + "[" * 50_000 + "]" * 50_000 + "\n")

@@ -10,10 +10,10 @@ runs only the rest; the table depends on run indices only, never on how the work
 import itertools
 import math
 import os
-import shutil
 import sys
 import threading
 import time
+import tomllib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
@@ -31,10 +31,10 @@ from aerialmanip_cg.campaign import storage
 from aerialmanip_cg.campaign.analysis import summarize
 from aerialmanip_cg.campaign.design import unit_design, values_of
 from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
-from aerialmanip_cg.campaign.spec import Campaign, CampaignError, parse_campaign
+from aerialmanip_cg.campaign.spec import MAX_RUNS, Campaign, CampaignError, parse_campaign
 from aerialmanip_cg.runs import LANE_BATCH, Interrupted, lane_cores, lane_eligible, run_states
 from aerialmanip_cg.scenario import InitialState, Scenario
-from aerialmanip_cg.simulation import METRICS, STATUS_NAMES, Result, metrics, simulate
+from aerialmanip_cg.simulation import METRICS, ROW_BYTES, STATUS_NAMES, Result, metrics, plan, simulate
 from aerialmanip_cg.uncertainty import INITIAL_STREAM, NOISE_STREAM, margin_of, run_rng, run_seed
 
 # Target wall time of one chunk, and the bounds of its size in runs.
@@ -174,6 +174,8 @@ def make_chunks(campaign: Campaign, size: int, skip: set[int]) -> Iterator[Chunk
             yield Chunk(k, start, stop, unit_design(campaign, start, stop))
 
 
+# Runs whose scenarios are built before a fresh campaign replaces an earlier one's files.
+CHECKED_DRAWS = 1000
 # Chunks queued per worker beyond the one it runs: enough to keep it busy, few enough that the
 # memory of a campaign does not grow with its number of runs.
 IN_FLIGHT_PER_WORKER = 2
@@ -274,26 +276,66 @@ def _metadata(campaign: Campaign, chunk_size: int, backend: str, lanes: tuple[in
     }
 
 
+def part_identity(campaign: Campaign, chunk_size: int, chunk: int) -> dict:
+    """What a part of chunk `chunk` carries in its metadata (storage.write_part)."""
+    start = chunk * chunk_size
+    return {
+        "spec_hash": campaign.spec_hash(),
+        "chunk_size": chunk_size,
+        "chunk": chunk,
+        "runs": [start, min(campaign.runs, start + chunk_size)],
+    }
+
+
+def read_metadata(out: Path) -> dict:
+    """out/campaign.json, checked: a table with every key this module reads, of the right type."""
+    try:
+        meta = storage.read_json(out / "campaign.json")
+    except (OSError, ValueError) as exc:
+        raise CampaignError(f"{out}: not a campaign folder (campaign.json: {exc})") from None
+    if not isinstance(meta, dict):
+        raise CampaignError(f"{out}/campaign.json: not a campaign record (a JSON object), got {type(meta).__name__}")
+    kinds = {"campaign": dict, "campaign_file": str, "spec_hash": str, "code_hash": str, "chunk_size": int}
+    for key, kind in kinds.items():
+        value = meta.get(key)
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise CampaignError(f"{out}/campaign.json: '{key}' is missing or not a {kind.__name__}: damaged record")
+    lanes = meta.get("lanes", 1)
+    if not 1 <= meta["chunk_size"] <= MAX_RUNS or not isinstance(lanes, int) or not 1 <= lanes <= 64:
+        raise CampaignError(f"{out}/campaign.json: 'chunk_size' or 'lanes' out of range: damaged record")
+    return meta
+
+
 def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | None, int | None, set[int]]:
-    """Check or start the output folder; returns the chunk size and lanes to keep and the finished
-    chunks."""
+    """Check the output folder; with resume, returns the chunk size and lanes to keep and the
+    finished chunks (each part checked against the campaign). Deletes nothing."""
     if out.exists() and not out.is_dir():
         raise CampaignError(f"{out}: the output path exists and is not a folder")
-    meta_path = out / "campaign.json"
-    if resume:
-        if not meta_path.exists():
-            raise CampaignError(f"{out}: nothing to resume (no campaign.json)")
-        meta = storage.read_json(meta_path)
-        if meta.get("spec_hash") != campaign.spec_hash():
-            raise CampaignError(f"{out}: the campaign there differs from {campaign.path}: refusing to resume")
-        if meta.get("code_hash") != _core.code_hash():
-            raise CampaignError(f"{out}: the campaign there ran other C (code hash differs): refusing to resume")
-        return int(meta["chunk_size"]), int(meta.get("lanes", 1)), storage.finished_chunks(out)
-    # A fresh campaign replaces an earlier one's known outputs, and nothing else.
-    shutil.rmtree(out / storage.PARTS, ignore_errors=True)
+    if not resume:
+            return None, None, set()
+    if not (out / "campaign.json").exists():
+        raise CampaignError(f"{out}: nothing to resume (no campaign.json)")
+    meta = read_metadata(out)
+    if meta["spec_hash"] != campaign.spec_hash():
+        raise CampaignError(f"{out}: the campaign there differs from {campaign.path}: refusing to resume")
+    if meta["code_hash"] != _core.code_hash():
+        raise CampaignError(f"{out}: the campaign there ran other C (code hash differs): refusing to resume")
+    size = meta["chunk_size"]
+    done = storage.finished_chunks(out, lambda k: part_identity(campaign, size, k))
+    return size, meta.get("lanes", 1), done
+
+
+def _clear(out: Path) -> None:
+    """A fresh campaign replaces an earlier one's outputs, and nothing else."""
+    storage.remove_parts(out)
     for name in ("campaign.json", "summary.json", *FIGURE_NAMES):
         (out / name).unlink(missing_ok=True)
-    return None, None, set()
+
+
+def _check_draws(campaign: Campaign, n: int) -> None:
+    """The first n runs' scenarios build: a bad combination of draws is named before any file changes."""
+    for run, values in enumerate(values_of(campaign, unit_design(campaign, 0, min(n, campaign.runs)))):
+        run_setup(campaign, run, values)
 
 
 def run_campaign(
@@ -317,19 +359,30 @@ def run_campaign(
     scalar core).
     """
     out = Path(out) if out is not None else None
+    if out is None:
+        if resume:
+            raise CampaignError("resume needs the output folder of the interrupted campaign")
+        return _run(campaign, None, workers, client, progress, chunk_size, False, figures, lanes)
+    if out.exists() and not out.is_dir():
+        raise CampaignError(f"{out}: the output path exists and is not a folder")
+    with storage.lock(out):
+        return _run(campaign, out, workers, client, progress, chunk_size, resume, figures, lanes)
+
+
+def _run(campaign, out, workers, client, progress, chunk_size, resume, figures, lanes) -> CampaignResult:
     done: set[int] = set()
     if out is not None:
         kept, kept_lanes, done = _prepare_out(out, campaign, resume)
         chunk_size = kept or chunk_size
         lanes = kept_lanes or lanes
-    elif resume:
-        raise CampaignError("resume needs the output folder of the interrupted campaign")
-    if chunk_size is not None and chunk_size < 1:
-        raise CampaignError(f"chunk_size must be at least 1, got {chunk_size}")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise CampaignError(f"chunk_size must be a positive integer, got {chunk_size!r}")
     lane_choice = lane_plan(campaign, lanes)
+    _check_draws(campaign, CHECKED_DRAWS)
     chunk_size = chunk_size or pilot_chunk_size(campaign, lane_choice[0])
     backend = "dask" if client is not None else "threads"
     if out is not None and not resume:
+        _clear(out)  # everything is checked: only now do the earlier campaign's files go
         storage.write_json(out / "campaign.json", _metadata(campaign, chunk_size, backend, lane_choice))
     chunks = make_chunks(campaign, chunk_size, done)
     parts: dict[int, pd.DataFrame] = {}
@@ -344,7 +397,7 @@ def run_campaign(
             stream = _on_threads(campaign, chunks, workers, n)
         for chunk, table in stream:
             if out is not None:
-                storage.write_part(out, chunk.index, table)
+                storage.write_part(out, chunk.index, table, part_identity(campaign, chunk_size, chunk.index))
             else:
                 parts[chunk.index] = table
             failures += int(table["failed"].sum())
@@ -382,23 +435,39 @@ def _progress(enabled: bool, total: int, initial: int):
 def load_run(out_dir: str | Path) -> Campaign:
     """The campaign recorded in out_dir/campaign.json, as it was run."""
     out = Path(out_dir)
-    try:
-        meta = storage.read_json(out / "campaign.json")
-    except (OSError, ValueError) as exc:
-        raise CampaignError(f"{out}: not a campaign folder (campaign.json: {exc})") from None
+    meta = read_metadata(out)
     spec = dict(meta["campaign"])
-    document = spec.pop("scenario_document")
+    text = spec.pop("scenario_toml", None)
+    if not isinstance(text, str):
+        raise CampaignError(f"{out}/campaign.json: 'campaign.scenario_toml' is missing: damaged or older record")
+    try:
+        document = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignError(f"{out}/campaign.json: the recorded scenario is not TOML ({exc})") from None
     campaign = parse_campaign(spec, meta["campaign_file"], document=document)
     if campaign.spec_hash() != meta["spec_hash"]:
         raise CampaignError(f"{out}: campaign.json does not reproduce its own spec hash")
     return campaign
 
 
-def replay(out_dir: str | Path, run: int) -> Result:
-    """Run `run` of the campaign in out_dir again, with every step recorded."""
+# The largest results.npz a replay writes (a 10,000 s run at every step would be about 1 GB).
+MAX_REPLAY_BYTES = 256 << 20
+
+
+def replay(out_dir: str | Path, run: int, output_every: int = 1) -> Result:
+    """Run `run` of the campaign in out_dir again, recording every output_every-th step."""
     campaign = load_run(out_dir)
     if not 0 <= run < campaign.runs:
         raise CampaignError(f"{out_dir}: run {run} is not in 0..{campaign.runs - 1}")
     scenario, x0 = run_setup(campaign, run, values_of(campaign, unit_design(campaign, run, run + 1))[0])
-    fixed = replace(scenario, name=f"{scenario.name}-run{run}", initial=InitialState(nominal=x0))
-    return simulate(fixed, output_every=1)
+    suffix = f"-run{run}"
+    name = scenario.name[: 100 - len(suffix)] + suffix
+    fixed = replace(scenario, name=name, initial=InitialState(nominal=x0))
+    rows = plan(fixed, output_every=output_every).rows
+    if rows * ROW_BYTES > MAX_REPLAY_BYTES:
+        fit = math.ceil(rows * ROW_BYTES / MAX_REPLAY_BYTES) * output_every
+        raise CampaignError(
+            f"replaying run {run} records {rows:,} rows ({rows * ROW_BYTES / 2**20:,.0f} MiB), more than "
+            f"{MAX_REPLAY_BYTES >> 20} MiB: use --output-every {fit}"
+        )
+    return simulate(fixed, output_every=output_every)

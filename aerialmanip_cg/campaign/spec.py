@@ -65,11 +65,12 @@ class Campaign:
         """The campaign as run: every choice explicit, the scenario document included."""
         return {
             "scenario": self.scenario_ref,
-            "scenario_document": self.document,
+            # TOML, which keeps what JSON cannot (an infinite T_max): campaign.json is JSON.
+            "scenario_toml": _toml(self.document),
             "runs": self.runs,
             "seed": self.seed,
             "sampling": self.sampling,
-            "transient": self.scenario.simulation.transient,
+            "transient": self.transient,  # as the file gave it (None: the scenario's own)
             "dispersions": {
                 d.name: {"distribution": d.distribution.kind, **dict(d.distribution.params), "relative": d.relative}
                 for d in self.dispersions
@@ -82,6 +83,12 @@ class Campaign:
         """SHA-256 of the resolved campaign: equal hashes, equal runs."""
         text = json.dumps(self.resolved(), sort_keys=True, default=_jsonable)
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _toml(document: dict) -> str:
+    import tomli_w
+
+    return tomli_w.dumps(document)
 
 
 def _jsonable(value):
@@ -132,8 +139,13 @@ def _parse_campaign(data: dict, path: str, document: dict | None) -> Campaign:
     if transient is not None:
         if transient < 0:
             raise CampaignError(f"{path}: 'transient' must be non-negative, got {transient}")
-        document.setdefault("simulation", {})["transient"] = transient
+        document.setdefault("simulation", {"duration": base.simulation.duration})["transient"] = transient
         base = parse_scenario(document, str(scenario_path))
+    if base.simulation.transient >= base.simulation.duration:
+        raise CampaignError(
+            f"{path}: the transient ({base.simulation.transient:g} s) is not shorter than the run "
+            f"({base.simulation.duration:g} s): every metric would be empty"
+        )
     dispersions = uncertainty.parse_dispersions(top.get("dispersions", {}), base, f"{path}: [dispersions]")
     failure = uncertainty.parse_requirements(top.get("failure", {}), f"{path}: [failure]")
     acceptance = Reader(top.get("acceptance", {}), f"{path}: [acceptance]")
