@@ -24,6 +24,22 @@ if TYPE_CHECKING:
 
 ROTOR_ARM = 0.2  # m, drawing only
 TRAIL = 2.0  # s of trail behind the UAV, the end-effector and the target
+# The most frames an animation has: 10 minutes at 20 frames a second, a GIF of a few hundred MB.
+MAX_FRAMES = 12_000
+
+
+def frame_count(duration: float, fps: float, speed: float) -> int:
+    """The frames of an animation of `duration` s of run; ValueError, saying what fits, above MAX_FRAMES."""
+    if not (0 < fps < float("inf") and 0 < speed < float("inf")):
+        raise ValueError(f"fps and speed must be positive and finite, got {fps} and {speed}")
+    n = duration * fps / speed + 1
+    if not n <= MAX_FRAMES:
+        raise ValueError(
+            f"{duration:g} s of run at {fps:g} frames per second and speed {speed:g} make {n:.3g} frames, more than "
+            f"{MAX_FRAMES:,}: use --speed {duration * fps / (MAX_FRAMES - 1):.3g} or more, or --fps "
+            f"{(MAX_FRAMES - 1) * speed / max(duration, 1e-300):.3g} or less"
+        )
+    return int(n)
 
 
 @dataclass(frozen=True)
@@ -55,12 +71,29 @@ class Frames:
     @classmethod
     def load(cls, folder: Path) -> "Frames":
         """From a folder `aerialmanip-cg simulate` wrote (results.npz keeps the parameter vector)."""
-        path = Path(folder) / "results.npz"
+        from aerialmanip_cg.core import LAYOUTS
+        from aerialmanip_cg.files import regular_file
+
+        path = regular_file(Path(folder) / "results.npz", "results file")
         try:
-            with np.load(path) as data:
+            with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in ("t", "x", "r", "w", "params")}
-        except (OSError, KeyError, ValueError) as exc:
+        except (OSError, KeyError, ValueError, EOFError) as exc:
             raise ValueError(f"{path}: not the results of a run ({exc})") from None
+        sizes = {"x": len(LAYOUTS["state"]), "r": len(LAYOUTS["reference"]), "w": len(LAYOUTS["disturbance"])}
+        t = arrays["t"]
+        if t.ndim != 1 or t.size == 0 or not np.issubdtype(t.dtype, np.floating):
+            raise ValueError(f"{path}: 't' must be a non-empty vector of times, got shape {t.shape}")
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError(f"{path}: the times in 't' must be finite and increase")
+        for key, width in sizes.items():
+            if arrays[key].shape != (t.size, width):
+                raise ValueError(f"{path}: '{key}' must be {t.size} x {width}, got {arrays[key].shape}")
+        if arrays["params"].shape != (len(CLOSED_LOOP_PARAMS),):
+            raise ValueError(
+                f"{path}: 'params' must hold the {len(CLOSED_LOOP_PARAMS)} closed-loop parameters, got "
+                f"{arrays['params'].shape}"
+            )
         return cls(
             arrays["t"], arrays["x"], arrays["r"], arrays["w"], _plant_block(arrays["params"]), Path(folder).name, ""
         )
@@ -83,8 +116,7 @@ def animate(frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0,
         raise ValueError(f"{out}: the animation is a .gif or an .mp4")
     if out.suffix == ".mp4" and shutil.which("ffmpeg") is None:
         raise ValueError(f"{out}: writing MP4 needs ffmpeg on the PATH; write a .gif instead")
-    if not (fps > 0 and speed > 0):
-        raise ValueError(f"fps and speed must be positive, got {fps} and {speed}")
+    frame_count(float(frames.t[-1] - frames.t[0]), fps, speed)
     n = frames.t.size
     (points, R), _ = call("drawing", n, [np.ascontiguousarray(frames.x), frames.plant], n_checked=1)
     points = points.reshape(n, 4, 3)

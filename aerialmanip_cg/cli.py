@@ -122,14 +122,16 @@ def _simulate(args) -> int:
 
 
 def _animate(args) -> int:
-    from aerialmanip_cg.animation import Frames, animate
+    from aerialmanip_cg.animation import Frames, animate, frame_count
     from aerialmanip_cg.simulation import simulate
 
     source = Path(args.source)
     if source.is_dir():
         frames = Frames.load(source)
     else:
-        frames = Frames.of(simulate(load_scenario(args.source)))
+        scenario = load_scenario(args.source)
+        frame_count(scenario.simulation.duration, args.fps, args.speed)  # before the run, not after
+        frames = Frames.of(simulate(scenario))
     print(f"wrote {animate(frames, Path(args.out), fps=args.fps, speed=args.speed)}")
     return EXIT_OK
 

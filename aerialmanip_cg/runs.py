@@ -7,7 +7,6 @@ any other runs. NumPy only: certificates and searches run here without the campa
 """
 
 import os
-import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -16,16 +15,24 @@ import numpy as np
 
 from aerialmanip_cg import _core
 from aerialmanip_cg.scenario import Scenario, ScenarioError
-from aerialmanip_cg.simulation import METRICS, STATUS_NAMES, initial_state, metrics, plan, run_metrics
+from aerialmanip_cg.simulation import (
+    METRICS,
+    PAUSED,
+    STATUS_NAMES,
+    Interrupted,
+    Stop,
+    initial_state,
+    metrics,
+    plan,
+    run_metrics,
+)
 from aerialmanip_cg.uncertainty import failed, margins
 
 # Runs handed to the lane core per call, in lane widths: between calls a stopping search is seen.
 LANE_BATCH = 64
 
 
-class Interrupted(Exception):
-    """Raised inside a batch when its caller is being stopped."""
-
+__all__ = ["Interrupted", "Outcomes", "Stop", "lane_cores", "lane_eligible", "run_outcomes", "run_states"]
 
 def lane_cores() -> dict[int, str]:
     """The lane cores this build and CPU run (lanes -> instruction set), widest first; empty
@@ -45,11 +52,12 @@ def widest_lanes(scenario: Scenario) -> int:
     return next(iter(lane_cores()), 1) if lane_eligible(scenario) else 1
 
 
-def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int) -> list[dict]:
+def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int, stop: Stop | None = None) -> list[dict]:
     """The driver's final state of each (scenario, x0) run, in order; with lanes > 1 the runs are
-    grouped by step function and configuration (a dispersed max_pitch changes it) per lane call."""
+    grouped by step function and configuration (a dispersed max_pitch changes it) per lane call.
+    Interrupted once stop is set (within 256 steps on the lane core)."""
     if lanes == 1:
-        return [run_metrics(plan(s), initial_state(s, x0)) for s, x0 in runs]
+        return [run_metrics(plan(s), initial_state(s, x0), stop) for s, x0 in runs]
     if lanes not in lane_cores():
         raise ScenarioError(f"no {lanes}-lane core on this machine (it has: {lane_cores() or 'none'})")
     groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
@@ -60,7 +68,10 @@ def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int) -> list[
     for (step, config), members in groups.items():
         params = np.array([m[1] for m in members])
         x0 = np.array([m[2] for m in members], dtype=np.float64)
-        done = _core.simulate_lanes(lanes, step, dict(config), params, x0, np.empty_like(x0))
+        flag = getattr(stop, "flag", None)
+        done = _core.simulate_lanes(lanes, step, dict(config), params, x0, np.empty_like(x0), flag)
+        if any(state["code"] == PAUSED for state in done):
+            raise Interrupted
         for (k, _, _), state in zip(members, done, strict=True):
             states[k] = state
     return states
@@ -110,14 +121,14 @@ def run_outcomes(
     *,
     lanes: int = 1,
     workers: int | None = None,
-    stop: threading.Event | None = None,
+    stop: Stop | None = None,
     pool: ThreadPoolExecutor | None = None,
 ) -> Outcomes:
     """The outcomes of runs, in order, on `workers` threads (default: one per core), each batch
     of LANE_BATCH lane widths on the lane core of `lanes` (1: the scalar core, a run at a time).
     With stop set, Interrupted is raised at the next batch. pool, when given, runs the batches
     (a caller that calls many times keeps its threads)."""
-    stop = stop or threading.Event()
+    stop = stop or Stop()
     n = workers or os.cpu_count() or 1
     # Batches of whole lane widths, at most LANE_BATCH of them, and enough batches for every thread.
     share = -(-len(runs) // (n * lanes)) * lanes
@@ -127,7 +138,7 @@ def run_outcomes(
     def one(part):
         if stop is not None and stop.is_set():
             raise Interrupted
-        return run_states(part, lanes)
+        return run_states(part, lanes, stop)
 
     own = pool is None
     pool = pool or ThreadPoolExecutor(max_workers=min(n, max(1, len(parts))), thread_name_prefix="amcg-runs")

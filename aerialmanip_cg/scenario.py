@@ -352,6 +352,13 @@ class Sine:
         _set(self, "amplitude", _number(self.where, "amplitude", self.amplitude))
         _set(self, "frequency", _number(self.where, "frequency", self.frequency, nonnegative=True))
         _set(self, "phase", _number(self.where, "phase", self.phase))
+        # The controller uses p_e* up to its third derivative (Assumption 3.1): each must be finite.
+        omega = 2 * math.pi * self.frequency
+        if omega > 1e100 or not math.isfinite(abs(self.amplitude) * omega**3):
+            raise ScenarioError(
+                f"{self.where}: 'frequency' {self.frequency:g} Hz is too large: the reference's derivatives "
+                "overflow (Assumption 3.1 needs them bounded)"
+            )
 
 
 @dataclass(frozen=True)

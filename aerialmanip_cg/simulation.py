@@ -6,6 +6,7 @@ ZYX singularity, a non-finite state. Python only allocates the output and names 
 """
 
 import math
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -355,9 +356,29 @@ def _sensing_arg(measurement: Measurement | None, state: dict):
     return None if measurement is None else measurement.at(state["step"])
 
 
-def run_metrics(p: Plan, x0: np.ndarray) -> dict:
+class Interrupted(Exception):
+    """Raised inside a run or a batch when its caller is being stopped."""
+
+
+class Stop:
+    """A stop request that the compiled drivers see too: set() from any thread, and a run on the
+    scalar core ends at its next pause (VISIT_BUDGET points), a lane batch within 256 steps."""
+
+    def __init__(self):
+        self.flag = np.zeros(1)  # read by the lane driver (lanes.h)
+        self._event = threading.Event()
+
+    def set(self) -> None:
+        self.flag[0] = 1.0
+        self._event.set()
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+
+def run_metrics(p: Plan, x0: np.ndarray, stop: "Stop | threading.Event | None" = None) -> dict:
     """A run for its metrics only: nothing recorded. x0 is initial_state's. Returns the driver's
-    final state."""
+    final state; raises Interrupted at a pause once stop is set."""
     x = np.array(x0, dtype=np.float64)
     state = _core.start_state(0.0, p.config["h"])
     none = (None,) * 9
@@ -366,6 +387,8 @@ def run_metrics(p: Plan, x0: np.ndarray) -> dict:
         state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, 0, none, _sensing_arg(measurement, state))
         if state["code"] != PAUSED:
             return state
+        if stop is not None and stop.is_set():
+            raise Interrupted
 
 
 def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last_x: np.ndarray) -> str:

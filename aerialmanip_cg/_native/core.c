@@ -391,25 +391,27 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   return out;
 }
 
-/* simulate_lanes(lanes, name, config, params, x0, x_out) -> [state dict per run]
+/* simulate_lanes(lanes, name, config, params, x0, x_out[, stop]) -> [state dict per run]
  * params (n x AMCG_N_CLOSED_LOOP_PARAMS), x0 and x_out (n x 18), C-contiguous float64: n RK4 runs
- * of the lane function `name` for their metrics (lanes.h); x_out receives each run's last state. */
+ * of the lane function `name` for their metrics (lanes.h); x_out receives each run's last state.
+ * stop: a float64 array of one entry that another thread sets nonzero to end the call (lanes.h). */
 static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   int lanes, k, n_cores, i;
   const char *name;
-  PyObject *config_obj, *params_obj, *x0_obj, *x_out_obj, *out = NULL;
+  PyObject *config_obj, *params_obj, *x0_obj, *x_out_obj, *stop_obj = NULL, *out = NULL;
   amcg_sim_config cfg;
   amcg_lane_core cores[2], *core = NULL;
   amcg_entry entry = NULL;
   amcg_sim_state *states;
   buffers b;
   const double *params, *x0;
-  double *x_out;
-  Py_ssize_t n_params, n_x0, n_x_out, n;
+  double *x_out, *stop = NULL;
+  Py_ssize_t n_params, n_x0, n_x_out, n, n_stop;
   (void)self;
   b.count = 0;
   memset(&cfg, 0, sizeof cfg);
-  if (!PyArg_ParseTuple(args, "isOOOO", &lanes, &name, &config_obj, &params_obj, &x0_obj, &x_out_obj)) return NULL;
+  if (!PyArg_ParseTuple(args, "isOOOO|O", &lanes, &name, &config_obj, &params_obj, &x0_obj, &x_out_obj, &stop_obj))
+    return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config")) return NULL;
   if (cfg.method != AMCG_RK4) return PyErr_Format(PyExc_ValueError, "the lane core runs RK4 only");
   n_cores = lane_cores(cores);
@@ -423,6 +425,11 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   x0 = params ? get_doubles(&b, x0_obj, 0, &n_x0) : NULL;
   x_out = x0 ? get_doubles(&b, x_out_obj, 1, &n_x_out) : NULL;
   if (!x_out) goto done;
+  if (stop_obj && stop_obj != Py_None) {
+    stop = get_doubles(&b, stop_obj, 1, &n_stop);
+    if (!stop) goto done;
+    if (n_stop != 1) { PyErr_SetString(PyExc_ValueError, "stop must hold one value"); goto done; }
+  }
   n = n_x0 / AMCG_N_STATE;
   if (n_x0 % AMCG_N_STATE != 0 || n_params != n * AMCG_N_CLOSED_LOOP_PARAMS || n_x_out != n_x0) {
     PyErr_SetString(PyExc_ValueError, "params and x0 must hold the same runs");
@@ -431,7 +438,7 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   states = PyMem_Calloc((size_t)(n > 0 ? n : 1), sizeof *states);
   if (!states) { PyErr_NoMemory(); goto done; }
   Py_BEGIN_ALLOW_THREADS
-  core->run(entry, &cfg, (long)n, params, x0, states);
+  core->run(entry, &cfg, (long)n, params, x0, states, stop);
   Py_END_ALLOW_THREADS
   out = PyList_New(n);
   for (k = 0; out && k < n; ++k) {

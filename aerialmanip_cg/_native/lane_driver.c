@@ -112,9 +112,9 @@ static void settle(lanes *a, const amcg_sim_config *cfg, const int *verdict, con
 }
 
 void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, const amcg_sim_config *cfg, long n_runs, const double *params,
-                                        const double *x0, amcg_sim_state *out) {
+                                        const double *x0, amcg_sim_state *out, const volatile double *stop) {
   lanes a;
-  long run_of[L], next = 0;
+  long run_of[L], next = 0, calls = 0, k;
   int verdict[L], busy[L], l, i, active = 0;
   const double *in[4];
   double *res[5];
@@ -128,6 +128,15 @@ void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, const amcg_sim_config *
     active += run_of[l] >= 0;
   }
   while (active > 0) {
+    if (stop && ++calls % AMCG_LANE_STOP_EVERY == 0 && *stop != 0.0) {
+      /* Stopped: the running runs and those not started end as paused, with no result. */
+      LANES(l) if (run_of[l] >= 0) finish(&a, l, AMCG_PAUSED, &out[run_of[l]]);
+      for (k = next; k < n_runs; ++k) {
+        memset(&out[k], 0, sizeof out[k]);
+        out[k].code = AMCG_PAUSED;
+      }
+      return;
+    }
     LANES(l) a.t[0][l] = cfg->t_origin + a.step[l] * cfg->h;
     step(in, res);
     LANES(l) busy[l] = run_of[l] >= 0;

@@ -13,9 +13,12 @@
 /* Runs n_runs runs from t_origin for cfg->n_steps RK4 steps of cfg->h (RK4 only), run k with
  * params + k * AMCG_N_CLOSED_LOOP_PARAMS and x0 + k * AMCG_N_STATE; final states (code, step, t,
  * counts, metrics, x) in out[k]. A lane whose run ends takes the next run, in order. Each run's
- * result is the one it would have in any lane, next to any other runs. */
+ * result is the one it would have in any lane, next to any other runs.
+ * stop (NULL: never) is read every AMCG_LANE_STOP_EVERY steps; once it is nonzero, every run not
+ * finished ends with code AMCG_PAUSED: another thread can end a long batch promptly. */
+#define AMCG_LANE_STOP_EVERY 256
 typedef void (*amcg_lane_runner)(amcg_entry step, const amcg_sim_config *cfg, long n_runs, const double *params,
-                                 const double *x0, amcg_sim_state *out);
+                                 const double *x0, amcg_sim_state *out, const volatile double *stop);
 
 typedef struct {
   const char *isa;   /* "avx512", "avx2" */
@@ -28,7 +31,7 @@ typedef struct {
 #ifdef AMCG_LANE_BUILD
 #define AMCG_LANE_DECLARE(sfx)                                                                          \
   void amcg_simulate_lanes_##sfx(amcg_entry, const amcg_sim_config *, long, const double *, const double *, \
-                                 amcg_sim_state *);                                                     \
+                                 amcg_sim_state *, const volatile double *);                            \
   extern const amcg_lane_function amcg_lane_functions_##sfx[];                                          \
   extern const int amcg_n_lane_functions_##sfx;
 AMCG_LANE_DECLARE(avx512)

@@ -11,7 +11,6 @@ import itertools
 import math
 import os
 import sys
-import threading
 import time
 import tomllib
 from collections.abc import Iterator
@@ -32,7 +31,7 @@ from aerialmanip_cg.campaign.analysis import summarize
 from aerialmanip_cg.campaign.design import unit_design, values_of
 from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
 from aerialmanip_cg.campaign.spec import MAX_RUNS, Campaign, CampaignError, parse_campaign
-from aerialmanip_cg.runs import LANE_BATCH, Interrupted, lane_cores, lane_eligible, run_states
+from aerialmanip_cg.runs import LANE_BATCH, Interrupted, Stop, lane_cores, lane_eligible, run_states
 from aerialmanip_cg.scenario import InitialState, Scenario
 from aerialmanip_cg.simulation import METRICS, ROW_BYTES, STATUS_NAMES, Result, metrics, plan, simulate
 from aerialmanip_cg.uncertainty import INITIAL_STREAM, NOISE_STREAM, margin_of, run_rng, run_seed
@@ -105,7 +104,7 @@ def run_one(campaign: Campaign, run: int, values: dict[str, float]) -> dict:
 
 
 def run_chunk(
-    campaign: Campaign, chunk: Chunk, code_hash: str, lanes: int = 1, stop: threading.Event | None = None
+    campaign: Campaign, chunk: Chunk, code_hash: str, lanes: int = 1, stop: Stop | None = None
 ) -> pd.DataFrame:
     """The rows of one chunk, on the scalar core or the lane core of `lanes`; on a worker too,
     which checks it runs the caller's C and has that core."""
@@ -124,10 +123,7 @@ def run_chunk(
         if stop is not None and stop.is_set():
             raise Interrupted
         part = runs[start : start + batch]
-        if lanes > 1:
-            rows += run_lanes(campaign, part, values[start : start + batch], lanes)
-        else:
-            rows.append(run_one(campaign, part[0], values[start]))
+        rows += run_lanes(campaign, part, values[start : start + batch], lanes, stop)
     return pd.DataFrame(rows, columns=columns(campaign))
 
 
@@ -145,10 +141,12 @@ def _row(campaign: Campaign, run: int, values: dict[str, float], state: dict) ->
     }
 
 
-def run_lanes(campaign: Campaign, runs: range, values: list[dict[str, float]], lanes: int) -> list[dict]:
+def run_lanes(
+    campaign: Campaign, runs: range, values: list[dict[str, float]], lanes: int, stop: Stop | None = None
+) -> list[dict]:
     """Rows of runs on the lane core of `lanes` (1: the scalar core), in order (runs.run_states)."""
     setups = [run_setup(campaign, run, v) for run, v in zip(runs, values, strict=True)]
-    states = run_states(setups, lanes)
+    states = run_states(setups, lanes, stop)
     return [_row(campaign, run, v, st) for run, v, st in zip(runs, values, states, strict=True)]
 
 
@@ -197,7 +195,7 @@ def _bounded(submit, chunks: Iterator[Chunk], limit: int, wait_any) -> Iterator[
 def _on_threads(
     campaign: Campaign, chunks: Iterator[Chunk], workers: int | None, lanes: int
 ) -> Iterator[tuple[Chunk, pd.DataFrame]]:
-    stop = threading.Event()
+    stop = Stop()
     code = _core.code_hash()
     n = workers or os.cpu_count() or 1
     pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="amcg-campaign")

@@ -57,7 +57,8 @@ def reference_samples(s: Scenario) -> tuple[np.ndarray, list[np.ndarray]]:
         t = np.array([0.0])
     else:
         horizon = max(s.simulation.duration, 20.0 / min(freqs))
-        n = min(400_000, int(horizon * max(freqs) * 200) + 1)
+        # In floating point first: a huge frequency (1e308 Hz) overflows int(), and the grid is capped anyway.
+        n = int(min(400_000.0, horizon * max(freqs) * 200.0 + 1.0))
         t = np.linspace(0.0, horizon, n)
     ref = cached_pack(s.reference, "reference_params")
     outs, _ = call("reference_derivatives", t.size, [t.reshape(-1, 1), ref])

@@ -13,7 +13,6 @@ about the declared distribution only: a draw the declaration cannot produce is n
 """
 
 import math
-import threading
 import time
 from dataclasses import dataclass, field
 
@@ -22,6 +21,7 @@ from scipy import stats
 
 from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import Scenario, ScenarioError
+from aerialmanip_cg.simulation import Stop
 from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of
 
 RISK, BETA = 0.01, 1e-6
@@ -102,7 +102,7 @@ def certify(
     seed: int = 0,
     workers: int | None = None,
     lanes: int | None = None,
-    stop: threading.Event | None = None,
+    stop: Stop | None = None,
     runs: int | None = None,
 ) -> Certificate:
     """The certificate of the scenario's design over its declared uncertainty; runs overrides N

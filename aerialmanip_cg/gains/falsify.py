@@ -20,7 +20,6 @@ drawn value and the initial state written in) that `simulate` reproduces.
 
 import math
 import os
-import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -31,6 +30,7 @@ import numpy as np
 from aerialmanip_cg.files import atomic_write
 from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import InitialState, Scenario, ScenarioError, scenario_toml
+from aerialmanip_cg.simulation import Stop
 from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of
 
 BUDGET = 2000
@@ -109,7 +109,7 @@ def falsify(
     seed: int = 0,
     workers: int | None = None,
     lanes: int | None = None,
-    stop: threading.Event | None = None,
+    stop: Stop | None = None,
     progress=None,
 ) -> Falsification:
     """Search the declared uncertainty for failing runs with at most `budget` runs; the search

@@ -15,7 +15,6 @@ judges the conditions and local stability alone.
 """
 
 import math
-import threading
 from collections.abc import Callable
 
 import numpy as np
@@ -29,7 +28,7 @@ from aerialmanip_cg.gains.stability import LocalStability, local_stability
 from aerialmanip_cg.gains.suggestions import suggestions
 from aerialmanip_cg.kinematics import arm
 from aerialmanip_cg.scenario import Scenario
-from aerialmanip_cg.simulation import Result, simulate
+from aerialmanip_cg.simulation import Result, Stop, simulate
 from aerialmanip_cg.uncertainty import uncertainty_of
 
 
@@ -120,7 +119,7 @@ def verify_gains(
     workers: int | None = None,
     lanes: int | None = None,
     progress: Callable[[float], None] | None = None,
-    stop: threading.Event | None = None,
+    stop: Stop | None = None,
 ) -> Report:
     """Every group for a scenario (module docstring). maps adds the admissible-gain grids; runs
     False is --theory-only; progress is called with the fraction of the runs done."""
