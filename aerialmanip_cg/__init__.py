@@ -8,12 +8,6 @@ light and a Ctrl-C while the command line starts is answered like any other.
 """
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("aerialmanip-cg")
-except PackageNotFoundError:  # a source tree on sys.path without an install
-    __version__ = "0+unknown"
 
 # Each public name and the module it lives in.
 _HOME = {
@@ -41,7 +35,19 @@ _HOME = {
 __all__ = ["__version__", *_HOME]
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("aerialmanip-cg")
+    except PackageNotFoundError:  # a source tree on sys.path without an install
+        return "0+unknown"
+
+
 def __getattr__(name: str):
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     if name in _HOME:
         value = getattr(import_module(_HOME[name]), name)
         globals()[name] = value

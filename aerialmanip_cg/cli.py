@@ -510,6 +510,13 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad arguments get one line, the rule of every other bad input (--help shows the usage)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _with_defaults(add_parser):
     """Subcommands whose --help shows each default and the exit statuses."""
 
@@ -522,7 +529,7 @@ def _with_defaults(add_parser):
 def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
 
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG
     )
     p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")

@@ -232,7 +232,7 @@ def dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
             path = table_path + name[len(written) :]
     m = _PATH.fullmatch(path) if isinstance(path, str) else None
     if m is None:
-        raise UncertaintyError(f'{where}: \'{name}\' is not a dotted path such as "plant.m" or "reference.p_e0[2]"')
+        raise UncertaintyError(f'{where}: {name!r} is not a dotted path such as "plant.m" or "reference.p_e0[2]"')
     table, key, sub = m["table"], m["key"], m["sub"]
     index = int(m["index"]) if m["index"] is not None else None
     if table not in _KEYS:

@@ -104,4 +104,4 @@ def test_animate_a_scenario_and_a_results_folder(tmp_path, capsys):
     code, _, err = _main(["animate", tmp_path / "run", "--out", tmp_path / "a.avi"], capsys)
     assert code == 2 and ".gif or an .mp4" in err
     code, _, err = _main(["animate", tmp_path, "--out", tmp_path / "b.gif"], capsys)
-    assert code == 2 and "not the results of a run" in err
+    assert code == 2 and "cannot read the results file (No such file" in err
