@@ -2,8 +2,9 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-# Two stamps: running needs the package alone; the tests and code generation also need the
-# `test` and `codegen` extras (pytest, ruff; CasADi and SymPy, pinned).
+# Two stamps: running needs the package alone (the lean core); the tests and code generation also
+# need the `campaign`, `test` and `codegen` extras (pandas, pyarrow, dask, tqdm; pytest, ruff;
+# CasADi and SymPy, pinned).
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 SOURCES := pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h generated/amcg_lanes.c $(wildcard aerialmanip_cg/_native/*)
@@ -17,7 +18,7 @@ $(STAMP): $(SOURCES)
 	touch $(STAMP)
 
 $(DEV_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e ".[test,codegen]"
+	$(BIN)/python -m pip install --quiet -e ".[campaign,test,codegen]"
 	touch $(DEV_STAMP)
 
 setup: $(STAMP)

@@ -331,6 +331,7 @@ def _tune(args) -> int:
 def _campaign(args) -> int:
     from dataclasses import replace
 
+    _campaign_stack("campaign", dask=args.dask is not None)
     from aerialmanip_cg.campaign import load_campaign, run_campaign
 
     campaign = load_campaign(args.spec)
@@ -393,6 +394,7 @@ def _campaign(args) -> int:
 def _compare(args) -> int:
     from dataclasses import replace
 
+    _campaign_stack("compare")
     from aerialmanip_cg.campaign import load_campaign
     from aerialmanip_cg.campaign.compare import compare
 
@@ -419,6 +421,26 @@ def _compare(args) -> int:
             )
     print(f"  wrote {out}/")
     return EXIT_OK
+
+
+CAMPAIGN_EXTRA = "pip install 'aerialmanip-cg[campaign]'"
+
+
+def _campaign_stack(command: str, dask: bool = False) -> None:
+    """The campaign extra's packages, or a ValueError that says how to install them."""
+    import importlib
+
+    def missing_module(name: str) -> bool:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            return True
+        return False
+
+    needed = ["scipy", "pandas", "pyarrow", "tqdm"] + (["distributed"] if dask else [])
+    missing = [name for name in needed if missing_module(name)]
+    if missing:
+        raise ValueError(f"{command} needs {', '.join(missing)}, in the campaign extra: {CAMPAIGN_EXTRA}")
 
 
 def _runs(n: int) -> int:
@@ -475,6 +497,7 @@ def _dask_client(target: str):
 
 
 def _replay(args) -> int:
+    _campaign_stack("replay")
     from aerialmanip_cg.campaign import replay
 
     result = replay(args.campaign_out, args.run, output_every=args.output_every)

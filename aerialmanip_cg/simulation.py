@@ -107,8 +107,12 @@ class Result:
         )
 
     def to_dataframe(self) -> "pd.DataFrame":
-        """A pandas DataFrame: a row per output time, a column per named entry (with its unit)."""
-        import pandas as pd
+        """A pandas DataFrame: a row per output time, a column per named entry (with its unit).
+        pandas is in the campaign extra: pip install 'aerialmanip-cg[campaign]'."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Result.to_dataframe needs pandas: pip install 'aerialmanip-cg[campaign]'") from None
 
         from aerialmanip_cg.export import csv_header, table
 

@@ -15,10 +15,10 @@ step, simulate.h) and each requirement's normalized margin; it is negative iff t
 import math
 import re
 from dataclasses import dataclass, replace
+from statistics import NormalDist
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from aerialmanip_cg.scenario import (
     GAIN_NAMES,
@@ -66,6 +66,22 @@ class UncertaintyError(ScenarioError):
     """An [uncertainty], [dispersions], [requirements] or [failure] table that cannot be used."""
 
 
+_NORMAL = NormalDist()
+_std_normal_ppf = np.vectorize(_NORMAL.inv_cdf, otypes=[float])
+_std_normal_cdf = np.vectorize(_NORMAL.cdf, otypes=[float])
+
+
+def _truncated_ppf(u: np.ndarray, a: float, b: float) -> np.ndarray:
+    """The inverse CDF of the standard normal truncated to [a, b]: Phi^-1(Phi(a) + u (Phi(b) -
+    Phi(a))), computed on the side of zero where Phi keeps its digits (the mirror image when
+    a > 0, where Phi(a) is close to 1)."""
+    if a > 0:
+        return -_truncated_ppf(1.0 - u, -b, -a)
+    low, high = _NORMAL.cdf(a), _NORMAL.cdf(b)
+    q = np.clip(low + u * (high - low), np.nextafter(0.0, 1.0), np.nextafter(1.0, 0.0))
+    return np.clip(_std_normal_ppf(q), a, b)
+
+
 @dataclass(frozen=True)
 class Distribution:
     """A distribution of one number: the value is ppf(u) for u uniform in (0, 1)."""
@@ -83,10 +99,10 @@ class Distribution:
         if self.kind == "uniform":
             return p["low"] + u * (p["high"] - p["low"])
         if self.kind == "normal":
-            return stats.norm.ppf(u, loc=p["mean"], scale=p["std"])
+            return p["mean"] + p["std"] * _std_normal_ppf(u)
         if self.kind == "truncnormal":
             a, b = (p["low"] - p["mean"]) / p["std"], (p["high"] - p["mean"]) / p["std"]
-            return stats.truncnorm.ppf(u, a, b, loc=p["mean"], scale=p["std"])
+            return np.clip(p["mean"] + p["std"] * _truncated_ppf(u, a, b), p["low"], p["high"])
         if self.kind == "loguniform":
             return np.exp(math.log(p["low"]) + u * (math.log(p["high"]) - math.log(p["low"])))
         values = np.asarray(p["values"], dtype=float)

@@ -17,7 +17,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import stats
 
 from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import Scenario, ScenarioError
@@ -41,11 +40,38 @@ def sample_size(risk: float, beta: float) -> int:
     return n
 
 
+_lgamma = np.vectorize(math.lgamma, otypes=[float])
+
+
+def binomial_cdf(k: int, n: int, p: float) -> float:
+    """P(Binomial(n, p) <= k), summed in logarithms (exact to rounding for any n)."""
+    if p <= 0.0:
+        return 1.0
+    if p >= 1.0:
+        return 1.0 if k >= n else 0.0
+    j = np.arange(k + 1, dtype=float)
+    log_pmf = math.lgamma(n + 1) - _lgamma(j + 1) - _lgamma(n - j + 1) + j * math.log(p) + (n - j) * math.log1p(-p)
+    return float(min(1.0, np.exp(log_pmf).sum()))
+
+
 def upper_bound(failures: int, runs: int, beta: float) -> float:
-    """The one-sided Clopper-Pearson upper bound of P(fail) at confidence 1 - beta."""
+    """The one-sided Clopper-Pearson upper bound of P(fail) at confidence 1 - beta: the p at which
+    P(Binomial(runs, p) <= failures) = beta, by bisection (P falls as p grows); 1 - beta^(1/N)
+    with no failure."""
     if failures >= runs:
         return 1.0
-    return float(stats.beta.ppf(1.0 - beta, failures + 1, runs - failures))
+    if failures == 0:
+        return -math.expm1(math.log(beta) / runs)
+    low, high = failures / runs, 1.0
+    for _ in range(200):
+        mid = 0.5 * (low + high)
+        if binomial_cdf(failures, runs, mid) > beta:
+            low = mid
+        else:
+            high = mid
+        if high - low <= 1e-15 * high:
+            break
+    return high
 
 
 @dataclass(frozen=True)
