@@ -68,7 +68,11 @@ class UncertaintyError(ScenarioError):
 
 _NORMAL = NormalDist()
 _std_normal_ppf = np.vectorize(_NORMAL.inv_cdf, otypes=[float])
-_std_normal_cdf = np.vectorize(_NORMAL.cdf, otypes=[float])
+
+
+def _std_normal_cdf(x: float) -> float:
+    """Phi(x) through erfc, which keeps its relative digits in the lower tail (erf does not)."""
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
 
 
 def _truncated_ppf(u: np.ndarray, a: float, b: float) -> np.ndarray:
@@ -77,7 +81,7 @@ def _truncated_ppf(u: np.ndarray, a: float, b: float) -> np.ndarray:
     a > 0, where Phi(a) is close to 1)."""
     if a > 0:
         return -_truncated_ppf(1.0 - u, -b, -a)
-    low, high = _NORMAL.cdf(a), _NORMAL.cdf(b)
+    low, high = _std_normal_cdf(a), _std_normal_cdf(b)
     q = np.clip(low + u * (high - low), np.nextafter(0.0, 1.0), np.nextafter(1.0, 0.0))
     return np.clip(_std_normal_ppf(q), a, b)
 

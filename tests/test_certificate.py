@@ -262,3 +262,20 @@ def test_9b_must_be_read_in_acceleration_units():
     ]
     assert units[0] == pytest.approx(units[1])
     assert not math.isclose(printed[0], printed[1])
+
+
+def test_inverse_cdfs_agree_with_scipy():
+    """The core's normal and truncated-normal inverse CDFs (standard library NormalDist) against
+    SciPy's, in the bulk and in a far tail, and the Clopper-Pearson bound against SciPy's beta."""
+    from aerialmanip_cg.uncertainty import Distribution
+
+    u = np.concatenate([np.linspace(1e-9, 1 - 1e-9, 101), [2.0**-53, 1 - 2.0**-53]])
+    normal = Distribution("normal", (("mean", 1.0), ("std", 2.0)))
+    np.testing.assert_allclose(normal.ppf(u[:-2]), stats.norm.ppf(u[:-2], 1.0, 2.0), rtol=1e-12, atol=1e-12)
+    for mean, std, low, high in ((0.2, 0.1, 0.0, 0.6), (0.0, 0.1, 0.5, 0.6), (0.0, 1.0, -7.0, -6.5)):
+        d = Distribution("truncnormal", (("mean", mean), ("std", std), ("low", low), ("high", high)))
+        a, b = (low - mean) / std, (high - mean) / std
+        np.testing.assert_allclose(d.ppf(u), stats.truncnorm.ppf(u, a, b, loc=mean, scale=std), rtol=1e-9, atol=1e-12)
+        assert np.all((d.ppf(u) >= low) & (d.ppf(u) <= high))
+    for k, n, beta in ((0, 1375, 1e-6), (1, 44, 1e-2), (42, 500, 1e-3), (999, 1000, 0.01), (5, 10**6, 1e-6)):
+        assert upper_bound(k, n, beta) == pytest.approx(stats.beta.ppf(1 - beta, k + 1, n - k), rel=1e-9)
