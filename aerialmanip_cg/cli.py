@@ -370,15 +370,32 @@ def _campaign(args) -> int:
     )
     core = "the scalar core" if result.lanes == 1 else f"the {result.lanes}-lane {result.instruction_set} core"
     print(f"  ran on {core}")
-    print("  statuses: " + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()))
+    for status, why in s["why"].items():
+        if status == "completed_but_failed_a_bound":
+            if why["runs"]:
+                print(f"  {why['runs']} runs completed but crossed a [failure] bound")
+            continue
+        when = (
+            ""
+            if status == "completed"
+            else (
+                f", stopped at t = {why['t_stop_median']:.3g} s median "
+                f"({why['t_stop_min']:.3g} .. {why['t_stop_max']:.3g} s)"
+            )
+        )
+        print(f"  {status}: {why['runs']} runs{when}")
     for key in ("ee_error_max", "uav_error_max"):
         p = s["percentiles"][key]
         if p["max"] is not None:
             print(f"  {key}: p50 {p['p50'] * 1e3:.3f} mm, p95 {p['p95'] * 1e3:.3f} mm, max {p['max'] * 1e3:.3f} mm")
-    rho = {k: v for k, v in s["sensitivity_spearman"]["failed"].items() if v is not None}
-    if rho:
-        top = sorted(rho.items(), key=lambda kv: -abs(kv[1]))[:3]
-        print("  failure depends most on: " + ", ".join(f"{k} (rho {v:+.2f})" for k, v in top))
+    ranked = [e for e in s["influences"] if (e["sobol_failed"] if e["by"] == "sobol" else e["spearman_failed"])]
+    if ranked and s["failures"]:
+
+        def shown(e):
+            sobol = f"Sobol' {e['sobol_failed']:.2f}, " if e["by"] == "sobol" else ""
+            return f"{e['parameter']} ({sobol}rho {e['spearman_failed'] or 0:+.2f})"
+
+        print("  failure depends most on: " + ", ".join(shown(e) for e in ranked[:3]))
     print(f"  wrote {out}/")
     acceptance = s.get("acceptance")
     if acceptance is not None:
@@ -459,8 +476,7 @@ def _dask_target(target: str) -> tuple[str, int | str]:
         count = target.partition(":")[2] or "2"
         if not count.isdigit() or not 1 <= int(count) <= MAX_WORKERS:
             raise ValueError(
-                f"--dask {target!r}: local:N takes a number of worker processes from 1 to {MAX_WORKERS}, "
-                f"got {count!r}"
+                f"--dask {target!r}: local:N takes a number of worker processes from 1 to {MAX_WORKERS}, got {count!r}"
             )
         return "local", int(count)
     scheme, sep, rest = target.partition("://")
@@ -552,9 +568,7 @@ def _with_defaults(add_parser):
 def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
 
-    p = _Parser(
-        prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG
-    )
+    p = _Parser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser = _with_defaults(sub.add_parser)

@@ -53,6 +53,9 @@ _KEYS = {
     "links": tuple(Links.__dataclass_fields__),
     "rotors": tuple(k for k in Rotors.__dataclass_fields__ if k != "layout"),
     "sensing": ("noise_std", "delay"),
+    # The nominal initial state (a component, x = (p, theta, q, p_dot, theta_dot, q_dot)); the
+    # spread's uniform draw is added to it as always.
+    "initial": ("nominal",),
 }
 # The truth plant's tables (docs/truth_plant.md): a path names the links as in the file.
 _TABLE_PATHS = {"plant.links.": "links."}

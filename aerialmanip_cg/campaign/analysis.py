@@ -77,6 +77,7 @@ def summarize(table: pd.DataFrame, campaign: Campaign) -> dict:
         "failure_ci": [low, high],
         "failure_ci_level": 0.95,
         "statuses": {k: int(v) for k, v in table["status"].value_counts().sort_index().items()},
+        "why": why_runs_failed(table),
         "percentiles": {m: percentiles(table[m]) for m in [*METRICS, "t_stop"]},
         "failure_thresholds": campaign.failure,
         "sensitivity_spearman": sensitivity,
@@ -88,6 +89,7 @@ def summarize(table: pd.DataFrame, campaign: Campaign) -> dict:
             }
             for key in outcomes
         }
+    summary["influences"] = influences(summary, campaign.parameters)
     if campaign.max_failure_probability is not None:
         summary["acceptance"] = {
             "max_failure_probability": campaign.max_failure_probability,
@@ -97,11 +99,48 @@ def summarize(table: pd.DataFrame, campaign: Campaign) -> dict:
     return summary
 
 
-def most_influential(summary: dict, parameters: tuple[str, ...], n: int = 2) -> list[str]:
-    """The parameters with the largest |rank correlation| with failure (then the end-effector error)."""
+def why_runs_failed(table: pd.DataFrame) -> dict:
+    """Each status with its runs and when they stopped (median and range of t_stop), and the runs
+    that completed but failed a [failure] bound."""
+    out = {}
+    for status, group in table.groupby("status", sort=True):
+        t = group["t_stop"].to_numpy(float)
+        out[str(status)] = {
+            "runs": int(len(group)),
+            "t_stop_median": float(np.median(t)),
+            "t_stop_min": float(t.min()),
+            "t_stop_max": float(t.max()),
+        }
+    missed = table[(table["status"] == "completed") & table["failed"]]
+    out["completed_but_failed_a_bound"] = {"runs": int(len(missed))}
+    return out
+
+
+def influences(summary: dict, parameters: tuple[str, ...]) -> list[dict]:
+    """The parameters ranked by their influence on failure: by first-order Sobol' index when the
+    campaign has them (a V-shaped dependence, as of a mismatch around its nominal value, has a
+    large index and a rank correlation near 0), by |Spearman's rho| otherwise, then by the
+    end-effector error's."""
+    rho = summary["sensitivity_spearman"]
+    sobol = summary.get("sobol_first_order")
 
     def score(p: str) -> tuple[float, float]:
-        s = summary["sensitivity_spearman"]
-        return (abs(s["failed"][p] or 0.0), abs(s["ee_error_max"][p] or 0.0))
+        if sobol is not None:
+            return (sobol["failed"][p] or 0.0, sobol["ee_error_max"][p] or 0.0)
+        return (abs(rho["failed"][p] or 0.0), abs(rho["ee_error_max"][p] or 0.0))
 
-    return sorted(parameters, key=score, reverse=True)[:n]
+    ranked = sorted(parameters, key=score, reverse=True)
+    return [
+        {
+            "parameter": p,
+            "by": "sobol" if sobol is not None else "spearman",
+            "sobol_failed": None if sobol is None else sobol["failed"][p],
+            "spearman_failed": rho["failed"][p],
+        }
+        for p in ranked
+    ]
+
+
+def most_influential(summary: dict, parameters: tuple[str, ...], n: int = 2) -> list[str]:
+    """The n parameters that influence failure most (influences)."""
+    return [entry["parameter"] for entry in influences(summary, parameters)[:n]]

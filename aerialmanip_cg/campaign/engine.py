@@ -31,6 +31,7 @@ from aerialmanip_cg.campaign.analysis import summarize
 from aerialmanip_cg.campaign.design import unit_design, values_of
 from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
 from aerialmanip_cg.campaign.spec import MAX_RUNS, Campaign, CampaignError, parse_campaign
+from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.runs import LANE_BATCH, Interrupted, Stop, lane_cores, lane_eligible, run_states
 from aerialmanip_cg.scenario import InitialState, Scenario
 from aerialmanip_cg.simulation import METRICS, ROW_BYTES, STATUS_NAMES, Result, metrics, plan, simulate
@@ -84,8 +85,12 @@ def identity() -> dict[str, str]:
     return {"version": __version__, "code_hash": _core.code_hash()}
 
 
+# The run table's columns of each run's initial state x0 (docs/paper_notes.md layout).
+INITIAL_COLUMNS = tuple(f"x0.{name}" for name in LAYOUTS["state"])
+
+
 def columns(campaign: Campaign) -> list[str]:
-    return ["run", *campaign.parameters, "status", "t_stop", *METRICS, "margin", "failed"]
+    return ["run", *campaign.parameters, *INITIAL_COLUMNS, "status", "t_stop", *METRICS, "margin", "failed"]
 
 
 def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[Scenario, np.ndarray]:
@@ -127,12 +132,13 @@ def run_chunk(
     return pd.DataFrame(rows, columns=columns(campaign))
 
 
-def _row(campaign: Campaign, run: int, values: dict[str, float], state: dict) -> dict:
+def _row(campaign: Campaign, run: int, values: dict[str, float], x0: np.ndarray, state: dict) -> dict:
     m = metrics(state)
     status = STATUS_NAMES[state["code"]]
     return {
         "run": run,
         **values,
+        **dict(zip(INITIAL_COLUMNS, map(float, x0[: len(INITIAL_COLUMNS)]), strict=True)),
         "status": status,
         "t_stop": state["t"],
         **m,
@@ -147,7 +153,9 @@ def run_lanes(
     """Rows of runs on the lane core of `lanes` (1: the scalar core), in order (runs.run_states)."""
     setups = [run_setup(campaign, run, v) for run, v in zip(runs, values, strict=True)]
     states = run_states(setups, lanes, stop)
-    return [_row(campaign, run, v, st) for run, v, st in zip(runs, values, states, strict=True)]
+    return [
+        _row(campaign, run, v, setup[1], st) for run, v, setup, st in zip(runs, values, setups, states, strict=True)
+    ]
 
 
 def pilot_chunk_size(campaign: Campaign, lanes: int = 1) -> int:

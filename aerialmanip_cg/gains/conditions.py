@@ -93,8 +93,8 @@ def sufficient_conditions(
             "nu_M/eps_bar + 4 k1* lambda1* < lambda2*/(4 m)",
             dist.d_e / g.eps_bar + slope,
             g.lambda2_star / (4 * m),
-            note=f"nu_M = sup|d_e| = {dist.d_e:.4g} N; holds for sup|d_e| < "
-            f"{g.eps_bar * (g.lambda2_star / (4 * m) - slope):.4g} N",
+            note=f"nu_M = sup|d_e| = {dist.d_e:.4g} N; "
+            + _allows(g.eps_bar * (g.lambda2_star / (4 * m) - slope), "sup|d_e|"),
         ),
         row("9c", "6 k1*/k2* < 1/(24 m)", 6 * g.k1_star / g.k2_star, 1 / (24 * m)),
         row(
@@ -102,8 +102,8 @@ def sufficient_conditions(
             "sup|d|/eps + 4 k1* lambda1* < lambda2*/(4 M)",
             dist.d / g.eps + slope,
             g.lambda2_star / (4 * M),
-            note=f"(9b) for the UAV loop (B.2); sup|d| = {dist.d:.4g} N; holds for sup|d| < "
-            f"{g.eps * (g.lambda2_star / (4 * M) - slope):.4g} N",
+            note=f"(9b) for the UAV loop (B.2); sup|d| = {dist.d:.4g} N; "
+            + _allows(g.eps * (g.lambda2_star / (4 * M) - slope), "sup|d|"),
         ),
         row("9c-uav", "6 k1*/k2* < 1/(24 M)", 6 * g.k1_star / g.k2_star, 1 / (24 * M), note="(9c) for the UAV loop"),
     ]
@@ -112,28 +112,28 @@ def sufficient_conditions(
     rows += [
         row(
             "16",
-            "M g - |tau_q|/sigma_min(J) >= v > 0 (poses of the reference)",
+            "0 < M g - |tau_q|/sigma_min(J) (v of (16); poses of the reference)",
             0.0,
             v_ff_floor,
             note=f"|tau_q| <= {tau_bound:.4g} N m by (10)",
         ),
         row(
             "17",
-            "v - sqrt(3) lambda2* eps > v_c_min",
+            "v_c_min < v - sqrt(3) lambda2* eps",
             lim.v_c_min,
             v_bar - SQRT3 * g.lambda2_star * g.eps,
             note="rhs: the lower bound on |v_c| left by v and |kappa| <= sqrt(3) lambda2* eps",
         ),
         row(
             "21-left",
-            "M g - sqrt(3) K_Q (m g + m D2* + eps_bar lambda2*) >= v > 0",
+            "0 < M g - sqrt(3) K_Q (m g + m D2* + eps_bar lambda2*) = v",
             0.0,
             v_bar,
             note=f"rhs: {M * grav:.4g} - {SQRT3 * lim.K_Q:.4g} x {arm_load:.4g} N",
         ),
         row(
             "21-right",
-            "v > sqrt(3) lambda2* eps",
+            "sqrt(3) lambda2* eps < v",
             SQRT3 * g.lambda2_star * g.eps,
             v_bar,
             note=f"M g = {M * grav:.4g} N bounds v from above",
@@ -143,7 +143,7 @@ def sufficient_conditions(
     rows.append(
         row(
             "vc-up",
-            "(M + m) g - m D2z* - (eps_bar + eps) lambda2* > 0",
+            "0 < (M + m) g - m D2z* - (eps_bar + eps) lambda2*",
             0.0,
             v_z,
             note="the vertical part of v_c: (18) needs it positive",
@@ -174,6 +174,13 @@ def sufficient_conditions(
     return rows, v_bar
 
 
+def _allows(bound: float, what: str) -> str:
+    """The disturbance a row allows, or that none does (the gains alone break it)."""
+    if bound > 0:
+        return f"holds for {what} < {bound:.4g} N"
+    return f"no {what} satisfies the row: it fails with no disturbance at all (the gains alone break it)"
+
+
 def unit_consistent(s: Scenario, bounds: dict[str, Bound], dist: Disturbances, sup_gamma_d: float) -> list[Condition]:
     """9b-units and d-units (module docstring); sup_gamma_d is sup |Gamma_eta + d| along the
     nominal run, printed beside the nu_M that d-units allows (Proposition 2 needs it below)."""
@@ -182,16 +189,13 @@ def unit_consistent(s: Scenario, bounds: dict[str, Bound], dist: Disturbances, s
     allowed_e = p.m * g.eps_bar * (g.lambda2_star / (4 * p.m) - slope)
     allowed = p.M * g.eps * (g.lambda2_star / (4 * p.M) - slope)
 
-    def allows(bound: float, what: str) -> str:
-        return f"holds for {what} < {bound:.4g} N" if bound > 0 else f"no {what} satisfies the row (even 0 fails)"
-
     return [
         row(
             "9b-units",
             "nu_M/(m eps_bar) + 4 k1* lambda1* < lambda2*/(4 m)",
             dist.d_e / (p.m * g.eps_bar) + slope,
             g.lambda2_star / (4 * p.m),
-            note=f"(9b) in m/s^2; nu_M = sup|d_e| = {dist.d_e:.4g} N; {allows(allowed_e, 'sup|d_e|')}",
+            note=f"(9b) in m/s^2; nu_M = sup|d_e| = {dist.d_e:.4g} N; {_allows(allowed_e, 'sup|d_e|')}",
         ),
         row(
             "d-units",
@@ -199,6 +203,6 @@ def unit_consistent(s: Scenario, bounds: dict[str, Bound], dist: Disturbances, s
             dist.d / (p.M * g.eps) + slope,
             g.lambda2_star / (4 * p.M),
             note=f"d in m/s^2; nu_M = sup|d| = {dist.d:.4g} N; along the nominal run sup|Gamma_eta + d| = "
-            f"{sup_gamma_d:.4g} N; {allows(allowed, 'nu_M')}",
+            f"{sup_gamma_d:.4g} N; {_allows(allowed, 'nu_M')}",
         ),
     ]

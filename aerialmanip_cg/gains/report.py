@@ -165,21 +165,33 @@ def _finite(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
+# The equation column fits the longest equation: none is cut.
+_ID, _EQUATION = 10, 2 + max(
+    len(e)
+    for e in (
+        "atan((m D2xy* + sqrt(2) (eps_bar + eps) lambda2*) / v_c,z) < max_pitch",
+        "(M + m) g + m D2* + sqrt(3) (eps_bar + eps) lambda2* <= T_max",
+    )
+)
+
+
 def _table(rows: list[Condition]) -> list[str]:
     lines = []
+    width = max([_EQUATION] + [len(c.equation) + 2 for c in rows])
     for c in rows:
         lines.append(
-            f"{c.id:<9}{c.equation[:69]:<70}{c.lhs:>12.5g}{c.rhs:>12.5g}{c.margin:>12.4g}  "
+            f"{c.id:<{_ID}}{c.equation:<{width}}{c.lhs:>12.5g}{c.rhs:>12.5g}{c.margin:>12.4g}  "
             f"{'PASS' if c.passed else 'FAIL'}"
         )
         if c.note:
-            lines.append(f"{'':<9}  {c.note}")
+            lines.append(f"{'':<{_ID}}  {c.note}")
     return lines
 
 
 def format_report(report: Report) -> str:
     lines = [f"Gain conditions for scenario '{report.scenario}'", ""]
-    head = f"{'id':<9}{'equation':<70}{'lhs':>12}{'rhs':>12}{'margin':>12}  verdict"
+    width = max([_EQUATION] + [len(c.equation) + 2 for c in report.conditions])
+    head = f"{'id':<{_ID}}{'equation':<{width}}{'lhs':>12}{'rhs':>12}{'margin':>12}  verdict"
     lines += [PAPER_TITLE, head, "-" * len(head)]
     lines += _table(report.sufficient)
     lines += ["", LOCAL_TITLE, head, "-" * len(head)]
