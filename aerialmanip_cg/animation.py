@@ -109,8 +109,11 @@ def _rows_for(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
     return np.minimum(np.searchsorted(t, times), t.size - 1)
 
 
-def animate(frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0, dpi: int = 80) -> Path:
-    """Write the animation to out (.gif or .mp4); returns out."""
+def animate(
+    frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0, dpi: int = 80, progress=None
+) -> Path:
+    """Write the animation to out (.gif or .mp4); returns out. progress, when given, is called
+    with the fraction of the frames drawn."""
     out = Path(out)
     if out.suffix not in (".gif", ".mp4"):
         raise ValueError(f"{out}: the animation is a .gif or an .mp4")
@@ -179,7 +182,8 @@ def animate(frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0,
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp{out.suffix}")
     try:
-        animation.save(tmp, writer=writer, dpi=dpi)
+        callback = None if progress is None else (lambda i, n: progress((i + 1) / max(n, 1)))
+        animation.save(tmp, writer=writer, dpi=dpi, progress_callback=callback)
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)

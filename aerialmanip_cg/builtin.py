@@ -22,11 +22,21 @@ def builtin(kind: str) -> dict[str, Path]:
 
 
 def resolve(name_or_path: str | Path, kind: str) -> Path:
-    """A file path as given, or the shipped file of that name when no such file exists."""
+    """A file path as given, or the shipped file of that name when no such file exists; a name that
+    is neither raises ScenarioError naming the nearest shipped names."""
+    import difflib
+
+    from aerialmanip_cg.scenario import ScenarioError
+
     path = Path(name_or_path)
     if path.exists() or path.suffix == ".toml" or len(path.parts) > 1:
         return path
-    return builtin(kind).get(str(name_or_path), path)
+    shipped = builtin(kind)
+    if str(name_or_path) in shipped:
+        return shipped[str(name_or_path)]
+    near = difflib.get_close_matches(str(name_or_path), list(shipped), n=3, cutoff=0.6)
+    hint = f"did you mean {' or '.join(repr(n) for n in near)}?" if near else f"shipped: {', '.join(shipped)}"
+    raise ScenarioError(f"{name_or_path!r} is neither a file nor a shipped {kind[:-1]} ({hint})")
 
 
 def describe(kind: str) -> list[tuple[str, str, Path]]:

@@ -132,7 +132,8 @@ def _animate(args) -> int:
         scenario = load_scenario(args.source)
         frame_count(scenario.simulation.duration, args.fps, args.speed)  # before the run, not after
         frames = Frames.of(simulate(scenario))
-    print(f"wrote {animate(frames, Path(args.out), fps=args.fps, speed=args.speed)}")
+    progress = _ProgressLine("animating")
+    print(f"wrote {animate(frames, Path(args.out), fps=args.fps, speed=args.speed, progress=progress)}")
     return EXIT_OK
 
 

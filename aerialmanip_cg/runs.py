@@ -123,11 +123,13 @@ def run_outcomes(
     workers: int | None = None,
     stop: Stop | None = None,
     pool: ThreadPoolExecutor | None = None,
+    progress=None,
 ) -> Outcomes:
     """The outcomes of runs, in order, on `workers` threads (default: one per core), each batch
     of LANE_BATCH lane widths on the lane core of `lanes` (1: the scalar core, a run at a time).
     With stop set, Interrupted is raised at the next batch. pool, when given, runs the batches
-    (a caller that calls many times keeps its threads)."""
+    (a caller that calls many times keeps its threads). progress, when given, is called with the
+    fraction of the batches done."""
     stop = stop or Stop()
     n = workers or os.cpu_count() or 1
     # Batches of whole lane widths, at most LANE_BATCH of them, and enough batches for every thread.
@@ -144,7 +146,11 @@ def run_outcomes(
     pool = pool or ThreadPoolExecutor(max_workers=min(n, max(1, len(parts))), thread_name_prefix="amcg-runs")
     futures = [pool.submit(one, p) for p in parts]
     try:
-        states = [s for f in futures for s in f.result()]
+        states = []
+        for k, f in enumerate(futures, start=1):
+            states += f.result()
+            if progress is not None:
+                progress(k / len(futures))
     except BaseException:
         stop.set()  # a Ctrl-C or an error: running batches end, queued ones never start
         for f in futures:

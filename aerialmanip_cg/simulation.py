@@ -106,6 +106,11 @@ class Result:
             f"steps={self.steps}, status={self.status.reason!r})"
         )
 
+    def _repr_html_(self) -> str:
+        from aerialmanip_cg.notebook import result_html
+
+        return result_html(self)
+
     def to_dataframe(self) -> "pd.DataFrame":
         """A pandas DataFrame: a row per output time, a column per named entry (with its unit).
         pandas is in the campaign extra: pip install 'aerialmanip-cg[campaign]'."""

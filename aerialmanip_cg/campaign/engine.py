@@ -29,7 +29,7 @@ from aerialmanip_cg import _core
 from aerialmanip_cg.campaign import storage
 from aerialmanip_cg.campaign.analysis import summarize
 from aerialmanip_cg.campaign.design import unit_design, values_of
-from aerialmanip_cg.campaign.figures import FIGURE_NAMES, write_campaign_figures
+from aerialmanip_cg.campaign.figures import FIGURE_NAMES, campaign_figures, write_campaign_figures
 from aerialmanip_cg.campaign.spec import MAX_RUNS, Campaign, CampaignError, parse_campaign
 from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.runs import LANE_BATCH, Interrupted, Stop, lane_cores, lane_eligible, run_states
@@ -76,6 +76,16 @@ class CampaignResult:
     out: Path | None = None
     lanes: int = 1  # runs per instruction stream (1: the scalar core)
     instruction_set: str = "scalar"
+    campaign: Campaign | None = None
+
+    def plot(self) -> dict:
+        """The campaign's figures (matplotlib Figures by file name), as the command line writes them."""
+        return campaign_figures(self.runs, self.summary, self.campaign)
+
+    def _repr_html_(self) -> str:
+        from aerialmanip_cg.notebook import campaign_html
+
+        return campaign_html(self)
 
 
 def identity() -> dict[str, str]:
@@ -421,7 +431,9 @@ def _run(campaign, out, workers, client, progress, chunk_size, resume, figures, 
         storage.write_json(out / "summary.json", summary)
         if figures:
             write_campaign_figures(table, summary, campaign, out)
-    return CampaignResult(runs=table, summary=summary, out=out, lanes=lane_choice[0], instruction_set=lane_choice[1])
+    return CampaignResult(
+        runs=table, summary=summary, out=out, lanes=lane_choice[0], instruction_set=lane_choice[1], campaign=campaign
+    )
 
 
 def _concat(parts: dict[int, pd.DataFrame], campaign: Campaign) -> pd.DataFrame:

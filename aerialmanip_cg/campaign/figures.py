@@ -81,9 +81,14 @@ def sensitivity(summary: dict, campaign: Campaign) -> Figure:
     return fig
 
 
-def write_campaign_figures(table: pd.DataFrame, summary: dict, campaign: Campaign, out: Path) -> list[Path]:
-    paths = [save_figure(metric_distributions(table, campaign), out / DISTRIBUTIONS, dpi=120)]
+def campaign_figures(table: pd.DataFrame, summary: dict, campaign: Campaign) -> dict[str, Figure]:
+    """The campaign's figures by file name (the failure map and sensitivities need dispersions)."""
+    figs = {DISTRIBUTIONS: metric_distributions(table, campaign)}
     if campaign.parameters:
-        paths.append(save_figure(failure_map(table, summary, campaign), out / FAILURE_MAP, dpi=120))
-        paths.append(save_figure(sensitivity(summary, campaign), out / SENSITIVITY, dpi=120))
-    return paths
+        figs[FAILURE_MAP] = failure_map(table, summary, campaign)
+        figs[SENSITIVITY] = sensitivity(summary, campaign)
+    return figs
+
+
+def write_campaign_figures(table: pd.DataFrame, summary: dict, campaign: Campaign, out: Path) -> list[Path]:
+    return [save_figure(fig, out / name, dpi=120) for name, fig in campaign_figures(table, summary, campaign).items()]

@@ -130,6 +130,7 @@ def certify(
     lanes: int | None = None,
     stop: Stop | None = None,
     runs: int | None = None,
+    progress=None,
 ) -> Certificate:
     """The certificate of the scenario's design over its declared uncertainty; runs overrides N
     (for a quick look: the claim is then at the confidence N gives)."""
@@ -137,7 +138,8 @@ def certify(
     n = sample_size(risk, beta) if runs is None else runs
     lanes = widest_lanes(scenario) if lanes is None else lanes
     start = time.perf_counter()
-    out = run_outcomes(draws(u, seed, range(n)), u.requirements, lanes=lanes, workers=workers, stop=stop)
+    setups = draws(u, seed, range(n))
+    out = run_outcomes(setups, u.requirements, lanes=lanes, workers=workers, stop=stop, progress=progress)
     wall = time.perf_counter() - start
     bad = np.flatnonzero(out.failed)
     failed = [

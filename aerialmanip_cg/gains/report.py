@@ -72,6 +72,11 @@ class Report:
     def evidence(self) -> list[Condition]:
         return [c for c in self.conditions if c.group == EVIDENCE]
 
+    def _repr_html_(self) -> str:
+        from aerialmanip_cg.notebook import report_html
+
+        return report_html(self)
+
     def condition(self, cid: str) -> Condition:
         return next(c for c in self.conditions if c.id == cid)
 

@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from aerialmanip_cg.gains.bounds import ELBOW_BRANCH, arm_poses, disturbances, reference_bounds
-from aerialmanip_cg.gains.certificate import BETA, RISK, certify
+from aerialmanip_cg.gains.certificate import BETA, RISK, certify, sample_size
 from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions, unit_consistent
 from aerialmanip_cg.gains.falsify import BUDGET, falsify
 from aerialmanip_cg.gains.report import Report
@@ -155,9 +155,17 @@ def verify_gains(
         theory_only=not runs,
     )
     if runs:
-        report.certificate = certify(scenario, risk=risk, beta=beta, seed=seed, workers=workers, lanes=lanes, stop=stop)
-        if progress is not None:
-            progress(report.certificate.runs / (report.certificate.runs + budget))
+        n = sample_size(risk, beta)
+        report.certificate = certify(
+            scenario,
+            risk=risk,
+            beta=beta,
+            seed=seed,
+            workers=workers,
+            lanes=lanes,
+            stop=stop,
+            progress=None if progress is None else lambda f: progress(f * n / (n + budget)),
+        )
         done = report.certificate.runs
         report.falsification = falsify(
             scenario,
