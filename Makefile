@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 SOURCES := pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h generated/amcg_lanes.c $(wildcard aerialmanip_cg/_native/*)
 
-.PHONY: setup setup-dev codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu
+.PHONY: setup setup-dev codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu readme-images
 
 $(STAMP): $(SOURCES)
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -47,6 +47,10 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
 	$(BIN)/python benchmarks/bench_certificate.py
+
+## The README's images, from the code (docs/readme_images.py).
+readme-images: setup-dev
+	$(BIN)/python docs/readme_images.py
 
 lint: setup-dev
 	$(BIN)/ruff check .

@@ -52,7 +52,12 @@ def __getattr__(name: str):
         value = getattr(import_module(_HOME[name]), name)
         globals()[name] = value
         return value
-    raise AttributeError(f"module 'aerialmanip_cg' has no attribute {name!r}")
+    try:  # a submodule, as `import aerialmanip_cg` made them attributes before the names were lazy
+        return import_module(f"{__name__}.{name}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{name}":
+            raise  # the submodule is there and needs something that is not
+        raise AttributeError(f"module 'aerialmanip_cg' has no attribute {name!r}") from None
 
 
 def __dir__() -> list[str]:

@@ -1,9 +1,11 @@
 """A 3-D animation of a run: the quadcopter's body and rotors, the arm's links and joints, the
 end-effector and its target, fading trails, the time and the wind's direction.
 
-The arm's points come from the generated `drawing` function (the model's own kinematics). The
-rotors are drawn at ROTOR_ARM from the centre in an x layout: the paper's model has no rotor
-geometry, so this is a picture only. GIF through Pillow (which matplotlib needs anyway); MP4
+The arm's points come from the generated `drawing` function (the model's own kinematics), from
+its base p_b (a square, joined to the centre by a thin line). The rotors are drawn at ROTOR_ARM
+from the centre in the "x" or "+" layout that keeps the booms away from p_b: the paper's model has
+no rotor geometry, so this is a picture only. The wind is an arrow with a head in a top corner.
+GIF through Pillow (which matplotlib needs anyway); MP4
 when ffmpeg is on the PATH.
 """
 
@@ -99,6 +101,24 @@ class Frames:
         )
 
 
+def _rotor_corners(plant: np.ndarray) -> np.ndarray:
+    """Four rotors at ROTOR_ARM in the body frame, in the "x" or the "+" layout, whichever keeps
+    its booms farther from the arm's base p_b, so that the arm is not drawn on a boom (the paper's
+    model has no rotor geometry: this is a picture only)."""
+    from aerialmanip_cg.core import LAYOUTS
+
+    names = LAYOUTS["plant"]
+    p_b = np.array([plant[names.index(f"p_b_{a}")] for a in "xyz"])
+    azimuth = np.arctan2(p_b[1], p_b[0])
+
+    def clearance(offset: float) -> float:  # the angle from p_b to the nearest boom
+        return float(np.min(np.abs(np.angle(np.exp(1j * (azimuth - offset - np.arange(4) * np.pi / 2))))))
+
+    offset = max((0.0, np.pi / 4), key=clearance)
+    angles = offset + np.array([0.0, np.pi, np.pi / 2, 3 * np.pi / 2])  # pairs across the body
+    return ROTOR_ARM * np.column_stack([np.cos(angles), np.sin(angles), np.zeros(4)])
+
+
 def _plant_block(params: np.ndarray) -> np.ndarray:
     return np.array([v for (block, _), v in zip(CLOSED_LOOP_PARAMS, params, strict=True) if block == "plant"])
 
@@ -124,7 +144,7 @@ def animate(
     (points, R), _ = call("drawing", n, [np.ascontiguousarray(frames.x), frames.plant], n_checked=1)
     points = points.reshape(n, 4, 3)
     R = R.reshape(n, 3, 3).transpose(0, 2, 1)  # column-major to (row, column)
-    corners = ROTOR_ARM / np.sqrt(2) * np.array([[1, 1, 0], [-1, -1, 0], [1, -1, 0], [-1, 1, 0]])
+    corners = _rotor_corners(frames.plant)
     rotors = frames.x[:, None, 0:3] + np.einsum("nij,kj->nki", R, corners)
     rows = _rows_for(frames.t, fps, speed)
     trail_rows = max(1, int(TRAIL / max(np.median(np.diff(frames.t)) if n > 1 else 1.0, 1e-9)))
@@ -147,13 +167,15 @@ def animate(
     (body1,) = ax.plot([], [], [], color="0.2", linewidth=2.5)
     (body2,) = ax.plot([], [], [], color="0.2", linewidth=2.5)
     (rotor_dots,) = ax.plot([], [], [], "o", color="C0", markersize=7, alpha=0.7)
+    (mount,) = ax.plot([], [], [], color="0.5", linewidth=1.0)
+    (base_dot,) = ax.plot([], [], [], "s", color="C1", markersize=6, label="arm base $p_b$")
     (arm_line,) = ax.plot([], [], [], "-o", color="C1", linewidth=2, markersize=4)
     (ee_dot,) = ax.plot([], [], [], "o", color="C3", markersize=6, label="end-effector $p_e$")
     (target_dot,) = ax.plot([], [], [], "x", color="C2", markersize=8, label=r"target $p_e^\star$")
     (uav_trail,) = ax.plot([], [], [], color="0.4", linewidth=0.8, alpha=0.5)
     (ee_trail,) = ax.plot([], [], [], color="C3", linewidth=1.0, alpha=0.6)
     (target_trail,) = ax.plot([], [], [], "--", color="C2", linewidth=0.8, alpha=0.6)
-    (wind_arrow,) = ax.plot([], [], [], color="C9", linewidth=2)
+    wind_arrow = [None]  # a quiver is redrawn each frame: it has no set_data
     text = ax.text2D(0.02, 0.95, "", transform=ax.transAxes, fontsize=9)
     ax.legend(loc="upper right", fontsize=7)
     corner = centre + np.array([-0.8 * half, -0.8 * half, 0.8 * half])
@@ -164,7 +186,9 @@ def animate(
         for line, a, b in ((body1, rotors[i, 0], rotors[i, 1]), (body2, rotors[i, 2], rotors[i, 3])):
             line.set_data_3d(*np.column_stack([a, b]))
         rotor_dots.set_data_3d(*rotors[i].T)
-        arm_line.set_data_3d(*np.vstack([frames.x[i, 0:3], points[i]]).T)
+        mount.set_data_3d(*np.vstack([frames.x[i, 0:3], points[i, 0]]).T)
+        base_dot.set_data_3d(*points[i, 0:1].T)
+        arm_line.set_data_3d(*points[i].T)
         ee_dot.set_data_3d(*points[i, 3:4].T)
         target_dot.set_data_3d(*frames.r[i : i + 1, 0:3].T)
         uav_trail.set_data_3d(*frames.x[lo : i + 1, 0:3].T)
@@ -173,7 +197,9 @@ def animate(
         d = frames.w[i, 0:3]
         norm = np.linalg.norm(d)
         arrow = d / norm * 0.3 * half if norm > 0 else np.zeros(3)
-        wind_arrow.set_data_3d(*np.column_stack([corner, corner + arrow]))
+        if wind_arrow[0] is not None:
+            wind_arrow[0].remove()
+        wind_arrow[0] = ax.quiver(*corner, *arrow, color="C9", linewidth=2, arrow_length_ratio=0.35)
         text.set_text(f"t = {frames.t[i]:5.2f} s   wind {norm:.2f} N (arrow, top corner)   x{speed:g}")
         return ()
 

@@ -39,7 +39,6 @@ FORMATS = ("png", "pdf", "svg")
 FIGURE_FILES = tuple(f"{stem}.{fmt}" for stem in FIGURE_STEMS + TRUTH_FIGURE_STEMS for fmt in FORMATS)
 
 AXES = ("x", "y", "z")
-REFERENCE_COLOURS = ("C3", "C4", "C5")
 
 
 def _figure(title: str, ylabel: str) -> tuple[Figure, object]:
@@ -59,16 +58,20 @@ def _lines(ax, t, data, labels, style="-", colours=None):
 
 
 def _mark_stop(ax, result: "Result") -> None:
+    """A line where the run stopped, and why, written inward from it so that it is not cut."""
     if not result.status.ok:
+        t0, t1 = result.t[0], max(result.t[-1], result.t[0] + 1e-12)
+        right = (result.status.t - t0) / (t1 - t0) > 0.5
         ax.axvline(result.status.t, color="k", linestyle="--", linewidth=1.0)
         ax.text(
             result.status.t,
             0.98,
-            f" stopped: {result.status.reason.split(' at t')[0]}",
+            f" stopped: {result.status.reason.split(' at t')[0]} ",
             transform=ax.get_xaxis_transform(),
             va="top",
+            ha="right" if right else "left",
             fontsize=7,
-            wrap=True,
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none", "pad": 1.0},
         )
 
 
@@ -83,7 +86,8 @@ def figures(result: "Result") -> dict[str, Figure]:
 
     fig, ax = _figure(rf"End-effector position $p_e$ and reference $p_e^\star$ ({name}; cf. Fig. 5)", "position [m]")
     _lines(ax, t, result.p_e, [rf"$p_{{e,{a}}}$" for a in AXES])
-    _lines(ax, t, result.r[:, 0:3], [rf"$p^\star_{{e,{a}}}$" for a in AXES], style="--", colours=REFERENCE_COLOURS)
+    # Each reference in its signal's colour, dashed.
+    _lines(ax, t, result.r[:, 0:3], [rf"$p^\star_{{e,{a}}}$" for a in AXES], style="--")
     specs[FIGURE_STEMS[1]] = fig, ax
 
     fig, ax = _figure(rf"End-effector position error $p_e - p_e^\star$ ({name}; cf. Fig. 6)", "error [m]")
@@ -113,12 +117,12 @@ def figures(result: "Result") -> dict[str, Figure]:
     fig, ax = _figure(rf"Attitude $\theta$ and its reference $\theta_c$ (18) ({name})", "angle [rad]")
     names = (r"\phi", r"\vartheta", r"\psi")
     _lines(ax, t, result.x[:, 3:6], [rf"${n}$" for n in names])
-    _lines(ax, t, result.theta_c, [rf"${n}_c$" for n in names], style="--", colours=REFERENCE_COLOURS)
+    _lines(ax, t, result.theta_c, [rf"${n}_c$" for n in names], style="--")
     specs[FIGURE_STEMS[7]] = fig, ax
 
     fig, ax = _figure(rf"Wind: force on the UAV $d$ and on the end-effector $d_e$ ({name})", "force [N]")
     _lines(ax, t, result.w[:, 0:3], [rf"$d_{a}$" for a in AXES])
-    _lines(ax, t, result.w[:, 3:6], [rf"$d_{{e,{a}}}$" for a in AXES], style="--", colours=REFERENCE_COLOURS)
+    _lines(ax, t, result.w[:, 3:6], [rf"$d_{{e,{a}}}$" for a in AXES], style="--")
     specs[FIGURE_STEMS[8]] = fig, ax
 
     fig, ax = _figure(rf"Arm conditioning cond $J$ and the bound $K_Q$ of (5) ({name})", "cond J")
@@ -134,16 +138,30 @@ def figures(result: "Result") -> dict[str, Figure]:
     return {name: fig for name, (fig, _) in specs.items()}
 
 
+def _rotor_figure(result: "Result") -> tuple[Figure, object]:
+    """One panel per rotor: its thrust, the mixer's command, and the band [f_min, f_max] shaded."""
+    rotors, t = result.scenario.rotors, result.t
+    fig = Figure(figsize=(8, 6.4), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    fig.suptitle(f"Rotor thrusts $f_k$, the mixer's commands and the limits ({result.scenario.name})")
+    for k, ax in enumerate(axes):
+        ax.axhspan(rotors.f_min, rotors.f_max, color="0.92", label=r"$[f_{min}, f_{max}]$")
+        for limit in (rotors.f_min, rotors.f_max):
+            ax.axhline(limit, color="0.45", linewidth=0.8)
+        ax.plot(t, result.rotors[:, k], color=f"C{k}", linewidth=1.2, label=f"$f_{k + 1}$")
+        ax.plot(t, result.rotor_commands[:, k], "--", color=f"C{k}", linewidth=1.0, label=rf"$f_{{{k + 1},cmd}}$")
+        ax.set_ylabel("thrust [N]")
+        ax.grid(True, alpha=0.3)
+        if k < 3:
+            ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    axes[-1].set_xlabel(r"time $t$ [s]")
+    return fig, axes[-1]
+
+
 def _truth_figures(result: "Result") -> dict[str, tuple[Figure, object]]:
     t, name, specs = result.t, result.scenario.name, {}
     if result.rotors is not None:
-        rotors = result.scenario.rotors
-        fig, ax = _figure(f"Rotor thrusts $f_k$ and the mixer's commands ({name})", "thrust [N]")
-        _lines(ax, t, result.rotors, [f"$f_{k + 1}$" for k in range(4)])
-        _lines(ax, t, result.rotor_commands, [rf"$f_{{{k + 1},cmd}}$" for k in range(4)], style="--")
-        for limit, label in ((rotors.f_min, "$f_{min}$"), (rotors.f_max, "$f_{max}$")):
-            ax.axhline(limit, color="k", linestyle=":", label=label)
-        specs[TRUTH_FIGURE_STEMS[0]] = fig, ax
+        specs[TRUTH_FIGURE_STEMS[0]] = _rotor_figure(result)
     if result.measured is not None:
         fig, ax = _figure(f"Measured minus true UAV position, noise and delay ({name})", "error [m]")
         _lines(ax, t, result.measured[:, 0:3] - result.x[:, 0:3], [rf"$y_{{p_{a}}} - p_{a}$" for a in AXES])

@@ -57,6 +57,50 @@ _KEYS = {
     # spread's uniform draw is added to it as always.
     "initial": ("nominal",),
 }
+# The unit of each dispersible key (docs/reference.md, which tests/test_reference.py holds to this).
+_PLANT_UNITS = {"M": "kg", "J_uav": "kg m^2", "m": "kg", "p_b": "m", "l": "m", "g": "m/s^2"}
+_STATE_UNITS = ("m",) * 3 + ("rad",) * 6 + ("m/s",) * 3 + ("rad/s",) * 6
+UNITS = {
+    "plant": _PLANT_UNITS,
+    "controller_model": _PLANT_UNITS,
+    "gains": {
+        "k1_star": "1/s",
+        "k2_star": "kg/s",
+        "lambda1_star": "m/s",
+        "lambda2_star": "N",
+        "eps_bar": "1",
+        "eps": "1",
+        "k_P": "N m/rad",
+        "k_D": "s",
+    },
+    "limits": {"T_max": "N", "K_Q": "1", "v_c_min": "N", "max_pitch": "rad"},
+    "wind": {
+        "s0": "1",
+        "s1": "1",
+        "f_s": "Hz",
+        "chi0": "rad",
+        "chi1": "rad",
+        "f_chi": "Hz",
+        "force_uav": "N",
+        "force_ee": "N",
+        "torque": "N m",
+    },
+    "reference": {"p_e0": "m", "p": "m", "psi": "rad", "amplitude": "m", "frequency": "Hz", "phase": "rad"},
+    "links": {"mass": "kg", "com": "1", "inertia": "kg m^2"},
+    "rotors": {"arm_length": "m", "torque_per_thrust": "m", "f_min": "N", "f_max": "N", "time_constant": "s"},
+    "sensing": {"delay": "control periods"},
+}
+
+
+def unit_of(d: "Dispersion") -> str:
+    """The unit of a dispersion's drawn value ("x nominal" for a relative factor)."""
+    if d.relative:
+        return "x nominal"
+    if d.key in ("nominal", "noise_std"):  # a component of a state vector
+        return _STATE_UNITS[d.index]
+    return UNITS[d.table][d.sub if d.key == "sines" else d.key]
+
+
 # The truth plant's tables (docs/truth_plant.md): a path names the links as in the file.
 _TABLE_PATHS = {"plant.links.": "links."}
 # Keys that take whole numbers, dispersed by a choice of them.

@@ -119,3 +119,27 @@ def test_required_keys_and_defaults_match_the_parser(table, key, default):
         )
         or got == expected
     ), (key, got, expected)
+
+
+def test_the_units_the_figures_print_are_the_page_s():
+    """uncertainty.UNITS (the failure map's axis labels) against the page's unit column."""
+    from aerialmanip_cg.uncertainty import UNITS
+
+    page = page_tables()
+    sections = {
+        "plant": "[plant]",
+        "controller_model": "[controller_model]",
+        "gains": "[gains]",
+        "limits": "[limits]",
+        "wind": "[wind]",
+        "links": "[plant.links]",
+        "rotors": "[rotors]",
+        "sensing": "[sensing]",
+    }
+    for table, units in UNITS.items():
+        for key, unit in units.items():
+            if table == "reference":
+                section = "[[reference.sines]]" if key in ("amplitude", "frequency", "phase") else "[reference]"
+            else:
+                section = sections[table]
+            assert page[section][key]["unit"] == unit, (table, key)

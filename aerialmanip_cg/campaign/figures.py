@@ -14,6 +14,7 @@ from aerialmanip_cg.campaign.analysis import most_influential
 from aerialmanip_cg.campaign.spec import Campaign
 from aerialmanip_cg.files import save_figure
 from aerialmanip_cg.simulation import METRICS
+from aerialmanip_cg.uncertainty import unit_of
 
 ERROR_METRICS = ("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms")
 DISTRIBUTIONS, FAILURE_MAP, SENSITIVITY = "metric_distributions.png", "failure_map.png", "sensitivity.png"
@@ -35,15 +36,17 @@ def metric_distributions(table: pd.DataFrame, campaign: Campaign) -> Figure:
         ax.set_ylabel("runs")
         ax.grid(True, alpha=0.3)
     stopped = int((table["status"] != "completed").sum())
+    shown = int(np.isfinite(table["ee_error_max"].to_numpy(float)).sum())
     fig.suptitle(
-        f"{len(table)} runs after the transient ({stopped} stopped early, not shown: their metrics end with the run)"
+        f"Error metrics after the transient: {shown} of {len(table)} runs ({stopped} stopped early; those that "
+        "stopped before the transient have no value)"
     )
     return fig
 
 
 def _label(campaign: Campaign, name: str) -> str:
-    relative = next(d.relative for d in campaign.dispersions if d.name == name)
-    return f"{name} (x nominal)" if relative else name
+    """A parameter with its unit: "plant.m [kg]", "plant.J_uav [x nominal]"."""
+    return f"{name} [{unit_of(next(d for d in campaign.dispersions if d.name == name))}]"
 
 
 def failure_map(table: pd.DataFrame, summary: dict, campaign: Campaign) -> Figure:
@@ -57,7 +60,8 @@ def failure_map(table: pd.DataFrame, summary: dict, campaign: Campaign) -> Figur
     ax.scatter(x[failed], y[failed], s=6, color="C3", label=f"failed ({failed.sum()})", alpha=0.7)
     ax.set_xlabel(_label(campaign, names[0]))
     ax.set_ylabel(_label(campaign, names[1]) if len(names) > 1 else "")
-    ax.set_title("Failure over the two parameters it depends on most (|Spearman rho|)")
+    by = "Sobol' index" if summary.get("sobol_first_order") else "|Spearman rho|"
+    ax.set_title(f"Failure over the two parameters it depends on most ({by})")
     ax.legend(loc="best")
     ax.grid(True, alpha=0.3)
     return fig
@@ -66,19 +70,24 @@ def failure_map(table: pd.DataFrame, summary: dict, campaign: Campaign) -> Figur
 def sensitivity(summary: dict, campaign: Campaign) -> Figure:
     outcomes = [*METRICS, "failed"]
     rho = np.array(
-        [[summary["sensitivity_spearman"][o][p] or 0.0 for o in outcomes] for p in campaign.parameters], dtype=float
+        [[_nan(summary["sensitivity_spearman"][o][p]) for o in outcomes] for p in campaign.parameters], dtype=float
     )
     fig = Figure(figsize=(1.1 * len(outcomes) + 3, 0.45 * len(campaign.parameters) + 2), layout="constrained")
     ax = fig.subplots()
-    image = ax.imshow(rho, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
+    image = ax.imshow(np.ma.masked_invalid(rho), cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
     ax.set_xticks(range(len(outcomes)), outcomes, rotation=35, ha="right")
     ax.set_yticks(range(len(campaign.parameters)), [_label(campaign, p) for p in campaign.parameters])
     for i in range(rho.shape[0]):
         for j in range(rho.shape[1]):
-            ax.text(j, i, f"{rho[i, j]:+.2f}", ha="center", va="center", fontsize=8)
+            # None in the summary (a constant metric, too few finite runs) is "n/a", not a zero.
+            ax.text(j, i, "n/a" if np.isnan(rho[i, j]) else f"{rho[i, j]:+.2f}", ha="center", va="center", fontsize=8)
     fig.colorbar(image, ax=ax, label="Spearman rank correlation")
     ax.set_title("Sensitivity of each metric and of failure to each dispersed parameter")
     return fig
+
+
+def _nan(value: float | None) -> float:
+    return np.nan if value is None else value
 
 
 def campaign_figures(table: pd.DataFrame, summary: dict, campaign: Campaign) -> dict[str, Figure]:
