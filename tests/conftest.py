@@ -11,6 +11,18 @@ sys.path.insert(0, str(ROOT))  # derive/ is not installed: it is the build-time 
 import aerialmanip_cg as am  # noqa: E402
 
 
+def run_cli(args, capsys) -> tuple[int, str, str]:
+    """The command line in this process, as a user types it: (exit status, stdout, stderr)."""
+    from aerialmanip_cg import cli
+
+    try:
+        code = cli.main([str(a) for a in args])
+    except SystemExit as exc:  # --help, --version
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT

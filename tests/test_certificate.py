@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 from scipy import integrate, stats
 
 import aerialmanip_cg as am
@@ -19,12 +20,6 @@ from aerialmanip_cg.scenario import scenario_toml
 from aerialmanip_cg.uncertainty import UncertaintyError, uncertainty_of
 
 COUNTEREXAMPLES = sorted((Path(__file__).parent / "counterexamples").glob("*.toml"))
-
-
-def _main(args, capsys):
-    code = cli.main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 @pytest.fixture(scope="module")
@@ -112,7 +107,7 @@ def test_falsifier_finds_the_failures_of_a_design_that_only_the_old_rows_passed(
     assert result.found and result.runs <= 2000 and result.worst_margin < 0
     paths = write_counterexamples(result, tmp_path, old)
     for path in paths:
-        code, out, _ = _main(["simulate", path, "--out", tmp_path / path.stem, "--no-plots"], capsys)
+        code, out, _ = run_cli(["simulate", path, "--out", tmp_path / path.stem, "--no-plots"], capsys)
         assert code == 1 and "left Q" in out
 
 
@@ -126,9 +121,9 @@ def test_counterexamples_still_fail(path):
 
 
 def test_verify_gains_from_the_command_line(root, tmp_path, capsys):
-    code, out, _ = _main(["verify-gains", "default", "--theory-only"], capsys)
+    code, out, _ = run_cli(["verify-gains", "default", "--theory-only"], capsys)
     assert code == 1 and "theory only" in out and "q(t) in Q along the trajectory" in out
-    code, out, _ = _main(
+    code, out, _ = run_cli(
         [
             "verify-gains",
             "default",
@@ -157,14 +152,14 @@ def test_verify_gains_from_the_command_line(root, tmp_path, capsys):
 
 def test_falsify_and_replay_from_the_command_line(root, tmp_path, capsys):
     src = root / "tests" / "data" / "retired_certified.toml"
-    code, out, _ = _main(["falsify", src, "--out", tmp_path / "f", "--quiet"], capsys)
+    code, out, _ = run_cli(["falsify", src, "--out", tmp_path / "f", "--quiet"], capsys)
     assert code == 1 and "counterexample" in out
     assert sorted(p.name for p in (tmp_path / "f").iterdir())[0] == "counterexample-1.toml"
     # A certificate's failure replays from its run and seed: the same stop, at the same time.
     cert = certify(am.load_scenario(src), runs=200, seed=2)
     assert cert.failed
     fail = cert.failed[0]
-    code, out, _ = _main(
+    code, out, _ = run_cli(
         ["simulate", src, "--draw", fail.run, "--seed", 2, "--out", tmp_path / "r", "--no-plots"], capsys
     )
     assert code == 1 and f"t = {fail.t_stop:.4f} s" in out

@@ -5,20 +5,11 @@ import sys
 import tomllib
 
 import numpy as np
+from conftest import run_cli
 
 import aerialmanip_cg as am
-from aerialmanip_cg import cli
 from aerialmanip_cg.export import RESULT_FILES, csv_header
 from aerialmanip_cg.figures import FIGURE_STEMS
-
-
-def _main(args, capsys):
-    try:
-        code = cli.main([str(a) for a in args])
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_load_scenario_from_a_name_a_string_and_a_dict(root):
@@ -49,24 +40,24 @@ def test_figures_do_not_switch_the_backend():
 
 
 def test_figure_formats_and_help(root, tmp_path, capsys):
-    code, _, _ = _main(["simulate", "default", "--out", tmp_path, "--duration", "6", "--format", "svg"], capsys)
+    code, _, _ = run_cli(["simulate", "default", "--out", tmp_path, "--duration", "6", "--format", "svg"], capsys)
     assert code == 0 and {p.name for p in tmp_path.glob("*.svg")} == {f"{s}.svg" for s in FIGURE_STEMS}
-    code, out, _ = _main(["simulate", "--help"], capsys)
+    code, out, _ = run_cli(["simulate", "--help"], capsys)
     assert code == 0 and "(default: png)" in out and "exit status:" in out
-    code, out, _ = _main(["--version"], capsys)
+    code, out, _ = run_cli(["--version"], capsys)
     assert code == 0 and out.strip() == f"aerialmanip-cg {am.__version__}"
-    code, out, _ = _main(["scenarios"], capsys)
+    code, out, _ = run_cli(["scenarios"], capsys)
     assert code == 0 and "default" in out and "wind_and_model_error" in out
 
 
 def test_warnings_for_an_unstable_step_and_a_short_run(root, tmp_path, capsys):
     big = tmp_path / "big.toml"
     big.write_text((root / "scenarios" / "default.toml").read_text().replace("step = 0.004 ", "step = 0.025 "))
-    code, _, err = _main(["simulate", big, "--out", tmp_path / "o", "--no-plots"], capsys)
+    code, _, err = run_cli(["simulate", big, "--out", tmp_path / "o", "--no-plots"], capsys)
     assert "exceeds the largest stable RK4 step" in err
-    code, _, err = _main(["simulate", "default", "--out", tmp_path / "o", "--no-plots", "--duration", "2"], capsys)
+    code, _, err = run_cli(["simulate", "default", "--out", tmp_path / "o", "--no-plots", "--duration", "2"], capsys)
     assert code == 0 and "ends before its transient" in err
-    code, _, err = _main(
+    code, _, err = run_cli(
         ["simulate", "default", "--out", tmp_path / "o", "--no-plots", "--duration", "2", "--quiet"], capsys
     )
     assert err == ""
@@ -95,13 +86,13 @@ def test_drawing_points_are_the_arm(default, rng):
 def test_animate_a_scenario_and_a_results_folder(tmp_path, capsys):
     from PIL import Image
 
-    code, _, err = _main(["simulate", "default", "--out", tmp_path / "run", "--duration", "1", "--no-plots"], capsys)
+    code, _, err = run_cli(["simulate", "default", "--out", tmp_path / "run", "--duration", "1", "--no-plots"], capsys)
     assert code == 0, err
-    code, _, err = _main(["animate", tmp_path / "run", "--out", tmp_path / "a.gif", "--fps", "10"], capsys)
+    code, _, err = run_cli(["animate", tmp_path / "run", "--out", tmp_path / "a.gif", "--fps", "10"], capsys)
     assert code == 0, err
     with Image.open(tmp_path / "a.gif") as im:
         assert im.n_frames == 11  # 1 s at 10 frames per second, both ends
-    code, _, err = _main(["animate", tmp_path / "run", "--out", tmp_path / "a.avi"], capsys)
+    code, _, err = run_cli(["animate", tmp_path / "run", "--out", tmp_path / "a.avi"], capsys)
     assert code == 2 and ".gif or an .mp4" in err
-    code, _, err = _main(["animate", tmp_path, "--out", tmp_path / "b.gif"], capsys)
+    code, _, err = run_cli(["animate", tmp_path, "--out", tmp_path / "b.gif"], capsys)
     assert code == 2 and "cannot read the results file (No such file" in err

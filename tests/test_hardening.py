@@ -14,9 +14,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import aerialmanip_cg as am
-from aerialmanip_cg import cli
 
 CLI = [sys.executable, "-m", "aerialmanip_cg.cli"]
 
@@ -31,21 +31,11 @@ def _scenario(root, tmp_path, pattern=None, replacement=None, name="s.toml"):
     return path
 
 
-def _main(args, capsys):
-    """The command line in this process: (exit status, stdout, stderr)."""
-    try:
-        code = cli.main([str(a) for a in args])
-    except SystemExit as exc:  # argparse
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 @pytest.mark.parametrize("name", ['"../../escape"', '"/tmp/abs"', "5", '""', '".hidden"', '"a/b"'])
 def test_names_cannot_leave_out(root, tmp_path, capsys, monkeypatch, name):
     monkeypatch.chdir(tmp_path)
     path = _scenario(root, tmp_path, r'^name = "default"$', f"name = {name}")
-    code, _, err = _main(["simulate", path, "--no-plots"], capsys)
+    code, _, err = run_cli(["simulate", path, "--no-plots"], capsys)
     assert code == 2 and "'name' must be" in err and "Traceback" not in err
     assert not (tmp_path / "out").exists() and not (tmp_path.parent / "escape").exists()
 
@@ -66,25 +56,25 @@ def test_default_name_from_an_odd_file_name_is_made_safe(root, tmp_path):
 )
 def test_requests_that_cannot_fit_are_refused_before_work(root, tmp_path, capsys, args, message):
     start = time.perf_counter()
-    code, _, err = _main(["simulate", root / "scenarios/default.toml", "--out", tmp_path / "o", *args], capsys)
+    code, _, err = run_cli(["simulate", root / "scenarios/default.toml", "--out", tmp_path / "o", *args], capsys)
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
     assert time.perf_counter() - start < 2.0
 
 
 def test_huge_and_deep_files(tmp_path, capsys):
-    code, _, err = _main(["simulate", "/dev/zero"], capsys)
+    code, _, err = run_cli(["simulate", "/dev/zero"], capsys)
     assert code == 2 and "is a device, not a regular file" in err
     huge = tmp_path / "huge.toml"
     huge.write_bytes(b"# " + b"x" * (2 << 20) + b"\n")
-    code, _, err = _main(["simulate", huge], capsys)
+    code, _, err = run_cli(["simulate", huge], capsys)
     assert code == 2 and "larger than 1024 KiB" in err
     deep = tmp_path / "deep.toml"
     deep.write_text("a = " + "[" * 50_000 + "]" * 50_000 + "\n")
-    code, _, err = _main(["simulate", deep], capsys)
+    code, _, err = run_cli(["simulate", deep], capsys)
     assert code == 2 and ("nested too deeply" in err or "not valid TOML" in err), err
     binary = tmp_path / "bin.toml"
     binary.write_bytes(b"\xff\xfe\x00garbage")
-    code, _, err = _main(["verify-gains", binary], capsys)
+    code, _, err = run_cli(["verify-gains", binary], capsys)
     assert code == 2 and "not UTF-8" in err
 
 
@@ -119,7 +109,7 @@ def test_ctrl_c_stops_a_long_run_within_a_second_and_leaves_no_files(root, tmp_p
 def test_summary_is_strict_json_after_a_divergence(root, tmp_path, capsys):
     # A finite but absurd attitude gain: the first torque overflows to inf (status not_finite).
     path = _scenario(root, tmp_path, r"^k_P = .*$", "k_P = 1e300")
-    code, _, _ = _main(["simulate", path, "--out", tmp_path / "o", "--no-plots", "--duration", "5"], capsys)
+    code, _, _ = run_cli(["simulate", path, "--out", tmp_path / "o", "--no-plots", "--duration", "5"], capsys)
     assert code == 1
     text = (tmp_path / "o" / "summary.json").read_text()
     data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
@@ -132,14 +122,14 @@ def test_output_folder_keeps_only_the_latest_run(root, tmp_path, capsys):
     out = tmp_path / "o"
     out.mkdir()
     (out / "mine.txt").write_text("keep me")
-    _main(["simulate", root / "scenarios/default.toml", "--out", out, "--duration", "1"], capsys)
+    run_cli(["simulate", root / "scenarios/default.toml", "--out", out, "--duration", "1"], capsys)
     assert (out / "fig5_end_effector_tracking.png").exists()
-    _main(["simulate", root / "scenarios/default.toml", "--out", out, "--duration", "1", "--no-plots"], capsys)
+    run_cli(["simulate", root / "scenarios/default.toml", "--out", out, "--duration", "1", "--no-plots"], capsys)
     assert sorted(p.name for p in out.iterdir()) == ["mine.txt", "results.csv", "results.npz", "summary.json"]
     a_file = tmp_path / "file"
     a_file.write_text("x")
     start = time.perf_counter()
-    code, _, err = _main(["simulate", root / "scenarios/default.toml", "--out", a_file], capsys)
+    code, _, err = run_cli(["simulate", root / "scenarios/default.toml", "--out", a_file], capsys)
     assert code == 2 and "is not a folder" in err and time.perf_counter() - start < 1.0
 
 
@@ -250,7 +240,7 @@ def test_mutated_scenarios_fail_cleanly_or_run(root, tmp_path, capsys, name, cou
         path.write_text(_toml(_mutate(base, rng)))
         command = ["simulate", path, "--out", tmp_path / "out", "--no-plots"] if k % 15 else ["verify-gains", path]
         try:
-            code, out, err = _main(command, capsys)
+            code, out, err = run_cli(command, capsys)
         except Exception as exc:  # noqa: BLE001 - any escape is the failure this test looks for
             pytest.fail(f"{path.read_text()}\n{type(exc).__name__}: {exc}")
         assert code in outcomes, (code, err)

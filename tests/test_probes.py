@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 from aerialmanip_cg import cli
 
@@ -27,17 +28,8 @@ ee_error_max = 0.02
 """
 
 
-def _main(args, capsys):
-    try:
-        code = cli.main([str(a) for a in args])
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 def _refused(args, capsys, message):
-    code, _, err = _main(args, capsys)
+    code, _, err = run_cli(args, capsys)
     assert code == 2, err
     assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     return err
@@ -63,7 +55,7 @@ def finished(tmp_path_factory, root):
 def test_replay_from_the_command_line(finished, tmp_path, capsys):
     """It crashed on every call: the positional 'run' overwrote the subcommand's handler."""
     _, out = finished
-    code, text, err = _main(["replay", out, "3", "--out", tmp_path / "r", "--no-plots"], capsys)
+    code, text, err = run_cli(["replay", out, "3", "--out", tmp_path / "r", "--no-plots"], capsys)
     assert code in (0, 1) and "Traceback" not in err and "-run3" in text
     _refused(["replay", out, "3", "--output-every", "0"], capsys, "must be at least 1")
 
@@ -253,7 +245,7 @@ def test_valid_input_that_was_refused(root, tmp_path, capsys):
     spec = _campaign(tmp_path, root, runs=2, scenario=path)
     out = tmp_path / "out"
     assert cli.main(["campaign", str(spec), "--out", str(out), "--quiet", "--no-plots"]) == 0
-    code, text_out, err = _main(["replay", out, "1", "--out", tmp_path / "r", "--no-plots"], capsys)
+    code, text_out, err = run_cli(["replay", out, "1", "--out", tmp_path / "r", "--no-plots"], capsys)
     assert code == 0 and "-run1" in text_out, err
     # transient in the campaign file, with a scenario that has no [simulation] table.
     bare = tmp_path / "bare.toml"
