@@ -568,6 +568,8 @@ def _with_defaults(add_parser):
 
 def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
+    from aerialmanip_cg.gains.certificate import BETA, RISK
+    from aerialmanip_cg.gains.falsify import BUDGET
 
     p = _Parser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")
@@ -606,12 +608,16 @@ def parser() -> argparse.ArgumentParser:
         help="a certificate over the declared uncertainty, a falsifier, the paper's conditions, local stability",
     )
     v.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
-    v.add_argument("--risk", type=_risk, default=0.01, help="eps: the certificate bounds P(fail) by it")
+    v.add_argument("--risk", type=_risk, default=RISK, help="eps: the certificate bounds P(fail) by it")
     v.add_argument(
-        "--confidence", type=_confidence, default=1e-6, metavar="1-BETA", help="the certificate's confidence 1 - beta"
+        "--confidence",
+        type=_confidence,
+        default=BETA,
+        metavar="1-BETA",
+        help="the certificate's confidence, as 0.999999 or 1-1e-6 (default: 1-%(default)g)",
     )
     v.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the certificate's and falsifier's draws")
-    v.add_argument("--budget", type=_positive_int, default=2000, help="runs of the falsifier")
+    v.add_argument("--budget", type=_positive_int, default=BUDGET, help="runs of the falsifier")
     v.add_argument("--strict", action="store_true", help="also require the paper's sufficient conditions")
     v.add_argument("--theory-only", action="store_true", help="no runs: the conditions and local stability alone")
     v.add_argument("--out", help="folder for the falsifier's counterexamples (scenario files)")
@@ -623,7 +629,7 @@ def parser() -> argparse.ArgumentParser:
     f = sub.add_parser("falsify", help="search the declared uncertainty for failing runs; write them as scenarios")
     f.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     f.add_argument("--out", required=True, help="folder for the counterexamples (counterexample-K.toml)")
-    f.add_argument("--budget", type=_positive_int, default=2000, help="runs of the search")
+    f.add_argument("--budget", type=_positive_int, default=BUDGET, help="runs of the search")
     f.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the search")
     f.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     f.add_argument("--quiet", action="store_true", help="no progress line on stderr")

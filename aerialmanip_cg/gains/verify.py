@@ -156,26 +156,11 @@ def verify_gains(
     )
     if runs:
         n = sample_size(risk, beta)
-        report.certificate = certify(
-            scenario,
-            risk=risk,
-            beta=beta,
-            seed=seed,
-            workers=workers,
-            lanes=lanes,
-            stop=stop,
-            progress=None if progress is None else lambda f: progress(f * n / (n + budget)),
-        )
-        done = report.certificate.runs
-        report.falsification = falsify(
-            scenario,
-            budget=budget,
-            seed=seed,
-            workers=workers,
-            lanes=lanes,
-            stop=stop,
-            progress=None if progress is None else lambda f: progress((done + f * budget) / (done + budget)),
-        )
+        shared = {"seed": seed, "workers": workers, "lanes": lanes, "stop": stop}
+        on_runs = None if progress is None else lambda f: progress(f * n / (n + budget))
+        report.certificate = certify(scenario, risk=risk, beta=beta, progress=on_runs, **shared)
+        on_search = None if progress is None else lambda f: progress((n + f * budget) / (n + budget))
+        report.falsification = falsify(scenario, budget=budget, progress=on_search, **shared)
     if maps and poses["reachable"]:
         from aerialmanip_cg.gains.maps import admissible_gains
 
