@@ -129,9 +129,7 @@ def _rows_for(t: np.ndarray, fps: float, speed: float) -> np.ndarray:
     return np.minimum(np.searchsorted(t, times), t.size - 1)
 
 
-def animate(
-    frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0, dpi: int = 80, progress=None
-) -> Path:
+def animate(frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0, dpi: int = 80, progress=None) -> Path:
     """Write the animation to out (.gif or .mp4); returns out. progress, when given, is called
     with the fraction of the frames drawn."""
     out = Path(out)

@@ -311,6 +311,11 @@ def _tune(args) -> int:
         paper_ordering=args.paper_ordering,
         keep=tuple(args.keep or ()),
         seed=args.seed,
+        design_draws=args.design_draws,
+        evaluations=args.evaluations,
+        rounds=args.rounds,
+        budget=args.budget,
+        workers=args.workers,
         progress=None if args.quiet else _ProgressLine("tuning"),
     )
     g = result.gains
@@ -570,6 +575,7 @@ def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
     from aerialmanip_cg.gains.certificate import BETA, RISK
     from aerialmanip_cg.gains.falsify import BUDGET
+    from aerialmanip_cg.gains.tune import EVALUATIONS, N_DESIGN, ROUNDS
 
     p = _Parser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")
@@ -640,6 +646,11 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--paper-ordering", action="store_true", help="require eps_bar > eps (Section 4)")
     t.add_argument("--keep", nargs="+", metavar="NAME", help="gains held at the scenario's values")
     t.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the design draws and the certificate")
+    t.add_argument("--design-draws", type=_positive_int, default=N_DESIGN, help="draws every candidate flies")
+    t.add_argument("--evaluations", type=_positive_int, default=EVALUATIONS, help="candidates per round")
+    t.add_argument("--rounds", type=_positive_int, default=ROUNDS, help="rounds of search and certification")
+    t.add_argument("--budget", type=_positive_int, default=BUDGET, help="runs of the certifying falsifier")
+    t.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     t.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     t.set_defaults(handler=_tune)
     c = sub.add_parser("campaign", help="dispersed runs of a scenario: failure probability, sensitivities")

@@ -31,8 +31,8 @@ from aerialmanip_cg.uncertainty import failed, margins
 # Runs handed to the lane core per call, in lane widths: between calls a stopping search is seen.
 LANE_BATCH = 64
 
-
 __all__ = ["Interrupted", "Outcomes", "Stop", "lane_cores", "lane_eligible", "run_outcomes", "run_states"]
+
 
 def lane_cores() -> dict[int, str]:
     """The lane cores this build and CPU run (lanes -> instruction set), widest first; empty
@@ -104,16 +104,6 @@ class Outcomes:
             failed=np.array([failed(st, r, requirements) for st, r in zip(status, rows, strict=True)], dtype=bool),
         )
 
-    @staticmethod
-    def concat(parts: Sequence["Outcomes"]) -> "Outcomes":
-        return Outcomes(
-            status=np.concatenate([p.status for p in parts]),
-            t_stop=np.concatenate([p.t_stop for p in parts]),
-            metrics={k: np.concatenate([p.metrics[k] for p in parts]) for k in METRICS},
-            margin=np.concatenate([p.margin for p in parts]),
-            failed=np.concatenate([p.failed for p in parts]),
-        )
-
 
 def run_outcomes(
     runs: Sequence[tuple[Scenario, np.ndarray]],
@@ -138,7 +128,7 @@ def run_outcomes(
     parts = [runs[i : i + batch] for i in range(0, len(runs), batch)]
 
     def one(part):
-        if stop is not None and stop.is_set():
+        if stop.is_set():
             raise Interrupted
         return run_states(part, lanes, stop)
 

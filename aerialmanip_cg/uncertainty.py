@@ -42,10 +42,10 @@ NORMAL_REACH = 6.0
 
 # Dispersible keys of each scenario table. plant.* changes the true plant only; controller_model.*
 # the controller's model; vectors and matrices take a component index or a relative factor.
-_PLANT_KEYS = tuple(Plant.__dataclass_fields__)
+PLANT_KEYS = tuple(Plant.__dataclass_fields__)
 _KEYS = {
-    "plant": _PLANT_KEYS,
-    "controller_model": _PLANT_KEYS,
+    "plant": PLANT_KEYS,
+    "controller_model": PLANT_KEYS,
     "gains": GAIN_NAMES,
     "limits": tuple(Limits.__dataclass_fields__),
     "wind": tuple(Wind.__dataclass_fields__),
@@ -348,6 +348,27 @@ def run_seed(seed: int, run: int, stream: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=(run, stream)).generate_state(1, np.uint64)[0] >> np.uint64(1))
 
 
+def with_noise_seed(scenario: Scenario, seed: int, run: int) -> Scenario:
+    """scenario with run `run`'s own sensing noise seed (when it has [sensing])."""
+    if scenario.sensing is None:
+        return scenario
+    return replace(scenario, sensing=replace(scenario.sensing, seed=run_seed(seed, run, NOISE_STREAM)))
+
+
+def seeded(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, np.ndarray]:
+    """Run `run` of `seed` from its scenario (the drawn values already in): its noise seed and its
+    initial state, drawn in the scenario's [initial.spread] from SeedSequence(seed, (run, 0))."""
+    scenario = with_noise_seed(scenario, seed, run)
+    return scenario, scenario.initial.draw_with(run_rng(seed, run, INITIAL_STREAM))
+
+
+def values_at(dispersions: tuple["Dispersion", ...], unit: np.ndarray) -> list[dict[str, float]]:
+    """Dispersed values of points of the unit cube (one row each, one column per dispersion);
+    the inverse CDFs are evaluated a column at a time."""
+    columns = {d.name: d.distribution.ppf(unit[:, j]) for j, d in enumerate(dispersions)}
+    return [{name: float(col[k]) for name, col in columns.items()} for k in range(unit.shape[0])]
+
+
 def _canonical(d: Dispersion) -> tuple:
     return (d.table, d.key, d.index, d.sub)
 
@@ -473,25 +494,13 @@ class Uncertainty:
     def scenario_for(self, values: dict[str, float]) -> Scenario:
         return apply(self.scenario, self.dispersions, values, f"{self.scenario.name}: [uncertainty] draw")
 
-    def with_noise_seed(self, scenario: Scenario, seed: int, run: int) -> Scenario:
-        """scenario with run `run`'s own sensing noise seed (when it has [sensing])."""
-        if scenario.sensing is None:
-            return scenario
-        return replace(scenario, sensing=replace(scenario.sensing, seed=run_seed(seed, run, NOISE_STREAM)))
-
     def draw(self, seed: int, run: int) -> tuple[Scenario, np.ndarray, dict[str, float]]:
         """Run `run` of the random draws with `seed`, as a certificate and a campaign with
         sampling = "random" draw it: (scenario, initial state, dispersed values)."""
         unit = run_rng(seed, run, DESIGN_STREAM).random(len(self.dispersions))
-        values = self.values_at(unit[None])[0]
-        scenario = self.with_noise_seed(self.scenario_for(values), seed, run)
-        return scenario, self.scenario.initial.draw_with(run_rng(seed, run, INITIAL_STREAM)), values
-
-    def values_at(self, unit: np.ndarray) -> list[dict[str, float]]:
-        """Dispersed values of points of the unit cube (one row each, one column per dispersion);
-        the inverse CDFs are evaluated a column at a time."""
-        columns = {d.name: d.distribution.ppf(unit[:, j]) for j, d in enumerate(self.dispersions)}
-        return [{name: float(col[k]) for name, col in columns.items()} for k in range(unit.shape[0])]
+        values = values_at(self.dispersions, unit[None])[0]
+        scenario, x0 = seeded(self.scenario_for(values), seed, run)
+        return scenario, x0, values
 
 
 def uncertainty_of(scenario: Scenario) -> Uncertainty:

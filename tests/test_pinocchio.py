@@ -23,9 +23,7 @@ def _R(theta):
 def _omega(theta):
     """Body rates = Omega(theta) theta_dot for ZYX Euler angles, written here (works on complex)."""
     f, t = theta[0], theta[1]
-    return np.array(
-        [[1, 0, -np.sin(t)], [0, np.cos(f), np.sin(f) * np.cos(t)], [0, -np.sin(f), np.cos(f) * np.cos(t)]]
-    )
+    return np.array([[1, 0, -np.sin(t)], [0, np.cos(f), np.sin(f) * np.cos(t)], [0, -np.sin(f), np.cos(f) * np.cos(t)]])
 
 
 def _pinocchio_accelerations(model, data, scenario, x, u, w):

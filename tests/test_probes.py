@@ -146,7 +146,7 @@ def test_replay_of_a_long_campaign_says_what_fits(root, tmp_path, capsys):
     )
     spec = _campaign(tmp_path, root, runs=1, scenario=long)
     out = tmp_path / "out"
-    # A made-up record of a finished campaign is enough: replay refuses before it runs anything.
+    # One 10,000 s run (a few seconds on the lane core); the replay is refused before it runs.
     assert cli.main(["campaign", str(spec), "--out", str(out), "--quiet", "--no-plots", "--runs", "1"]) in (0, 1)
     err = _refused(["replay", out, "0"], capsys, "use --output-every")
     assert "MiB" in err

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from aerialmanip_cg.campaign.spec import Campaign
-from aerialmanip_cg.uncertainty import DESIGN_STREAM, run_rng
+from aerialmanip_cg.uncertainty import DESIGN_STREAM, run_rng, values_at
 
 # The key of the one generator that scrambles the Sobol' sequence or builds the hypercube.
 _DESIGN_KEY = (2**32 - 1,)
@@ -52,5 +52,4 @@ def unit_design(campaign: Campaign, start: int, stop: int) -> np.ndarray:
 def values_of(campaign: Campaign, unit: np.ndarray) -> list[dict[str, float]]:
     """The dispersed values of runs from their points of the unit cube (one row each); the
     inverse CDFs are evaluated a column at a time."""
-    columns = {d.name: d.distribution.ppf(unit[:, j]) for j, d in enumerate(campaign.dispersions)}
-    return [{name: float(col[k]) for name, col in columns.items()} for k in range(unit.shape[0])]
+    return values_at(campaign.dispersions, unit)

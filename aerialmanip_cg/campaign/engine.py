@@ -35,7 +35,7 @@ from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.runs import LANE_BATCH, Interrupted, Stop, lane_cores, lane_eligible, run_states
 from aerialmanip_cg.scenario import InitialState, Scenario
 from aerialmanip_cg.simulation import METRICS, ROW_BYTES, STATUS_NAMES, Result, metrics, plan, simulate
-from aerialmanip_cg.uncertainty import INITIAL_STREAM, NOISE_STREAM, margin_of, run_rng, run_seed
+from aerialmanip_cg.uncertainty import margin_of, seeded
 
 # Target wall time of one chunk, and the bounds of its size in runs.
 CHUNK_SECONDS = 1.0
@@ -105,12 +105,8 @@ def columns(campaign: Campaign) -> list[str]:
 
 def run_setup(campaign: Campaign, run: int, values: dict[str, float]) -> tuple[Scenario, np.ndarray]:
     """Run `run`'s scenario, from its dispersed values (and its own sensing noise seed), and its
-    initial state."""
-    scenario = campaign.scenario_for(values, run=run)
-    if scenario.sensing is not None:
-        scenario = replace(scenario, sensing=replace(scenario.sensing, seed=run_seed(campaign.seed, run, NOISE_STREAM)))
-    x0 = scenario.initial.draw_with(run_rng(campaign.seed, run, INITIAL_STREAM))
-    return scenario, x0
+    initial state (uncertainty.seeded)."""
+    return seeded(campaign.scenario_for(values, run=run), campaign.seed, run)
 
 
 def run_one(campaign: Campaign, run: int, values: dict[str, float]) -> dict:
@@ -292,11 +288,12 @@ def _metadata(campaign: Campaign, chunk_size: int, backend: str, lanes: tuple[in
     }
 
 
-def part_identity(campaign: Campaign, chunk_size: int, chunk: int) -> dict:
-    """What a part of chunk `chunk` carries in its metadata (storage.write_part)."""
+def part_identity(campaign: Campaign, chunk_size: int, chunk: int, spec_hash: str | None = None) -> dict:
+    """What a part of chunk `chunk` carries in its metadata (storage.write_part); spec_hash, the
+    campaign's, when the caller has it already."""
     start = chunk * chunk_size
     return {
-        "spec_hash": campaign.spec_hash(),
+        "spec_hash": spec_hash or campaign.spec_hash(),
         "chunk_size": chunk_size,
         "chunk": chunk,
         "runs": [start, min(campaign.runs, start + chunk_size)],
@@ -323,12 +320,11 @@ def read_metadata(out: Path) -> dict:
 
 
 def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | None, int | None, set[int]]:
-    """Check the output folder; with resume, returns the chunk size and lanes to keep and the
-    finished chunks (each part checked against the campaign). Deletes nothing."""
-    if out.exists() and not out.is_dir():
-        raise CampaignError(f"{out}: the output path exists and is not a folder")
+    """Check the output folder (run_campaign has made sure it is one); with resume, returns the
+    chunk size and lanes to keep and the finished chunks (each part checked against the
+    campaign). Deletes nothing."""
     if not resume:
-            return None, None, set()
+        return None, None, set()
     if not (out / "campaign.json").exists():
         raise CampaignError(f"{out}: nothing to resume (no campaign.json)")
     meta = read_metadata(out)
@@ -337,7 +333,8 @@ def _prepare_out(out: Path, campaign: Campaign, resume: bool) -> tuple[int | Non
     if meta["code_hash"] != _core.code_hash():
         raise CampaignError(f"{out}: the campaign there ran other C (code hash differs): refusing to resume")
     size = meta["chunk_size"]
-    done = storage.finished_chunks(out, lambda k: part_identity(campaign, size, k))
+    spec_hash = campaign.spec_hash()
+    done = storage.finished_chunks(out, lambda k: part_identity(campaign, size, k, spec_hash))
     return size, meta.get("lanes", 1), done
 
 
@@ -401,6 +398,7 @@ def _run(campaign, out, workers, client, progress, chunk_size, resume, figures, 
         _clear(out)  # everything is checked: only now do the earlier campaign's files go
         storage.write_json(out / "campaign.json", _metadata(campaign, chunk_size, backend, lane_choice))
     chunks = make_chunks(campaign, chunk_size, done)
+    spec_hash = campaign.spec_hash()
     parts: dict[int, pd.DataFrame] = {}
     runs_done = sum(min(campaign.runs, (k + 1) * chunk_size) - k * chunk_size for k in done)
     bar = _progress(progress, campaign.runs, runs_done)
@@ -413,7 +411,8 @@ def _run(campaign, out, workers, client, progress, chunk_size, resume, figures, 
             stream = _on_threads(campaign, chunks, workers, n)
         for chunk, table in stream:
             if out is not None:
-                storage.write_part(out, chunk.index, table, part_identity(campaign, chunk_size, chunk.index))
+                identity = part_identity(campaign, chunk_size, chunk.index, spec_hash)
+                storage.write_part(out, chunk.index, table, identity)
             else:
                 parts[chunk.index] = table
             failures += int(table["failed"].sum())

@@ -19,7 +19,6 @@ from aerialmanip_cg.scenario import Scenario, ScenarioError, parse_scenario, rea
 from aerialmanip_cg.uncertainty import Dispersion, Reader, UncertaintyError
 
 SAMPLINGS = ("random", "sobol", "lhs")
-_PLANT_KEYS = uncertainty._PLANT_KEYS
 
 
 class CampaignError(UncertaintyError):
@@ -129,7 +128,7 @@ def _parse_campaign(data: dict, path: str, document: dict | None) -> Campaign:
         raise CampaignError(f"{path}: scenario {scenario_path}: {exc}") from None
     document = copy.deepcopy(document)
     model = base.controller_model
-    document["controller_model"] = {k: np.asarray(getattr(model, k)).tolist() for k in _PLANT_KEYS}
+    document["controller_model"] = {k: np.asarray(getattr(model, k)).tolist() for k in uncertainty.PLANT_KEYS}
     runs = top.integer("runs", minimum=1, maximum=MAX_RUNS)
     seed = top.integer("seed", 0)
     sampling = top.get("sampling", "random")

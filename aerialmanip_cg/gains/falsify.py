@@ -31,7 +31,7 @@ from aerialmanip_cg.files import atomic_write
 from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import InitialState, Scenario, ScenarioError, scenario_toml
 from aerialmanip_cg.simulation import Stop
-from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of
+from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of, values_at, with_noise_seed
 
 BUDGET = 2000
 # The smallest population: CMA-ES's own default (4 + 3 ln n) is smaller than a lane call needs.
@@ -88,9 +88,9 @@ class _Space:
         self.dim = self.d + self.axes.size
 
     def run(self, z: np.ndarray, k: int) -> tuple[Scenario, np.ndarray, dict[str, float]]:
-        values = self.u.values_at(z[None, : self.d])[0] if self.d else {}
-        scenario = self.u.with_noise_seed(self.u.scenario_for(values), self.seed, k)
-        initial = self.u.scenario.initial
+        values = values_at(self.u.dispersions, z[None, : self.d])[0] if self.d else {}
+        scenario = with_noise_seed(self.u.scenario_for(values), self.seed, k)
+        initial = scenario.initial  # the drawn one: an initial.nominal dispersion moves its centre
         x0 = initial.nominal.copy()
         x0[self.axes] += (2.0 * z[self.d :] - 1.0) * initial.spread[self.axes]
         return scenario, x0, values

@@ -171,12 +171,16 @@ def _finite(v: float) -> float | None:
 
 
 # The equation column fits the longest equation: none is cut.
-_ID, _EQUATION = 10, 2 + max(
-    len(e)
-    for e in (
-        "atan((m D2xy* + sqrt(2) (eps_bar + eps) lambda2*) / v_c,z) < max_pitch",
-        "(M + m) g + m D2* + sqrt(3) (eps_bar + eps) lambda2* <= T_max",
-    )
+_ID, _EQUATION = (
+    10,
+    2
+    + max(
+        len(e)
+        for e in (
+            "atan((m D2xy* + sqrt(2) (eps_bar + eps) lambda2*) / v_c,z) < max_pitch",
+            "(M + m) g + m D2* + sqrt(3) (eps_bar + eps) lambda2* <= T_max",
+        )
+    ),
 )
 
 

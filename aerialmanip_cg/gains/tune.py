@@ -29,6 +29,7 @@ import numpy as np
 
 from aerialmanip_cg.files import atomic_write
 from aerialmanip_cg.gains.bounds import arm_poses, reference_bounds
+from aerialmanip_cg.gains.falsify import BUDGET
 from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import local_stability, sample_indices
 from aerialmanip_cg.gains.verify import verify_gains
@@ -77,14 +78,11 @@ def _design_draws(u, seed: int, start: int, stop: int) -> list[tuple[Scenario, n
     """Design draws start..stop-1: the odd ones with the initial state moved to a vertex of its box
     (each spread component at +-spread, the signs from the draw's own generator)."""
     out = []
-    spread = u.scenario.initial.spread
     for k in range(start, stop):
         scenario, x0, _ = u.draw(_DESIGN_SEED + seed, k)
         if k % 2:
-            signs = np.random.default_rng(np.random.SeedSequence(_DESIGN_SEED + seed, spawn_key=(k, 3))).choice(
-                (-1, 1), 18
-            )
-            x0 = u.scenario.initial.nominal + signs * spread
+            rng = np.random.default_rng(np.random.SeedSequence(_DESIGN_SEED + seed, spawn_key=(k, 3)))
+            x0 = scenario.initial.nominal + rng.choice((-1, 1), 18) * scenario.initial.spread
         out.append((scenario, x0))
     return out
 
@@ -114,12 +112,12 @@ def tune(
     design_draws: int = N_DESIGN,
     evaluations: int = EVALUATIONS,
     rounds: int = ROUNDS,
-    budget: int | None = None,
+    budget: int = BUDGET,
     workers: int | None = None,
     progress=None,
 ) -> TuneResult:
     """Search the gains; see the module docstring for the objective, the constraints and the
-    certificate. budget is the falsifier's (verify_gains' default when None)."""
+    certificate. budget is the falsifier's."""
     import cma
 
     unknown = sorted(set(keep) - set(GAIN_NAMES))
@@ -175,7 +173,7 @@ def tune(
         es.optimize(evaluate, maxfun=evaluations)
         best = np.clip(es.result.xbest, low, high)
         tuned = _trial(scenario, free, best)
-        report = verify_gains(tuned, maps=False, seed=seed, workers=workers, **({"budget": budget} if budget else {}))
+        report = verify_gains(tuned, maps=False, seed=seed, workers=workers, budget=budget)
         if report.passed:
             break
         # Repetitive scenario design: what failed joins the design draws, which double.
@@ -184,7 +182,6 @@ def tune(
         examples = [(ex.scenario, ex.x0) for ex in report.falsification.counterexamples]
         examples.append((report.falsification.worst.scenario, report.falsification.worst.x0))
         draws = draws + more + failed + examples
-    tuned = _trial(scenario, free, best)
     final = run_outcomes([(replace(s, gains=tuned.gains), x) for s, x in draws], u.requirements, lanes=lanes)
     failures, p95 = int(final.failed.sum()), _score(final)[2]
     result = TuneResult(

@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from aerialmanip_cg.core import call
 from aerialmanip_cg.gains.bounds import ELBOW_BRANCH, arm_poses, disturbances, reference_bounds
 from aerialmanip_cg.gains.certificate import BETA, RISK, certify, sample_size
 from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions, unit_consistent
@@ -27,6 +28,7 @@ from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import LocalStability, local_stability
 from aerialmanip_cg.gains.suggestions import suggestions
 from aerialmanip_cg.kinematics import arm
+from aerialmanip_cg.plant import plant_vector
 from aerialmanip_cg.scenario import Scenario
 from aerialmanip_cg.simulation import Result, Stop, simulate
 from aerialmanip_cg.uncertainty import uncertainty_of
@@ -82,17 +84,12 @@ def local_rows(s: Scenario, local: LocalStability | None, reason: str) -> list[C
     return out
 
 
-def _rotation(theta: np.ndarray) -> np.ndarray:
-    """R(theta) = Rz(psi) Ry(vartheta) Rx(phi) (ZYX) of each row (n, 3) -> (n, 3, 3)."""
-    (cf, ct, cp), (sf, st, sp) = np.cos(theta.T), np.sin(theta.T)
-    return np.stack(
-        [
-            np.stack([cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf], -1),
-            np.stack([sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf], -1),
-            np.stack([-st, ct * sf, ct * cf], -1),
-        ],
-        -2,
-    )
+def _rotations(x: np.ndarray, s: Scenario) -> np.ndarray:
+    """R(theta) of each row of x (n, 18), from the generated `drawing` function (the model's own
+    rotation), as (n, 3, 3)."""
+    n = x.shape[0]
+    (_, R), _ = call("drawing", n, [np.ascontiguousarray(x), plant_vector(s.plant)], n_checked=1)
+    return R.reshape(n, 3, 3).transpose(0, 2, 1)  # column-major to (row, column)
 
 
 def gamma_eta_plus_d(result: Result) -> np.ndarray:
@@ -102,7 +99,9 @@ def gamma_eta_plus_d(result: Result) -> np.ndarray:
     J = arm(result.x[:, 6:9], s.plant).J
     force = -np.linalg.solve(np.transpose(J, (0, 2, 1)), result.u[:, 0:3, None])[..., 0]
     force[:, 2] += result.v_c_norm
-    dR = _rotation(result.x[:, 3:6]) - _rotation(result.theta_c)
+    commanded = result.x.copy()
+    commanded[:, 3:6] = result.theta_c
+    dR = _rotations(result.x, s) - _rotations(commanded, s)
     return np.linalg.norm(np.einsum("nij,nj->ni", dR, force) + result.w[:, 0:3], axis=1)
 
 

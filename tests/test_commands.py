@@ -1,0 +1,74 @@
+"""Each subcommand as a user types it, through cli.main([...]), on its path that succeeds."""
+
+import json
+
+import pandas as pd
+import pytest
+
+import aerialmanip_cg as am
+from aerialmanip_cg import cli
+from aerialmanip_cg.scenario import GAIN_NAMES
+
+
+def test_scenarios(capsys):
+    assert cli.main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    for name in ("certified", "default", "model_error", "paper", "truth", "wind_and_model_error"):
+        assert f"  {name} " in out
+
+
+def test_animate(tmp_path, capsys):
+    from PIL import Image
+
+    gif = tmp_path / "a.gif"
+    assert cli.main(["animate", "default", "--out", str(gif), "--fps", "2", "--speed", "4"]) == 0
+    with Image.open(gif) as im:
+        assert im.n_frames == 11  # 20 s at 4x and 2 frames a second, both ends
+    assert str(gif) in capsys.readouterr().out
+
+
+def test_falsify(root, tmp_path, capsys):
+    out = tmp_path / "cx"
+    assert cli.main(["falsify", str(root / "tests/data/retired_certified.toml"), "--out", str(out), "--quiet"]) == 1
+    files = sorted(out.glob("counterexample-*.toml"))
+    assert files and not am.simulate(am.load_scenario(files[0])).status.ok
+    clean = tmp_path / "none"
+    assert cli.main(["falsify", "certified", "--out", str(clean), "--budget", "64", "--quiet"]) == 0
+    assert list(clean.iterdir()) == [] and "falsifier: 64 runs" in capsys.readouterr().out
+
+
+def test_tune(root, tmp_path, capsys):
+    """A short search of k_D alone from the certified design: a certified file, only its gains and
+    header changed."""
+    out = tmp_path / "tuned.toml"
+    keep = [n for n in GAIN_NAMES if n != "k_D"]
+    args = ["--evaluations", "6", "--design-draws", "8", "--rounds", "1", "--budget", "64", "--quiet"]
+    code = cli.main(["tune", str(root / "scenarios/certified.toml"), "--out", str(out), "--keep", *keep, *args])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    tuned, before = am.load_scenario(out), am.load_scenario("certified")
+    assert all(getattr(tuned.gains, n) == getattr(before.gains, n) for n in keep)
+    assert "PASS" in out.read_text().splitlines()[5] and "wrote" in text
+
+
+def test_compare(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    args = ["compare", "default", "certified", "--campaign", "wind_and_model_error", "--runs", "32", "--out", str(out)]
+    assert cli.main(args) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 32 and "McNemar" in capsys.readouterr().out
+
+
+def test_replay(root, tmp_path):
+    """A campaign's run replayed with every step recorded: the metrics its row has (the row ran on
+    the lane core, the replay on the scalar core: 1e-9)."""
+    spec, out = root / "campaigns" / "wind_and_model_error.toml", tmp_path / "camp"
+    assert cli.main(["campaign", str(spec), "--runs", "8", "--out", str(out), "--no-plots", "--quiet"]) in (0, 1)
+    row = pd.read_parquet(out / "runs").set_index("run").loc[3]
+    code = cli.main(["replay", str(out), "3", "--out", str(tmp_path / "r"), "--no-plots"])
+    assert code == (0 if row.status == "completed" else 1)
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["simulated_time_s"] == pytest.approx(row.t_stop)
+    if row.status == "completed":
+        after = summary["end_effector_error_m"]["after_transient"]
+        assert after["max"] == pytest.approx(row.ee_error_max, rel=1e-9)
