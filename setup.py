@@ -17,16 +17,22 @@ from setuptools import Extension, setup
 from setuptools.command.build_py import build_py
 
 NATIVE = "aerialmanip_cg/_native"
+# Every arm's model (amcg_model.c is the first arm's, amcg_<arm>_model.c the others') and their
+# registry, as derive/codegen.py writes them.
+MODELS = sorted(str(p) for p in Path("generated").glob("amcg*_model.c"))
 SOURCES = [
-    "generated/amcg_model.c",
+    *MODELS,
+    "generated/amcg_arms.c",
     f"{NATIVE}/simulate.c",
     f"{NATIVE}/core.c",
     f"{NATIVE}/lanes_avx512.c",
     f"{NATIVE}/lanes_avx2.c",
 ]
 HEADERS = [
-    "generated/amcg_model.h",
-    "generated/amcg_lanes.c",
+    *sorted(str(p) for p in Path("generated").glob("amcg*_model.h")),
+    *sorted(str(p) for p in Path("generated").glob("amcg*_lanes.c")),
+    "generated/amcg_arms.h",
+    "generated/amcg_lane_arms.c",
     f"{NATIVE}/simulate.h",
     f"{NATIVE}/lanes.h",
     f"{NATIVE}/lane_driver.c",

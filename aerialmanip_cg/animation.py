@@ -19,7 +19,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, call
+from aerialmanip_cg.core import ARMS, CLOSED_LOOP_PARAMS, DEFAULT_ARM, call
 
 if TYPE_CHECKING:
     from aerialmanip_cg.simulation import Result
@@ -55,6 +55,7 @@ class Frames:
     plant: np.ndarray  # the "plant" block of the closed-loop parameter vector
     name: str
     status: str
+    arm: str = DEFAULT_ARM
 
     @classmethod
     def of(cls, result: "Result") -> "Frames":
@@ -68,6 +69,7 @@ class Frames:
             _plant_block(closed_loop_params(result.scenario)),
             result.scenario.name,
             result.status.reason,
+            result.scenario.arm,
         )
 
     @classmethod
@@ -80,6 +82,8 @@ class Frames:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in ("t", "x", "r", "w", "params")}
+                # Runs written before arms were data have no "arm": theirs was the first.
+                arm = str(data["arm"]) if "arm" in data.files else DEFAULT_ARM
         except (OSError, KeyError, ValueError, EOFError) as exc:
             raise ValueError(f"{path}: not the results of a run ({exc})") from None
         sizes = {"x": len(LAYOUTS["state"]), "r": len(LAYOUTS["reference"]), "w": len(LAYOUTS["disturbance"])}
@@ -96,9 +100,10 @@ class Frames:
                 f"{path}: 'params' must hold the {len(CLOSED_LOOP_PARAMS)} closed-loop parameters, got "
                 f"{arrays['params'].shape}"
             )
-        return cls(
-            arrays["t"], arrays["x"], arrays["r"], arrays["w"], _plant_block(arrays["params"]), Path(folder).name, ""
-        )
+        if arm not in ARMS:
+            raise ValueError(f"{path}: its arm {arm!r} is not one this core serves ({list(ARMS)})")
+        plant = _plant_block(arrays["params"])
+        return cls(arrays["t"], arrays["x"], arrays["r"], arrays["w"], plant, Path(folder).name, "", arm)
 
 
 def _rotor_corners(plant: np.ndarray) -> np.ndarray:
@@ -139,7 +144,7 @@ def animate(frames: Frames, out: Path, *, fps: float = 20.0, speed: float = 1.0,
         raise ValueError(f"{out}: writing MP4 needs ffmpeg on the PATH; write a .gif instead")
     frame_count(float(frames.t[-1] - frames.t[0]), fps, speed)
     n = frames.t.size
-    (points, R), _ = call("drawing", n, [np.ascontiguousarray(frames.x), frames.plant], n_checked=1)
+    (points, R), _ = call("drawing", n, [np.ascontiguousarray(frames.x), frames.plant], n_checked=1, arm=frames.arm)
     points = points.reshape(n, 4, 3)
     R = R.reshape(n, 3, 3).transpose(0, 2, 1)  # column-major to (row, column)
     corners = _rotor_corners(frames.plant)

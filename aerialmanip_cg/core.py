@@ -11,7 +11,12 @@ import numpy as np
 
 from aerialmanip_cg import _core
 
+# Every arm's functions by "arm/name" (amcg_arms.h), numbered as _core.call takes them.
 FUNCTIONS = {name: (index, ins, outs) for index, (name, ins, outs) in enumerate(_core.functions())}
+# The arms the core serves, by name, with their descriptions (derive/arms.py); the first is the
+# default of every scenario.
+ARMS: dict[str, dict] = {a["name"]: a for a in _core.arms()}
+DEFAULT_ARM = next(iter(ARMS))
 LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
 # The closed-loop parameter vector by dotted name, "block.entry", in the generated order.
 CLOSED_LOOP_PARAMS = tuple(tuple(name.split(".", 1)) for name in LAYOUTS["closed_loop_params"])
@@ -74,15 +79,20 @@ def pack_checks(checks: Sequence[tuple[int, int, float, float]]) -> bytes:
     return out
 
 
+def qualified(name: str, arm: str = DEFAULT_ARM) -> str:
+    """The key of an arm's function in FUNCTIONS: "arm/name"."""
+    return f"{arm}/{name}"
+
+
 def call(
-    name: str, n: int, inputs: Sequence[np.ndarray], checks: bytes = b"", n_checked: int = 99
+    name: str, n: int, inputs: Sequence[np.ndarray], checks: bytes = b"", n_checked: int = 99, arm: str = DEFAULT_ARM
 ) -> tuple[list[np.ndarray], int]:
-    """Evaluate a generated function on n rows.
+    """Evaluate the arm's generated function `name` on n rows.
 
     Returns the outputs and the first row whose first n_checked inputs or whose outputs are
     not finite, or whose outputs fail one of the checks (output, entry, lower, upper); or -1.
     """
-    index, _, out_sizes = FUNCTIONS[name]
+    index, _, out_sizes = FUNCTIONS[qualified(name, arm)]
     outputs = [np.empty((n, size)) for size in out_sizes]
     bad = _core.call(index, n, tuple(inputs), tuple(outputs), checks, n_checked)
     return outputs, bad

@@ -24,11 +24,13 @@ UNITS = {
 
 def result_arrays(result: "Result") -> dict[str, np.ndarray]:
     """The arrays of results.npz; params is the closed-loop parameter vector of the run (its
-    entries named by aerialmanip_cg.core.CLOSED_LOOP_PARAMS), so the run can be redrawn."""
+    entries named by aerialmanip_cg.core.CLOSED_LOOP_PARAMS) and arm the name of its arm, so the run
+    can be redrawn."""
     from aerialmanip_cg.simulation import closed_loop_params
 
     return {
         "params": closed_loop_params(result.scenario),
+        "arm": np.array(result.scenario.arm),
         "t": result.t,
         "x": result.x,
         "u": result.u,

@@ -1,9 +1,12 @@
 """Arm kinematics through the compiled core: f_kin, J, cond J, and inverse kinematics.
 
-Inverse kinematics solves f_kin(q) = target (body frame) on a documented branch: q1 faces the
-target (horizontal reach rho > 0), and the elbow is the one with sin(q3) > 0 ("elbow down":
-the forearm bends below the upper arm for the contract's R2 convention). A closed-form guess
-from the planar two-link geometry is refined by Newton's method on the compiled f_kin and J.
+Inverse kinematics solves f_kin(q) = target (body frame) by Newton's method on the compiled f_kin
+and J. For the paper's arm it starts from a closed-form guess on a documented branch: q1 faces
+the target (horizontal reach rho > 0), and the elbow is the one with sin(q3) > 0 ("elbow down":
+the forearm bends below the upper arm for the contract's R2 convention). Any other arm has no
+closed form here: Newton's method, damped, starts from a seed (the arm's own, arms/<arm>.toml,
+unless one is given) and continues along a batch, each target from the previous solution, so
+that a trajectory of targets stays on the seed's branch.
 """
 
 from dataclasses import dataclass
@@ -11,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from aerialmanip_cg.core import as_rows, call
+from aerialmanip_cg.core import ARMS, DEFAULT_ARM, as_rows, call
 from aerialmanip_cg.plant import plant_vector
 from aerialmanip_cg.scenario import Plant
 
@@ -23,10 +26,18 @@ class ArmPose:
     cond_J: np.ndarray  # (n,)
 
 
-def arm(q: ArrayLike, plant: Plant) -> ArmPose:
-    """f_kin(q), J(q) and cond J for one pose or a batch (n, 3)."""
+# The paper's arm: joint 1 about the body z axis, joints 2 and 3 about y, links along z, x, x.
+PAPER_CHAIN = {
+    "axes": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),
+    "directions": ((0.0, 0.0, 1.0),) + ((1.0, 0.0, 0.0),) * 2,
+}
+NEWTON_STEPS = 50
+
+
+def arm(q: ArrayLike, plant: Plant, name: str = DEFAULT_ARM) -> ArmPose:
+    """f_kin(q), J(q) and cond J of the arm `name` for one pose or a batch (n, 3)."""
     rows = as_rows("q", q, 3, "q = (q1, q2, q3)")
-    (f, J, cond), _ = call("arm", rows.shape[0], [rows, plant_vector(plant)], n_checked=1)
+    (f, J, cond), _ = call("arm", rows.shape[0], [rows, plant_vector(plant)], n_checked=1, arm=name)
     return ArmPose(f_kin=f, J=J.reshape(-1, 3, 3).transpose(0, 2, 1), cond_J=cond[:, 0])
 
 
@@ -34,9 +45,70 @@ class Unreachable(ValueError):
     """A target outside the arm's workspace."""
 
 
-def inverse_kinematics(target, plant: Plant, tol: float = 1e-12) -> np.ndarray:
-    """q with f_kin(q) = target (body frame, (3,) or (n, 3)), on the branch of the module docstring."""
+def has_paper_chain(name: str) -> bool:
+    """Whether the arm is the paper's chain (any lengths and p_b), which has a closed-form pose."""
+    description = ARMS[name]
+    return all(tuple(description[k]) == v for k, v in PAPER_CHAIN.items()) and description["lengths"] == (
+        "l1",
+        "l2",
+        "l3",
+    )
+
+
+def inverse_kinematics(
+    target, plant: Plant, tol: float = 1e-12, name: str = DEFAULT_ARM, seed: ArrayLike | None = None
+) -> np.ndarray:
+    """q with f_kin(q) = target (body frame, (3,) or (n, 3)) for the arm `name`: on the branch of
+    the module docstring for the paper's chain (seed unused), from seed (default: the arm's) for
+    any other. Raises Unreachable where Newton's method does not reach the target."""
     targets = as_rows("target", target, 3, "target = (x, y, z) in the body frame")
+    if has_paper_chain(name):
+        q = _paper_guess(targets, plant)
+        for _ in range(20):
+            pose = arm(q, plant, name)
+            err = pose.f_kin - targets
+            if np.abs(err).max() < tol:
+                break
+            q = q - np.linalg.solve(pose.J, err[..., None])[..., 0]
+    else:
+        start = np.asarray(ARMS[name]["seed"] if seed is None else seed, dtype=float)
+        q = np.empty_like(targets)
+        for k, t in enumerate(targets):
+            start = q[k] = _newton(t, start, plant, name, tol)
+    return q[0] if np.ndim(target) == 1 else q
+
+
+def _newton(target: np.ndarray, q: np.ndarray, plant: Plant, name: str, tol: float) -> np.ndarray:
+    """One target by Newton's method from q, each step halved until the error falls (so that a far
+    seed does not jump branches or diverge)."""
+    err = arm(q, plant, name).f_kin[0] - target
+    for _ in range(NEWTON_STEPS):
+        if np.abs(err).max() < tol:
+            return q
+        pose = arm(q, plant, name)
+        try:
+            step = np.linalg.solve(pose.J[0], err)
+        except np.linalg.LinAlgError:
+            break
+        for _ in range(30):
+            trial = q - step
+            trial_err = arm(trial, plant, name).f_kin[0] - target
+            if np.linalg.norm(trial_err) < np.linalg.norm(err):
+                q, err = trial, trial_err
+                break
+            step = step / 2
+        else:
+            break
+    if np.abs(err).max() < max(tol, 1e-9):
+        return q
+    raise Unreachable(
+        f"target {np.round(target, 4).tolist()} is out of reach of arm '{name}' from q = {np.round(q, 4).tolist()}: "
+        f"Newton's method stopped {np.linalg.norm(err):.3g} m away"
+    )
+
+
+def _paper_guess(targets: np.ndarray, plant: Plant) -> np.ndarray:
+    """The closed-form pose of the paper's chain: the planar two-link solution, elbow down."""
     l1, l2, l3 = plant.l
     rel = targets - plant.p_b
     rho = np.hypot(rel[:, 0], rel[:, 1])
@@ -51,11 +123,4 @@ def inverse_kinematics(target, plant: Plant, tol: float = 1e-12) -> np.ndarray:
         )
     q3 = np.arccos(c3)
     q2 = np.arctan2(height, rho) - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
-    q = np.column_stack([np.arctan2(rel[:, 1], rel[:, 0]), q2, q3])
-    for _ in range(20):
-        pose = arm(q, plant)
-        err = pose.f_kin - targets
-        if np.abs(err).max() < tol:
-            break
-        q = q - np.linalg.solve(pose.J, err[..., None])[..., 0]
-    return q[0] if np.ndim(target) == 1 else q
+    return np.column_stack([np.arctan2(rel[:, 1], rel[:, 0]), q2, q3])

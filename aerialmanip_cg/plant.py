@@ -5,7 +5,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS, LAYOUTS, as_rows, batch_size, cached_pack, call, pack, pack_checks
+from aerialmanip_cg.core import (
+    ARMS,
+    DEFAULT_ARM,
+    FUNCTIONS,
+    LAYOUTS,
+    as_rows,
+    batch_size,
+    cached_pack,
+    call,
+    pack,
+    pack_checks,
+    qualified,
+)
 from aerialmanip_cg.scenario import Plant, Rotors, Scenario
 
 STATE_LAYOUT = "x = (p, theta, q, p_dot, theta_dot, q_dot)"
@@ -16,7 +28,7 @@ SINGULAR_COND_J = 1e8
 SINGULAR_COS_PITCH = 1e-8
 
 
-_INDEX = FUNCTIONS["plant_rhs"][0]
+_PLANT_RHS = {arm: FUNCTIONS[qualified("plant_rhs", arm)][0] for arm in ARMS}
 # Rows are rejected in C unless 0 <= cond J <= SINGULAR_COND_J and |cos pitch| >= SINGULAR_COS_PITCH.
 _CHECKS = pack_checks([(1, 0, 0.0, SINGULAR_COND_J), (1, 1, SINGULAR_COS_PITCH, 1.0)])
 
@@ -28,17 +40,17 @@ def plant_vector(plant: Plant) -> np.ndarray:
     return cached_pack(plant, "plant")
 
 
-def plant_rhs(x: ArrayLike, u: ArrayLike, w: ArrayLike, plant: Plant) -> np.ndarray:
-    """x_dot = f(x, u, w) of the Lagrangian model; one vector or a batch (n, 18).
+def plant_rhs(x: ArrayLike, u: ArrayLike, w: ArrayLike, plant: Plant, arm: str = DEFAULT_ARM) -> np.ndarray:
+    """x_dot = f(x, u, w) of the Lagrangian model of the arm; one vector or a batch (n, 18).
 
     Raises ValueError for a wrong shape, a non-finite input, or a state where the model is
-    singular (J(q) singular: elbow straight or end-effector on the joint-1 axis; pitch at +-pi/2).
+    singular (J(q) singular; pitch at +-pi/2).
     """
     params = plant_vector(plant)
     if type(x) is np.ndarray and x.ndim == 1 and type(u) is np.ndarray and type(w) is np.ndarray:
         x_dot, health = np.empty(18), np.empty(2)
         try:
-            if _core.call(_INDEX, 1, (x, u, w, params), (x_dot, health), _CHECKS, 3) < 0:
+            if _core.call(_PLANT_RHS[arm], 1, (x, u, w, params), (x_dot, health), _CHECKS, 3) < 0:
                 return x_dot
         except (TypeError, ValueError, BufferError):
             pass  # not float64, not contiguous or not the right size: the general path says which
@@ -48,7 +60,7 @@ def plant_rhs(x: ArrayLike, u: ArrayLike, w: ArrayLike, plant: Plant) -> np.ndar
         ("w", as_rows("w", w, 9, DISTURBANCE_LAYOUT)),
     ]
     n = batch_size(rows)
-    (x_dot, health), bad = call("plant_rhs", n, [a for _, a in rows] + [params], _CHECKS, 3)
+    (x_dot, health), bad = call("plant_rhs", n, [a for _, a in rows] + [params], _CHECKS, 3, arm=arm)
     if bad >= 0:
         raise ValueError(_diagnose(rows, health))
     return x_dot[0] if all(np.ndim(v) == 1 for v in (x, u, w)) else x_dot
@@ -65,7 +77,7 @@ def _diagnose(rows, health: np.ndarray) -> str:
         q = rows[0][1][min(bad[0], rows[0][1].shape[0] - 1), 6:9]
         return (
             f"singular arm pose at row {bad[0]}: cond J = {cond[bad[0]]:.3g} at q = {np.round(q, 6).tolist()} "
-            "(elbow straight or end-effector on the joint-1 axis)"
+            "(J(q) is singular there: for the paper's arm, elbow straight or end-effector on the joint-1 axis)"
         )
     bad = np.flatnonzero(~(health[:, 1] >= SINGULAR_COS_PITCH))
     if bad.size:
@@ -80,7 +92,11 @@ def truth_blocks(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """The packed links and rotors blocks of a scenario; zeros for massless links and the
     placeholder rotor block when a table is absent (the plant then takes (T, tau) as commanded)."""
     s = scenario
-    links = pack("links", s.links.values(s.plant.l)) if s.links is not None else np.zeros(len(LAYOUTS["links"]))
+    links = (
+        pack("links", s.links.values(s.link_lengths, s.link_directions))
+        if s.links is not None
+        else np.zeros(len(LAYOUTS["links"]))
+    )
     rotors = cached_pack(s.rotors, "rotors") if s.rotors is not None else pack("rotors", Rotors.absent())
     return links, rotors
 
@@ -107,7 +123,7 @@ def truth_plant_rhs(
         if bad.size:
             raise ValueError(f"{name} has non-finite entries (row {bad[0]})")
     (x_dot, command, saturated), _ = call(
-        "truth_plant_rhs", n, [a for _, a in rows] + [plant_vector(scenario.plant), links, rotors]
+        "truth_plant_rhs", n, [a for _, a in rows] + [plant_vector(scenario.plant), links, rotors], arm=scenario.arm
     )
     if not np.all(np.isfinite(x_dot)):
         raise ValueError("the truth plant produced non-finite values (a singular arm pose or pitch at +-pi/2)")

@@ -18,16 +18,20 @@ from typing import Any
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS, LAYOUTS
+from aerialmanip_cg.core import ARMS, DEFAULT_ARM, FUNCTIONS, LAYOUTS, qualified
 
 # Written once in derive/ and the driver, read here from the compiled core: the sinusoids per
 # axis of the reference, the gain names, the saturations generated, the integrators.
 N_SINES = sum(name.startswith("amp_x") for name in LAYOUTS["reference_params"])
 GAIN_NAMES: tuple[str, ...] = LAYOUTS["gains"]
-SATURATIONS = tuple(name.removeprefix("control_") for name in FUNCTIONS if name.startswith("control_"))
+SATURATIONS = tuple(
+    name.removeprefix(qualified("control_")) for name in FUNCTIONS if name.startswith(qualified("control_"))
+)
 INTEGRATORS: tuple[str, ...] = _core.methods()
 
 AXES = ("x", "y", "z")
+# The default arm's link directions (the paper's: z, x and x of their frames, arms/paper.toml).
+DEFAULT_DIRECTIONS = ARMS[DEFAULT_ARM]["directions"]
 CONTROLS = ("continuous", "sampled")
 STATE_BLOCKS = ("p", "theta", "q", "p_dot", "theta_dot", "q_dot")
 G_DEFAULT = 9.81
@@ -199,18 +203,26 @@ class Links:
                 )
         _set(self, "inertia", inertia)
 
-    def moments(self, lengths: np.ndarray) -> np.ndarray:
-        """The principal moments, rows per link: as given, or those of uniform rods of these lengths
-        (link 1 lies along its z axis, links 2 and 3 along their x axes)."""
+    def moments(self, lengths: np.ndarray, directions=DEFAULT_DIRECTIONS) -> np.ndarray:
+        """The principal moments in each link's frame, rows per link: as given, or those of uniform
+        rods of these lengths along the links' directions (the arm's; by default the default
+        arm's). A rod's moments are principal in the link's frame only along a coordinate axis:
+        another direction needs 'inertia' given."""
         if self.inertia is not None:
             return self.inertia
+        d = np.asarray(directions, dtype=float)
+        if np.any(np.count_nonzero(d, axis=1) != 1):
+            raise ScenarioError(
+                "[plant.links]: the arm has a link off its frame's axes, where a uniform rod's inertia is not "
+                "diagonal: give 'inertia' (principal moments in each link's frame)"
+            )
         across = self.mass * np.asarray(lengths) ** 2 / 12
-        return np.array([[across[0], across[0], 0.0], [0.0, across[1], across[1]], [0.0, across[2], across[2]]])
+        return across[:, None] * (1.0 - d**2)
 
-    def values(self, lengths: np.ndarray) -> dict[str, float]:
+    def values(self, lengths: np.ndarray, directions=DEFAULT_DIRECTIONS) -> dict[str, float]:
         out = {f"m_{i + 1}": self.mass[i] for i in range(3)}
         out.update({f"c_{i + 1}": self.com[i] for i in range(3)})
-        inertia = self.moments(lengths)
+        inertia = self.moments(lengths, directions)
         for i in range(3):
             out.update({f"I_{i + 1}_{a}": inertia[i, k] for k, a in enumerate(("xx", "yy", "zz"))})
         return out
@@ -513,6 +525,7 @@ class Scenario:
     initial: InitialState
     simulation: Simulation
     source: str = ""
+    arm: str = DEFAULT_ARM
     controller_model: Plant | None = None
     links: Links | None = None
     rotors: Rotors | None = None
@@ -522,6 +535,8 @@ class Scenario:
 
     def __post_init__(self):
         check_name(self.name)
+        if self.arm not in ARMS:
+            raise ScenarioError(f"'arm' must be one of {list(ARMS)} (arms/*.toml, compiled), got {self.arm!r}")
         for f in ("uncertainty", "requirements"):
             if not isinstance(getattr(self, f), dict):
                 raise ScenarioError(f"[{f}] must be a table, got {type(getattr(self, f)).__name__}")
@@ -543,6 +558,8 @@ class Scenario:
         for f, kind in (("links", Links), ("rotors", Rotors), ("sensing", Sensing)):
             if not isinstance(getattr(self, f), (kind, type(None))):
                 raise ScenarioError(f"{f} must be a {kind.__name__} or None, got {type(getattr(self, f)).__name__}")
+        if self.links is not None:
+            self.links.moments(self.link_lengths, self.link_directions)  # rods need axis-aligned links
         sim = self.simulation
         if self.truth_plant and sim.integrator != "rk4":
             raise ScenarioError('[plant.links], [rotors] and [sensing] need [simulation] integrator = "rk4"')
@@ -553,6 +570,16 @@ class Scenario:
                 f"[rotors]: 'time_constant' ({self.rotors.time_constant} s) is shorter than the step "
                 f"({sim.step} s): RK4 cannot follow the motors; use step <= {self.rotors.time_constant}"
             )
+
+    @property
+    def link_lengths(self) -> np.ndarray:
+        """Each link's length (m), in the arm's order: the plant's l entry its description names."""
+        return np.array([self.plant.l[int(n[1]) - 1] for n in ARMS[self.arm]["lengths"]])
+
+    @property
+    def link_directions(self) -> tuple:
+        """Each link's direction in its own frame (the arm's description)."""
+        return ARMS[self.arm]["directions"]
 
     @property
     def truth_plant(self) -> bool:
@@ -679,6 +706,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     top = _Table(data, source, top=True)
     name = top.get("name", default_name(source))
     top.get("description", "")
+    arm = top.get("arm", DEFAULT_ARM)
     sections = {key: top.table(key) for key in ("plant", "gains", "limits", "reference")}
     links = sections["plant"].table("links", None) if "links" in sections["plant"].data else None
     rotors = top.table("rotors", None) if "rotors" in data else None
@@ -701,6 +729,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         initial=_initial(initial),
         simulation=_simple(simulation, Simulation, ("duration",)),
         source=source,
+        arm=arm,
         links=_simple(links, Links, ("mass",)) if links is not None else None,
         rotors=_simple(rotors, Rotors, ("arm_length", "torque_per_thrust", "f_max", "time_constant"))
         if rotors is not None
@@ -731,6 +760,7 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     doc: dict[str, Any] = {"name": s.name}
     if description:
         doc["description"] = description
+    doc["arm"] = s.arm
     doc["plant"] = _table_of(s.plant)
     if s.links is not None:
         doc["plant"]["links"] = _table_of(s.links)

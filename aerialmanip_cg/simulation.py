@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, FUNCTIONS, LAYOUTS, cached_pack, call, index
+from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, FUNCTIONS, LAYOUTS, cached_pack, call, index, qualified
 from aerialmanip_cg.plant import truth_blocks
 from aerialmanip_cg.scenario import Scenario, ScenarioError, Sensing
 
@@ -265,8 +265,8 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
     sat = scenario.gains.saturation
     stepper = "cl_rk4_sampled" if sim.control == "sampled" else "cl_rk4"
     if scenario.truth_plant:
-        arm = "links" if scenario.links is not None else "paper"
-        stepper = f"truth_{arm}_rk4_sampled" if sim.control == "sampled" else f"truth_{arm}_rk4"
+        links = "links" if scenario.links is not None else "paper"
+        stepper = f"truth_{links}_rk4_sampled" if sim.control == "sampled" else f"truth_{links}_rk4"
     config = {
         "method": METHODS[sim.integrator],
         "t_origin": 0.0,
@@ -282,14 +282,15 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         "max_pitch": scenario.limits.max_pitch,
         "transient": sim.transient,
     }
+    step = qualified(f"{stepper}_{sat}", scenario.arm)
     p = Plan(
-        FUNCTIONS[f"{stepper}_{sat}"][0],
-        FUNCTIONS[f"cl_rhs_{sat}"][0],
+        FUNCTIONS[step][0],
+        FUNCTIONS[qualified(f"cl_rhs_{sat}", scenario.arm)][0],
         config,
         closed_loop_params(scenario),
         len(LAYOUTS["truth_state"]) if scenario.truth_plant else 18,
         scenario.sensing,
-        f"{stepper}_{sat}",
+        step,
     )
     if p.rows * ROW_BYTES > MAX_OUTPUT_BYTES:
         raise ScenarioError(
@@ -351,12 +352,15 @@ def initial_state(scenario: Scenario, x0: np.ndarray) -> np.ndarray:
     f0 = np.zeros(len(LAYOUTS["rotor_state"]))
     if scenario.rotors is not None:
         x0 = np.asarray(x0, dtype=np.float64)
-        (r0, _), _ = call("signals", 1, [np.zeros(1), closed_loop_params(scenario)])
+        (r0, _), _ = call("signals", 1, [np.zeros(1), closed_loop_params(scenario)], arm=scenario.arm)
         inputs = [cached_pack(scenario.gains, "gains"), cached_pack(scenario.controller_model, "plant")]
         (u0, _), _ = call(
-            f"control_{scenario.gains.saturation}", 1, [x0, r0[0], *inputs, cached_pack(scenario.limits, "limits")]
+            f"control_{scenario.gains.saturation}",
+            1,
+            [x0, r0[0], *inputs, cached_pack(scenario.limits, "limits")],
+            arm=scenario.arm,
         )
-        (command, _), _ = call("rotor_mixer", 1, [u0[0], cached_pack(scenario.rotors, "rotors")])
+        (command, _), _ = call("rotor_mixer", 1, [u0[0], cached_pack(scenario.rotors, "rotors")], arm=scenario.arm)
         f0 = command[0]
     return np.concatenate([np.asarray(x0, dtype=np.float64), f0])
 

@@ -1,18 +1,20 @@
 """The vehicle as URDF: the UAV body, the arm's three links and the end-effector, for other tools.
 
-The chain is the one derive/links.py writes (docs/truth_plant.md): joint 1 about the body z axis
-at p_b, joint 2 about link 1's y axis at its tip (l1 along z), joint 3 about link 2's y axis at
-its tip (l2 along x), the end-effector a point mass fixed at l3 along link 3's x axis. Each link's
-centre of mass sits at the fraction com of its length and its principal inertias are taken in
-its own frame (Links.moments: uniform rods unless [plant.links] gives them). The UAV body has mass
-M and inertia J_uav about its origin. URDF leaves the floating base to the reader (a free-flyer
-joint in Pinocchio).
+The chain is the arm's description (arms/<arm>.toml, read from the compiled core; derive/links.py
+writes the same frames): joint i turns about its axis a_i at the tip of link i-1 (p_b for joint 1),
+link i reaches l_i along its direction d_i, and the end-effector is a point mass fixed at the tip of
+link 3. Every joint's origin has no rotation, so each link's frame is its joint's. Each link's
+centre of mass sits at the fraction com of its length and its principal inertias are taken in its
+own frame (Links.moments: uniform rods unless [plant.links] gives them). The UAV body has mass M
+and inertia J_uav about its origin. URDF leaves the floating base to the reader (a free-flyer joint
+in Pinocchio).
 """
 
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from aerialmanip_cg.core import ARMS
 from aerialmanip_cg.scenario import Links, Scenario
 
 ARM = ("link1", "link2", "link3")
@@ -48,20 +50,22 @@ def to_urdf(scenario: Scenario) -> str:
     """The scenario's true vehicle as a URDF document; links are massless (mass 0) without
     [plant.links], as in the paper's model."""
     p = scenario.plant
+    description = ARMS[scenario.arm]
+    lengths, directions = scenario.link_lengths, np.array(description["directions"])
     links = scenario.links or Links(mass=np.zeros(3))
-    moments = links.moments(p.l)
-    axes = ((0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (1.0, 0.0, 0.0))  # each link lies along its axis
+    moments = links.moments(lengths, directions)
     parts = [
         f"<robot name={quoteattr(scenario.name)}>",
         '<link name="uav">' + _inertial(p.M, (0, 0, 0), p.J_uav) + "</link>",
     ]
     for k, name in enumerate(ARM):
-        com = np.array(axes[k]) * links.com[k] * p.l[k]
+        com = directions[k] * links.com[k] * lengths[k]
         parts.append(f'<link name="{name}">' + _inertial(links.mass[k], com, np.diag(moments[k])) + "</link>")
     parts.append('<link name="end_effector">' + _inertial(p.m, (0, 0, 0), np.zeros((3, 3))) + "</link>")
-    parts.append(_joint("joint1", "revolute", "uav", "link1", p.p_b, (0, 0, 1)))
-    parts.append(_joint("joint2", "revolute", "link1", "link2", (0, 0, p.l[0]), (0, 1, 0)))
-    parts.append(_joint("joint3", "revolute", "link2", "link3", (p.l[1], 0, 0), (0, 1, 0)))
-    parts.append(_joint("end_effector_mount", "fixed", "link3", "end_effector", (p.l[2], 0, 0)))
+    parents, origin = ("uav",) + ARM, p.p_b
+    for k, name in enumerate(ARM):
+        parts.append(_joint(f"joint{k + 1}", "revolute", parents[k], name, origin, description["axes"][k]))
+        origin = directions[k] * lengths[k]
+    parts.append(_joint("end_effector_mount", "fixed", ARM[-1], "end_effector", origin))
     parts.append("</robot>")
     return "\n".join(parts) + "\n"

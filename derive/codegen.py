@@ -12,7 +12,8 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from derive import layout
+from derive import arms, layout
+from derive.arms import LENGTHS, ArmDescription
 from derive.c_emitter import (
     DOUBLE,
     Precision,
@@ -40,14 +41,15 @@ from derive.closed_loop import (
 from derive.controller import control
 from derive.dynamics import LagrangianModel, derive_model
 from derive.firmware import write_firmware
-from derive.kinematics import rot_y, rot_z
+from derive.links import link_frames
 from derive.plant import BoundModel, link_plant
 from derive.rotors import mix
 from derive.saturation import SATURATIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = ROOT / "scenarios" / "default.toml"
-SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").glob("*.py"))
+# The modules the generated C comes from (urdf_import writes arm descriptions, not C).
+SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").glob("*.py") if p.name != "urdf_import.py")
 
 
 @dataclass(frozen=True)
@@ -90,13 +92,11 @@ def drawing(model: LagrangianModel) -> tuple[dict[str, ca.SX], dict[str, ca.SX]]
     its shoulder (after link 1), its elbow (after link 2) and the end-effector, inertial, and R."""
     x, plant = ca.SX.sym("x", 18), ca.SX.sym("plant", len(layout.PLANT))
     bm = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
-    q, p = model.symbols.x[6:9, 0], x[0:3]
-    l1, l2 = (model.symbols.param(n) for n in ("l1", "l2"))
-    p_b = sp.Matrix([model.symbols.param(n) for n in ("p_b_x", "p_b_y", "p_b_z")])
-    shoulder = p_b + rot_z(q[0]) * sp.Matrix([0, 0, l1])
-    elbow = shoulder + rot_z(q[0]) * rot_y(q[1]) * sp.Matrix([l2, 0, 0])
+    s = model.symbols
+    lengths = {n: s.param(n) for n in LENGTHS}
+    joints = [joint for _, joint, _ in link_frames(model.description, s.q, lengths, s.p_b)]
     R = bm.R
-    points = [p + ca.mtimes(R, bm.sx(v)) for v in (p_b, shoulder, elbow)] + [bm.p_e()]
+    points = [x[0:3] + ca.mtimes(R, bm.sx(v)) for v in joints] + [bm.p_e()]
     return {"x": x, "plant": plant}, {"points": ca.vertcat(*points), "R": R}
 
 
@@ -253,7 +253,12 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
 
 
 def _banner(title: str, precision: Precision, functions: list[Generated], extra_sources: tuple[str, ...] = ()) -> str:
-    counts = "\n".join(f" *   {g.name}: {count_operations(g.function)}" for g in functions)
+    counts = "".join(
+        ["\n * Operations per call (arithmetic and math, after common-subexpression elimination):"]
+        + [f"\n *   {g.name}: {count_operations(g.function)}" for g in functions]
+        if functions
+        else []
+    )
     sources = "\n".join(f" *   {s}" for s in SOURCES + list(extra_sources))
     return f"""/*
  * {title}
@@ -261,11 +266,44 @@ def _banner(title: str, precision: Precision, functions: list[Generated], extra_
  * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
  * Generated from:
 {sources}
- * Tools: CasADi {ca.__version__}, SymPy {sp.__version__}. Precision: {precision.real}.
- * Operations per call (arithmetic and math, after common-subexpression elimination):
-{counts}
+ * Tools: CasADi {ca.__version__}, SymPy {sp.__version__}. Precision: {precision.real}.{counts}
  */
 """
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where one arm's C goes. The first arm of arms.SHIPPED (the paper's) keeps the names it has
+    always had, amcg_* in amcg_model.{h,c}, amcg_lanes.c and the firmware units amcg_controller and
+    amcg32_controller, so that code built on them keeps building; arm A's are amcg_A_*, in
+    amcg_A_model.{h,c}, amcg_A_lanes.c, amcg_A_controller and amcg32_A_controller."""
+
+    arm: ArmDescription
+    first: bool
+
+    @property
+    def prefix(self) -> str:
+        return "amcg_" if self.first else f"amcg_{self.arm.name}_"
+
+    @property
+    def model(self) -> str:
+        return f"{self.prefix}model"
+
+    @property
+    def lanes(self) -> str:
+        return f"{self.prefix}lanes"
+
+    @property
+    def firmware(self) -> tuple[str, str]:
+        return ("amcg", "amcg32") if self.first else (f"amcg_{self.arm.name}", f"amcg32_{self.arm.name}")
+
+    @property
+    def source(self) -> str:
+        return f"arms/{self.arm.name}.toml"
+
+    def title(self, what: str) -> str:
+        """A file's title line; the first arm's files keep theirs unchanged."""
+        return f"aerialmanip-cg {what}." if self.first else f"aerialmanip-cg {what}, arm '{self.arm.name}'."
 
 
 def _layout_c() -> tuple[str, str]:
@@ -305,7 +343,7 @@ def _layout_c() -> tuple[str, str]:
     return "\n".join(decl), "\n".join(defs)
 
 
-def _registry(sigs: list[Signature]) -> str:
+def _registry(sigs: list[Signature], target: Target) -> str:
     out = []
     for sig in sigs:
         args = [f"in[{i}]" for i in range(len(sig.inputs))] + [f"out[{i}]" for i in range(len(sig.outputs))]
@@ -317,57 +355,74 @@ def _registry(sigs: list[Signature]) -> str:
         outs = ", ".join(str(n) for _, n in sig.outputs)
         out.append(f"static const int {sig.name}_in[] = {{{ins}}};\nstatic const int {sig.name}_out[] = {{{outs}}};")
     rows = ",\n".join(
-        f'  {{"{s.name.removeprefix("amcg_")}", {len(s.inputs)}, {len(s.outputs)}, '
+        f'  {{"{s.name.removeprefix(target.prefix)}", {len(s.inputs)}, {len(s.outputs)}, '
         f"{s.name}_in, {s.name}_out, {s.name}_v}}"
         for s in sigs
     )
-    out.append(f"const amcg_function amcg_functions[] = {{\n{rows}\n}};")
-    out.append(f"const int amcg_n_functions = {len(sigs)};")
+    out.append(f"const amcg_function {target.prefix}functions[] = {{\n{rows}\n}};")
+    out.append(f"const int {target.prefix}n_functions = {len(sigs)};")
     return "\n\n".join(out)
 
 
-def write_runtime(functions: list[Generated], out_dir: Path) -> None:
-    emitted = [emit_function(g.function, f"amcg_{g.name}", DOUBLE) for g in functions]
-    layout_decl, layout_defs = _layout_c()
+RUNTIME_TYPES = """\
+/* Uniform entry points, for bindings: in[i] and out[i] point to dense arrays. */
+typedef void (*amcg_entry)(const double *const *in, double *const *out);
+typedef struct {
+  const char *name;
+  int n_in, n_out;
+  const int *in_sizes, *out_sizes;
+  amcg_entry entry;
+} amcg_function;
+extern const amcg_function amcg_functions[];
+extern const int amcg_n_functions;
+
+typedef struct {
+  const char *block;
+  int size;
+  const char *const *names;
+} amcg_layout;
+
+/* The lane variants of LANE_STEPS (amcg_lanes.c, compiled once per instruction set with
+ * AMCG_LANES lanes): the same entry shape, every array [element][AMCG_LANES]. */
+typedef struct {
+  const char *name;
+  amcg_entry entry;
+} amcg_lane_function;
+extern const amcg_layout amcg_layouts[];
+extern const int amcg_n_layouts;"""
+
+
+def write_runtime(functions: list[Generated], target: Target, out_dir: Path) -> None:
+    """The arm's runtime functions. The first arm's header also holds the layouts and the types
+    every arm's functions share; another arm's includes it."""
+    emitted = [emit_function(g.function, f"{target.prefix}{g.name}", DOUBLE) for g in functions]
     protos = "\n".join(f"/* {g.doc} */\n{e.prototype};" for g, e in zip(functions, emitted, strict=True))
-    header = f"""{_banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions)}
-#ifndef AMCG_MODEL_H
-#define AMCG_MODEL_H
+    guard = f"{target.model.upper()}_H"
+    banner = _banner(
+        target.title("runtime core: plant, controller, closed loop (double)"),
+        DOUBLE,
+        functions,
+        (target.source,),
+    )
+    if target.first:
+        layout_decl, layout_defs = _layout_c()
+        n_params = f"#define AMCG_N_CLOSED_LOOP_PARAMS {n_closed_loop_params()}"
+        shared = f"{layout_decl}\n{n_params}\n\n{protos}\n\n{RUNTIME_TYPES}"
+    else:
+        layout_defs = ""
+        shared = (
+            f'#include "amcg_model.h"\n\n{protos}\n\n'
+            f"extern const amcg_function {target.prefix}functions[];\nextern const int {target.prefix}n_functions;"
+        )
+    header = f"""{banner}
+#ifndef {guard}
+#define {guard}
 
 #ifdef __cplusplus
 extern "C" {{
 #endif
 
-{layout_decl}
-#define AMCG_N_CLOSED_LOOP_PARAMS {n_closed_loop_params()}
-
-{protos}
-
-/* Uniform entry points, for bindings: in[i] and out[i] point to dense arrays. */
-typedef void (*amcg_entry)(const double *const *in, double *const *out);
-typedef struct {{
-  const char *name;
-  int n_in, n_out;
-  const int *in_sizes, *out_sizes;
-  amcg_entry entry;
-}} amcg_function;
-extern const amcg_function amcg_functions[];
-extern const int amcg_n_functions;
-
-typedef struct {{
-  const char *block;
-  int size;
-  const char *const *names;
-}} amcg_layout;
-
-/* The lane variants of LANE_STEPS (amcg_lanes.c, compiled once per instruction set with
- * AMCG_LANES lanes): the same entry shape, every array [element][AMCG_LANES]. */
-typedef struct {{
-  const char *name;
-  amcg_entry entry;
-}} amcg_lane_function;
-extern const amcg_layout amcg_layouts[];
-extern const int amcg_n_layouts;
+{shared}
 
 #ifdef __cplusplus
 }}
@@ -377,28 +432,29 @@ extern const int amcg_n_layouts;
 """
     source = "\n".join(
         [
-            _banner("aerialmanip-cg runtime core: plant, controller, closed loop (double).", DOUBLE, functions),
-            '#include <math.h>\n#include "amcg_model.h"\n',
+            banner,
+            f'#include <math.h>\n#include "{target.model}.h"\n',
             *[e.code for e in emitted],
-            _registry([e.signature for e in emitted]),
-            layout_defs,
+            _registry([e.signature for e in emitted], target),
+            *([layout_defs] if layout_defs else []),
             "",
         ]
     )
-    (out_dir / "amcg_model.h").write_text(header)
-    (out_dir / "amcg_model.c").write_text(source)
+    (out_dir / f"{target.model}.h").write_text(header)
+    (out_dir / f"{target.model}.c").write_text(source)
 
 
 # The steps campaigns run, generated in lane form too (write_lanes).
 LANE_STEPS = ("cl_rk4", "cl_rk4_sampled")
 
 
-def write_lanes(functions: list[Generated], out_dir: Path) -> None:
+def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> None:
     """amcg_lanes.c: LANE_STEPS of every saturation over AMCG_LANES runs at once. The file is not
-    compiled alone: aerialmanip_cg/_native/lanes_<isa>.c include it with AMCG_LANES, the
-    instruction set and AMCG_LANE_ISA(name), which names its registry for that set."""
+    compiled alone: amcg_lane_arms.c includes every arm's, and aerialmanip_cg/_native/lanes_<isa>.c
+    includes that with AMCG_LANES, the instruction set and AMCG_LANE_ISA(name), which names each
+    registry for that set. The lane math is declared once, in the first arm's file."""
     lane = [g for g in functions if g.name.rsplit("_", 1)[0] in LANE_STEPS]
-    emitted = [emit_lane_function(g.function, f"amcg_{g.name}_lanes", "AMCG_LANES") for g in lane]
+    emitted = [emit_lane_function(g.function, f"{target.prefix}{g.name}_lanes", "AMCG_LANES") for g in lane]
     wrappers = []
     for e in emitted:
         n_in = len(e.signature.inputs)
@@ -408,49 +464,149 @@ def write_lanes(functions: list[Generated], out_dir: Path) -> None:
             f"static void {e.signature.name}_v(const double *const *in, double *const *out) {{\n"
             f"  {e.signature.name}({', '.join(args)});\n}}"
         )
-    rows = ",\n".join(f'  {{"{g.name}", amcg_{g.name}_lanes_v}}' for g in lane)
-    banner = _banner("aerialmanip-cg lane core: closed-loop steps over AMCG_LANES runs.", DOUBLE, lane)
+    rows = ",\n".join(f'  {{"{g.name}", {target.prefix}{g.name}_lanes_v}}' for g in lane)
+    banner = _banner(
+        target.title("lane core: closed-loop steps over AMCG_LANES runs"),
+        DOUBLE,
+        lane,
+        (target.source,),
+    )
     text = "\n".join(
         [
             banner,
             "#ifndef AMCG_LANES",
             '#error "included by aerialmanip_cg/_native/lanes_<isa>.c, which sets AMCG_LANES"',
             "#endif",
-            '#include <math.h>\n#include "amcg_model.h"\n',
-            lane_math_declarations(),
-            "",
+            f'#include <math.h>\n#include "{target.model}.h"\n',
+            *([lane_math_declarations(), ""] if target.first else []),
             *[e.code for e in emitted],
             "\n\n".join(wrappers),
             "",
-            f"const amcg_lane_function AMCG_LANE_ISA(amcg_lane_functions)[] = {{\n{rows}\n}};",
-            f"const int AMCG_LANE_ISA(amcg_n_lane_functions) = {len(lane)};",
+            f"const amcg_lane_function AMCG_LANE_ISA({target.prefix}lane_functions)[] = {{\n{rows}\n}};",
+            f"const int AMCG_LANE_ISA({target.prefix}n_lane_functions) = {len(lane)};",
             "",
         ]
     )
-    (out_dir / "amcg_lanes.c").write_text(text)
+    (out_dir / f"{target.lanes}.c").write_text(text)
+
+
+def _c_numbers(values) -> str:
+    return "{" + ", ".join(repr(float(v)) for v in values) + "}"
+
+
+def write_arms(targets: list[Target], out_dir: Path) -> None:
+    """amcg_arms.{h,c}: every arm the core serves, with its description (derive/arms.py), its
+    function table and, in amcg_lane_arms.c, its lane table per instruction set."""
+    banner = _banner(
+        "aerialmanip-cg arms: the registry of every arm's generated functions.",
+        DOUBLE,
+        [],
+        tuple(t.source for t in targets),
+    )
+    includes = "\n".join(f'#include "{t.model}.h"' for t in targets)
+    header = f"""{banner}
+#ifndef AMCG_ARMS_H
+#define AMCG_ARMS_H
+
+{includes}
+
+/* An arm (derive/arms.py): joint i turns about axes[i] (in frame i-1, the body frame for i = 0),
+ * link i points along directions[i] (in frame i) with the plant length lengths[i] ("l1".."l3");
+ * seed is the joint pose inverse kinematics starts from. */
+typedef struct {{
+  const char *name, *description;
+  double axes[3][3], directions[3][3], seed[3];
+  const char *lengths[3];
+  const amcg_function *functions;
+  const int *n_functions;
+}} amcg_arm_info;
+extern const amcg_arm_info amcg_arms[];
+extern const int amcg_n_arms;
+
+/* One arm's lane table, for one instruction set (amcg_lane_arms.c). */
+typedef struct {{
+  const char *arm;
+  const amcg_lane_function *functions;
+  const int *n_functions;
+}} amcg_lane_arm;
+
+#endif
+"""
+    rows = []
+    for t in targets:
+        a = t.arm
+        lengths = ", ".join(f'"{n}"' for n in a.lengths)
+        rows.append(
+            f'  {{"{a.name}", "{a.description}",\n'
+            f"   {{{', '.join(_c_numbers(v) for v in a.axes)}}},\n"
+            f"   {{{', '.join(_c_numbers(v) for v in a.directions)}}},\n"
+            f"   {_c_numbers(a.seed)},\n"
+            f"   {{{lengths}}},\n"
+            f"   {t.prefix}functions, &{t.prefix}n_functions}}"
+        )
+    source = (
+        f'{banner}\n#include "amcg_arms.h"\n\nconst amcg_arm_info amcg_arms[] = {{\n'
+        + ",\n".join(rows)
+        + f"\n}};\nconst int amcg_n_arms = {len(targets)};\n"
+    )
+    lane_rows = ",\n".join(
+        f'  {{"{t.arm.name}", AMCG_LANE_ISA({t.prefix}lane_functions), &AMCG_LANE_ISA({t.prefix}n_lane_functions)}}'
+        for t in targets
+    )
+    lane_includes = "\n".join(f'#include "{t.lanes}.c"' for t in targets)
+    lanes = (
+        f"{banner}\n#ifndef AMCG_LANES\n"
+        '#error "included by aerialmanip_cg/_native/lanes_<isa>.c, which sets AMCG_LANES"\n'
+        f'#endif\n#include "amcg_arms.h"\n{lane_includes}\n\n'
+        f"const amcg_lane_arm AMCG_LANE_ISA(amcg_lane_arms)[] = {{\n{lane_rows}\n}};\n"
+        f"const int AMCG_LANE_ISA(amcg_n_lane_arms) = {len(targets)};\n"
+    )
+    (out_dir / "amcg_arms.h").write_text(header)
+    (out_dir / "amcg_arms.c").write_text(source)
+    (out_dir / "amcg_lane_arms.c").write_text(lanes)
+
+
+def scenario_of(target: Target) -> Path:
+    """The scenario whose values the arm's firmware units carry as defaults."""
+    return DEFAULT_SCENARIO if target.first else ROOT / "scenarios" / f"{target.arm.name}.toml"
+
+
+def write_arm(target: Target, out_dir: Path) -> None:
+    """Every file of one arm: runtime core, lane core and firmware units."""
+    functions = runtime_functions(derive_model(target.arm))
+    write_runtime(functions, target, out_dir)
+    write_lanes(functions, target, out_dir)
+    by_name = {g.name: g for g in functions}
+    scenario = scenario_of(target)
+    source = f"{scenario.relative_to(ROOT).as_posix()} (amcg_params_default)"
+    write_firmware(
+        {name: g.function for name, g in by_name.items()},
+        scenario,
+        lambda precision, saturation: _banner(
+            target.title("firmware controller unit"),
+            precision,
+            [by_name[f"control_{saturation}"], by_name["euler_rates"]],
+            (target.source, source),
+        ),
+        target.firmware,
+        out_dir,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "generated", help="output folder")
+    parser.add_argument("--arm", action="append", help="write this arm's files only (repeatable; default: all)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    functions = runtime_functions(derive_model())
-    write_runtime(functions, args.out)
-    write_lanes(functions, args.out)
-    by_name = {g.name: g for g in functions}
-    source = f"{DEFAULT_SCENARIO.relative_to(ROOT).as_posix()} (amcg_params_default)"
-    write_firmware(
-        {name: g.function for name, g in by_name.items()},
-        DEFAULT_SCENARIO,
-        lambda precision, saturation: _banner(
-            "aerialmanip-cg firmware controller unit.",
-            precision,
-            [by_name[f"control_{saturation}"], by_name["euler_rates"]],
-            (source,),
-        ),
-        args.out,
-    )
+    targets = [Target(arm, k == 0) for k, arm in enumerate(arms.shipped())]
+    unknown = set(args.arm or ()) - {t.arm.name for t in targets}
+    if unknown:
+        parser.error(f"no arm {sorted(unknown)} in derive.arms.SHIPPED {list(arms.SHIPPED)}")
+    write_arms(targets, args.out)
+    for target in targets:
+        if args.arm is None or target.arm.name in args.arm:
+            write_arm(target, args.out)
     return 0
 
 

@@ -25,6 +25,7 @@ import numpy as np
 import sympy as sp
 
 from derive import layout
+from derive.arms import ARMS_DIR, LENGTHS, ArmDescription, load
 from derive.kinematics import Arm, arm_kinematics, attitude, euler_rate_matrix, skew, without_tan
 
 E3 = sp.Matrix([0, 0, 1])
@@ -91,8 +92,8 @@ def make_symbols() -> Symbols:
     )
 
 
-def make_arm(s: Symbols) -> Arm:
-    return arm_kinematics(s.q, s.param("l1"), s.param("l2"), s.param("l3"), s.p_b)
+def make_arm(s: Symbols, description: ArmDescription) -> Arm:
+    return arm_kinematics(description, s.q, {n: s.param(n) for n in LENGTHS}, s.p_b)
 
 
 @dataclass(frozen=True)
@@ -167,6 +168,7 @@ class LagrangianModel:
     """
 
     symbols: Symbols
+    description: ArmDescription
     arm: Arm
     kinematics: Kinematics
     mass_factor: sp.Matrix
@@ -186,10 +188,12 @@ def _sympy_vec(*entries) -> sp.Matrix:
     return sp.Matrix(entries)
 
 
-def derive_model(check_points: int = 40) -> LagrangianModel:
-    """Lagrange's equations for (p, theta, q); see the module docstring."""
+def derive_model(description: ArmDescription | None = None, check_points: int = 40) -> LagrangianModel:
+    """Lagrange's equations for (p, theta, q) of the arm description (the paper's by default); see
+    the module docstring."""
+    description = description or load(ARMS_DIR / "paper.toml")
     s = make_symbols()
-    arm = make_arm(s)
+    arm = make_arm(s, description)
     P = s.param
     M, m, g = P("M"), P("m"), P("g")
     x_c, x_r = s.coords, s.rates
@@ -244,6 +248,7 @@ def derive_model(check_points: int = 40) -> LagrangianModel:
     )
     model = LagrangianModel(
         symbols=s,
+        description=description,
         arm=arm,
         kinematics=kin,
         mass_factor=T,

@@ -323,11 +323,14 @@ def _wrapped(terms: list[str], operator: str, per_line: int) -> str:
     return f"\n     {operator.rstrip()} ".join(lines)
 
 
-def write_firmware(functions: dict[str, ca.Function], scenario: Path, banner, out_dir: Path) -> None:
-    """Both units, with the saturation and the parameter defaults of the scenario file."""
+def write_firmware(
+    functions: dict[str, ca.Function], scenario: Path, banner, prefixes: tuple[str, str], out_dir: Path
+) -> None:
+    """Both units (double, float: their prefixes), with the saturation and the parameter defaults of
+    the scenario file."""
     data = tomllib.loads(scenario.read_text())
     saturation = data["gains"].get("saturation", "quadratic")
     control, defaults = functions[f"control_{saturation}"], default_values(data)
     rates = functions["euler_rates"]
-    for precision, prefix in ((DOUBLE, "amcg"), (FLOAT, "amcg32")):
+    for precision, prefix in zip((DOUBLE, FLOAT), prefixes, strict=True):
         write_unit(control, rates, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir)

@@ -1,13 +1,17 @@
 """Rotations, Euler-rate map and arm kinematics (2)-(3), symbolic (SymPy).
 
 Conventions are those of docs/paper_notes.md: R(theta) = Rz(psi) Ry(vartheta) Rx(phi) (ZYX),
-omega = Omega(theta) theta_dot in the body frame, and the anthropomorphic arm of
-docs/paper_notes.md item 1, f_kin(q) = R3(q1) [R2(q2) (R2(q3) e1 l3 + e1 l2) + e3 l1] + p_b.
+omega = Omega(theta) theta_dot in the body frame. The arm is a description of derive/arms.py; the
+paper's (arms/paper.toml, docs/paper_notes.md item 1) is
+f_kin(q) = R3(q1) [R2(q2) (R2(q3) e1 l3 + e1 l2) + e3 l1] + p_b.
 """
 
+import functools
 from dataclasses import dataclass
 
 import sympy as sp
+
+from derive.arms import ArmDescription
 
 
 def rot_x(a: sp.Expr) -> sp.Matrix:
@@ -45,6 +49,14 @@ def attitude(theta: sp.Matrix) -> sp.Matrix:
 
 def euler_rate_matrix(theta: sp.Matrix) -> sp.Matrix:
     """Omega(theta) of (4c), derived from S(omega) = R^T R_dot."""
+    return _euler_rate_matrix(tuple(theta)).copy()
+
+
+@functools.cache
+def _euler_rate_matrix(angles: tuple[sp.Symbol, ...]) -> sp.Matrix:
+    """euler_rate_matrix, derived once per set of symbols: the simplification takes seconds and
+    every arm shares it."""
+    theta = sp.Matrix(angles)
     rates = sp.Matrix(sp.symbols("rate0:3"))
     R = attitude(theta)
     R_dot = sum((R.diff(theta[i]) * rates[i] for i in range(3)), sp.zeros(3, 3))
@@ -68,21 +80,36 @@ class Arm:
     sigma_min: sp.Expr
 
 
-def arm_kinematics(q: sp.Matrix, l1: sp.Expr, l2: sp.Expr, l3: sp.Expr, p_b: sp.Matrix) -> Arm:
-    """The arm of docs/paper_notes.md, with J^-1 and cond J in closed form.
+def rotation(axis: sp.Matrix, a: sp.Expr) -> sp.Matrix:
+    """Right-handed rotation by a about the unit vector axis; the elementary rotations for
+    coordinate axes (so that the paper's arm keeps its expressions), Rodrigues' formula otherwise."""
+    for k, elementary in enumerate((rot_x, rot_y, rot_z)):
+        e = sp.Matrix([int(i == k) for i in range(3)])
+        if axis == e:
+            return elementary(a)
+        if axis == -e:
+            return elementary(-a)
+    K = skew(axis)
+    return sp.eye(3) + sp.sin(a) * K + (1 - sp.cos(a)) * K * K
 
-    J = R3(q1) J_l with J_l = [[0, a, b], [rho, 0, 0], [0, c, d]]: the first column (joint 1)
-    is orthogonal to the plane of the other two, so the singular values of J are |rho| (the
-    horizontal reach) and those of the 2x2 block, whose determinant is -l2 l3 sin(q3). J is
-    singular with the elbow straight or with the end-effector on the joint-1 axis (docs/paper_notes.md
-    item 7).
-    """
-    e1, e3 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 0, 1])
-    f_kin = rot_z(q[0]) * (rot_y(q[1]) * (rot_y(q[2]) * e1 * l3 + e1 * l2) + e3 * l1) + p_b
-    J = f_kin.jacobian(q)
-    J_l = sp.simplify(rot_z(q[0]).T * J)
+
+def chain_position(arm: ArmDescription, q: sp.Matrix, lengths: dict[str, sp.Expr], p_b: sp.Matrix) -> sp.Matrix:
+    """f_kin(q) = p_b + rot(a1, q1) (d1 l1 + rot(a2, q2) (d2 l2 + rot(a3, q3) d3 l3)), (2) for the
+    chain of derive/arms.py, nested from the tip so that each rotation multiplies once."""
+    tip = sp.zeros(3, 1)
+    for i in (2, 1, 0):
+        tip = rotation(arm.axis(i), q[i]) * (tip + arm.direction(i) * lengths[arm.lengths[i]])
+    return tip + p_b
+
+
+def _planar_inverse(J: sp.Matrix, frame: sp.Matrix):
+    """J^-1 and the singular values of J in closed form where J = frame J_l with
+    J_l = [[0, a, b], [rho, 0, 0], [0, c, d]]: joint 1 turns the plane of the other two, so the
+    singular values of J are |rho| (the reach from joint 1's axis) and those of the 2x2 block, whose
+    determinant is -l2 l3 sin(q3) for the paper's arm; None where J has not this structure."""
+    J_l = sp.simplify(frame.T * J)
     if any(sp.simplify(J_l[i, j]) != 0 for i, j in ((0, 0), (1, 1), (1, 2), (2, 0))):
-        raise AssertionError("arm Jacobian lost its block structure")
+        return None
     rho, a, b, c, d = J_l[1, 0], J_l[0, 1], J_l[0, 2], J_l[2, 1], J_l[2, 2]
     det2 = sp.trigsimp(sp.expand_trig(sp.simplify(a * d - b * c)))
     J_l_inv = sp.Matrix([[0, 1 / rho, 0], [d / det2, 0, -b / det2], [-c / det2, 0, a / det2]])
@@ -94,11 +121,54 @@ def arm_kinematics(q: sp.Matrix, l1: sp.Expr, l2: sp.Expr, l3: sp.Expr, p_b: sp.
     gap = sp.sqrt(((a - d) ** 2 + (b + c) ** 2) * ((a + d) ** 2 + (b - c) ** 2))
     s_hi = sp.sqrt((frob2 + gap) / 2)
     s_lo = sp.Abs(det2) / s_hi
+    return J_l_inv * frame.T, sp.Max(sp.Abs(rho), s_hi), sp.Min(sp.Abs(rho), s_lo)
+
+
+def _general_inverse(J: sp.Matrix):
+    """J^-1 = adj(J) / det J and the extreme singular values of any 3x3 J, without iteration.
+
+    The eigenvalues of A = J^T J by the trigonometric solution of its characteristic cubic give
+    sigma_max^2 = lambda_max accurately. The two others, from their sum s = tr A - lambda_max and
+    product det(J)^2 / lambda_max, as the larger root lambda_mid = (s + sqrt(s^2 - 4 P)) / 2 (no
+    cancellation), and sigma_min = |det J| / sqrt(lambda_max lambda_mid): small singular values keep
+    their relative accuracy, which a difference of eigenvalues would not."""
+    # Formed on a matrix of plain symbols and then bound to J's entries: SymPy's determinants of
+    # the trigonometric entries themselves take minutes, and CasADi shares the subexpressions.
+    Jm = sp.Matrix(3, 3, sp.symbols("jac0:9", real=True))
+    det = Jm.det(method="berkowitz")
+    A = Jm.T * Jm
+    mean = A.trace() / 3
+    off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
+    spread = sp.sqrt(((A[0, 0] - mean) ** 2 + (A[1, 1] - mean) ** 2 + (A[2, 2] - mean) ** 2 + 2 * off) / 6)
+    # An isotropic J (A = mean I) has spread 0, where the cubic's angle is arbitrary: any is exact.
+    safe = sp.Max(spread, sp.Float(1e-300))
+    half_det = ((A - mean * sp.eye(3)) / safe).det(method="berkowitz") / 2
+    angle = sp.acos(sp.Max(-1, sp.Min(1, half_det))) / 3
+    lam_max = mean + 2 * spread * sp.cos(angle)
+    rest = A.trace() - lam_max
+    product = det**2 / lam_max
+    lam_mid = (rest + sp.sqrt(sp.Max(0, rest**2 - 4 * product))) / 2
+    out = (Jm.adjugate(method="berkowitz") / det, sp.sqrt(lam_max), sp.Abs(det) / sp.sqrt(lam_max * lam_mid))
+    bind = dict(zip(Jm, J, strict=True))
+    # Unevaluated: evaluating Max, Min and Abs of the bound entries asks SymPy's assumptions
+    # about them, which takes minutes; the values are the same.
+    with sp.evaluate(False):
+        return tuple(e.xreplace(bind) for e in out)
+
+
+def arm_kinematics(arm: ArmDescription, q: sp.Matrix, lengths: dict[str, sp.Expr], p_b: sp.Matrix) -> Arm:
+    """f_kin, J = d f_kin / d q, J^-1 and the extreme singular values of J for an arm description.
+
+    Where J in joint 1's frame has the planar block structure of the paper's arm (docs/paper_notes.md
+    item 7), J^-1 and cond J are in that closed form (_planar_inverse); any other arm gets the
+    general 3x3 forms (_general_inverse)."""
+    f_kin = chain_position(arm, q, lengths, p_b)
+    J = f_kin.jacobian(q)
+    planar = _planar_inverse(J, rotation(arm.axis(0), q[0]))
     # sin/cos(q2 + q3) by angle addition: the C then needs the sines and cosines of q1, q2, q3 only.
-    return Arm(
-        f_kin=sp.expand_trig(f_kin),
-        J=sp.expand_trig(J),
-        J_inv=sp.expand_trig(J_l_inv * rot_z(q[0]).T),
-        sigma_max=sp.expand_trig(sp.Max(sp.Abs(rho), s_hi)),
-        sigma_min=sp.expand_trig(sp.Min(sp.Abs(rho), s_lo)),
-    )
+    if planar is not None:
+        J_inv, s_max, s_min = (sp.expand_trig(e) for e in planar)
+    else:
+        # From the expanded J: expanding the adjugate and the eigenvalues afterwards would take long.
+        J_inv, s_max, s_min = _general_inverse(sp.expand_trig(J))
+    return Arm(f_kin=sp.expand_trig(f_kin), J=sp.expand_trig(J), J_inv=J_inv, sigma_max=s_max, sigma_min=s_min)

@@ -3,7 +3,7 @@
 For the simulated plant only (docs/truth_plant.md); the controller keeps the paper's massless
 links. Link i has mass m_i, its centre of mass at the fraction c_i of its length from its
 proximal joint, and principal inertia diag(I_i_xx, I_i_yy, I_i_zz) about that centre in its
-own frame, as f_kin composes the arm (kinematics.arm_kinematics):
+own frame. The frames are the arm description's (derive/arms.py, link_frames); for the paper's arm:
 
     link 1: frame R3(q1),            from p_b,                 along e3, length l1
     link 2: frame R3(q1) R2(q2),     from the shoulder p_b + l1 e3, along e1, length l2
@@ -21,8 +21,9 @@ from dataclasses import dataclass
 import sympy as sp
 
 from derive import layout
+from derive.arms import LENGTHS, ArmDescription
 from derive.dynamics import LagrangianModel
-from derive.kinematics import rot_y, rot_z, vee
+from derive.kinematics import rotation, vee
 
 E1, E3 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 0, 1])
 
@@ -47,14 +48,24 @@ class BodyEnergy:
     power: sp.Expr
 
 
-def link_frames(q: sp.Matrix, lengths: tuple, p_b: sp.Matrix) -> list[tuple[sp.Matrix, sp.Matrix, sp.Matrix]]:
-    """(R_i, proximal joint, unit axis) of each link in the body frame; the axis in the link's frame."""
-    R1 = rot_z(q[0])
-    R2 = R1 * rot_y(q[1])
-    R3 = R1 * rot_y(q[1] + q[2])
-    shoulder = p_b + R1 * E3 * lengths[0]
-    elbow = shoulder + R2 * E1 * lengths[1]
-    return [(R1, p_b, E3), (R2, shoulder, E1), (R3, elbow, E1)]
+def link_frames(
+    arm: ArmDescription, q: sp.Matrix, lengths: dict[str, sp.Expr], p_b: sp.Matrix
+) -> list[tuple[sp.Matrix, sp.Matrix, sp.Matrix]]:
+    """(R_i, proximal joint, unit direction) of each link in the body frame, the direction in the
+    link's frame: the chain of derive/arms.py. Consecutive parallel joints turn by their summed
+    angle in one rotation (for the paper's arm, R3 = R3(q1) R2(q2 + q3))."""
+    frames, joint = [], p_b
+    R, run_parent, run_angle = None, sp.eye(3), 0
+    for i in range(3):
+        axis = arm.axis(i)
+        if i > 0 and axis == arm.axis(i - 1):
+            run_angle = run_angle + q[i]
+        else:
+            run_parent, run_angle = (R if R is not None else sp.eye(3)), q[i]
+        R = rotation(axis, run_angle) if i == 0 else run_parent * rotation(axis, run_angle)
+        frames.append((R, joint, arm.direction(i)))
+        joint = joint + R * arm.direction(i) * lengths[arm.lengths[i]]
+    return frames
 
 
 def link_symbols() -> sp.Matrix:
@@ -86,9 +97,10 @@ def body_energy(model: LagrangianModel) -> BodyEnergy:
         + u[0:3, 0].dot(q_dot)
         + (R_T * w[3:6, 0] + P("m") * gravity).dot(v_e)
     )
-    lengths = (P("l1"), P("l2"), P("l3"))
-    for i, (R_i, joint, axis) in enumerate(link_frames(q, lengths, s.p_b), start=1):
-        v_i = point_velocity(joint + R_i * axis * L(f"c_{i}") * lengths[i - 1])
+    lengths = {n: P(n) for n in LENGTHS}
+    arm = model.description
+    for i, (R_i, joint, axis) in enumerate(link_frames(arm, q, lengths, s.p_b), start=1):
+        v_i = point_velocity(joint + R_i * axis * L(f"c_{i}") * lengths[arm.lengths[i - 1]])
         R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
         w_i = R_i.T * omega + vee(sp.simplify(R_i.T * R_i_dot))
         inertia = sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")))
@@ -126,16 +138,17 @@ def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
     P = s.param
     L = lambda name: links[layout.LINKS.index(name)]  # noqa: E731
     q, q_dot = s.q, s.rates[6:9, 0]
-    lengths = (P("l1"), P("l2"), P("l3"))
+    lengths = {n: P(n) for n in LENGTHS}
+    arm = model.description
     bodies = []
-    for i, (R_i, joint, axis) in enumerate(link_frames(q, lengths, s.p_b), start=1):
+    for i, (R_i, joint, axis) in enumerate(link_frames(arm, q, lengths, s.p_b), start=1):
         mass, c = L(f"m_{i}"), L(f"c_{i}")
         moments = [L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")]
         if i == 3:
             total = mass + P("m")
-            mu = mass * P("m") * (1 - c) ** 2 * lengths[2] ** 2 / total
+            mu = mass * P("m") * (1 - c) ** 2 * lengths[arm.lengths[2]] ** 2 / total
             mass, c, moments = total, (mass * c + P("m")) / total, [moments[0], moments[1] + mu, moments[2] + mu]
-        r = joint + R_i * axis * c * lengths[i - 1]
+        r = joint + R_i * axis * c * lengths[arm.lengths[i - 1]]
         J = r.jacobian(q)
         R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
         G = vee(sp.simplify(R_i_dot * R_i.T)).jacobian(q_dot)

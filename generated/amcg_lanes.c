@@ -4,6 +4,7 @@
  * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
  * Generated from:
  *   derive/__init__.py
+ *   derive/arms.py
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
@@ -17,6 +18,7 @@
  *   derive/rotors.py
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
+ *   arms/paper.toml
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   cl_rk4_quadratic: 3261

@@ -9,28 +9,28 @@ import numpy as np
 import pytest
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS
+from aerialmanip_cg.core import ARMS, FUNCTIONS
 
-GENERATED = (
-    "amcg_model.c",
-    "amcg_model.h",
-    "amcg_controller.c",
-    "amcg_controller.h",
-    "amcg32_controller.c",
-    "amcg32_controller.h",
-)
+# Every file derive/ writes, as committed: each arm's model, lanes and firmware units, the registry.
+GENERATED = sorted(p.name for p in (Path(__file__).resolve().parent.parent / "generated").iterdir())
 
 
 @pytest.fixture(scope="module")
 def regenerated(root, tmp_path_factory):
-    """generated/ written twice, under two hash seeds."""
-    outs = []
+    """generated/ written twice, under two hash seeds, side by side (one process per core)."""
+    outs, runs = [], []
     for seed in ("0", "4242"):
         out = tmp_path_factory.mktemp(f"gen{seed}")
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        subprocess.run([sys.executable, "-m", "derive.codegen", "--out", str(out)], cwd=root, env=env, check=True)
+        runs.append(subprocess.Popen([sys.executable, "-m", "derive.codegen", "--out", str(out)], cwd=root, env=env))
         outs.append(out)
+    assert [run.wait() for run in runs] == [0, 0]
     return outs
+
+
+def test_generated_folder_is_what_derive_writes(regenerated):
+    for out in regenerated:
+        assert sorted(p.name for p in Path(out).iterdir()) == GENERATED
 
 
 @pytest.mark.parametrize("name", GENERATED)
@@ -49,15 +49,20 @@ def test_generated_header_names_its_origin(root):
         assert needle in head
 
 
-def test_compiled_core_agrees_with_casadi_virtual_machine(derived_model):
+@pytest.mark.parametrize("arm", list(ARMS))
+def test_compiled_core_agrees_with_casadi_virtual_machine(derived_model, arm):
+    """Every arm's compiled functions compute what CasADi's virtual machine computes from derive/."""
+    from derive.arms import ARMS_DIR, load
     from derive.codegen import runtime_functions
+    from derive.dynamics import derive_model
 
+    model = derived_model if arm == "paper" else derive_model(load(ARMS_DIR / f"{arm}.toml"))
     rng = np.random.default_rng(7)
-    generated = runtime_functions(derived_model)
-    assert [g.name for g in generated] == list(FUNCTIONS)
+    generated = runtime_functions(model)
+    assert [f"{arm}/{g.name}" for g in generated] == [name for name in FUNCTIONS if name.startswith(f"{arm}/")]
     for g in generated:
         f = g.function
-        index, in_sizes, out_sizes = FUNCTIONS[g.name]
+        index, in_sizes, out_sizes = FUNCTIONS[f"{arm}/{g.name}"]
         for _ in range(20):
             inputs = [rng.uniform(0.2, 1.2, size) for size in in_sizes]
             expected = [np.asarray(v, dtype=float).ravel(order="F") for v in f.call(inputs)]

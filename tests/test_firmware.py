@@ -15,6 +15,8 @@ from aerialmanip_cg.core import LAYOUTS
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wdouble-promotion", "-Werror"]
 ARM = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
 UNITS = ("amcg", "amcg32")
+# Every arm's units: the paper's keep the names above, arm A's are amcg_A and amcg32_A.
+ALL_UNITS = UNITS + ("amcg_hanging", "amcg32_hanging")
 LIBM = {f"{name}{suffix}" for name in ("sin", "cos", "atan2", "sqrt", "ceil") for suffix in ("", "f")}
 DOUBLE_SYMBOLS = {
     "sin",
@@ -48,7 +50,7 @@ def build(tmp_path_factory):
 def arm_objects(root, build):
     assert shutil.which("arm-none-eabi-gcc"), "arm-none-eabi-gcc missing: run `make firmware-deps`"
     objs = {}
-    for unit in UNITS:
+    for unit in ALL_UNITS:
         obj = build / f"{unit}_arm.o"
         run(
             [
@@ -69,7 +71,7 @@ def arm_objects(root, build):
     return objs
 
 
-@pytest.mark.parametrize("unit", UNITS)
+@pytest.mark.parametrize("unit", ALL_UNITS)
 def test_host_compile_has_no_warnings(root, build, unit):
     res = run(
         [
@@ -124,10 +126,11 @@ def test_cross_compile_sizes_stack_and_symbols(arm_objects, build, firmware_repo
         undefined_in[unit] = set(run(["arm-none-eabi-nm", "-u", str(obj)]).stdout.split()) - {"U"}
         outside_libm = {s for s in undefined_in[unit] if not s.startswith("__aeabi_")} - LIBM
         assert not outside_libm, f"{unit} needs more than libm: {outside_libm}"
-    undefined = undefined_in["amcg32"]
-    assert not undefined & DOUBLE_SYMBOLS, undefined & DOUBLE_SYMBOLS
-    assert not [s for s in undefined if s.startswith("__aeabi_d") or s.startswith("__aeabi_f2d")], undefined
-    assert {"sinf", "cosf", "atan2f"} <= undefined
+    for unit in ("amcg32", "amcg32_hanging"):  # the float units use no double arithmetic
+        undefined = undefined_in[unit]
+        assert not undefined & DOUBLE_SYMBOLS, undefined & DOUBLE_SYMBOLS
+        assert not [s for s in undefined if s.startswith("__aeabi_d") or s.startswith("__aeabi_f2d")], undefined
+        assert {"sinf", "cosf", "atan2f"} <= undefined
 
 
 def test_sanitizer_fuzz(root, build, firmware_report):
@@ -156,18 +159,20 @@ def test_sanitizer_fuzz(root, build, firmware_report):
     firmware_report["fuzz"] = " ".join(res.stdout.split("\n")[1:]).strip()
 
 
-@pytest.fixture(scope="module")
-def evaluator(root, build):
-    exe = build / "eval_states"
+def build_evaluator(root, build, units: tuple[str, str] = UNITS):
+    """tests/firmware/eval_states.c on the double and float units named (the paper arm's by default)."""
+    exe = build / f"eval_states_{units[0]}"
+    macros = [] if units == UNITS else [f"-DUNIT_D={units[0]}", f"-DUNIT_F={units[1]}"]
+    macros += [f'-DUNIT_HEADER_{k}="{u}_controller.h"' for k, u in zip("DF", units, strict=True)] if macros else []
     run(
         [
             "gcc",
             *STRICT,
             "-O2",
+            *macros,
             f"-I{root / 'generated'}",
             str(root / "tests/firmware/eval_states.c"),
-            str(root / "generated/amcg_controller.c"),
-            str(root / "generated/amcg32_controller.c"),
+            *(str(root / f"generated/{u}_controller.c") for u in units),
             "-lm",
             "-o",
             str(exe),
@@ -181,6 +186,30 @@ def evaluator(root, build):
         return table[:, 0].astype(int), table[:, 1:8], table[:, 8].astype(int), table[:, 9:16]
 
     return evaluate
+
+
+@pytest.fixture(scope="module")
+def evaluator(root, build):
+    return build_evaluator(root, build)
+
+
+def test_hanging_arm_units_are_its_controller_along_its_run(root, build, firmware_report):
+    """The hanging arm's units (amcg_hanging, amcg32_hanging) carry scenarios/hanging.toml's values
+    and compute the core's hanging controller along its run: double to 1e-12, float to 1e-4."""
+    s = am.load_scenario("hanging")
+    evaluate = build_evaluator(root, build, ("amcg_hanging", "amcg32_hanging"))
+    res = am.simulate(s, output_every=5)
+    code_d, u_d, code_f, u_f = evaluate(res.x, res.r)
+    assert (code_d == 0).all() and (code_f == 0).all()
+    expected = am.control(res.x, res.r, s.gains, s.plant, s.limits, arm="hanging")
+    span = expected.max(axis=0) - expected.min(axis=0)
+    assert np.abs(u_d - expected).max() <= 1e-12 * np.abs(expected).max()
+    rel = np.abs(u_f - expected).max(axis=0) / span
+    firmware_report["hanging arm: float vs core along its run (max |error| / range)"] = f"{rel.max():.1e}"
+    assert rel.max() <= 1e-4
+    straight = res.x[:1].copy()
+    straight[0, 8] = 0.0  # elbow straight: J singular for this arm too
+    assert evaluate(straight, res.r[:1])[0][0] == 3
 
 
 def test_downward_v_c_is_an_error_with_the_safe_output(default, evaluator):

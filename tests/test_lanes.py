@@ -4,6 +4,7 @@ dispatch on this machine and the scalar fallback."""
 
 import json
 import math
+import re
 import subprocess
 from dataclasses import replace
 from pathlib import Path
@@ -243,7 +244,7 @@ def test_lane_function_vectorizes_and_keeps_each_lane(tmp_path):
 @pytest.mark.skipif(not CORES, reason="the lane core needs GCC on x86-64 with glibc's libmvec (setup.py)")
 @pytest.mark.parametrize("isa", ["avx512", "avx2"])
 def test_every_generated_lane_step_vectorizes(root, isa):
-    """Each lane function of generated/amcg_lanes.c compiles to one vectorized loop for both instruction
+    """Each lane function of every arm's generated/amcg*_lanes.c compiles to one vectorized loop for both instruction
     sets: a new operation that GCC cannot if-convert or vectorize would silently make it scalar."""
     out = subprocess.run(
         [
@@ -266,5 +267,7 @@ def test_every_generated_lane_step_vectorizes(root, isa):
         check=True,
     ).stderr
     functions = len(_core.lane_cores()[0][2])
-    lane_loops = [line for line in out.splitlines() if "amcg_lanes.c" in line and "loop vectorized" in line]
+    lane_loops = [
+        line for line in out.splitlines() if re.search(r"amcg_(\w+_)?lanes\.c", line) and "loop vectorized" in line
+    ]
     assert len(lane_loops) == functions, out

@@ -39,11 +39,12 @@ def _pinocchio_accelerations(model, data, scenario, x, u, w):
     fext = pin.StdVec_Force()
     for _ in range(model.njoints):
         fext.append(pin.Force.Zero())
-    # d_e acts at the end-effector, fixed at l3 along link 3's x axis (joint 3's frame).
+    # d_e acts at the end-effector, fixed at the tip of link 3 (in joint 3's frame): read from the
+    # URDF's fixed mount, not from the toolkit's description.
     pin.forwardKinematics(model, data, q_pin, v_pin)
     R3 = data.oMi[model.getJointId("joint3")].rotation
     f_local = R3.T @ w[3:6]
-    r = np.array([scenario.plant.l[2], 0.0, 0.0])
+    r = model.frames[model.getFrameId("end_effector_mount")].placement.translation
     fext[model.getJointId("joint3")] = pin.Force(f_local, np.cross(r, f_local))
     a = pin.aba(model, data, q_pin, v_pin, tau, fext)
     v_dot, omega_dot, q_ddot = a[0:3], a[3:6], a[6:9]
@@ -54,10 +55,16 @@ def _pinocchio_accelerations(model, data, scenario, x, u, w):
     return np.concatenate([p_ddot, theta_ddot, q_ddot])
 
 
-@pytest.mark.parametrize("name", ["truth", "default"])
+def _scenario(name: str):
+    """The shipped scenario; "hanging+links" is the hanging arm with the truth scenario's links."""
+    if name == "hanging+links":
+        return replace(am.load_scenario("hanging"), links=am.load_scenario("truth").links)
+    return am.load_scenario(name)
+
+
+@pytest.mark.parametrize("name", ["truth", "default", "hanging", "hanging+links"])
 def test_link_plant_equals_pinocchio(name, tmp_path, rng):
-    scenario = am.load_scenario(name)
-    scenario = replace(scenario, rotors=None, sensing=None)
+    scenario = replace(_scenario(name), rotors=None, sensing=None)
     path = tmp_path / "vehicle.urdf"
     path.write_text(to_urdf(scenario))
     model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
@@ -69,7 +76,7 @@ def test_link_plant_equals_pinocchio(name, tmp_path, rng):
             [
                 rng.uniform(-1, 1, 3),
                 rng.uniform(-0.6, 0.6, 3),
-                np.array([0.0, -0.5, 2.0]) + rng.uniform(-0.4, 0.4, 3),
+                scenario.initial.nominal[6:9] + rng.uniform(-0.4, 0.4, 3),
                 rng.uniform(-1, 1, 3),
                 rng.uniform(-1, 1, 3),
                 rng.uniform(-1, 1, 3),
@@ -84,3 +91,20 @@ def test_link_plant_equals_pinocchio(name, tmp_path, rng):
         worst = max(worst, np.abs(x_dot[9:18] - expected).max() / scale)
     print(f"{name}: largest relative difference from Pinocchio {worst:.2e}")
     assert worst < 1e-9, worst
+
+
+def test_pinocchio_comparison_sees_a_moved_link_centre(tmp_path, rng):
+    """The comparison can fail: Pinocchio given the hanging arm with link 2's centre moved by 5 % of
+    its length disagrees with the toolkit's plant far above the tolerance."""
+    scenario = replace(_scenario("hanging+links"), rotors=None, sensing=None)
+    com = np.array(scenario.links.com)
+    com[1] += 0.05
+    path = tmp_path / "moved.urdf"
+    path.write_text(to_urdf(replace(scenario, links=replace(scenario.links, com=com))))
+    model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+    model.gravity.linear = np.array([0.0, 0.0, -scenario.plant.g])
+    x = np.concatenate([np.zeros(6), scenario.initial.nominal[6:9], rng.uniform(-1, 1, 9)])
+    u = np.concatenate([np.zeros(3), [10.0], np.zeros(3)])
+    x_dot, _, _ = am.truth_plant_rhs(np.concatenate([x, np.zeros(4)]), u, np.zeros(9), scenario)
+    expected = _pinocchio_accelerations(model, model.createData(), scenario, x, u, np.zeros(9))
+    assert np.abs(x_dot[9:18] - expected).max() / np.abs(expected).max() > 1e-4

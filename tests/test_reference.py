@@ -27,7 +27,7 @@ def page_tables() -> dict[str, dict[str, dict[str, str]]]:
 
 
 PARSED = {
-    "top level": {"name", "description"},
+    "top level": {"name", "description", "arm"},
     "[plant]": {f.name for f in fields(am.Plant)},
     "[controller_model]": {f.name for f in fields(am.Plant)},
     "[gains]": {f.name for f in fields(am.Gains)},

@@ -9,7 +9,7 @@
 #include <stddef.h>
 #include <string.h>
 
-#include "amcg_model.h"
+#include "amcg_arms.h"
 #include "lanes.h"
 #include "simulate.h"
 
@@ -43,17 +43,62 @@ static double *get_doubles(buffers *b, PyObject *obj, int writable, Py_ssize_t *
   return (double *)view->buf;
 }
 
+/* Every arm's functions, numbered in order: arm 0's first. */
+static int n_all_functions(void) {
+  int a, n = 0;
+  for (a = 0; a < amcg_n_arms; ++a) n += *amcg_arms[a].n_functions;
+  return n;
+}
+
+/* Function `index` of that numbering (NULL out of range), and its arm. */
+static const amcg_function *function_at(int index, const amcg_arm_info **arm) {
+  int a;
+  if (index < 0) return NULL;
+  for (a = 0; a < amcg_n_arms; ++a) {
+    if (index < *amcg_arms[a].n_functions) {
+      if (arm) *arm = &amcg_arms[a];
+      return &amcg_arms[a].functions[index];
+    }
+    index -= *amcg_arms[a].n_functions;
+  }
+  return NULL;
+}
+
+/* functions() -> [(arm/name, input sizes, output sizes)], in the numbering call() takes. */
 static PyObject *py_functions(PyObject *self, PyObject *unused) {
-  int k, i;
-  PyObject *out = PyList_New(amcg_n_functions);
+  int k, i, n = n_all_functions();
+  PyObject *out = PyList_New(n);
   (void)self; (void)unused;
   if (!out) return NULL;
-  for (k = 0; k < amcg_n_functions; ++k) {
-    const amcg_function *f = &amcg_functions[k];
+  for (k = 0; k < n; ++k) {
+    const amcg_arm_info *arm = NULL;
+    const amcg_function *f = function_at(k, &arm);
     PyObject *ins = PyTuple_New(f->n_in), *outs = PyTuple_New(f->n_out);
     for (i = 0; i < f->n_in; ++i) PyTuple_SET_ITEM(ins, i, PyLong_FromLong(f->in_sizes[i]));
     for (i = 0; i < f->n_out; ++i) PyTuple_SET_ITEM(outs, i, PyLong_FromLong(f->out_sizes[i]));
-    PyList_SET_ITEM(out, k, Py_BuildValue("(sNN)", f->name, ins, outs));
+    PyList_SET_ITEM(out, k, Py_BuildValue("(NNN)", PyUnicode_FromFormat("%s/%s", arm->name, f->name), ins, outs));
+  }
+  return out;
+}
+
+static PyObject *rows3(const double (*v)[3]) {
+  return Py_BuildValue("((ddd)(ddd)(ddd))", v[0][0], v[0][1], v[0][2], v[1][0], v[1][1], v[1][2], v[2][0], v[2][1],
+                       v[2][2]);
+}
+
+/* arms() -> ({name, description, axes, directions, lengths, seed}, ...), amcg_arms.h. */
+static PyObject *py_arms(PyObject *self, PyObject *unused) {
+  int a;
+  PyObject *out = PyTuple_New(amcg_n_arms);
+  (void)self; (void)unused;
+  if (!out) return NULL;
+  for (a = 0; a < amcg_n_arms; ++a) {
+    const amcg_arm_info *arm = &amcg_arms[a];
+    PyTuple_SET_ITEM(out, a,
+                     Py_BuildValue("{s:s,s:s,s:N,s:N,s:(sss),s:(ddd)}", "name", arm->name, "description",
+                                   arm->description, "axes", rows3(arm->axes), "directions", rows3(arm->directions),
+                                   "lengths", arm->lengths[0], arm->lengths[1], arm->lengths[2], "seed", arm->seed[0],
+                                   arm->seed[1], arm->seed[2]));
   }
   return out;
 }
@@ -111,8 +156,8 @@ static PyObject *py_call(PyObject *self, PyObject *args) {
     n_checks = size / (Py_ssize_t)sizeof(bound_check);
     memcpy(checks, PyBytes_AS_STRING(checks_obj), (size_t)size);
   }
-  if (index < 0 || index >= amcg_n_functions) return PyErr_Format(PyExc_IndexError, "no function %d", index);
-  f = &amcg_functions[index];
+  f = function_at(index, NULL);
+  if (!f) return PyErr_Format(PyExc_IndexError, "no function %d", index);
   if (PyTuple_GET_SIZE(ins) != f->n_in || PyTuple_GET_SIZE(outs) != f->n_out)
     return PyErr_Format(PyExc_TypeError, "%s takes %d inputs and %d outputs", f->name, f->n_in, f->n_out);
   for (i = 0; i < f->n_in; ++i) {
@@ -282,7 +327,8 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   amcg_sim_sensing sensing;
   buffers b;
   const double *params;
-  const amcg_function *rk4;
+  const amcg_function *rk4, *rhs;
+  const amcg_arm_info *arm = NULL, *rhs_arm = NULL;
   double *x;
   Py_ssize_t len, cap, n_state;
   (void)self;
@@ -295,9 +341,10 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
     return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config") || !fill_struct(state_obj, state_fields, &st, "state"))
     return NULL;
-  if (rk4_index < 0 || rk4_index >= amcg_n_functions || rhs_index < 0 || rhs_index >= amcg_n_functions)
-    return PyErr_Format(PyExc_IndexError, "no such function");
-  rk4 = &amcg_functions[rk4_index];
+  rk4 = function_at(rk4_index, &arm);
+  rhs = function_at(rhs_index, &rhs_arm);
+  if (!rk4 || !rhs) return PyErr_Format(PyExc_IndexError, "no such function");
+  if (arm != rhs_arm) return PyErr_Format(PyExc_ValueError, "%s and %s are of different arms", rk4->name, rhs->name);
   n_state = rk4->n_in >= 4 ? rk4->in_sizes[2] : 0;
   measured = rk4->n_in == 5;
   if ((n_state != AMCG_N_STATE && n_state != AMCG_N_TRUTH_STATE) || (rk4->n_out != 5 && rk4->n_out != 7))
@@ -345,7 +392,7 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   if (!ok) goto fail;
   memcpy(st.x, x, sizeof(double) * (size_t)n_state);
   Py_BEGIN_ALLOW_THREADS
-  amcg_simulate(rk4, &amcg_functions[rhs_index], &cfg, params, sensing_obj != Py_None ? &sensing : NULL, &st, &out);
+  amcg_simulate(rk4, rhs, &cfg, params, sensing_obj != Py_None ? &sensing : NULL, &st, &out);
   Py_END_ALLOW_THREADS
   memcpy(x, st.x, sizeof(double) * (size_t)n_state);
   release(&b);
@@ -361,12 +408,11 @@ static int lane_cores(amcg_lane_core *cores) {
 #ifdef AMCG_LANE_BUILD
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq")) {
-    amcg_lane_core c = {"avx512", 8, amcg_simulate_lanes_avx512, amcg_lane_functions_avx512,
-                        amcg_n_lane_functions_avx512};
+    amcg_lane_core c = {"avx512", 8, amcg_simulate_lanes_avx512, amcg_lane_arms_avx512, &amcg_n_lane_arms_avx512};
     cores[n++] = c;
   }
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-    amcg_lane_core c = {"avx2", 4, amcg_simulate_lanes_avx2, amcg_lane_functions_avx2, amcg_n_lane_functions_avx2};
+    amcg_lane_core c = {"avx2", 4, amcg_simulate_lanes_avx2, amcg_lane_arms_avx2, &amcg_n_lane_arms_avx2};
     cores[n++] = c;
   }
 #else
@@ -375,20 +421,42 @@ static int lane_cores(amcg_lane_core *cores) {
   return n;
 }
 
-/* lane_cores() -> ((isa, lanes, (function names...)), ...): what simulate_lanes can run here. */
+/* lane_cores() -> ((isa, lanes, (arm/name...)), ...): what simulate_lanes can run here. */
 static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   amcg_lane_core cores[2];
-  int n = lane_cores(cores), k, i;
+  int n = lane_cores(cores), k, a, i;
   PyObject *out = PyTuple_New(n);
   (void)self; (void)unused;
   if (!out) return NULL;
   for (k = 0; k < n; ++k) {
-    PyObject *names = PyTuple_New(cores[k].n_functions);
-    for (i = 0; i < cores[k].n_functions; ++i)
-      PyTuple_SET_ITEM(names, i, PyUnicode_FromString(cores[k].functions[i].name));
-    PyTuple_SET_ITEM(out, k, Py_BuildValue("(siN)", cores[k].isa, cores[k].lanes, names));
+    PyObject *names = PyList_New(0);
+    for (a = 0; a < *cores[k].n_arms; ++a) {
+      const amcg_lane_arm *arm = &cores[k].arms[a];
+      for (i = 0; i < *arm->n_functions; ++i) {
+        PyObject *name = PyUnicode_FromFormat("%s/%s", arm->arm, arm->functions[i].name);
+        PyList_Append(names, name);
+        Py_DECREF(name);
+      }
+    }
+    PyTuple_SET_ITEM(out, k, Py_BuildValue("(siN)", cores[k].isa, cores[k].lanes, PyList_AsTuple(names)));
+    Py_DECREF(names);
   }
   return out;
+}
+
+/* The lane entry of "arm/name" on a core, or NULL. */
+static amcg_entry lane_entry(const amcg_lane_core *core, const char *qualified) {
+  int a, i;
+  const char *slash = strchr(qualified, '/');
+  if (!slash) return NULL;
+  for (a = 0; a < *core->n_arms; ++a) {
+    const amcg_lane_arm *arm = &core->arms[a];
+    if (strlen(arm->arm) != (size_t)(slash - qualified) || strncmp(arm->arm, qualified, (size_t)(slash - qualified)))
+      continue;
+    for (i = 0; i < *arm->n_functions; ++i)
+      if (strcmp(arm->functions[i].name, slash + 1) == 0) return arm->functions[i].entry;
+  }
+  return NULL;
 }
 
 /* simulate_lanes(lanes, name, config, params, x0, x_out[, stop]) -> [state dict per run]
@@ -396,7 +464,7 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
  * of the lane function `name` for their metrics (lanes.h); x_out receives each run's last state.
  * stop: a float64 array of one entry that another thread sets nonzero to end the call (lanes.h). */
 static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
-  int lanes, k, n_cores, i;
+  int lanes, k, n_cores;
   const char *name;
   PyObject *config_obj, *params_obj, *x0_obj, *x_out_obj, *stop_obj = NULL, *out = NULL;
   amcg_sim_config cfg;
@@ -418,8 +486,7 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   for (k = 0; k < n_cores; ++k)
     if (cores[k].lanes == lanes) core = &cores[k];
   if (!core) return PyErr_Format(PyExc_ValueError, "no %d-lane core on this machine", lanes);
-  for (i = 0; i < core->n_functions; ++i)
-    if (strcmp(core->functions[i].name, name) == 0) entry = core->functions[i].entry;
+  entry = lane_entry(core, name);
   if (!entry) return PyErr_Format(PyExc_ValueError, "no lane form of %s", name);
   params = get_doubles(&b, params_obj, 0, &n_params);
   x0 = params ? get_doubles(&b, x0_obj, 0, &n_x0) : NULL;
@@ -493,7 +560,8 @@ static PyObject *py_check_size(PyObject *self, PyObject *unused) {
 
 static PyMethodDef methods[] = {
     {"check_size", py_check_size, METH_NOARGS, "sizeof(bound_check): int output, int entry, double lower, upper."},
-    {"functions", py_functions, METH_NOARGS, "List of (name, input sizes, output sizes)."},
+    {"functions", py_functions, METH_NOARGS, "List of (arm/name, input sizes, output sizes)."},
+    {"arms", py_arms, METH_NOARGS, "The arms the core serves, with their descriptions (amcg_arms.h)."},
     {"layouts", py_layouts, METH_NOARGS, "Vector layouts by block name."},
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
     {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},

@@ -1,13 +1,14 @@
 /* The lane core: many runs of one closed-loop RK4 step, AMCG_LANES at a time, for their metrics.
  *
- * generated/amcg_lanes.c holds the step functions in lane form; lane_driver.c advances them.
+ * generated/amcg_lanes.c (and amcg_<arm>_lanes.c, per arm, gathered by amcg_lane_arms.c) holds the
+ * step functions in lane form; lane_driver.c advances them.
  * Both are compiled once per instruction set by lanes_avx512.c (8 lanes) and lanes_avx2.c
  * (4 lanes), each with its target attribute, so one build serves every x86-64 CPU: the binding
  * (core.c) picks the widest set the CPU has at run time and falls back to the scalar core. */
 #ifndef AMCG_LANES_H
 #define AMCG_LANES_H
 
-#include "amcg_model.h"
+#include "amcg_arms.h"
 #include "simulate.h"
 
 /* Runs n_runs runs from t_origin for cfg->n_steps RK4 steps of cfg->h (RK4 only), run k with
@@ -24,16 +25,16 @@ typedef struct {
   const char *isa;   /* "avx512", "avx2" */
   int lanes;
   amcg_lane_runner run;
-  const amcg_lane_function *functions;
-  int n_functions;
+  const amcg_lane_arm *arms; /* each arm's lane functions */
+  const int *n_arms;
 } amcg_lane_core;
 
 #ifdef AMCG_LANE_BUILD
 #define AMCG_LANE_DECLARE(sfx)                                                                          \
   void amcg_simulate_lanes_##sfx(amcg_entry, const amcg_sim_config *, long, const double *, const double *, \
                                  amcg_sim_state *, const volatile double *);                            \
-  extern const amcg_lane_function amcg_lane_functions_##sfx[];                                          \
-  extern const int amcg_n_lane_functions_##sfx;
+  extern const amcg_lane_arm amcg_lane_arms_##sfx[];                                                    \
+  extern const int amcg_n_lane_arms_##sfx;
 AMCG_LANE_DECLARE(avx512)
 AMCG_LANE_DECLARE(avx2)
 #endif

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aerialmanip_cg.core import cached_pack, call
-from aerialmanip_cg.kinematics import Unreachable, arm, inverse_kinematics
+from aerialmanip_cg.kinematics import Unreachable, arm, has_paper_chain, inverse_kinematics
 from aerialmanip_cg.scenario import AXES, Scenario
 
 
@@ -93,7 +93,11 @@ def _body_targets(s: Scenario, pos: np.ndarray) -> np.ndarray:
     return np.column_stack([c * rel[:, 0] + sn * rel[:, 1], -sn * rel[:, 0] + c * rel[:, 1], rel[:, 2]])
 
 
-ELBOW_BRANCH = "sin(q3) > 0, q1 facing the target"
+def elbow_branch(s: Scenario) -> str:
+    """The inverse-kinematics branch arm_poses takes (aerialmanip_cg.kinematics), in words."""
+    if has_paper_chain(s.arm):
+        return "sin(q3) > 0, q1 facing the target"
+    return f"Newton continuation from the initial pose q = {np.round(s.initial.nominal[6:9], 4).tolist()}"
 
 
 def arm_poses(s: Scenario, t: np.ndarray, pos: np.ndarray) -> dict:
@@ -101,7 +105,7 @@ def arm_poses(s: Scenario, t: np.ndarray, pos: np.ndarray) -> dict:
     sampled reference points (sampled, not a bound)."""
     targets = _body_targets(s, pos)
     try:
-        q = inverse_kinematics(targets, s.plant)
+        q = inverse_kinematics(targets, s.plant, name=s.arm, seed=s.initial.nominal[6:9])
     except Unreachable as exc:
         return {
             "reachable": False,
@@ -112,7 +116,7 @@ def arm_poses(s: Scenario, t: np.ndarray, pos: np.ndarray) -> dict:
             "q": None,
             "t": t,
         }
-    pose = arm(q, s.plant)
+    pose = arm(q, s.plant, s.arm)
     sv = np.linalg.svd(pose.J, compute_uv=False)
     worst = int(np.argmax(pose.cond_J))
     return {
@@ -125,5 +129,5 @@ def arm_poses(s: Scenario, t: np.ndarray, pos: np.ndarray) -> dict:
         "sigma_min": float(sv[:, -1].min()),
         "q": q,
         "t": t,
-        "elbow_branch": ELBOW_BRANCH,
+        "elbow_branch": elbow_branch(s),
     }

@@ -77,7 +77,11 @@ def hover_jacobians(s: Scenario, q_poses: np.ndarray, targets_inertial: np.ndarr
     r[:, 12] = s.reference.psi
     g, lim = controller_vectors(s.gains, s.limits)
     (A,), _ = call(
-        f"cl_jacobian_{s.gains.saturation}", n, [x, r, np.zeros(9), plant_vector(s.plant), g, lim], n_checked=2
+        f"cl_jacobian_{s.gains.saturation}",
+        n,
+        [x, r, np.zeros(9), plant_vector(s.plant), g, lim],
+        n_checked=2,
+        arm=s.arm,
     )
     return [a.reshape(18, 18).T for a in A]
 
@@ -100,11 +104,11 @@ def sampled_factors(s: Scenario, q_pose: np.ndarray, target: np.ndarray) -> tupl
     r[0:3] = target
     r[9:12] = s.reference.p
     r[12] = s.reference.psi
-    u = control(x, r, s.gains, s.plant, s.limits)
+    u = control(x, r, s.gains, s.plant, s.limits, s.arm)
     w = np.zeros(9)
-    A = _central(lambda xs: plant_rhs(xs, np.tile(u, (len(xs), 1)), np.tile(w, (len(xs), 1)), s.plant), x, 1e-6)
-    B = _central(lambda us: plant_rhs(np.tile(x, (len(us), 1)), us, np.tile(w, (len(us), 1)), s.plant), u, 1e-6)
-    K = _central(lambda xs: control(xs, np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits), x, 1e-6)
+    A = _central(lambda xs: plant_rhs(xs, np.tile(u, (len(xs), 1)), np.tile(w, (len(xs), 1)), s.plant, s.arm), x, 1e-6)
+    B = _central(lambda us: plant_rhs(np.tile(x, (len(us), 1)), us, np.tile(w, (len(us), 1)), s.plant, s.arm), u, 1e-6)
+    K = _central(lambda xs: control(xs, np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm), x, 1e-6)
     return A, B, K
 
 
@@ -140,7 +144,7 @@ def sampled_max_step(factors: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h
 def sample_indices(s: Scenario, poses: dict, n_samples: int) -> np.ndarray:
     """n_samples points spread along the reference, and its worst-conditioned one."""
     idx = np.unique(np.linspace(0, len(poses["t"]) - 1, n_samples).astype(int))
-    return np.unique(np.append(idx, np.argmax(arm(poses["q"], s.plant).cond_J)))
+    return np.unique(np.append(idx, np.argmax(arm(poses["q"], s.plant, s.arm).cond_J)))
 
 
 def local_stability(s: Scenario, poses: dict, pos: np.ndarray, idx: np.ndarray | None = None) -> LocalStability | None:

@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 from aerialmanip_cg.core import call
-from aerialmanip_cg.gains.bounds import ELBOW_BRANCH, arm_poses, disturbances, reference_bounds
+from aerialmanip_cg.gains.bounds import arm_poses, disturbances, elbow_branch, reference_bounds
 from aerialmanip_cg.gains.certificate import BETA, RISK, certify, sample_size
 from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions, unit_consistent
 from aerialmanip_cg.gains.falsify import BUDGET, falsify
@@ -88,7 +88,7 @@ def _rotations(x: np.ndarray, s: Scenario) -> np.ndarray:
     """R(theta) of each row of x (n, 18), from the generated `drawing` function (the model's own
     rotation), as (n, 3, 3)."""
     n = x.shape[0]
-    (_, R), _ = call("drawing", n, [np.ascontiguousarray(x), plant_vector(s.plant)], n_checked=1)
+    (_, R), _ = call("drawing", n, [np.ascontiguousarray(x), plant_vector(s.plant)], n_checked=1, arm=s.arm)
     return R.reshape(n, 3, 3).transpose(0, 2, 1)  # column-major to (row, column)
 
 
@@ -96,7 +96,7 @@ def gamma_eta_plus_d(result: Result) -> np.ndarray:
     """|Gamma_eta + d| along a run, Proposition 2:
     Gamma_eta = [R(theta) - R(theta_c)] [T_c e3 - J^-T(q) tau_q], with T_c = |v_c|."""
     s = result.scenario
-    J = arm(result.x[:, 6:9], s.plant).J
+    J = arm(result.x[:, 6:9], s.plant, s.arm).J
     force = -np.linalg.solve(np.transpose(J, (0, 2, 1)), result.u[:, 0:3, None])[..., 0]
     force[:, 2] += result.v_c_norm
     commanded = result.x.copy()
@@ -143,7 +143,7 @@ def verify_gains(
             "limit": scenario.limits.K_Q,
             "reachable": poses["reachable"],
             "reason": poses["reason"],
-            "elbow_branch": ELBOW_BRANCH,
+            "elbow_branch": elbow_branch(scenario),
         },
         v_bar=v_bar,
         conditions=rows,

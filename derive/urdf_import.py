@@ -1,0 +1,134 @@
+"""An arm description from URDF: a chain of three revolute joints, read with yourdfpy.
+
+    python -m derive.urdf_import ROBOT.urdf NAME [--base LINK] [--tip LINK]
+
+prints arms/NAME.toml (derive/arms.py) and, as comments, the plant values the chain fixes: p_b and
+the link lengths l. The chain runs from the base link (the URDF's root unless --base says) to the
+tip link (the only leaf below the third revolute joint unless --tip says), through fixed joints
+too. Only geometry is read: masses and inertias belong to a scenario's [plant] and [plant.links].
+
+The description's frames are the URDF's frames at q = 0 rotated back to the base's orientation
+(derive/arms.py needs frame i = frame i-1 rotated about a_i by q_i, the identity at q = 0), so a
+joint origin's rpy is folded into the axes and directions: at q = 0 each joint's axis and each
+link's direction are the URDF's, expressed in the base frame.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+import yourdfpy
+
+from derive.arms import LENGTHS, ArmDescription, ArmError
+
+REVOLUTE = ("revolute", "continuous")
+
+
+def _chain(urdf: yourdfpy.URDF, base: str, tip: str | None) -> list:
+    """The joints from base down to tip, in order."""
+    children: dict[str, list] = {}
+    for joint in urdf.robot.joints:
+        children.setdefault(joint.parent, []).append(joint)
+    path, link = [], base
+    while True:
+        below = children.get(link, [])
+        if tip is not None and link == tip:
+            break
+        if not below:
+            break
+        if len(below) > 1:
+            names = sorted(j.child for j in below)
+            raise ArmError(f"link '{link}' has several children {names}: name the tip with --tip")
+        path.append(below[0])
+        link = below[0].child
+    if tip is not None and link != tip:
+        raise ArmError(f"no chain from '{base}' to '{tip}'")
+    return path
+
+
+def _origin(joint) -> np.ndarray:
+    return np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+
+
+def _clean(v: np.ndarray) -> list[float]:
+    """Entries rounded to 12 digits, so that a coordinate axis reads as one."""
+    return [float(round(c, 12)) + 0.0 for c in v]
+
+
+def import_arm(path: Path, name: str, base: str | None = None, tip: str | None = None):
+    """(ArmDescription, p_b, lengths) of the URDF's 3-revolute chain; ArmError says what does not fit."""
+    try:
+        urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
+    except Exception as exc:  # yourdfpy raises what lxml and its own checks raise
+        raise ArmError(f"{path}: not a URDF yourdfpy can read ({exc})") from None
+    if base is None:
+        roots = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})
+        if len(roots) != 1:
+            raise ArmError(f"{path}: the joints have {len(roots)} root links {roots}: name the base with --base")
+        base = roots[0]
+    joints = _chain(urdf, base, tip)
+    revolute = [j for j in joints if j.type in REVOLUTE]
+    others = [j for j in joints if j.type not in REVOLUTE + ("fixed",)]
+    if others or len(revolute) != 3:
+        kinds = [f"{j.name} ({j.type})" for j in joints]
+        raise ArmError(f"{path}: needs three revolute joints and fixed ones from '{base}', got {kinds}")
+    if joints[-1].type in REVOLUTE:
+        raise ArmError(f"{path}: the tip must sit after a fixed joint, to give link 3 its length")
+    T = np.eye(4)
+    positions, axes = [], []
+    for joint in joints:
+        T = T @ _origin(joint)
+        if joint.type in REVOLUTE:
+            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            axes.append(T[:3, :3] @ (axis / np.linalg.norm(axis)))
+            positions.append(T[:3, 3].copy())
+    positions.append(T[:3, 3].copy())
+    links = np.diff(np.array(positions), axis=0)
+    lengths = np.linalg.norm(links, axis=1)
+    if np.any(lengths < 1e-9):
+        raise ArmError(f"{path}: a link of zero length between joints: {lengths.tolist()}")
+    description = ArmDescription(
+        name=name,
+        description=f"Imported from {Path(path).name}",
+        axes=tuple(tuple(_clean(a)) for a in axes),
+        directions=tuple(tuple(_clean(v / n)) for v, n in zip(links, lengths, strict=True)),
+        lengths=LENGTHS,
+        seed=(0.0, 0.0, 0.0),
+    )
+    return description, positions[0], lengths
+
+
+def arm_toml(description: ArmDescription, p_b: np.ndarray, lengths: np.ndarray) -> str:
+    """The text of arms/<name>.toml, with the plant values as comments."""
+    lines = [
+        f"# {description.description}, by python -m derive.urdf_import.",
+        "# The chain fixes these [plant] values (m):",
+        f"#   p_b = {_clean(p_b)}",
+        f"#   l = {_clean(lengths)}",
+        f'description = "{description.description}"',
+        f"seed = {list(description.seed)}          # rad: pick the pose inverse kinematics starts from",
+    ]
+    for axis, direction, length in zip(description.axes, description.directions, description.lengths, strict=True):
+        lines += ["", "[[joints]]", f"axis = {list(axis)}", f"direction = {list(direction)}", f'length = "{length}"']
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("urdf", type=Path)
+    parser.add_argument("name", help="the arm's name: arms/NAME.toml")
+    parser.add_argument("--base", help="the link the arm is mounted on (default: the URDF's root)")
+    parser.add_argument("--tip", help="the end-effector's link (default: the chain's leaf)")
+    args = parser.parse_args(argv)
+    try:
+        description, p_b, lengths = import_arm(args.urdf, args.name, args.base, args.tip)
+    except ArmError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    sys.stdout.write(arm_toml(description, p_b, lengths))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
