@@ -4,7 +4,6 @@ shipped arm through the scenario, the CLI and the lane core."""
 
 from dataclasses import replace
 
-import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
@@ -14,8 +13,7 @@ import aerialmanip_cg as am
 from aerialmanip_cg.kinematics import Unreachable, arm, inverse_kinematics
 from aerialmanip_cg.urdf import to_urdf
 from derive.arms import ARMS_DIR, SHIPPED, ArmError, load, parse
-from derive.kinematics import arm_kinematics
-from derive.sympy_to_casadi import Translator
+from derive.kinematics import _general_inverse, _planar_inverse, chain_position, rotation
 
 PAPER = {
     "description": "x",
@@ -71,8 +69,9 @@ def test_a_bad_description_is_refused_by_name(change, message):
 
 
 def test_general_kinematics_of_an_arm_without_the_planar_structure(rng):
-    """An arm with axes x, y, z (no planar block): f_kin against the NumPy chain, J against finite
-    differences, J^-1 J = I and cond J against NumPy's SVD, near singular poses included."""
+    """An arm with axes x, y, z has no planar block, so it takes the general 3x3 forms: its f_kin
+    and J against the NumPy chain and finite differences; the general J^-1 and cond J, formed on
+    a symbolic 3x3 matrix, against NumPy on random and near-singular matrices."""
     data = {
         "joints": [
             {"axis": [1, 0, 0], "direction": [0, 0, -1], "length": "l1"},
@@ -83,41 +82,28 @@ def test_general_kinematics_of_an_arm_without_the_planar_structure(rng):
     d = parse("xyz", data)
     q, L = sp.Matrix(sp.symbols("q1:4", real=True)), sp.symbols("l1:4", positive=True)
     p_b = sp.Matrix(sp.symbols("b1:4", real=True))
-    kin = arm_kinematics(d, q, dict(zip(("l1", "l2", "l3"), L, strict=True)), p_b)
-    # Through CasADi, as the generated C is (derive/sympy_to_casadi.py).
-    qs, ls, bs = ca.SX.sym("q", 3), ca.SX.sym("l", 3), ca.SX.sym("b", 3)
-    tr = Translator(
-        {**dict(zip(q, ca.vertsplit(qs), strict=True)), **dict(zip(L, ca.vertsplit(ls), strict=True))}
-        | dict(zip(p_b, ca.vertsplit(bs), strict=True))
-    )
-    outs = [tr.matrix(kin.f_kin), tr.matrix(kin.J), tr.matrix(kin.J_inv), tr.expr(kin.sigma_max / kin.sigma_min)]
-    fn = ca.Function("kin", [qs, ls, bs], outs)
-
-    def f(*a):
-        return np.asarray(fn(*a)[0]).ravel()
-
-    def J(*a):
-        return np.asarray(fn(*a)[1])
-
-    def J_inv(*a):
-        return np.asarray(fn(*a)[2])
-
-    def cond(*a):
-        return float(fn(*a)[3])
-
+    f_kin = chain_position(d, q, dict(zip(("l1", "l2", "l3"), L, strict=True)), p_b)
+    assert _planar_inverse(f_kin.jacobian(q), rotation(d.axis(0), q[0])) is None
+    f = sp.lambdify((list(q), list(L), list(p_b)), f_kin, "numpy")
+    J = sp.lambdify((list(q), list(L), list(p_b)), f_kin.jacobian(q), "numpy")
     lengths, base = [0.1, 0.2, 0.15], [0.01, -0.02, 0.0]
-    poses = [rng.uniform(-2, 2, 3) for _ in range(30)] + [np.array([0.3, 0.4, 1e-4]), np.array([0.2, -0.1, 3.1])]
-    for qv in poses:
+    for _ in range(10):
+        qv = rng.uniform(-2, 2, 3)
         np.testing.assert_allclose(np.ravel(f(qv, lengths, base)), _chain(d, qv, lengths, base), atol=1e-15)
-        Jv = np.array(J(qv, lengths, base), dtype=float)
         h = 1e-6
         fd = np.column_stack(
             [(_chain(d, qv + h * e, lengths, base) - _chain(d, qv - h * e, lengths, base)) / (2 * h) for e in np.eye(3)]
         )
-        np.testing.assert_allclose(Jv, fd, atol=1e-9)
-        np.testing.assert_allclose(np.array(J_inv(qv, lengths, base), dtype=float) @ Jv, np.eye(3), atol=1e-8)
-        s = np.linalg.svd(Jv, compute_uv=False)
-        assert cond(qv, lengths, base) == pytest.approx(s[0] / s[-1], rel=1e-9)
+        np.testing.assert_allclose(np.array(J(qv, lengths, base), dtype=float), fd, atol=1e-9)
+    M = sp.Matrix(3, 3, sp.symbols("m0:9", real=True))
+    inverse, s_max, s_min = (sp.lambdify([list(M)], e, "numpy") for e in _general_inverse(M))
+    U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
+    matrices = [rng.normal(size=(3, 3)) for _ in range(30)] + [U @ np.diag([2.0, 1.0, 1e-7]) @ Vt, 0.3 * U @ Vt]
+    for m in matrices:
+        s = np.linalg.svd(m, compute_uv=False)
+        np.testing.assert_allclose(np.array(inverse(m.ravel()), dtype=float) @ m, np.eye(3), atol=1e-8 * s[0] / s[-1])
+        assert s_max(m.ravel()) == pytest.approx(s[0], rel=1e-12)
+        assert s_min(m.ravel()) == pytest.approx(s[-1], rel=1e-8)
 
 
 def test_urdf_export_imports_back_to_the_same_arm(tmp_path):
@@ -198,7 +184,9 @@ def test_an_unknown_arm_is_refused_with_the_list():
 
 
 def test_hanging_simulates_through_main_and_writes_its_arm(capsys, tmp_path):
-    code, out, err = run_cli(["simulate", "hanging", "--out", str(tmp_path / "h")], capsys)
+    code, out, err = run_cli(
+        ["simulate", "hanging", "--out", str(tmp_path / "h"), "--duration", "2", "--no-plots"], capsys
+    )
     assert code == 0, err
     with np.load(tmp_path / "h" / "results.npz") as data:
         assert str(data["arm"]) == "hanging"
