@@ -2,6 +2,7 @@
 import against yourdfpy's own forward kinematics, numerical inverse kinematics, and the second
 shipped arm through the scenario, the CLI and the lane core."""
 
+import tomllib
 from dataclasses import replace
 
 import numpy as np
@@ -154,12 +155,28 @@ def test_urdf_import_keeps_the_forward_kinematics_of_a_chain_with_rotated_origin
         np.testing.assert_allclose(_chain(d, q, lengths, p_b), expected, atol=1e-12)
 
 
+def test_urdf_import_command_writes_an_arm_file_that_parses(tmp_path, capsys):
+    """python -m derive.urdf_import as a user types it: the printed file is an arm description
+    whose comments give the chain's p_b and lengths."""
+    from derive.urdf_import import main
+
+    path = tmp_path / "hanging.urdf"
+    path.write_text(to_urdf(am.load_scenario("hanging")))
+    assert main([str(path), "copy"]) == 0
+    text = capsys.readouterr().out
+    d = parse("copy", tomllib.loads(text))
+    assert d.axes == load(ARMS_DIR / "hanging.toml").axes
+    assert "#   p_b = [0.0, 0.0, -0.05]" in text and "#   l = [0.1, 0.2, 0.2]" in text
+
+
 def test_urdf_import_refuses_what_is_not_a_three_joint_chain(tmp_path):
     from derive.urdf_import import main
 
     path = tmp_path / "two.urdf"
     path.write_text(ROTATED.replace('type="continuous"', 'type="fixed"'))
     assert main([str(path), "two"]) == 2
+    path.write_text("<robot")
+    assert main([str(path), "broken"]) == 2
 
 
 def test_numerical_inverse_kinematics_of_the_hanging_arm(rng):
@@ -208,3 +225,17 @@ def test_hanging_lane_core_runs_as_the_scalar_core():
     assert list(lane.status) == list(scalar.status)
     for name, values in scalar.metrics.items():
         np.testing.assert_allclose(lane.metrics[name], values, rtol=1e-12, err_msg=name)
+
+
+def test_results_of_an_arm_this_core_lacks_are_refused_by_name(capsys, tmp_path):
+    """A results.npz whose arm the core does not serve: animate exits 2 naming it, writes nothing."""
+    code, _, err = run_cli(["simulate", "hanging", "--out", tmp_path / "h", "--duration", "1", "--no-plots"], capsys)
+    assert code == 0, err
+    npz = tmp_path / "h" / "results.npz"
+    with np.load(npz) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["arm"] = np.array("tentacle")
+    np.savez(npz, **arrays)
+    code, _, err = run_cli(["animate", tmp_path / "h", "--out", tmp_path / "h.gif"], capsys)
+    assert code == 2 and "'tentacle'" in err and "Traceback" not in err
+    assert not (tmp_path / "h.gif").exists()
