@@ -27,10 +27,6 @@ class ArmPose:
 
 
 # The paper's arm: joint 1 about the body z axis, joints 2 and 3 about y, links along z, x, x.
-PAPER_CHAIN = {
-    "axes": ((0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (0.0, 1.0, 0.0)),
-    "directions": ((0.0, 0.0, 1.0),) + ((1.0, 0.0, 0.0),) * 2,
-}
 NEWTON_STEPS = 50
 
 
@@ -46,13 +42,9 @@ class Unreachable(ValueError):
 
 
 def has_paper_chain(name: str) -> bool:
-    """Whether the arm is the paper's chain (any lengths and p_b), which has a closed-form pose."""
-    description = ARMS[name]
-    return all(tuple(description[k]) == v for k, v in PAPER_CHAIN.items()) and description["lengths"] == (
-        "l1",
-        "l2",
-        "l3",
-    )
+    """Whether the arm is the paper's chain (arms/paper.toml; any lengths and p_b), whose pose has
+    the closed form of _paper_guess."""
+    return all(ARMS[name][k] == ARMS["paper"][k] for k in ("axes", "directions", "lengths"))
 
 
 def inverse_kinematics(

@@ -50,8 +50,7 @@ def to_urdf(scenario: Scenario) -> str:
     """The scenario's true vehicle as a URDF document; links are massless (mass 0) without
     [plant.links], as in the paper's model."""
     p = scenario.plant
-    description = ARMS[scenario.arm]
-    lengths, directions = scenario.link_lengths, np.array(description["directions"])
+    lengths, directions = scenario.link_lengths, np.array(scenario.link_directions)
     links = scenario.links or Links(mass=np.zeros(3))
     moments = links.moments(lengths, directions)
     parts = [
@@ -64,7 +63,7 @@ def to_urdf(scenario: Scenario) -> str:
     parts.append('<link name="end_effector">' + _inertial(p.m, (0, 0, 0), np.zeros((3, 3))) + "</link>")
     parents, origin = ("uav",) + ARM, p.p_b
     for k, name in enumerate(ARM):
-        parts.append(_joint(f"joint{k + 1}", "revolute", parents[k], name, origin, description["axes"][k]))
+        parts.append(_joint(f"joint{k + 1}", "revolute", parents[k], name, origin, ARMS[scenario.arm]["axes"][k]))
         origin = directions[k] * lengths[k]
     parts.append(_joint("end_effector_mount", "fixed", ARM[-1], "end_effector", origin))
     parts.append("</robot>")

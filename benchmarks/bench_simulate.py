@@ -77,6 +77,18 @@ def main() -> None:
     )
 
 
+def fastest_runs(cases: dict) -> dict[str, float]:
+    """The fastest of 20 runs of each scenario, in two interleaved rounds of 10, so that a change
+    of the machine's speed hits every case alike; every run must complete."""
+    times = {}
+    for _ in range(2):
+        for name, scenario in cases.items():
+            t, res = best_of(lambda scenario=scenario: am.simulate(scenario), 10)
+            times[name] = min(times.get(name, t), t)
+            assert res.status.ok, (name, res.status.reason)
+    return times
+
+
 def truth_plant() -> None:
     s = am.load_scenario(ROOT / "scenarios" / "default.toml")
     truth = am.load_scenario(ROOT / "scenarios" / "truth.toml")
@@ -90,12 +102,7 @@ def truth_plant() -> None:
         "  + [sensing]": (replace(sampled, sensing=truth.sensing), "control sampled, paper model"),
         "  all three (truth.toml)": (truth, "control sampled, paper model"),
     }
-    times = {}
-    for _ in range(2):  # interleaved, so a change of the machine's speed hits every case alike
-        for name, (scenario, _) in cases.items():
-            t, res = best_of(lambda scenario=scenario: am.simulate(scenario), 10)
-            times[name] = min(times.get(name, t), t)
-            assert res.status.ok, (name, res.status.reason)
+    times = fastest_runs({name: scenario for name, (scenario, _) in cases.items()})
     default = times["default run, paper model"]
     print(f"truth plant, default scenario (20 s), best of 20 runs; sampled control at {1 / s.simulation.step:g} Hz")
     for name, (_, base) in cases.items():
@@ -112,12 +119,7 @@ def arms() -> None:
 
     base = am.load_scenario(ROOT / "scenarios" / "default.toml")
     cases = {"paper": base, **{a: am.load_scenario(ROOT / "scenarios" / f"{a}.toml") for a in ARMS if a != "paper"}}
-    times = {}
-    for _ in range(2):  # interleaved
-        for name, scenario in cases.items():
-            t, res = best_of(lambda scenario=scenario: am.simulate(scenario), 10)
-            times[name] = min(times.get(name, t), t)
-            assert res.status.ok, (name, res.status.reason)
+    times = fastest_runs(cases)
     print("arms: each arm's scenario (20 s, rk4 4 ms), best of 20 runs")
     for name, t in times.items():
         print(f"  {name:10s}: {t * 1e3:7.2f} ms  ({t / times['paper']:4.2f}x the paper's arm)")

@@ -1,6 +1,9 @@
 """Each subcommand as a user types it, through cli.main([...]), on its path that succeeds."""
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -53,10 +56,26 @@ def test_tune(root, tmp_path, capsys):
 
 def test_compare(tmp_path, capsys):
     out = tmp_path / "cmp"
-    args = ["compare", "default", "certified", "--campaign", "wind_and_model_error", "--runs", "32", "--out", str(out)]
-    assert cli.main(args) == 0
+    code = cli.main(
+        ["compare", "default", "certified", "--campaign", "wind_and_model_error", "--runs", "32", "--out", str(out)]
+    )
+    assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 32 and "McNemar" in capsys.readouterr().out
+
+
+def test_compare_console_script_names_a_missing_campaign(tmp_path):
+    """`aerialmanip-cg compare` as typed in a shell: a campaign that does not exist is one line and
+    exit status 2, and nothing is written."""
+    exe = Path(sys.executable).with_name("aerialmanip-cg")
+    out = tmp_path / "cmp"
+    res = subprocess.run(
+        [str(exe), "compare", "default", "certified", "--campaign", "no_such_campaign", "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    assert res.returncode == 2 and "no_such_campaign" in res.stderr and "Traceback" not in res.stderr
+    assert not out.exists()
 
 
 def test_replay(root, tmp_path):

@@ -162,8 +162,10 @@ def test_sanitizer_fuzz(root, build, firmware_report):
 def build_evaluator(root, build, units: tuple[str, str] = UNITS):
     """tests/firmware/eval_states.c on the double and float units named (the paper arm's by default)."""
     exe = build / f"eval_states_{units[0]}"
-    macros = [] if units == UNITS else [f"-DUNIT_D={units[0]}", f"-DUNIT_F={units[1]}"]
-    macros += [f'-DUNIT_HEADER_{k}="{u}_controller.h"' for k, u in zip("DF", units, strict=True)] if macros else []
+    macros = []
+    if units != UNITS:  # eval_states.c includes the paper arm's units unless told otherwise
+        macros = [f"-DUNIT_{k}={u}" for k, u in zip("DF", units, strict=True)]
+        macros += [f'-DUNIT_HEADER_{k}="{u}_controller.h"' for k, u in zip("DF", units, strict=True)]
     run(
         [
             "gcc",
