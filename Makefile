@@ -7,7 +7,7 @@ BIN := $(VENV)/bin
 # CasADi and SymPy, pinned).
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
-SOURCES := pyproject.toml setup.py generated/amcg_model.c generated/amcg_model.h generated/amcg_lanes.c $(wildcard aerialmanip_cg/_native/*)
+SOURCES := pyproject.toml setup.py $(wildcard generated/*) $(wildcard aerialmanip_cg/_native/*)
 
 .PHONY: setup setup-dev codegen build run test bench lint clean firmware-deps firmware-example firmware-qemu readme-images
 
@@ -29,9 +29,9 @@ setup-dev: $(DEV_STAMP)
 codegen: $(DEV_STAMP)
 	$(BIN)/python -m derive.codegen
 
-## Recompile the core after a change to generated/ or aerialmanip_cg/_native/.
+## Recompile the core after a change to generated/ or aerialmanip_cg/_native/ (the setup stamp
+## depends on both, so the core is compiled once, by the rule that installs the package).
 build: setup
-	$(BIN)/python -m pip install --quiet --no-deps -e .
 
 ## The main job: the default scenario, figures and summary in out/default.
 run: setup
@@ -44,6 +44,7 @@ test: setup-dev firmware-deps
 bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python benchmarks/bench_pairs.py $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
 	$(BIN)/python benchmarks/bench_certificate.py

@@ -17,12 +17,12 @@ from setuptools import Extension, setup
 from setuptools.command.build_py import build_py
 
 NATIVE = "aerialmanip_cg/_native"
-# Every arm's model (amcg_model.c is the first arm's, amcg_<arm>_model.c the others') and their
+# Every pair's model (amcg_model.c is the first pair's, amcg_<arm>[_<controller>]_model.c the others') and
 # registry, as derive/codegen.py writes them.
 MODELS = sorted(str(p) for p in Path("generated").glob("amcg*_model.c"))
 SOURCES = [
     *MODELS,
-    "generated/amcg_arms.c",
+    "generated/amcg_registry.c",
     f"{NATIVE}/simulate.c",
     f"{NATIVE}/core.c",
     f"{NATIVE}/lanes_avx512.c",
@@ -31,8 +31,8 @@ SOURCES = [
 HEADERS = [
     *sorted(str(p) for p in Path("generated").glob("amcg*_model.h")),
     *sorted(str(p) for p in Path("generated").glob("amcg*_lanes.c")),
-    "generated/amcg_arms.h",
-    "generated/amcg_lane_arms.c",
+    "generated/amcg_registry.h",
+    "generated/amcg_lane_registry.c",
     f"{NATIVE}/simulate.h",
     f"{NATIVE}/lanes.h",
     f"{NATIVE}/lane_driver.c",

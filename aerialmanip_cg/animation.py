@@ -19,7 +19,15 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from aerialmanip_cg.core import ARMS, CLOSED_LOOP_PARAMS, DEFAULT_ARM, call
+from aerialmanip_cg.core import (
+    ARMS,
+    CLOSED_LOOP_PARAMS,
+    CONTROLLERS,
+    DEFAULT_ARM,
+    DEFAULT_CONTROLLER,
+    call,
+    closed_loop_names,
+)
 
 if TYPE_CHECKING:
     from aerialmanip_cg.simulation import Result
@@ -82,8 +90,9 @@ class Frames:
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in ("t", "x", "r", "w", "params")}
-                # Runs written before arms were data have no "arm": theirs was the first.
+                # Runs written before arms and controllers were data name neither: theirs were the first.
                 arm = str(data["arm"]) if "arm" in data.files else DEFAULT_ARM
+                controller = str(data["controller"]) if "controller" in data.files else DEFAULT_CONTROLLER
         except (OSError, KeyError, ValueError, EOFError) as exc:
             raise ValueError(f"{path}: not the results of a run ({exc})") from None
         sizes = {"x": len(LAYOUTS["state"]), "r": len(LAYOUTS["reference"]), "w": len(LAYOUTS["disturbance"])}
@@ -95,10 +104,13 @@ class Frames:
         for key, width in sizes.items():
             if arrays[key].shape != (t.size, width):
                 raise ValueError(f"{path}: '{key}' must be {t.size} x {width}, got {arrays[key].shape}")
-        if arrays["params"].shape != (len(CLOSED_LOOP_PARAMS),):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"{path}: its controller {controller!r} is not one this core serves ({list(CONTROLLERS)})")
+        n_params = len(closed_loop_names(controller))
+        if arrays["params"].shape != (n_params,):
             raise ValueError(
-                f"{path}: 'params' must hold the {len(CLOSED_LOOP_PARAMS)} closed-loop parameters, got "
-                f"{arrays['params'].shape}"
+                f"{path}: 'params' must hold the {n_params} closed-loop parameters of controller '{controller}', "
+                f"got {arrays['params'].shape}"
             )
         if arm not in ARMS:
             raise ValueError(f"{path}: its arm {arm!r} is not one this core serves ({list(ARMS)})")
@@ -125,7 +137,8 @@ def _rotor_corners(plant: np.ndarray) -> np.ndarray:
 
 
 def _plant_block(params: np.ndarray) -> np.ndarray:
-    return np.array([v for (block, _), v in zip(CLOSED_LOOP_PARAMS, params, strict=True) if block == "plant"])
+    """The true plant's entries of a closed-loop parameter vector (any controller's: the gains close it)."""
+    return np.array([params[i] for i, (block, _) in enumerate(CLOSED_LOOP_PARAMS) if block == "plant"])
 
 
 def _rows_for(t: np.ndarray, fps: float, speed: float) -> np.ndarray:

@@ -325,7 +325,7 @@ def _tune(args) -> int:
         f"{result.baseline * 1e3:.4g} mm, {result.baseline_failures} failed); {result.evaluations} candidates in "
         f"{result.rounds} round(s)"
     )
-    print("  " + ", ".join(f"{n} = {getattr(g, n):.4g}" for n in type(g).__dataclass_fields__ if n != "saturation"))
+    print("  " + ", ".join(f"{n} = {getattr(g, n):.4g}" for n in type(g).names()))
     if not result.passed:
         print(f"aerialmanip-cg tune: no certified design: {result.reason}")
         return EXIT_FAILED

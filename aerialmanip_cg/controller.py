@@ -1,11 +1,10 @@
-"""control: the paper's controller (6)-(25), evaluated by the compiled core."""
+"""control: a scenario's controller (the paper's (6)-(25) by default), evaluated by the compiled core."""
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from aerialmanip_cg import _core
 from aerialmanip_cg.core import (
-    ARMS,
     DEFAULT_ARM,
     FUNCTIONS,
     LAYOUTS,
@@ -13,6 +12,7 @@ from aerialmanip_cg.core import (
     batch_size,
     cached_pack,
     call,
+    controller_states,
     index,
     pack_checks,
 )
@@ -23,11 +23,11 @@ COND_J = index("diagnostics", "cond_J")
 V_C = index("diagnostics", "v_c_norm")
 THETA_C = slice(index("diagnostics", "phi_c"), index("diagnostics", "psi_c") + 1)
 N_DIAGNOSTICS = len(LAYOUTS["diagnostics"])
+# Each pair's control function by (arm, controller, saturation).
 _CONTROL = {
-    (arm, name.removeprefix(f"{arm}/control_")): i
-    for arm in ARMS
+    tuple(name.split("/", 2)[:2]) + (name.rsplit("/control_", 1)[1],): i
     for name, (i, _, _) in FUNCTIONS.items()
-    if name.startswith(f"{arm}/control_")
+    if "/control_" in name
 }
 _CHECKS = pack_checks([(1, COND_J, 0.0, SINGULAR_COND_J)])
 REFERENCE_LAYOUT = "r = (p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*)"
@@ -36,21 +36,40 @@ REFERENCE_LAYOUT = "r = (p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*)"
 _NO_LIMITS = Limits()
 
 
-def controller_vectors(gains: Gains, limits: Limits | None) -> tuple[np.ndarray, np.ndarray]:
-    """Packed gains and limits, cached on the (immutable) objects."""
+def _controller_of(gains: Gains) -> str:
+    """The controller whose gains these are; TypeError for anything but a Gains."""
     if not isinstance(gains, Gains):
         raise TypeError(f"gains must be an aerialmanip_cg.Gains, got {type(gains).__name__}")
+    return type(gains).controller
+
+
+def controller_vectors(gains: Gains, limits: Limits | None) -> tuple[np.ndarray, np.ndarray]:
+    """Packed gains and limits, cached on the (immutable) objects."""
+    _controller_of(gains)
     return cached_pack(gains, "gains"), cached_pack(limits or _NO_LIMITS, "limits")
 
 
 def control_with_diagnostics(
-    x: ArrayLike, r: ArrayLike, gains: Gains, plant: Plant, limits: Limits | None = None, arm: str = DEFAULT_ARM
+    x: ArrayLike,
+    r: ArrayLike,
+    gains: Gains,
+    plant: Plant,
+    limits: Limits | None = None,
+    arm: str = DEFAULT_ARM,
+    c: ArrayLike | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(u, diagnostics) of the arm's controller, each one row or a batch; diagnostics as in
-    derive/layout.py DIAGNOSTICS."""
+    """(u, diagnostics) of the controller whose gains these are, on the arm, each one row or a
+    batch; diagnostics as in derive/layout.py DIAGNOSTICS. c holds the controller's own states
+    (core.controller_states; zero when None)."""
+    controller = _controller_of(gains)
+    n_c = len(controller_states(controller))
+    if n_c:
+        return _stateful(x, r, gains, plant, limits, arm, c)[:2]
+    if c is not None and np.size(c):
+        raise ValueError(f"controller '{controller}' has no states, got c of size {np.size(c)}")
     g, lim = controller_vectors(gains, limits)
     params = plant_vector(plant)
-    index = _CONTROL[arm, gains.saturation]
+    index = _CONTROL[arm, controller, gains.saturation]
     if type(x) is np.ndarray and x.ndim == 1 and type(r) is np.ndarray and r.ndim == 1:
         u, diag = np.empty(7), np.empty(N_DIAGNOSTICS)
         try:
@@ -61,20 +80,69 @@ def control_with_diagnostics(
     rows = [("x", as_rows("x", x, 18, STATE_LAYOUT)), ("r", as_rows("r", r, 13, REFERENCE_LAYOUT))]
     n = batch_size(rows)
     inputs = [rows[0][1], rows[1][1], g, params, lim]
-    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, _CHECKS, 2, arm=arm)
-    if bad >= 0:
-        for name, a in rows:
-            if not np.all(np.isfinite(a)):
-                raise ValueError(f"{name} has non-finite entries")
-        raise ValueError(
-            f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; the controller needs J invertible"
-        )
+    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, _CHECKS, 2, arm=arm, controller=controller)
+    _raise_bad(bad, rows, diag)
     single = np.ndim(x) == 1 and np.ndim(r) == 1
     return (u[0], diag[0]) if single else (u, diag)
 
 
-def control(
-    x: ArrayLike, r: ArrayLike, gains: Gains, plant: Plant, limits: Limits | None = None, arm: str = DEFAULT_ARM
+def _raise_bad(bad: int, rows: list[tuple[str, np.ndarray]], diag: np.ndarray) -> None:
+    """ValueError naming the first bad row's problem: a non-finite input, or a singular pose."""
+    if bad < 0:
+        return
+    for name, a in rows:
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} has non-finite entries")
+    raise ValueError(
+        f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; the controller needs J invertible"
+    )
+
+
+def _stateful(
+    x: ArrayLike, r: ArrayLike, gains: Gains, plant: Plant, limits: Limits | None, arm: str, c: ArrayLike | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(u, diagnostics, c_dot) of a controller with states."""
+    controller = _controller_of(gains)
+    names = controller_states(controller)
+    g, lim = controller_vectors(gains, limits)
+    layout = f"c = ({', '.join(names)})"
+    rows = [
+        ("x", as_rows("x", x, 18, STATE_LAYOUT)),
+        ("c", as_rows("c", np.zeros(len(names)) if c is None else c, len(names), layout)),
+        ("r", as_rows("r", r, 13, REFERENCE_LAYOUT)),
+    ]
+    n = batch_size(rows)
+    inputs = [a for _, a in rows] + [g, plant_vector(plant), lim]
+    (u, diag, c_dot), bad = call(f"control_{gains.saturation}", n, inputs, _CHECKS, 3, arm=arm, controller=controller)
+    _raise_bad(bad, rows, diag)
+    single = np.ndim(x) == 1 and np.ndim(r) == 1 and (c is None or np.ndim(c) == 1)
+    return (u[0], diag[0], c_dot[0]) if single else (u, diag, c_dot)
+
+
+def controller_rates(
+    x: ArrayLike,
+    c: ArrayLike,
+    r: ArrayLike,
+    gains: Gains,
+    plant: Plant,
+    limits: Limits | None = None,
+    arm: str = DEFAULT_ARM,
 ) -> np.ndarray:
-    """u = (tau_q, T, tau) of (6), (18), (23); T limited to [0, T_max] when limits are given."""
-    return control_with_diagnostics(x, r, gains, plant, limits, arm)[0]
+    """c_dot, the rate of the controller's own states before anti-windup (derive/controllers/)."""
+    if not controller_states(_controller_of(gains)):
+        raise ValueError(f"controller '{_controller_of(gains)}' has no states")
+    return _stateful(x, r, gains, plant, limits, arm, c)[2]
+
+
+def control(
+    x: ArrayLike,
+    r: ArrayLike,
+    gains: Gains,
+    plant: Plant,
+    limits: Limits | None = None,
+    arm: str = DEFAULT_ARM,
+    c: ArrayLike | None = None,
+) -> np.ndarray:
+    """u = (tau_q, T, tau): for the paper's controller, of (6), (18), (23); T limited to
+    [0, T_max] when limits are given."""
+    return control_with_diagnostics(x, r, gains, plant, limits, arm, c)[0]

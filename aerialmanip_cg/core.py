@@ -11,15 +11,34 @@ import numpy as np
 
 from aerialmanip_cg import _core
 
-# Every arm's functions by "arm/name" (amcg_arms.h), numbered as _core.call takes them.
+# Every (arm, controller) pair's functions by "arm/controller/name" (amcg_registry.h), numbered as
+# _core.call takes them. An arm's own functions (no controller in them) are its first pair's.
 FUNCTIONS = {name: (index, ins, outs) for index, (name, ins, outs) in enumerate(_core.functions())}
-# The arms the core serves, by name, with their descriptions (derive/arms.py); the first is the
-# default of every scenario.
+# The arms and controllers the core serves, by name: the arms' descriptions (derive/arms.py), the
+# controllers' gains and states (derive/controllers/). The first of each is every scenario's default.
 ARMS: dict[str, dict] = {a["name"]: a for a in _core.arms()}
+CONTROLLERS: dict[str, dict] = {c["name"]: c for c in _core.controllers()}
 DEFAULT_ARM = next(iter(ARMS))
+DEFAULT_CONTROLLER = next(iter(CONTROLLERS))
 LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
-# The closed-loop parameter vector by dotted name, "block.entry", in the generated order.
+# The closed-loop parameter vector by dotted name, "block.entry", in the generated order, but for
+# the gains, which close it and are each controller's (closed_loop_names).
 CLOSED_LOOP_PARAMS = tuple(tuple(name.split(".", 1)) for name in LAYOUTS["closed_loop_params"])
+
+
+def gain_names(controller: str = DEFAULT_CONTROLLER) -> tuple[str, ...]:
+    """The controller's gains, in its order."""
+    return tuple(g["name"] for g in CONTROLLERS[controller]["gains"])
+
+
+def controller_states(controller: str = DEFAULT_CONTROLLER) -> tuple[str, ...]:
+    """The names of the controller's own states, in the order they follow the plant's."""
+    return tuple(st["name"] for st in CONTROLLERS[controller]["states"])
+
+
+def closed_loop_names(controller: str = DEFAULT_CONTROLLER) -> tuple[tuple[str, str], ...]:
+    """The controller's closed-loop parameter vector, (block, entry) in order."""
+    return CLOSED_LOOP_PARAMS + tuple(("gains", n) for n in gain_names(controller))
 
 
 def index(block: str, name: str) -> int:
@@ -27,9 +46,9 @@ def index(block: str, name: str) -> int:
     return LAYOUTS[block].index(name)
 
 
-def pack(block: str, values: Mapping[str, float]) -> np.ndarray:
-    """A parameter vector of the generated layout `block`, from values by name."""
-    names = LAYOUTS[block]
+def pack(block: str, values: Mapping[str, float], names: Sequence[str] | None = None) -> np.ndarray:
+    """A parameter vector of the generated layout `block` (or of these names), from values by name."""
+    names = LAYOUTS[block] if names is None else names
     missing = set(names) - set(values)
     if missing:
         raise KeyError(f"{block}: no value for {sorted(missing)}")
@@ -37,11 +56,13 @@ def pack(block: str, values: Mapping[str, float]) -> np.ndarray:
 
 
 def cached_pack(obj, block: str) -> np.ndarray:
-    """pack(block, obj.values()), computed once per immutable object and kept on it."""
+    """pack(block, obj.values()), computed once per immutable object and kept on it; the gains
+    in their controller's order (obj.values()'s)."""
     key = f"_packed_{block}"
     cached = obj.__dict__.get(key)
     if cached is None:
-        cached = pack(block, obj.values())
+        values = obj.values()
+        cached = pack(block, values, tuple(values) if block == "gains" else None)
         cached.flags.writeable = False
         object.__setattr__(obj, key, cached)
     return cached
@@ -79,20 +100,28 @@ def pack_checks(checks: Sequence[tuple[int, int, float, float]]) -> bytes:
     return out
 
 
-def qualified(name: str, arm: str = DEFAULT_ARM) -> str:
-    """The key of an arm's function in FUNCTIONS: "arm/name"."""
-    return f"{arm}/{name}"
+def qualified(name: str, arm: str = DEFAULT_ARM, controller: str = DEFAULT_CONTROLLER) -> str:
+    """The key in FUNCTIONS of the pair's function `name`, "arm/controller/name"; the arm's own
+    functions are found under its first controller."""
+    key = f"{arm}/{controller}/{name}"
+    return key if key in FUNCTIONS else f"{arm}/{DEFAULT_CONTROLLER}/{name}"
 
 
 def call(
-    name: str, n: int, inputs: Sequence[np.ndarray], checks: bytes = b"", n_checked: int = 99, arm: str = DEFAULT_ARM
+    name: str,
+    n: int,
+    inputs: Sequence[np.ndarray],
+    checks: bytes = b"",
+    n_checked: int = 99,
+    arm: str = DEFAULT_ARM,
+    controller: str = DEFAULT_CONTROLLER,
 ) -> tuple[list[np.ndarray], int]:
-    """Evaluate the arm's generated function `name` on n rows.
+    """Evaluate the pair's generated function `name` on n rows.
 
     Returns the outputs and the first row whose first n_checked inputs or whose outputs are
     not finite, or whose outputs fail one of the checks (output, entry, lower, upper); or -1.
     """
-    index, _, out_sizes = FUNCTIONS[qualified(name, arm)]
+    index, _, out_sizes = FUNCTIONS[qualified(name, arm, controller)]
     outputs = [np.empty((n, size)) for size in out_sizes]
     bad = _core.call(index, n, tuple(inputs), tuple(outputs), checks, n_checked)
     return outputs, bad

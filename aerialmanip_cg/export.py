@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from aerialmanip_cg.core import LAYOUTS
+from aerialmanip_cg.core import CONTROLLERS, LAYOUTS
 from aerialmanip_cg.files import atomic_write, atomic_write_with, write_json
 
 if TYPE_CHECKING:
@@ -24,13 +24,14 @@ UNITS = {
 
 def result_arrays(result: "Result") -> dict[str, np.ndarray]:
     """The arrays of results.npz; params is the closed-loop parameter vector of the run (its
-    entries named by aerialmanip_cg.core.CLOSED_LOOP_PARAMS) and arm the name of its arm, so the run
-    can be redrawn."""
+    entries named by aerialmanip_cg.core.closed_loop_names of its controller), arm and controller
+    name its pair, so the run can be redrawn."""
     from aerialmanip_cg.simulation import closed_loop_params
 
     return {
         "params": closed_loop_params(result.scenario),
         "arm": np.array(result.scenario.arm),
+        "controller": np.array(result.scenario.controller),
         "t": result.t,
         "x": result.x,
         "u": result.u,
@@ -43,14 +44,20 @@ def result_arrays(result: "Result") -> dict[str, np.ndarray]:
 
 
 def _truth_arrays(result: "Result") -> dict[str, np.ndarray]:
-    """The truth plant's extra outputs the run has: rotor thrusts and commands, measurements."""
-    arrays = {"rotors": result.rotors, "rotor_commands": result.rotor_commands, "measured": result.measured}
+    """The extra outputs the run has: the truth plant's rotor thrusts and commands and
+    measurements, and the controller's own states."""
+    arrays = {
+        "rotors": result.rotors,
+        "rotor_commands": result.rotor_commands,
+        "measured": result.measured,
+        "controller_states": result.controller_states,
+    }
     return {k: v for k, v in arrays.items() if v is not None}
 
 
 def csv_header(result: "Result | None" = None) -> list[str]:
-    """Column names with units: t, x, u, w, r, diagnostics, then the truth plant's extra outputs
-    that result has (rotor thrusts f_k, commands f_cmd_k, measured state y_<name>)."""
+    """Column names with units: t, x, u, w, r, diagnostics, then the extra outputs that result
+    has (rotor thrusts f_k, commands f_cmd_k, measured state y_<name>, controller states)."""
     cols = ["t [s]"]
     for block in ("state", "input", "disturbance", "reference", "diagnostics"):
         cols += [f"{n} [{u}]" for n, u in zip(LAYOUTS[block], UNITS[block], strict=True)]
@@ -60,6 +67,8 @@ def csv_header(result: "Result | None" = None) -> list[str]:
         cols += [f"{n.replace('f_', 'f_cmd_')} [N]" for n in LAYOUTS["rotor_state"]]
     if "measured" in extra:
         cols += [f"y_{n} [{u}]" for n, u in zip(LAYOUTS["state"], UNITS["state"], strict=True)]
+    if "controller_states" in extra:
+        cols += [f"{st['name']} [{st['unit']}]" for st in CONTROLLERS[result.scenario.controller]["states"]]
     return cols
 
 

@@ -36,11 +36,16 @@ def result_html(result) -> str:
 
 
 def report_html(report) -> str:
-    from aerialmanip_cg.gains.report import LOCAL_TITLE, PAPER_TITLE
+    from aerialmanip_cg.gains.report import LOCAL_TITLE, PAPER_TITLE, not_applicable
 
     parts = [f"<b>verify-gains '{html.escape(report.scenario)}'</b><p>{html.escape(report.verdict())}</p>"]
     head = ("id", "equation", "lhs", "rhs", "margin", "verdict")
-    for title, group in ((PAPER_TITLE, report.sufficient), (LOCAL_TITLE, report.evidence)):
+    groups = [(LOCAL_TITLE, report.evidence)]
+    if report.paper_conditions_apply:
+        groups.insert(0, (PAPER_TITLE, report.sufficient))
+    else:
+        parts.append(f"<p>{html.escape(not_applicable(report.controller))}</p>")
+    for title, group in groups:
         rows = [(c.id, c.equation, c.lhs, c.rhs, c.margin, "PASS" if c.passed else "FAIL") for c in group]
         parts.append(f"<p>{html.escape(title)}</p>" + _table(rows, head))
     return "".join(parts)

@@ -63,7 +63,7 @@ def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int, stop: St
     groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     for k, (s, x0) in enumerate(runs):
         p = plan(s)
-        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((k, p.params, x0))
+        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((k, p.params, initial_state(s, x0)))
     states: list[dict | None] = [None] * len(runs)
     for (step, config), members in groups.items():
         params = np.array([m[1] for m in members])

@@ -11,19 +11,20 @@ import copy
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, make_dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import ARMS, DEFAULT_ARM, FUNCTIONS, LAYOUTS, qualified
+from aerialmanip_cg.core import ARMS, CONTROLLERS, DEFAULT_ARM, DEFAULT_CONTROLLER, FUNCTIONS, LAYOUTS, qualified
 
 # Written once in derive/ and the driver, read here from the compiled core: the sinusoids per
-# axis of the reference, the gain names, the saturations generated, the integrators.
+# axis of the reference, the default controller's gain names, the saturations generated, the
+# integrators.
 N_SINES = sum(name.startswith("amp_x") for name in LAYOUTS["reference_params"])
-GAIN_NAMES: tuple[str, ...] = LAYOUTS["gains"]
+GAIN_NAMES: tuple[str, ...] = tuple(g["name"] for g in CONTROLLERS[DEFAULT_CONTROLLER]["gains"])
 SATURATIONS = tuple(
     name.removeprefix(qualified("control_")) for name in FUNCTIONS if name.startswith(qualified("control_"))
 )
@@ -302,27 +303,60 @@ class Sensing:
         _set(self, "seed", _integer(w, "seed", self.seed, 0, 2**63 - 1))
 
 
+def _interval(g: dict) -> str:
+    return f"{'[' if g['low_closed'] else '('}{g['low']:g}, {g['high']:g}]"
+
+
 @dataclass(frozen=True)
 class Gains:
-    """Table 3 of the paper: the starred gains of (9), eps_bar (8), eps (20), k_P and k_D (25)."""
+    """A controller's gains, one field per gain it declares (derive/controllers/<name>.py, read
+    from the compiled core: GAINS has a subclass per controller), and the saturation function.
+    Every gain defaults to its declared value and must lie in its declared range."""
 
-    k1_star: float
-    k2_star: float
-    lambda1_star: float
-    lambda2_star: float
-    eps_bar: float
-    eps: float
-    k_P: float
-    k_D: float
-    saturation: str = "quadratic"
+    controller: ClassVar[str] = ""
+    declared: ClassVar[tuple] = ()
 
     def __post_init__(self):
-        for name in GAIN_NAMES:
-            _set(self, name, _number("[gains]", name, getattr(self, name), positive=True))
+        for g in self.declared:
+            positive = g["low"] == 0 and not g["low_closed"]
+            nonnegative = g["low"] == 0 and g["low_closed"]
+            value = _number("[gains]", g["name"], getattr(self, g["name"]), positive=positive, nonnegative=nonnegative)
+            low_ok = value >= g["low"] if g["low_closed"] else value > g["low"]
+            if not (low_ok and value <= g["high"]):
+                raise ScenarioError(
+                    f"[gains]: '{g['name']}' must lie in {_interval(g)} ({g['unit']}) for controller "
+                    f"'{self.controller}', got {value:g}"
+                )
+            _set(self, g["name"], value)
         _choice("[gains]", "saturation", self.saturation, SATURATIONS)
 
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        return tuple(g["name"] for g in cls.declared)
+
     def values(self) -> dict[str, float]:
-        return {k: getattr(self, k) for k in GAIN_NAMES}
+        return {k: getattr(self, k) for k in self.names()}
+
+
+def _gains_class(info: dict) -> type[Gains]:
+    """The Gains of one controller: its gains as fields, in its order, with their defaults."""
+    name = "".join(part.title() for part in info["name"].split("_")) + "Gains"
+    specs = [(g["name"], float, field(default=g["default"])) for g in info["gains"]]
+    doc = f"The gains of controller '{info['name']}' ({info['description']}), and the saturation."
+    cls = make_dataclass(
+        name,
+        specs + [("saturation", str, field(default="quadratic"))],
+        bases=(Gains,),
+        frozen=True,
+        namespace={"controller": info["name"], "declared": tuple(info["gains"]), "__doc__": doc},
+    )
+    cls.__module__ = __name__
+    return cls
+
+
+# Each controller's Gains, by controller name; module attributes too, so that pickle finds them.
+GAINS: dict[str, type[Gains]] = {name: _gains_class(info) for name, info in CONTROLLERS.items()}
+globals().update({cls.__name__: cls for cls in GAINS.values()})
 
 
 @dataclass(frozen=True)
@@ -526,6 +560,7 @@ class Scenario:
     simulation: Simulation
     source: str = ""
     arm: str = DEFAULT_ARM
+    controller: str = DEFAULT_CONTROLLER
     controller_model: Plant | None = None
     links: Links | None = None
     rotors: Rotors | None = None
@@ -537,6 +572,16 @@ class Scenario:
         check_name(self.name)
         if self.arm not in ARMS:
             raise ScenarioError(f"'arm' must be one of {list(ARMS)} (arms/*.toml, compiled), got {self.arm!r}")
+        if self.controller not in CONTROLLERS:
+            raise ScenarioError(
+                f"'controller' must be one of {list(CONTROLLERS)} (derive/controllers/, compiled), "
+                f"got {self.controller!r}"
+            )
+        if isinstance(self.gains, Gains) and type(self.gains).controller != self.controller:
+            raise ScenarioError(
+                f"the gains are controller '{type(self.gains).controller}''s, the scenario's controller is "
+                f"'{self.controller}' (Scenario.with_controller converts them)"
+            )
         for f in ("uncertainty", "requirements"):
             if not isinstance(getattr(self, f), dict):
                 raise ScenarioError(f"[{f}] must be a table, got {type(getattr(self, f)).__name__}")
@@ -589,6 +634,15 @@ class Scenario:
     def with_changes(self, **tables) -> "Scenario":
         """A copy with some tables replaced (e.g. gains=replace(s.gains, eps=0.05))."""
         return replace(self, **tables)
+
+    def with_controller(self, controller: str) -> "Scenario":
+        """A copy under another controller: the gains it shares with this one keep their values,
+        the others take their declared defaults."""
+        if controller not in GAINS:
+            raise ScenarioError(f"'controller' must be one of {list(GAINS)}, got {controller!r}")
+        cls = GAINS[controller]
+        shared = {k: v for k, v in self.gains.values().items() if k in cls.names()}
+        return replace(self, controller=controller, gains=cls(**shared, saturation=self.gains.saturation))
 
 
 # --- the TOML file ------------------------------------------------------------------------------
@@ -707,7 +761,14 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     name = top.get("name", default_name(source))
     top.get("description", "")
     arm = top.get("arm", DEFAULT_ARM)
-    sections = {key: top.table(key) for key in ("plant", "gains", "limits", "reference")}
+    controller = top.get("controller", DEFAULT_CONTROLLER)
+    if not isinstance(controller, str) or controller not in GAINS:
+        raise ScenarioError(
+            f"'controller' must be one of {list(GAINS)} (derive/controllers/, compiled), got {controller!r}"
+        )
+    sections = {
+        key: top.table(key, {} if key == "gains" else _REQUIRED) for key in ("plant", "gains", "limits", "reference")
+    }
     links = sections["plant"].table("links", None) if "links" in sections["plant"].data else None
     rotors = top.table("rotors", None) if "rotors" in data else None
     sensing = top.table("sensing", None) if "sensing" in data else None
@@ -722,7 +783,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         name=check_name(name),
         plant=plant,
         controller_model=_plant(model, base=plant) if "controller_model" in data else None,
-        gains=_simple(sections["gains"], Gains, GAIN_NAMES),
+        gains=_simple(sections["gains"], GAINS[controller]),
         limits=_simple(sections["limits"], Limits, ("T_max", "K_Q")),
         reference=_reference(sections["reference"]),
         wind=_simple(wind, Wind),
@@ -730,6 +791,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         simulation=_simple(simulation, Simulation, ("duration",)),
         source=source,
         arm=arm,
+        controller=controller,
         links=_simple(links, Links, ("mass",)) if links is not None else None,
         rotors=_simple(rotors, Rotors, ("arm_length", "torque_per_thrust", "f_max", "time_constant"))
         if rotors is not None
@@ -761,6 +823,7 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     if description:
         doc["description"] = description
     doc["arm"] = s.arm
+    doc["controller"] = s.controller
     doc["plant"] = _table_of(s.plant)
     if s.links is not None:
         doc["plant"]["links"] = _table_of(s.links)

@@ -17,7 +17,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import CLOSED_LOOP_PARAMS, FUNCTIONS, LAYOUTS, cached_pack, call, index, qualified
+from aerialmanip_cg.core import (
+    CLOSED_LOOP_PARAMS,
+    FUNCTIONS,
+    LAYOUTS,
+    cached_pack,
+    call,
+    controller_states,
+    index,
+    qualified,
+)
 from aerialmanip_cg.plant import truth_blocks
 from aerialmanip_cg.scenario import Scenario, ScenarioError, Sensing
 
@@ -80,6 +89,8 @@ class Result:
     With the truth plant (docs/truth_plant.md): rotors and rotor_commands are the rotors' thrusts
     and the mixer's commands (N, one column per rotor) when the scenario has [rotors], measured
     is the state the controller saw when it has [sensing]; otherwise they are None.
+    controller_states holds the controller's own states (a column per name of state_names, e.g.
+    the integrators of derive/controllers/integral.py), None for a controller without any.
     """
 
     t: np.ndarray
@@ -99,6 +110,21 @@ class Result:
     rotor_commands: np.ndarray | None = None
     measured: np.ndarray | None = None
     rotor_saturated_steps: int = 0
+    controller_states: np.ndarray | None = None
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """The names of the controller's states, the columns of controller_states."""
+        return controller_states(self.scenario.controller)
+
+    def controller_state(self, name: str) -> np.ndarray:
+        """One controller state over the run, by name."""
+        if name not in self.state_names:
+            raise KeyError(
+                f"controller '{self.scenario.controller}' has no state {name!r}"
+                f" (it has {', '.join(self.state_names) or 'none'})"
+            )
+        return self.controller_states[:, self.state_names.index(name)]
 
     def __repr__(self) -> str:
         return (
@@ -165,14 +191,15 @@ class Result:
         return self.x[:, 0:3] - self.r[:, 9:12]
 
 
-# The closed-loop vector's blocks, in order.
-_BLOCKS = tuple(dict.fromkeys(block for block, _ in CLOSED_LOOP_PARAMS))
+# The closed-loop vector's blocks, in order: the gains, each controller's, close it.
+_BLOCKS = tuple(dict.fromkeys(block for block, _ in CLOSED_LOOP_PARAMS)) + ("gains",)
 
 
 def closed_loop_params(scenario: Scenario) -> np.ndarray:
     """The parameter vector of the generated closed-loop functions: the true plant, the
-    controller's model of it, gains, limits, reference, wind, links and rotors. Each table's
-    block is packed once per (immutable) table, so a campaign run repacks only what it changed."""
+    controller's model of it, limits, reference, wind, links, rotors and the controller's gains.
+    Each table's block is packed once per (immutable) table, so a campaign run repacks only what
+    it changed."""
     s = scenario
     links, rotors = truth_blocks(s)
     parts = {
@@ -201,6 +228,7 @@ class Plan:
     n_state: int = 18
     sensing: Sensing | None = None
     step: str = ""  # the RK4 step function's name
+    n_controller_states: int = 0  # last in the state
 
     @property
     def rows(self) -> int:
@@ -215,7 +243,8 @@ class Plan:
 # Requests checked before any work: the steps of one run, and the memory of its output rows.
 MAX_STEPS = 10**8  # about two minutes of RK4 steps
 MAX_OUTPUT_BYTES = 2 << 30
-# The driver's output row: t, x, u, w, r, diagnostics, rotor thrusts, rotor commands, measurement.
+# The driver's output row: t, x, u, w, r, diagnostics, rotor thrusts, rotor commands, measurement;
+# then the controller's states, as many as it has.
 _SIZES = {
     "t": 1,
     "x": len(LAYOUTS["state"]),
@@ -282,21 +311,24 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         "max_pitch": scenario.limits.max_pitch,
         "transient": sim.transient,
     }
-    step = qualified(f"{stepper}_{sat}", scenario.arm)
+    step = qualified(f"{stepper}_{sat}", scenario.arm, scenario.controller)
+    n_c = len(controller_states(scenario.controller))
     p = Plan(
         FUNCTIONS[step][0],
-        FUNCTIONS[qualified(f"cl_rhs_{sat}", scenario.arm)][0],
+        FUNCTIONS[qualified(f"cl_rhs_{sat}", scenario.arm, scenario.controller)][0],
         config,
         closed_loop_params(scenario),
-        len(LAYOUTS["truth_state"]) if scenario.truth_plant else 18,
+        (len(LAYOUTS["truth_state"]) if scenario.truth_plant else 18) + n_c,
         scenario.sensing,
         step,
+        n_c,
     )
-    if p.rows * ROW_BYTES > MAX_OUTPUT_BYTES:
+    row_bytes = ROW_BYTES + 8 * n_c
+    if p.rows * row_bytes > MAX_OUTPUT_BYTES:
         raise ScenarioError(
-            f"{p.rows} output rows need {p.rows * ROW_BYTES / 2**30:.1f} GiB, more than the "
+            f"{p.rows} output rows need {p.rows * row_bytes / 2**30:.1f} GiB, more than the "
             f"{MAX_OUTPUT_BYTES / 2**30:.0f} GiB allowed: record fewer with --output-every "
-            f"{math.ceil(p.rows * ROW_BYTES / MAX_OUTPUT_BYTES) * every}"
+            f"{math.ceil(p.rows * row_bytes / MAX_OUTPUT_BYTES) * every}"
         )
     return p
 
@@ -345,24 +377,27 @@ class Measurement:
 
 
 def initial_state(scenario: Scenario, x0: np.ndarray) -> np.ndarray:
-    """The driver's initial state: x0, and with the truth plant the rotor thrusts, which start at
-    the mixer's commands for the control at x0 (zero without [rotors])."""
+    """The driver's initial state: x0, with the truth plant the rotor thrusts, which start at
+    the mixer's commands for the control at x0 (zero without [rotors]), and the controller's own
+    states, which start at zero."""
+    x0 = np.asarray(x0, dtype=np.float64)
+    c0 = np.zeros(len(controller_states(scenario.controller)))
     if not scenario.truth_plant:
-        return np.array(x0, dtype=np.float64)
+        return np.concatenate([x0, c0])
     f0 = np.zeros(len(LAYOUTS["rotor_state"]))
     if scenario.rotors is not None:
-        x0 = np.asarray(x0, dtype=np.float64)
-        (r0, _), _ = call("signals", 1, [np.zeros(1), closed_loop_params(scenario)], arm=scenario.arm)
+        pair = {"arm": scenario.arm, "controller": scenario.controller}
+        (r0, _), _ = call("signals", 1, [np.zeros(1), closed_loop_params(scenario)], **pair)
         inputs = [cached_pack(scenario.gains, "gains"), cached_pack(scenario.controller_model, "plant")]
-        (u0, _), _ = call(
+        outputs, _ = call(
             f"control_{scenario.gains.saturation}",
             1,
-            [x0, r0[0], *inputs, cached_pack(scenario.limits, "limits")],
-            arm=scenario.arm,
+            [x0, *([c0] if c0.size else []), r0[0], *inputs, cached_pack(scenario.limits, "limits")],
+            **pair,
         )
-        (command, _), _ = call("rotor_mixer", 1, [u0[0], cached_pack(scenario.rotors, "rotors")], arm=scenario.arm)
+        (command, _), _ = call("rotor_mixer", 1, [outputs[0][0], cached_pack(scenario.rotors, "rotors")], **pair)
         f0 = command[0]
-    return np.concatenate([np.asarray(x0, dtype=np.float64), f0])
+    return np.concatenate([x0, f0, c0])
 
 
 def _sensing_arg(measurement: Measurement | None, state: dict):
@@ -394,7 +429,7 @@ def run_metrics(p: Plan, x0: np.ndarray, stop: "Stop | threading.Event | None" =
     final state; raises Interrupted at a pause once stop is set."""
     x = np.array(x0, dtype=np.float64)
     state = _core.start_state(0.0, p.config["h"])
-    none = (None,) * 9
+    none = (None,) * 10
     measurement = Measurement(p.sensing, p.config["n_steps"] + 1) if p.sensing is not None else None
     while True:
         state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, 0, none, _sensing_arg(measurement, state))
@@ -442,7 +477,9 @@ def _run_one(
     kept = {k for k in _SIZES if k not in ("rotors", "rotor_command", "y")}
     kept |= {"rotors", "rotor_command"} if scenario.rotors is not None else set()
     kept |= {"y"} if scenario.sensing is not None else set()
-    bufs = {k: np.empty((capacity, n)) if k in kept else None for k, n in _SIZES.items()}
+    sizes = {**_SIZES, "c": p.n_controller_states}
+    kept |= {"c"} if p.n_controller_states else set()
+    bufs = {k: np.empty((capacity, n)) if k in kept else None for k, n in sizes.items()}
     measurement = Measurement(p.sensing, p.config["n_steps"] + 1) if p.sensing is not None else None
     rows = 0
     state = _core.start_state(0.0, sim.step)
@@ -486,6 +523,7 @@ def _run_one(
         rotor_commands=out["rotor_command"],
         measured=out["y"],
         rotor_saturated_steps=state["rotor_saturated"],
+        controller_states=out["c"],
     )
 
 

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from aerialmanip_cg.core import CONTROLLERS
 from aerialmanip_cg.scenario import (
-    GAIN_NAMES,
     Limits,
     Links,
     Plant,
@@ -46,7 +46,8 @@ PLANT_KEYS = tuple(Plant.__dataclass_fields__)
 _KEYS = {
     "plant": PLANT_KEYS,
     "controller_model": PLANT_KEYS,
-    "gains": GAIN_NAMES,
+    # Every controller's gains; a scenario disperses its own controller's (dispersion).
+    "gains": tuple(dict.fromkeys(g["name"] for c in CONTROLLERS.values() for g in c["gains"])),
     "limits": tuple(Limits.__dataclass_fields__),
     "wind": tuple(Wind.__dataclass_fields__),
     "reference": ("p_e0", "p", "psi", "sines"),
@@ -63,16 +64,7 @@ _STATE_UNITS = ("m",) * 3 + ("rad",) * 6 + ("m/s",) * 3 + ("rad/s",) * 6
 UNITS = {
     "plant": _PLANT_UNITS,
     "controller_model": _PLANT_UNITS,
-    "gains": {
-        "k1_star": "1/s",
-        "k2_star": "kg/s",
-        "lambda1_star": "m/s",
-        "lambda2_star": "N",
-        "eps_bar": "1",
-        "eps": "1",
-        "k_P": "N m/rad",
-        "k_D": "s",
-    },
+    "gains": {g["name"]: g["unit"] for c in CONTROLLERS.values() for g in c["gains"]},
     "limits": {"T_max": "N", "K_Q": "1", "v_c_min": "N", "max_pitch": "rad"},
     "wind": {
         "s0": "1",
@@ -305,8 +297,10 @@ def dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
     if table not in _KEYS:
         raise UncertaintyError(f"{where}: '{name}': table '{table}' cannot be dispersed (one of {', '.join(_KEYS)})")
     shown = "plant.links" if table == "links" else table
-    if key not in _KEYS[table]:
-        raise UncertaintyError(f"{where}: '{name}': [{shown}] has no key '{key}' (one of {', '.join(_KEYS[table])})")
+    keys = type(base.gains).names() if table == "gains" else _KEYS[table]
+    if key not in keys:
+        owner = f" of controller '{base.controller}'" if table == "gains" else ""
+        raise UncertaintyError(f"{where}: '{name}': [{shown}]{owner} has no key '{key}' (one of {', '.join(keys)})")
     if getattr(base, table) is None:
         raise UncertaintyError(f"{where}: '{name}': the scenario has no [{shown}] table to disperse; add one")
     if key != "sines" and getattr(getattr(base, table), key) is None:

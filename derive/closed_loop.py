@@ -1,6 +1,11 @@
 """Reference, wind, closed-loop right-hand side and RK4 step (CasADi).
 
-The closed-loop parameter vector concatenates the blocks of layout.CLOSED_LOOP_BLOCKS.
+The closed-loop parameter vector concatenates the blocks of layout.closed_loop_blocks for the
+controller's gains. The closed-loop state is the plant's (layout.STATE, or layout.TRUTH_STATE on
+the truth plant) followed by the controller's own states (none for the paper's): continuous control
+integrates them with the plant, their rates stopped at the anti-windup bounds and the step's end
+clipped to them; sampled control updates them once a step, c + h c_dot clipped to the bounds, as
+the firmware units do.
 """
 
 import math
@@ -10,22 +15,47 @@ from dataclasses import dataclass
 import casadi as ca
 
 from derive import layout, rotors
-from derive.controller import control
+from derive.controllers import Controller, clamp
 from derive.dynamics import LagrangianModel
 from derive.plant import BoundModel
 
 
-def split_params(params: ca.SX) -> dict[str, ca.SX]:
+def split_params(params: ca.SX, controller: Controller) -> dict[str, ca.SX]:
     """Views of the closed-loop parameter vector, one per block."""
     out, start = {}, 0
-    for name, names in layout.CLOSED_LOOP_BLOCKS:
+    for name, names in layout.closed_loop_blocks(controller.gain_names):
         out[name] = params[start : start + len(names)]
         start += len(names)
     return out
 
 
-def n_closed_loop_params() -> int:
-    return sum(len(names) for _, names in layout.CLOSED_LOOP_BLOCKS)
+def n_closed_loop_params(controller: Controller) -> int:
+    return sum(len(names) for _, names in layout.closed_loop_blocks(controller.gain_names))
+
+
+def state_limits(controller: Controller, gains: ca.SX) -> ca.SX:
+    """The anti-windup bound of each controller state, from the gain vector."""
+    return controller.state_limits({n: gains[i] for i, n in enumerate(controller.gain_names)})
+
+
+def windup_stopped(c: ca.SX, c_dot: ca.SX, limits: ca.SX) -> ca.SX:
+    """c_dot with each rate that would carry its state past its bound set to 0 (anti-windup).
+    Products of comparisons, not logical operators: the lane core's loops stay branch-free."""
+    if not c.numel():
+        return c_dot
+    outward = (c >= limits) * (c_dot > 0) + (c <= -limits) * (c_dot < 0)  # 0 or 1: the two exclude each other
+    return c_dot * (1 - outward)
+
+
+def clamped(x: ca.SX, start: int, limits: ca.SX) -> ca.SX:
+    """x with its controller states (from start on) clipped to their bounds: a continuous step
+    may carry a state past its bound within the step, by at most h |c_dot|."""
+    return ca.vertcat(x[:start], clamp(x[start:], limits)) if x.numel() > start else x
+
+
+def sampled_update(c: ca.SX, c_dot: ca.SX, h: ca.SX, limits: ca.SX) -> ca.SX:
+    """A sampled controller's states after a step: c + h c_dot, clipped to the bounds."""
+    return clamp(c + h * c_dot, limits)
 
 
 def reference_derivatives(t: ca.SX, ref: ca.SX) -> list[ca.SX]:
@@ -67,13 +97,15 @@ def wind(t: ca.SX, wp: ca.SX) -> ca.SX:
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """SX expressions of the closed loop at (t, x): x_dot and the signals that made it."""
+    """SX expressions of the closed loop at (t, x): x_dot and the signals that made it; c_dot is
+    the controller states' rate before anti-windup (the sampled update's)."""
 
     x_dot: ca.SX
     u: ca.SX
     w: ca.SX
     r: ca.SX
     diagnostics: ca.SX
+    c_dot: ca.SX
 
 
 def _true_diagnostics(truth: BoundModel, ctrl) -> ca.SX:
@@ -83,22 +115,30 @@ def _true_diagnostics(truth: BoundModel, ctrl) -> ca.SX:
     return ca.vertcat(truth.p_e(), truth.p_e_dot(), truth.cond_J, ctrl.diagnostics[own:])
 
 
+def _control(model: LagrangianModel, controller: Controller, y: ca.SX, c: ca.SX, r: ca.SX, blocks: dict, sigma):
+    """The law on the measured plant state y and the controller states c, with the model of block "model"."""
+    bm = BoundModel(model, y, ca.SX.zeros(7), ca.SX.zeros(9), blocks["model"])
+    return controller.evaluate(bm, c, r, blocks["gains"], blocks["limits"], sigma)
+
+
 def closed_loop(
-    model: LagrangianModel, t: ca.SX, x: ca.SX, params: ca.SX, sigma: Callable[[ca.SX], ca.SX]
+    model: LagrangianModel, controller: Controller, t: ca.SX, x: ca.SX, params: ca.SX, sigma: Callable[[ca.SX], ca.SX]
 ) -> ClosedLoop:
-    """The plant of block "plant" under the controller, which uses the plant of block "model".
+    """The plant of block "plant" under the controller, which uses the plant of block "model";
+    x is the plant state (18) and the controller's states.
 
     The diagnostics describe the true vehicle where the two differ: p_e, its velocity and cond J
     from the plant; |v_c| and theta_c are the controller's own signals.
     """
-    blocks = split_params(params)
+    blocks = split_params(params, controller)
     r = reference(t, blocks["reference_params"])
     w = wind(t, blocks["wind"])
-    ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), blocks["model"])
-    ctrl = control(ctrl_model, r, blocks["gains"], blocks["limits"], sigma)
-    truth = BoundModel(model, x, ctrl.u, w, blocks["plant"])
+    plant_x, c = x[0:18], x[18:]
+    ctrl = _control(model, controller, plant_x, c, r, blocks, sigma)
+    truth = BoundModel(model, plant_x, ctrl.u, w, blocks["plant"])
     diagnostics = _true_diagnostics(truth, ctrl)
-    return ClosedLoop(x_dot=truth.rhs(), u=ctrl.u, w=w, r=r, diagnostics=diagnostics)
+    c_rate = windup_stopped(c, ctrl.c_dot, state_limits(controller, blocks["gains"]))
+    return ClosedLoop(ca.vertcat(truth.rhs(), c_rate), ctrl.u, w, r, diagnostics, ctrl.c_dot)
 
 
 def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], t: ca.SX, h: ca.SX, x: ca.SX, k1: ca.SX) -> ca.SX:
@@ -109,22 +149,34 @@ def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], t: ca.SX, h: ca.SX, x: ca.SX, k1: c
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def rk4_step(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma) -> tuple[ca.SX, ClosedLoop]:
+def rk4_step(
+    model: LagrangianModel, controller: Controller, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma
+) -> tuple[ca.SX, ClosedLoop]:
     """Classical RK4 on the closed loop; also returns the signals at the start of the step."""
-    first = closed_loop(model, t, x, params, sigma)
-    return _rk4(lambda tau, state: closed_loop(model, tau, state, params, sigma).x_dot, t, h, x, first.x_dot), first
+    first = closed_loop(model, controller, t, x, params, sigma)
+
+    def f(tau, state):
+        return closed_loop(model, controller, tau, state, params, sigma).x_dot
+
+    limits = state_limits(controller, split_params(params, controller)["gains"])
+    return clamped(_rk4(f, t, h, x, first.x_dot), 18, limits), first
 
 
-def rk4_step_sampled(model: LagrangianModel, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma):
+def rk4_step_sampled(
+    model: LagrangianModel, controller: Controller, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma
+):
     """RK4 on the plant with the control sampled at t and held over the step (a digital controller
-    at rate 1/h, as in firmware); the wind still varies within the step."""
-    first = closed_loop(model, t, x, params, sigma)
-    blocks = split_params(params)
+    at rate 1/h, as in firmware); the wind still varies within the step, the controller states take
+    their sampled update."""
+    first = closed_loop(model, controller, t, x, params, sigma)
+    blocks = split_params(params, controller)
 
     def held(tau, state):
         return BoundModel(model, state, first.u, wind(tau, blocks["wind"]), blocks["plant"]).rhs()
 
-    return _rk4(held, t, h, x, first.x_dot), first
+    plant_next = _rk4(held, t, h, x[0:18], first.x_dot[0:18])
+    c_next = sampled_update(x[18:], first.c_dot, h, state_limits(controller, blocks["gains"]))
+    return ca.vertcat(plant_next, c_next), first
 
 
 # --- the truth plant: links, rotors and sensing the controller does not model -------------------
@@ -134,8 +186,9 @@ PlantFunction = Callable[[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX], ca.SX]
 
 @dataclass(frozen=True)
 class TruthLoop:
-    """The closed loop on the truth plant at (t, x): x holds the state and the rotor thrusts
-    (layout.TRUTH_STATE); rotor_command and saturated are the mixer's (zero without rotors)."""
+    """The closed loop on the truth plant at (t, x): x holds the state, the rotor thrusts
+    (layout.TRUTH_STATE) and the controller's states; rotor_command and saturated are the mixer's
+    (zero without rotors)."""
 
     x_dot: ca.SX
     u: ca.SX
@@ -144,6 +197,10 @@ class TruthLoop:
     diagnostics: ca.SX
     rotor_command: ca.SX
     saturated: ca.SX
+    c_dot: ca.SX
+
+
+N_TRUTH = len(layout.TRUTH_STATE)
 
 
 def paper_plant(model: LagrangianModel) -> PlantFunction:
@@ -159,8 +216,9 @@ def rotor_command(u: ca.SX, rotors_params: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 
 def truth_rhs(plant: PlantFunction, x: ca.SX, u: ca.SX, command: ca.SX, w: ca.SX, blocks: dict) -> ca.SX:
-    """x_dot of the truth plant: with rotors, the plant takes the rotors' actual thrust and torques
-    and the rotors lag behind their commands; without, it takes u and the rotor states stay."""
+    """x_dot of the truth plant (layout.TRUTH_STATE): with rotors, the plant takes the rotors'
+    actual thrust and torques and the rotors lag behind their commands; without, it takes u and the
+    rotor states stay."""
     f = x[18 : 18 + layout.N_ROTORS]
     thrust, tau = rotors.wrench(f, blocks["rotors"])
     on = rotors.enabled(blocks["rotors"])
@@ -170,45 +228,49 @@ def truth_rhs(plant: PlantFunction, x: ca.SX, u: ca.SX, command: ca.SX, w: ca.SX
 
 
 def truth_closed_loop(
-    model: LagrangianModel, plant: PlantFunction, t: ca.SX, x: ca.SX, y: ca.SX, params: ca.SX, sigma
+    model: LagrangianModel, controller: Controller, plant: PlantFunction, t: ca.SX, x: ca.SX, y: ca.SX, params, sigma
 ) -> TruthLoop:
-    """The controller, computed from the measured state y with the plant of block "model", on the
-    truth plant at x. Diagnostics as in closed_loop, from the true state."""
-    blocks = split_params(params)
+    """The controller, computed from the measured state y and its own states (x after the truth
+    state) with the plant of block "model", on the truth plant at x. Diagnostics as in closed_loop,
+    from the true state."""
+    blocks = split_params(params, controller)
     r = reference(t, blocks["reference_params"])
     w = wind(t, blocks["wind"])
-    ctrl = control(
-        BoundModel(model, y, ca.SX.zeros(7), ca.SX.zeros(9), blocks["model"]),
-        r,
-        blocks["gains"],
-        blocks["limits"],
-        sigma,
-    )
+    c = x[N_TRUTH:]
+    ctrl = _control(model, controller, y, c, r, blocks, sigma)
     command, saturated = rotor_command(ctrl.u, blocks["rotors"])
     truth = BoundModel(model, x[0:18], ctrl.u, w, blocks["plant"])
     diagnostics = _true_diagnostics(truth, ctrl)
-    return TruthLoop(truth_rhs(plant, x, ctrl.u, command, w, blocks), ctrl.u, w, r, diagnostics, command, saturated)
+    c_rate = windup_stopped(c, ctrl.c_dot, state_limits(controller, blocks["gains"]))
+    x_dot = ca.vertcat(truth_rhs(plant, x[0:N_TRUTH], ctrl.u, command, w, blocks), c_rate)
+    return TruthLoop(x_dot, ctrl.u, w, r, diagnostics, command, saturated, ctrl.c_dot)
 
 
-def truth_rk4_step(model: LagrangianModel, plant: PlantFunction, t, h, x, params, sigma) -> tuple[ca.SX, TruthLoop]:
+def truth_rk4_step(
+    model: LagrangianModel, controller: Controller, plant: PlantFunction, t, h, x, params, sigma
+) -> tuple[ca.SX, TruthLoop]:
     """RK4 on the truth plant with the controller inside every stage, seeing the exact state."""
 
     def f(tau, state):
-        return truth_closed_loop(model, plant, tau, state, state[0:18], params, sigma)
+        return truth_closed_loop(model, controller, plant, tau, state, state[0:18], params, sigma)
 
     first = f(t, x)
-    return _rk4(lambda tau, state: f(tau, state).x_dot, t, h, x, first.x_dot), first
+    limits = state_limits(controller, split_params(params, controller)["gains"])
+    return clamped(_rk4(lambda tau, state: f(tau, state).x_dot, t, h, x, first.x_dot), N_TRUTH, limits), first
 
 
 def truth_rk4_step_sampled(
-    model: LagrangianModel, plant: PlantFunction, t, h, x, y, params, sigma
+    model: LagrangianModel, controller: Controller, plant: PlantFunction, t, h, x, y, params, sigma
 ) -> tuple[ca.SX, TruthLoop]:
     """RK4 on the truth plant with the control computed at t from the measurement y and held over
-    the step, the mixer's rotor commands with it; the wind still varies within the step."""
-    first = truth_closed_loop(model, plant, t, x, y, params, sigma)
-    blocks = split_params(params)
+    the step, the mixer's rotor commands with it; the wind still varies within the step, the
+    controller states take their sampled update."""
+    first = truth_closed_loop(model, controller, plant, t, x, y, params, sigma)
+    blocks = split_params(params, controller)
 
     def held(tau, state):
         return truth_rhs(plant, state, first.u, first.rotor_command, wind(tau, blocks["wind"]), blocks)
 
-    return _rk4(held, t, h, x, first.x_dot), first
+    plant_next = _rk4(held, t, h, x[0:N_TRUTH], first.x_dot[0:N_TRUTH])
+    c_next = sampled_update(x[N_TRUTH:], first.c_dot, h, state_limits(controller, blocks["gains"]))
+    return ca.vertcat(plant_next, c_next), first

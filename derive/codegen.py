@@ -12,7 +12,7 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
-from derive import arms, layout
+from derive import arms, controllers, layout
 from derive.arms import LENGTHS, ArmDescription
 from derive.c_emitter import (
     DOUBLE,
@@ -33,12 +33,14 @@ from derive.closed_loop import (
     rk4_step_sampled,
     rotor_command,
     split_params,
+    state_limits,
     truth_rhs,
     truth_rk4_step,
     truth_rk4_step_sampled,
     wind,
+    windup_stopped,
 )
-from derive.controller import control
+from derive.controllers import Controller
 from derive.dynamics import LagrangianModel, derive_model
 from derive.firmware import write_firmware
 from derive.links import link_frames
@@ -48,8 +50,9 @@ from derive.saturation import SATURATIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = ROOT / "scenarios" / "default.toml"
-# The modules the generated C comes from (urdf_import writes arm descriptions, not C).
-SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").glob("*.py") if p.name != "urdf_import.py")
+# The modules the generated C comes from, controllers included (urdf_import writes arm
+# descriptions, not C).
+SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").rglob("*.py") if p.name != "urdf_import.py")
 
 
 @dataclass(frozen=True)
@@ -65,13 +68,13 @@ def _fn(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX]) -> ca.Function
     )
 
 
-def _symbols():
+def _symbols(controller: Controller):
     return (
         ca.SX.sym("x", 18),
         ca.SX.sym("u", 7),
         ca.SX.sym("w", 9),
         ca.SX.sym("plant", len(layout.PLANT)),
-        ca.SX.sym("gains", len(layout.GAINS)),
+        ca.SX.sym("gains", len(controller.gains)),
         ca.SX.sym("limits", len(layout.LIMITS)),
         ca.SX.sym("r", 13),
     )
@@ -100,14 +103,14 @@ def drawing(model: LagrangianModel) -> tuple[dict[str, ca.SX], dict[str, ca.SX]]
     return {"x": x, "plant": plant}, {"points": ca.vertcat(*points), "R": R}
 
 
-def runtime_functions(model: LagrangianModel) -> list[Generated]:
-    """Every function of the runtime core, in a fixed order."""
+def plant_functions(model: LagrangianModel) -> list[Generated]:
+    """The arm's functions that no controller enters, in a fixed order."""
     out: list[Generated] = []
 
     def add(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX], doc: str) -> None:
         out.append(Generated(name, _fn(name, ins, outs), doc))
 
-    x, u, w, plant, gains, limits, r = _symbols()
+    x, u, w, plant = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9), ca.SX.sym("plant", len(layout.PLANT))
     bm = BoundModel(model, x, u, w, plant)
     add(
         "plant_rhs",
@@ -133,30 +136,14 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         {"f_kin": arm.f_kin, "J": arm.J, "cond_J": arm.cond_J},
         "Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min.",
     )
-    t, h = ca.SX.sym("t"), ca.SX.sym("h")
-    params = ca.SX.sym("params", n_closed_loop_params())
+    t = ca.SX.sym("t")
     ref = ca.SX.sym("reference", len(layout.REFERENCE_PARAMS))
-    blocks = split_params(params)
-    add(
-        "signals",
-        {"t": t, "params": params},
-        {"r": reference(t, blocks["reference_params"]), "w": wind(t, blocks["wind"])},
-        "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
-    )
     p, v, a, j = reference_derivatives(t, ref)
     add(
         "reference_derivatives",
         {"t": t, "reference": ref},
         {"p": p, "v": v, "a": a, "jerk": j},
         "The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1).",
-    )
-    steppers = (
-        ("cl_rk4", rk4_step, "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step."),
-        (
-            "cl_rk4_sampled",
-            rk4_step_sampled,
-            "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
-        ),
     )
     links_fn = link_plant(model)
     links = ca.SX.sym("links", len(layout.LINKS))
@@ -187,8 +174,6 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
         },
         "The whole simulated plant, links and rotors, on (state, rotor thrusts) for the command u.",
     )
-    plants = {"paper": paper_plant(model), "links": links_fn}
-    y = ca.SX.sym("y", 18)
     for sat_name, sigma in SATURATIONS.items():
         s = ca.SX.sym("s")
         add(
@@ -197,15 +182,54 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
             {"sigma": sigma(s), "slope": ca.jacobian(sigma(s), s)},
             f"The {sat_name} saturation function and its derivative.",
         )
-        ctrl_model = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
-        ctrl = control(ctrl_model, r, gains, limits, sigma)
+    return out
+
+
+def controller_functions(model: LagrangianModel, controller: Controller) -> list[Generated]:
+    """The functions of one (arm, controller) pair, in a fixed order. A controller with states
+    takes them after the plant's: x holds the state (or the truth state), then c; the control
+    function takes c and also returns c_dot."""
+    out: list[Generated] = []
+
+    def add(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX], doc: str) -> None:
+        out.append(Generated(name, _fn(name, ins, outs), doc))
+
+    x18, _, w, plant, gains, limits, r = _symbols(controller)
+    n_c = controller.n_states
+    c = ca.SX.sym("c", n_c)
+    x = ca.SX.sym("x", 18 + n_c)
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    params = ca.SX.sym("params", n_closed_loop_params(controller))
+    blocks = split_params(params, controller)
+    add(
+        "signals",
+        {"t": t, "params": params},
+        {"r": reference(t, blocks["reference_params"]), "w": wind(t, blocks["wind"])},
+        "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
+    )
+    steppers = (
+        ("cl_rk4", rk4_step, "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step."),
+        (
+            "cl_rk4_sampled",
+            rk4_step_sampled,
+            "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
+        ),
+    )
+    plants = {"paper": paper_plant(model), "links": link_plant(model)}
+    x_truth = ca.SX.sym("x", len(layout.TRUTH_STATE) + n_c)
+    y = ca.SX.sym("y", 18)
+    stated = {"c": c} if n_c else {}
+    for sat_name, sigma in SATURATIONS.items():
+        ctrl_model = BoundModel(model, x18, ca.SX.zeros(7), ca.SX.zeros(9), plant)
+        ctrl = controller.evaluate(ctrl_model, c, r, gains, limits, sigma)
         add(
             f"control_{sat_name}",
-            {"x": x, "r": r, "gains": gains, "plant": plant, "limits": limits},
-            {"u": ctrl.u, "diagnostics": ctrl.diagnostics},
-            f"Controller (6)-(25) with the {sat_name} saturation.",
+            {"x": x18, **stated, "r": r, "gains": gains, "plant": plant, "limits": limits},
+            {"u": ctrl.u, "diagnostics": ctrl.diagnostics, **({"c_dot": ctrl.c_dot} if n_c else {})},
+            f"Controller '{controller.name}' with the {sat_name} saturation"
+            + (": u, the diagnostics and the rate of its states c." if n_c else "."),
         )
-        cl = closed_loop(model, t, x, params, sigma)
+        cl = closed_loop(model, controller, t, x, params, sigma)
         add(
             f"cl_rhs_{sat_name}",
             {"t": t, "x": x, "params": params},
@@ -213,7 +237,7 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
             "Closed loop at (t, x) with reference and wind evaluated inside.",
         )
         for name, stepper, doc in steppers:
-            x_next, first = stepper(model, t, h, x, params, sigma)
+            x_next, first = stepper(model, controller, t, h, x, params, sigma)
             add(
                 f"{name}_{sat_name}",
                 {"t": t, "h": h, "x": x, "params": params},
@@ -222,34 +246,47 @@ def runtime_functions(model: LagrangianModel) -> list[Generated]:
             )
         for variant, plant_fn in plants.items():
             truth_outputs = ("u", "w", "r", "diagnostics", "rotor_command", "saturated")
-            x_next, first = truth_rk4_step(model, plant_fn, t, h, x_truth, params, sigma)
+            x_next, first = truth_rk4_step(model, controller, plant_fn, t, h, x_truth, params, sigma)
             add(
                 f"truth_{variant}_rk4_{sat_name}",
                 {"t": t, "h": h, "x": x_truth, "params": params},
                 {"x_next": x_next, **{k: getattr(first, k) for k in truth_outputs}},
                 f"One RK4 step of the closed loop on the truth plant ({variant} arm, rotors): signals at the start.",
             )
-            x_next, first = truth_rk4_step_sampled(model, plant_fn, t, h, x_truth, y, params, sigma)
+            x_next, first = truth_rk4_step_sampled(model, controller, plant_fn, t, h, x_truth, y, params, sigma)
             add(
                 f"truth_{variant}_rk4_sampled_{sat_name}",
                 {"t": t, "h": h, "x": x_truth, "y": y, "params": params},
                 {"x_next": x_next, **{k: getattr(first, k) for k in truth_outputs}},
                 f"One RK4 step on the truth plant ({variant} arm, rotors), the control from the measurement y, held.",
             )
-        x_dot = BoundModel(model, x, ctrl.u, w, plant).rhs()
+        # The closed loop with r and w given, on (x, c): what local stability linearizes.
+        c_of_x = x[18:]
+        fused = controller.evaluate(
+            BoundModel(model, x[0:18], ca.SX.zeros(7), ca.SX.zeros(9), plant), c_of_x, r, gains, limits, sigma
+        )
+        x_dot = ca.vertcat(
+            BoundModel(model, x[0:18], fused.u, w, plant).rhs(),
+            windup_stopped(c_of_x, fused.c_dot, state_limits(controller, gains)),
+        )
         add(
             f"closed_loop_{sat_name}",
             {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
-            {"x_dot": x_dot, "u": ctrl.u, "diagnostics": ctrl.diagnostics},
+            {"x_dot": x_dot, "u": fused.u, "diagnostics": fused.diagnostics},
             "Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given.",
         )
         add(
             f"cl_jacobian_{sat_name}",
             {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
             {"A": ca.jacobian(x_dot, x)},
-            "Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18).",
+            f"Exact d x_dot / d x of the closed loop with r and w frozen (column-major {18 + n_c}x{18 + n_c}).",
         )
     return out
+
+
+def runtime_functions(model: LagrangianModel, controller: Controller | None = None) -> list[Generated]:
+    """The arm's functions and those of its pair with the controller (default: the first)."""
+    return plant_functions(model) + controller_functions(model, controller or controllers.shipped()[0])
 
 
 def _banner(title: str, precision: Precision, functions: list[Generated], extra_sources: tuple[str, ...] = ()) -> str:
@@ -273,17 +310,27 @@ def _banner(title: str, precision: Precision, functions: list[Generated], extra_
 
 @dataclass(frozen=True)
 class Target:
-    """Where one arm's C goes. The first arm of arms.SHIPPED (the paper's) keeps the names it has
-    always had, amcg_* in amcg_model.{h,c}, amcg_lanes.c and the firmware units amcg_controller and
-    amcg32_controller, so that code built on them keeps building; arm A's are amcg_A_*, in
-    amcg_A_model.{h,c}, amcg_A_lanes.c, amcg_A_controller and amcg32_A_controller."""
+    """Where one (arm, controller) pair's C goes. The first pair (the paper's arm and controller)
+    keeps the names it has always had, amcg_* in amcg_model.{h,c}, amcg_lanes.c and the firmware
+    units amcg_controller and amcg32_controller, so that code built on them keeps building. Arm A
+    with the first controller is amcg_A_* (amcg_A_model.{h,c}, amcg_A_lanes.c, amcg_A_controller,
+    amcg32_A_controller); arm A with controller C is amcg_A_C_*, likewise. The first controller's
+    pair of each arm also carries the arm's own functions (plant_functions)."""
 
     arm: ArmDescription
-    first: bool
+    controller: Controller
+    first_arm: bool
+    first_controller: bool
+
+    @property
+    def first(self) -> bool:
+        return self.first_arm and self.first_controller
 
     @property
     def prefix(self) -> str:
-        return "amcg_" if self.first else f"amcg_{self.arm.name}_"
+        if self.first:
+            return "amcg_"
+        return f"amcg_{self.arm.name}_" if self.first_controller else f"amcg_{self.arm.name}_{self.controller.name}_"
 
     @property
     def model(self) -> str:
@@ -295,25 +342,40 @@ class Target:
 
     @property
     def firmware(self) -> tuple[str, str]:
-        return ("amcg", "amcg32") if self.first else (f"amcg_{self.arm.name}", f"amcg32_{self.arm.name}")
+        stem = self.prefix.removesuffix("_")
+        return stem, "amcg32" + stem.removeprefix("amcg")
 
     @property
-    def source(self) -> str:
-        return f"arms/{self.arm.name}.toml"
+    def sources(self) -> tuple[str, ...]:
+        return (f"arms/{self.arm.name}.toml",)
 
     def title(self, what: str) -> str:
-        """A file's title line; the first arm's files keep theirs unchanged."""
-        return f"aerialmanip-cg {what}." if self.first else f"aerialmanip-cg {what}, arm '{self.arm.name}'."
+        """A file's title line; the first pair's files keep theirs unchanged."""
+        if self.first:
+            return f"aerialmanip-cg {what}."
+        if self.first_controller:
+            return f"aerialmanip-cg {what}, arm '{self.arm.name}'."
+        return f"aerialmanip-cg {what}, arm '{self.arm.name}', controller '{self.controller.name}'."
+
+
+def targets() -> list[Target]:
+    """Every pair of arms.SHIPPED x controllers.SHIPPED, arm by arm."""
+    return [
+        Target(arm, controller, i == 0, j == 0)
+        for i, arm in enumerate(arms.shipped())
+        for j, controller in enumerate(controllers.shipped())
+    ]
 
 
 def _layout_c() -> tuple[str, str]:
+    """The layouts every pair shares (the closed-loop vector's without its gains, which are each
+    controller's: _pair_layout_c)."""
     blocks = [
         ("state", layout.STATE),
         ("input", layout.INPUT),
         ("disturbance", layout.DISTURBANCE),
         ("reference", layout.REFERENCE),
         ("plant", layout.PLANT),
-        ("gains", layout.GAINS),
         ("limits", layout.LIMITS),
         ("reference_params", layout.REFERENCE_PARAMS),
         ("wind", layout.WIND),
@@ -327,8 +389,8 @@ def _layout_c() -> tuple[str, str]:
     decl = ["/* Vector layouts (derive/layout.py), by name. */"]
     defs = []
     for name, names in blocks:
-        decl.append(f"#define AMCG_N_{name.upper()} {len(names)}")
-        if name != "closed_loop_params":
+        if name != "closed_loop_params":  # whose size is each pair's (_pair_layout_c)
+            decl.append(f"#define AMCG_N_{name.upper()} {len(names)}")
             # Entry names keep their case (M and m are both plant entries).
             decl += [f"#define AMCG_{name.upper()}_{n} {i}" for i, n in enumerate(names)]
         entries = ", ".join(f'"{n}"' for n in names)
@@ -337,10 +399,26 @@ def _layout_c() -> tuple[str, str]:
     for name, names in layout.CLOSED_LOOP_BLOCKS:
         decl.append(f"#define AMCG_CLOSED_LOOP_{name.upper()}_OFFSET {start}")
         start += len(names)
+    decl.append(
+        f"/* The gains, each controller's, follow the blocks above. */\n#define AMCG_CLOSED_LOOP_GAINS_OFFSET {start}"
+    )
     table = ",\n".join(f'  {{"{n}", {len(v)}, amcg_names_{n}}}' for n, v in blocks)
     defs.append(f"const amcg_layout amcg_layouts[] = {{\n{table}\n}};")
     defs.append(f"const int amcg_n_layouts = {len(blocks)};")
     return "\n".join(decl), "\n".join(defs)
+
+
+def _pair_layout_c(target: Target) -> str:
+    """The pair's own sizes: its gains, its closed-loop vector and its controller states."""
+    pu = target.prefix.upper()
+    c = target.controller
+    lines = [f"/* Controller '{c.name}' (derive/controllers/{c.name}.py): its gains and states, by name. */"]
+    lines.append(f"#define {pu}N_GAINS {len(c.gains)}")
+    lines += [f"#define {pu}GAINS_{g.name} {i}" for i, g in enumerate(c.gains)]
+    lines.append(f"#define {pu}N_CLOSED_LOOP_PARAMS {n_closed_loop_params(c)}")
+    lines.append(f"#define {pu}N_CONTROLLER_STATE {c.n_states}")
+    lines += [f"#define {pu}CONTROLLER_STATE_{st.name} {i}" for i, st in enumerate(c.states)]
+    return "\n".join(lines)
 
 
 def _registry(sigs: list[Signature], target: Target) -> str:
@@ -393,8 +471,8 @@ extern const int amcg_n_layouts;"""
 
 
 def write_runtime(functions: list[Generated], target: Target, out_dir: Path) -> None:
-    """The arm's runtime functions. The first arm's header also holds the layouts and the types
-    every arm's functions share; another arm's includes it."""
+    """The pair's runtime functions. The first pair's header also holds the layouts and the types
+    every pair's functions share; another pair's includes it."""
     emitted = [emit_function(g.function, f"{target.prefix}{g.name}", DOUBLE) for g in functions]
     protos = "\n".join(f"/* {g.doc} */\n{e.prototype};" for g, e in zip(functions, emitted, strict=True))
     guard = f"{target.model.upper()}_H"
@@ -402,16 +480,16 @@ def write_runtime(functions: list[Generated], target: Target, out_dir: Path) -> 
         target.title("runtime core: plant, controller, closed loop (double)"),
         DOUBLE,
         functions,
-        (target.source,),
+        target.sources,
     )
+    own = _pair_layout_c(target)
     if target.first:
         layout_decl, layout_defs = _layout_c()
-        n_params = f"#define AMCG_N_CLOSED_LOOP_PARAMS {n_closed_loop_params()}"
-        shared = f"{layout_decl}\n{n_params}\n\n{protos}\n\n{RUNTIME_TYPES}"
+        shared = f"{layout_decl}\n\n{own}\n\n{protos}\n\n{RUNTIME_TYPES}"
     else:
         layout_defs = ""
         shared = (
-            f'#include "amcg_model.h"\n\n{protos}\n\n'
+            f'#include "amcg_model.h"\n\n{own}\n\n{protos}\n\n'
             f"extern const amcg_function {target.prefix}functions[];\nextern const int {target.prefix}n_functions;"
         )
     header = f"""{banner}
@@ -450,9 +528,9 @@ LANE_STEPS = ("cl_rk4", "cl_rk4_sampled")
 
 def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> None:
     """amcg_lanes.c: LANE_STEPS of every saturation over AMCG_LANES runs at once. The file is not
-    compiled alone: amcg_lane_arms.c includes every arm's, and aerialmanip_cg/_native/lanes_<isa>.c
+    compiled alone: amcg_lane_registry.c includes every pair's, and aerialmanip_cg/_native/lanes_<isa>.c
     includes that with AMCG_LANES, the instruction set and AMCG_LANE_ISA(name), which names each
-    registry for that set. The lane math is declared once, in the first arm's file."""
+    registry for that set. The lane math is declared once, in the first pair's file."""
     lane = [g for g in functions if g.name.rsplit("_", 1)[0] in LANE_STEPS]
     emitted = [emit_lane_function(g.function, f"{target.prefix}{g.name}_lanes", "AMCG_LANES") for g in lane]
     wrappers = []
@@ -469,7 +547,7 @@ def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> No
         target.title("lane core: closed-loop steps over AMCG_LANES runs"),
         DOUBLE,
         lane,
-        (target.source,),
+        target.sources,
     )
     text = "\n".join(
         [
@@ -490,103 +568,191 @@ def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> No
     (out_dir / f"{target.lanes}.c").write_text(text)
 
 
+def _c_number(v: float) -> str:
+    return "INFINITY" if v == float("inf") else repr(float(v))
+
+
 def _c_numbers(values) -> str:
-    return "{" + ", ".join(repr(float(v)) for v in values) + "}"
+    return "{" + ", ".join(_c_number(v) for v in values) + "}"
 
 
-def write_arms(targets: list[Target], out_dir: Path) -> None:
-    """amcg_arms.{h,c}: every arm the core serves, with its description (derive/arms.py), its
-    function table and, in amcg_lane_arms.c, its lane table per instruction set."""
-    banner = _banner(
-        "aerialmanip-cg arms: the registry of every arm's generated functions.",
-        DOUBLE,
-        [],
-        tuple(t.source for t in targets),
-    )
-    includes = "\n".join(f'#include "{t.model}.h"' for t in targets)
-    header = f"""{banner}
-#ifndef AMCG_ARMS_H
-#define AMCG_ARMS_H
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
-{includes}
 
+REGISTRY_TYPES = """\
 /* An arm (derive/arms.py): joint i turns about axes[i] (in frame i-1, the body frame for i = 0),
  * link i points along directions[i] (in frame i) with the plant length lengths[i] ("l1".."l3");
  * seed is the joint pose inverse kinematics starts from. */
-typedef struct {{
+typedef struct {
   const char *name, *description;
   double axes[3][3], directions[3][3], seed[3];
   const char *lengths[3];
+} amcg_arm_info;
+
+/* A controller's gain (derive/controllers/): admissible in (low, high], or [low, high] when
+ * low_closed; value is its default. */
+typedef struct {
+  const char *name, *unit, *doc;
+  double value, low, high;
+  int low_closed;
+} amcg_gain_info;
+
+/* A controller state, kept in [-limit, limit] by anti-windup, limit the name of one of its gains. */
+typedef struct {
+  const char *name, *unit, *limit, *doc;
+} amcg_state_info;
+
+typedef struct {
+  const char *name, *description;
+  int n_gains;
+  const amcg_gain_info *gains;
+  int n_states;
+  const amcg_state_info *states;
+} amcg_controller_info;
+
+/* An (arm, controller) pair and its functions. The arm's own functions (no controller in them:
+ * plant_rhs, arm, drawing, ...) are in the table of its pair with the first controller. */
+typedef struct {
+  const amcg_arm_info *arm;
+  const amcg_controller_info *controller;
   const amcg_function *functions;
   const int *n_functions;
-}} amcg_arm_info;
+} amcg_pair_info;
+
 extern const amcg_arm_info amcg_arms[];
 extern const int amcg_n_arms;
+extern const amcg_controller_info amcg_controllers[];
+extern const int amcg_n_controllers;
+extern const amcg_pair_info amcg_pairs[];
+extern const int amcg_n_pairs;
 
-/* One arm's lane table, for one instruction set (amcg_lane_arms.c). */
-typedef struct {{
-  const char *arm;
+/* One pair's lane table, for one instruction set (amcg_lane_registry.c). */
+typedef struct {
+  const char *arm, *controller;
   const amcg_lane_function *functions;
   const int *n_functions;
-}} amcg_lane_arm;
+} amcg_lane_pair;"""
+
+
+def _arm_row(a: ArmDescription) -> str:
+    lengths = ", ".join(f'"{n}"' for n in a.lengths)
+    return (
+        f"  {{{_c_string(a.name)}, {_c_string(a.description)},\n"
+        f"   {{{', '.join(_c_numbers(v) for v in a.axes)}}},\n"
+        f"   {{{', '.join(_c_numbers(v) for v in a.directions)}}},\n"
+        f"   {_c_numbers(a.seed)},\n"
+        f"   {{{lengths}}}}}"
+    )
+
+
+def _controller_tables(c: Controller) -> str:
+    gains = ",\n".join(
+        f"  {{{_c_string(g.name)}, {_c_string(g.unit)}, {_c_string(g.doc)}, {_c_number(g.default)}, "
+        f"{_c_number(g.low)}, {_c_number(g.high)}, {int(g.low_closed)}}}"
+        for g in c.gains
+    )
+    out = f"static const amcg_gain_info gains_{c.name}[] = {{\n{gains}\n}};"
+    if c.states:
+        states = ",\n".join(
+            f"  {{{_c_string(st.name)}, {_c_string(st.unit)}, {_c_string(st.limit)}, {_c_string(st.doc)}}}"
+            for st in c.states
+        )
+        out += f"\nstatic const amcg_state_info states_{c.name}[] = {{\n{states}\n}};"
+    return out
+
+
+def write_registry(pairs: list[Target], out_dir: Path) -> None:
+    """amcg_registry.{h,c}: every arm, controller and pair the core serves, with the arms'
+    descriptions (derive/arms.py), the controllers' declarations (derive/controllers/) and each
+    pair's function table; amcg_lane_registry.c: each pair's lane table per instruction set."""
+    arm_list = list(dict.fromkeys(t.arm for t in pairs))
+    ctrl_list = list(dict.fromkeys(t.controller for t in pairs))
+    sources = tuple(dict.fromkeys(src for t in pairs for src in t.sources))
+    banner = _banner("aerialmanip-cg registry: every arm, controller and (arm, controller) pair.", DOUBLE, [], sources)
+    includes = "\n".join(f'#include "{t.model}.h"' for t in pairs)
+    max_states = max(c.n_states for c in ctrl_list)
+    max_params = max(n_closed_loop_params(c) for c in ctrl_list)
+    header = f"""{banner}
+#ifndef AMCG_REGISTRY_H
+#define AMCG_REGISTRY_H
+
+{includes}
+
+/* The most controller states and closed-loop parameters of any pair (for drivers' buffers). */
+#define AMCG_MAX_CONTROLLER_STATE {max_states}
+#define AMCG_MAX_CLOSED_LOOP_PARAMS {max_params}
+
+{REGISTRY_TYPES}
 
 #endif
 """
-    rows = []
-    for t in targets:
-        a = t.arm
-        lengths = ", ".join(f'"{n}"' for n in a.lengths)
-        rows.append(
-            f'  {{"{a.name}", "{a.description}",\n'
-            f"   {{{', '.join(_c_numbers(v) for v in a.axes)}}},\n"
-            f"   {{{', '.join(_c_numbers(v) for v in a.directions)}}},\n"
-            f"   {_c_numbers(a.seed)},\n"
-            f"   {{{lengths}}},\n"
-            f"   {t.prefix}functions, &{t.prefix}n_functions}}"
-        )
-    source = (
-        f'{banner}\n#include "amcg_arms.h"\n\nconst amcg_arm_info amcg_arms[] = {{\n'
-        + ",\n".join(rows)
-        + f"\n}};\nconst int amcg_n_arms = {len(targets)};\n"
+    ctrl_rows = ",\n".join(
+        f"  {{{_c_string(c.name)}, {_c_string(c.description)}, {len(c.gains)}, gains_{c.name}, "
+        f"{c.n_states}, {f'states_{c.name}' if c.states else 'NULL'}}}"
+        for c in ctrl_list
+    )
+    pair_rows = ",\n".join(
+        f"  {{&amcg_arms[{arm_list.index(t.arm)}], &amcg_controllers[{ctrl_list.index(t.controller)}], "
+        f"{t.prefix}functions, &{t.prefix}n_functions}}"
+        for t in pairs
+    )
+    source = "\n".join(
+        [
+            banner,
+            '#include <math.h>\n#include <stddef.h>\n#include "amcg_registry.h"\n',
+            "const amcg_arm_info amcg_arms[] = {\n" + ",\n".join(_arm_row(a) for a in arm_list) + "\n};",
+            f"const int amcg_n_arms = {len(arm_list)};\n",
+            *[_controller_tables(c) for c in ctrl_list],
+            f"const amcg_controller_info amcg_controllers[] = {{\n{ctrl_rows}\n}};",
+            f"const int amcg_n_controllers = {len(ctrl_list)};\n",
+            f"const amcg_pair_info amcg_pairs[] = {{\n{pair_rows}\n}};",
+            f"const int amcg_n_pairs = {len(pairs)};",
+            "",
+        ]
     )
     lane_rows = ",\n".join(
-        f'  {{"{t.arm.name}", AMCG_LANE_ISA({t.prefix}lane_functions), &AMCG_LANE_ISA({t.prefix}n_lane_functions)}}'
-        for t in targets
+        f'  {{"{t.arm.name}", "{t.controller.name}", AMCG_LANE_ISA({t.prefix}lane_functions), '
+        f"&AMCG_LANE_ISA({t.prefix}n_lane_functions)}}"
+        for t in pairs
     )
-    lane_includes = "\n".join(f'#include "{t.lanes}.c"' for t in targets)
+    lane_includes = "\n".join(f'#include "{t.lanes}.c"' for t in pairs)
     lanes = (
         f"{banner}\n#ifndef AMCG_LANES\n"
         '#error "included by aerialmanip_cg/_native/lanes_<isa>.c, which sets AMCG_LANES"\n'
-        f'#endif\n#include "amcg_arms.h"\n{lane_includes}\n\n'
-        f"const amcg_lane_arm AMCG_LANE_ISA(amcg_lane_arms)[] = {{\n{lane_rows}\n}};\n"
-        f"const int AMCG_LANE_ISA(amcg_n_lane_arms) = {len(targets)};\n"
+        f'#endif\n#include "amcg_registry.h"\n{lane_includes}\n\n'
+        f"const amcg_lane_pair AMCG_LANE_ISA(amcg_lane_pairs)[] = {{\n{lane_rows}\n}};\n"
+        f"const int AMCG_LANE_ISA(amcg_n_lane_pairs) = {len(pairs)};\n"
     )
-    (out_dir / "amcg_arms.h").write_text(header)
-    (out_dir / "amcg_arms.c").write_text(source)
-    (out_dir / "amcg_lane_arms.c").write_text(lanes)
+    (out_dir / "amcg_registry.h").write_text(header)
+    (out_dir / "amcg_registry.c").write_text(source)
+    (out_dir / "amcg_lane_registry.c").write_text(lanes)
 
 
 def scenario_of(target: Target) -> Path:
-    """The scenario whose values the arm's firmware units carry as defaults."""
-    return DEFAULT_SCENARIO if target.first else ROOT / "scenarios" / f"{target.arm.name}.toml"
+    """The scenario whose values the pair's firmware units carry as defaults (the controller's own
+    gains that it does not give take their declared defaults)."""
+    return DEFAULT_SCENARIO if target.first_arm else ROOT / "scenarios" / f"{target.arm.name}.toml"
 
 
-def write_arm(target: Target, out_dir: Path) -> None:
-    """Every file of one arm: runtime core, lane core and firmware units."""
-    functions = runtime_functions(derive_model(target.arm))
-    write_runtime(functions, target, out_dir)
+def write_pair(target: Target, model: LagrangianModel, own: list[Generated], out_dir: Path) -> None:
+    """Every file of one pair: runtime core, lane core and firmware units; own is the arm's
+    plant_functions, which the first controller's pair carries."""
+    functions = controller_functions(model, target.controller)
+    write_runtime((own if target.first_controller else []) + functions, target, out_dir)
     write_lanes(functions, target, out_dir)
-    by_name = {g.name: g for g in functions}
+    by_name = {g.name: g for g in own + functions}
     scenario = scenario_of(target)
-    source = f"{scenario.relative_to(ROOT).as_posix()} (amcg_params_default)"
+    source = f"{scenario.relative_to(ROOT).as_posix()} (params_default)"
     write_firmware(
         {name: g.function for name, g in by_name.items()},
+        target.controller,
         scenario,
         lambda precision, saturation: _banner(
             target.title("firmware controller unit"),
             precision,
             [by_name[f"control_{saturation}"], by_name["euler_rates"]],
-            (target.source, source),
+            (*target.sources, source),
         ),
         target.firmware,
         out_dir,
@@ -599,14 +765,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--arm", action="append", help="write this arm's files only (repeatable; default: all)")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    targets = [Target(arm, k == 0) for k, arm in enumerate(arms.shipped())]
-    unknown = set(args.arm or ()) - {t.arm.name for t in targets}
+    pairs = targets()
+    unknown = set(args.arm or ()) - {t.arm.name for t in pairs}
     if unknown:
         parser.error(f"no arm {sorted(unknown)} in derive.arms.SHIPPED {list(arms.SHIPPED)}")
-    write_arms(targets, args.out)
-    for target in targets:
-        if args.arm is None or target.arm.name in args.arm:
-            write_arm(target, args.out)
+    write_registry(pairs, args.out)
+    for arm in dict.fromkeys(t.arm for t in pairs):
+        if args.arm is not None and arm.name not in args.arm:
+            continue
+        model = derive_model(arm)
+        own = plant_functions(model)
+        for target in (t for t in pairs if t.arm == arm):
+            write_pair(target, model, own, args.out)
     return 0
 
 

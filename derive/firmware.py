@@ -14,8 +14,14 @@ import casadi as ca
 
 from derive import layout
 from derive.c_emitter import DOUBLE, FLOAT, Precision, count_operations, emit_function
+from derive.controllers import Controller
 
-PARAMS = layout.PLANT + layout.GAINS + layout.LIMITS
+
+def params_fields(controller: Controller) -> tuple[str, ...]:
+    """The fields of a unit's params struct, in order: plant, the controller's gains, limits."""
+    return layout.PLANT + controller.gain_names + layout.LIMITS
+
+
 # Below this |cos pitch| the Euler-rate map Omega^-1 amplifies gyro noise by more than 1000.
 MIN_COS_PITCH = 1e-3
 
@@ -27,7 +33,7 @@ HEADER = """\
 extern "C" {{
 #endif
 
-/* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "{sat}".
+/* Firmware controller "{ctrl}": {ctrl_doc}; saturation "{sat}".
  *
  * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
  * gravity -g e3; body thrust along +e3; theta = (roll, pitch, yaw) ZYX, R = Rz Ry Rx.
@@ -60,10 +66,10 @@ enum {{
   {PU}_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
   {PU}_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
   {PU}_ERR_VC_DOWN = 6,           /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
-  {PU}_ERR_EULER_SINGULAR = 7     /* |cos pitch| < {PU}_MIN_COS_PITCH: ZYX Euler rates undefined */
+  {PU}_ERR_EULER_SINGULAR = 7     /* |cos pitch| < {PU}_MIN_COS_PITCH: ZYX Euler rates undefined */{STATE_ERROR}
 }};
 
-/* Plant parameters (Table 2), gains (Table 3 style) and limits. */
+/* Plant parameters (Table 2), the controller's gains and the limits. */
 typedef struct {{
 {FIELDS}
 }} {P}_params;
@@ -71,18 +77,19 @@ typedef struct {{
 /* X-macro over the fields of {P}_params, in order: X(M) X(J_xx) ... (to fill them from a table). */
 #define {PU}_PARAMS_FIELDS(X) {XFIELDS}
 
-/* The values of scenarios/default.toml. */
+/* The values of {DEFAULTS_FROM}. */
 void {P}_params_default({P}_params *p);
 
 /* {PU}_OK, or {PU}_ERR_BAD_PARAMS when a parameter is unusable. */
 int {P}_params_check(const {P}_params *p);
-
-/* One controller evaluation; returns {PU}_OK or an error code (u then holds the safe output). */
-int {P}_controller_step(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}], {P}_real u[{NU}]);
+{STATE_DECL}
+/* One controller evaluation; returns {PU}_OK or an error code (u then holds the safe output{KEPT}). */
+int {P}_controller_step(const {P}_params *p, {STATE_ARG}const {P}_real x[{NX}], const {P}_real r[{NR}], \
+{DT_ARG}{P}_real u[{NU}]);
 
 /* The same, also writing the diagnostics: p_e (3), p_e_dot (3), cond J, |v_c|, theta_c (3). */
-int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}],
-                                   {P}_real u[{NU}], {P}_real diagnostics[{ND}]);
+int {P}_controller_step_diagnostics(const {P}_params *p, {STATE_ARG}const {P}_real x[{NX}], const {P}_real r[{NR}],
+                                   {DT_ARG}{P}_real u[{NU}], {P}_real diagnostics[{ND}]);
 
 /* Euler rates for the state from the gyros' body rates: theta_dot = Omega(theta)^-1 omega, the
  * inverse of omega = Omega(theta) theta_dot of (4c) (S(omega) = R^T R_dot), generated from the
@@ -148,8 +155,9 @@ static int all_finite(const {P}_real *v, int n) {{
 }}
 
 /* The exact check, on the rare path where the sum of every input is not finite. */
-static int check_inputs(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}]) {{
-  if (!all_finite(x, {NX}) || !all_finite(r, {NR})) return {PU}_ERR_INPUT_NOT_FINITE;
+static int check_inputs(const {P}_params *p, {STATE_ARG_CONST}const {P}_real x[{NX}], \
+const {P}_real r[{NR}]{DT_PARAM}) {{
+  if (!all_finite(x, {NX}) || !all_finite(r, {NR}){STATE_FINITE}) return {PU}_ERR_INPUT_NOT_FINITE;{DT_CHECK}
   return {P}_params_check(p);
 }}
 
@@ -161,18 +169,18 @@ static void safe_output(const {P}_params *p, {P}_real u[{NU}]) {{
   u[{T}] = hover < p->T_max ? hover : (isfinite(p->T_max) && p->T_max > {ZERO} ? p->T_max : {ZERO});
 }}
 
-int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}],
-                                   {P}_real u[{NU}], {P}_real diagnostics[{ND}]) {{
+int {P}_controller_step_diagnostics(const {P}_params *p, {STATE_ARG}const {P}_real x[{NX}], const {P}_real r[{NR}],
+                                   {DT_ARG}{P}_real u[{NU}], {P}_real diagnostics[{ND}]) {{
   /* A sum of all the inputs is finite unless one of them is NaN or infinite (or the sum
    * overflowed, which check_inputs clears): one test on the common path instead of {NCHECK}. */
   const {P}_real sum = {SUM};
-  {P}_real u_sum;
+  {P}_real u_sum;{C_DOT_DECL}
   int code;
-  if (!(sum - sum == {ZERO}) || !params_positive(p)) {{
-    code = check_inputs(p, x, r);
+  if (!(sum - sum == {ZERO}) || !params_positive(p){DT_FAST}) {{
+    code = check_inputs(p, {STATE_PASS}x, r{DT_PASS});
     if (code != {PU}_OK) {{ safe_output(p, u); return code; }}
   }}
-  {P}_control_eval(x, r, p, u, diagnostics);
+  {P}_control_eval({EVAL_ARGS});
   /* NaN fails both comparisons: a singular J (cond J = inf or NaN) is outside Q. */
   if (!(diagnostics[{COND}] <= p->K_Q)) {{ safe_output(p, u); return {PU}_ERR_OUTSIDE_Q; }}
   if (!(diagnostics[{VC}] >= p->v_c_min)) {{ safe_output(p, u); return {PU}_ERR_VC_LOW; }}
@@ -182,14 +190,17 @@ int {P}_controller_step_diagnostics(const {P}_params *p, const {P}_real x[{NX}],
     return {PU}_ERR_VC_DOWN;
   }}
   u_sum = {USUM};
-  if (!(u_sum - u_sum == {ZERO}) && !all_finite(u, {NU})) {{ safe_output(p, u); return {PU}_ERR_OUTPUT_NOT_FINITE; }}
+  if (!(u_sum - u_sum == {ZERO}) && !all_finite(u, {NU})) {{ safe_output(p, u); return {PU}_ERR_OUTPUT_NOT_FINITE; }}\
+{STATE_UPDATE}
   return {PU}_OK;
 }}
 
-int {P}_controller_step(const {P}_params *p, const {P}_real x[{NX}], const {P}_real r[{NR}], {P}_real u[{NU}]) {{
+int {P}_controller_step(const {P}_params *p, {STATE_ARG}const {P}_real x[{NX}], const {P}_real r[{NR}], \
+{DT_ARG}{P}_real u[{NU}]) {{
   {P}_real diagnostics[{ND}];
-  return {P}_controller_step_diagnostics(p, x, r, u, diagnostics);
+  return {P}_controller_step_diagnostics(p, {STATE_PASS}x, r, {DT_PASS_FIRST}u, diagnostics);
 }}
+{STATE_FUNCS}
 
 int {P}_theta_dot_from_body_rates(const {P}_real theta[3], const {P}_real omega[3], {P}_real theta_dot[3]) {{
   {P}_real cos_pitch;
@@ -210,20 +221,21 @@ const char *{P}_error_name(int code) {{
     case {PU}_ERR_VC_LOW: return "|v_c| below its bound";
     case {PU}_ERR_OUTPUT_NOT_FINITE: return "output not finite";
     case {PU}_ERR_VC_DOWN: return "v_c points down";
-    case {PU}_ERR_EULER_SINGULAR: return "Euler rates singular (pitch near +-pi/2)";
+    case {PU}_ERR_EULER_SINGULAR: return "Euler rates singular (pitch near +-pi/2)";{STATE_ERROR_NAME}
     default: return "unknown error";
   }}
 }}
 """
 
 
-def default_values(data: dict) -> dict[str, float]:
-    """Plant, gains and limits of a parsed scenario file, by the names of layout.PLANT/GAINS/LIMITS.
+def default_values(data: dict, controller: Controller) -> dict[str, float]:
+    """Plant, gains and limits of a parsed scenario file, by the names of params_fields; a gain the
+    file does not give takes the controller's declared default.
 
     derive/ runs before the compiled package exists, so it reads the TOML itself; the tests
     check the result against aerialmanip_cg.load_scenario (test_params_default_are_default_toml).
     """
-    plant, gains, limits = data["plant"], data["gains"], data["limits"]
+    plant, gains, limits = data["plant"], data.get("gains", {}), data["limits"]
     J = plant["J_uav"]
     values = {
         "M": plant["M"],
@@ -242,49 +254,131 @@ def default_values(data: dict) -> dict[str, float]:
         "l3": plant["l"][2],
         "g": plant.get("g", 9.81),
     }
-    values.update({k: gains[k] for k in layout.GAINS})
+    values.update({g.name: gains.get(g.name, g.default) for g in controller.gains})
     values.update({k: limits[k] for k in layout.LIMITS})
     return {k: float(v) for k, v in values.items()}
 
 
-def with_params(control: ca.Function) -> ca.Function:
-    """control(x, r, gains, plant, limits) as control(x, r, p), p the fields of amcg_params in order."""
-    x, r = ca.SX.sym("x", control.size1_in(0)), ca.SX.sym("r", control.size1_in(1))
-    p = ca.SX.sym("p", len(PARAMS))
-    view = {name: p[i] for i, name in enumerate(PARAMS)}
+def with_params(control: ca.Function, controller: Controller) -> ca.Function:
+    """control(x, [c,] r, gains, plant, limits) as control(x, [c,] r, p), p the fields of the params
+    struct in order (params_fields)."""
+    fields = params_fields(controller)
+    stateful = controller.n_states > 0
+    x, r = ca.SX.sym("x", control.size1_in(0)), ca.SX.sym("r", len(layout.REFERENCE))
+    c = ca.SX.sym("c", controller.n_states)
+    p = ca.SX.sym("p", len(fields))
+    view = {name: p[i] for i, name in enumerate(fields)}
     block = lambda names: ca.vertcat(*(view[n] for n in names))  # noqa: E731
-    u, diagnostics = control(x, r, block(layout.GAINS), block(layout.PLANT), block(layout.LIMITS))
-    return ca.Function("control", [x, r, p], [u, diagnostics], ["x", "r", "p"], ["u", "diagnostics"])
+    state = [c] if stateful else []
+    outs = control(x, *state, r, block(controller.gain_names), block(layout.PLANT), block(layout.LIMITS))
+    names = ["u", "diagnostics"] + (["c_dot"] if stateful else [])
+    ins, in_names = [x, *state, r, p], ["x", *(["c"] if stateful else []), "r", "p"]
+    return ca.Function("control", ins, list(outs), in_names, names)
+
+
+def _gain_checks(controller: Controller, lit) -> list[str]:
+    """The C conditions that hold for every admissible gain (its declared range)."""
+    out = []
+    for g in controller.gains:
+        out.append(f"p->{g.name} {'>=' if g.low_closed else '>'} {lit(g.low)}")
+        if math.isfinite(g.high):
+            out.append(f"p->{g.name} <= {lit(g.high)}")
+    return out
+
+
+def _state_text(controller: Controller, prefix: str, precision: Precision) -> dict[str, str]:
+    """The unit's text that a controller with states adds: the state struct the caller owns, the
+    time step, and the sampled update c <- clip(c + dt c_dot, -limit, limit) of
+    derive/closed_loop.sampled_update."""
+    P, PU, lit = prefix, prefix.upper(), precision.literal
+    n = controller.n_states
+    if n == 0:
+        keys = "STATE_DECL STATE_ARG STATE_ARG_CONST DT_ARG DT_PARAM STATE_FINITE DT_CHECK C_DOT_DECL DT_FAST"
+        keys += " STATE_PASS DT_PASS DT_PASS_FIRST STATE_UPDATE STATE_FUNCS STATE_ERROR STATE_ERROR_NAME KEPT"
+        out = dict.fromkeys(keys.split(), "")
+        out["EVAL_ARGS"] = "x, r, p, u, diagnostics"
+        return out
+    names = ", ".join(f"{st.name} [{st.unit}]" for st in controller.states)
+    limits = ", ".join(sorted({st.limit for st in controller.states}))
+    update = "\n".join(
+        f"  v = s->c[{i}] + dt * c_dot[{i}];\n"
+        f"  s->c[{i}] = v > p->{st.limit} ? p->{st.limit} : (v < -p->{st.limit} ? -p->{st.limit} : v);"
+        for i, st in enumerate(controller.states)
+    )
+    return {
+        "STATE_DECL": f"""
+/* The controller's states: {names}, each kept in [-limit, limit] ({limits}) by anti-windup.
+ * The caller owns them: {P}_state_reset before the first step (and after any safe output it
+ * does not want integrated on). Each successful step advances them by dt, the time to the next
+ * step (the control period): c <- clip(c + dt c_dot). A step that fails leaves them as they were. */
+#define {PU}_N_CONTROLLER_STATE {n}
+typedef struct {{
+  {P}_real c[{n}];
+}} {P}_state;
+
+/* Every state to zero. */
+void {P}_state_reset({P}_state *s);
+""",
+        "STATE_ARG": f"{P}_state *s, ",
+        "STATE_ARG_CONST": f"const {P}_state *s, ",
+        "DT_ARG": f"{P}_real dt, ",
+        "DT_PARAM": f", {P}_real dt",
+        "STATE_FINITE": f" || !all_finite(s->c, {n})",
+        "DT_CHECK": f"\n  if (!(dt >= {lit(0.0)})) return {PU}_ERR_BAD_STEP;",
+        "C_DOT_DECL": f"\n  {P}_real c_dot[{n}], v;",
+        "DT_FAST": f" || !(dt >= {lit(0.0)})",
+        "STATE_PASS": "s, ",
+        "DT_PASS": ", dt",
+        "DT_PASS_FIRST": "dt, ",
+        "STATE_UPDATE": "\n" + update,
+        "STATE_FUNCS": f"""
+void {P}_state_reset({P}_state *s) {{
+  int i;
+  for (i = 0; i < {n}; ++i) s->c[i] = {lit(0.0)};
+}}
+""",
+        "STATE_ERROR": f",\n  {PU}_ERR_BAD_STEP = 8            /* dt negative or not finite */",
+        "STATE_ERROR_NAME": f'\n    case {PU}_ERR_BAD_STEP: return "bad time step";',
+        "KEPT": ", the states are kept",
+        "EVAL_ARGS": "x, s->c, r, p, u, diagnostics, c_dot",
+    }
 
 
 def write_unit(
     control: ca.Function,
     rates: ca.Function,
+    controller: Controller,
     saturation: str,
-    defaults: dict[str, float],
+    defaults: tuple[str, dict[str, float]],
     precision: Precision,
     prefix: str,
     banner: str,
     out_dir: Path,
 ) -> None:
+    fields = params_fields(controller)
     emitted = emit_function(
-        with_params(control),
+        with_params(control, controller),
         f"{prefix}_control_eval",
         precision,
         storage="static ",
-        struct_inputs={"p": (f"{prefix}_params", PARAMS)},
+        struct_inputs={"p": (f"{prefix}_params", fields)},
         restrict=True,
     )
     rates_code = emit_function(rates, f"{prefix}_rates_eval", precision, storage="static ").code
     lit = precision.literal
-    positive = ("M", "J_xx", "J_yy", "J_zz", "m", "l1", "l2", "l3", "g") + layout.GAINS + ("T_max", "K_Q")
+    defaults_from, values = defaults
+    positive = [f"p->{n} > {lit(0.0)}" for n in ("M", "J_xx", "J_yy", "J_zz", "m", "l1", "l2", "l3", "g")]
+    positive += _gain_checks(controller, lit) + [f"p->{n} > {lit(0.0)}" for n in ("T_max", "K_Q")]
     summed = [f"x[{i}]" for i in range(len(layout.STATE))] + [f"r[{i}]" for i in range(len(layout.REFERENCE))]
-    summed += [f"p->{n}" for n in PARAMS]
+    summed += [f"s->c[{i}]" for i in range(controller.n_states)] + (["dt"] if controller.n_states else [])
+    summed += [f"p->{n}" for n in fields]
     subst = {
         "P": prefix,
         "PU": prefix.upper(),
         "GUARD": f"{prefix.upper()}_CONTROLLER_H",
         "real": precision.real,
+        "ctrl": controller.name,
+        "ctrl_doc": controller.description,
         "sat": saturation,
         "NX": len(layout.STATE),
         "NR": len(layout.REFERENCE),
@@ -299,12 +393,13 @@ def write_unit(
         "VC": layout.DIAGNOSTICS.index("v_c_norm"),
         "THC": layout.DIAGNOSTICS.index("theta_c"),
         "HALF_PI": lit(math.pi / 2),
-        "FIELDS": "\n".join(f"  {prefix}_real {n};" for n in PARAMS),
-        "XFIELDS": " ".join(f"X({n})" for n in PARAMS),
+        "FIELDS": "\n".join(f"  {prefix}_real {n};" for n in fields),
+        "XFIELDS": " ".join(f"X({n})" for n in fields),
         "ONE": lit(1.0),
-        "DEFAULTS": "\n".join(f"  p->{n} = {lit(defaults[n])};" for n in PARAMS),
-        "POSITIVE": _wrapped([f"p->{n} > {lit(0.0)}" for n in positive] + [f"p->v_c_min >= {lit(0.0)}"], " && ", 6),
-        "FINITE": ", ".join(f"p->{n}" for n in PARAMS),
+        "DEFAULTS_FROM": defaults_from,
+        "DEFAULTS": "\n".join(f"  p->{n} = {lit(values[n])};" for n in fields),
+        "POSITIVE": _wrapped(positive + [f"p->v_c_min >= {lit(0.0)}"], " && ", 6),
+        "FINITE": ", ".join(f"p->{n}" for n in fields),
         "SUM": _wrapped(summed, " + ", 10),
         "NCHECK": len(summed),
         "USUM": " + ".join(f"u[{i}]" for i in range(len(layout.INPUT))),
@@ -312,6 +407,7 @@ def write_unit(
         "RATES": rates_code,
         "MIN_COS": lit(MIN_COS_PITCH),
         "COS": "cos" + precision.math_suffix,
+        **_state_text(controller, prefix, precision),
     }
     (out_dir / f"{prefix}_controller.h").write_text(banner + "\n" + HEADER.format(**subst))
     (out_dir / f"{prefix}_controller.c").write_text(banner + "\n" + SOURCE.format(**subst))
@@ -324,13 +420,23 @@ def _wrapped(terms: list[str], operator: str, per_line: int) -> str:
 
 
 def write_firmware(
-    functions: dict[str, ca.Function], scenario: Path, banner, prefixes: tuple[str, str], out_dir: Path
+    functions: dict[str, ca.Function],
+    controller: Controller,
+    scenario: Path,
+    banner,
+    prefixes: tuple[str, str],
+    out_dir: Path,
 ) -> None:
-    """Both units (double, float: their prefixes), with the saturation and the parameter defaults of
-    the scenario file."""
+    """Both units (double, float: their prefixes) of the controller, with the saturation and the
+    parameter defaults of the scenario file."""
     data = tomllib.loads(scenario.read_text())
-    saturation = data["gains"].get("saturation", "quadratic")
-    control, defaults = functions[f"control_{saturation}"], default_values(data)
+    saturation = data.get("gains", {}).get("saturation", "quadratic")
+    control = functions[f"control_{saturation}"]
+    where = scenario.parent.name + "/" + scenario.name
+    gains_from = "" if all(g.name in data.get("gains", {}) for g in controller.gains) else " and the declared gains"
+    defaults = (f"{where}{gains_from}", default_values(data, controller))
     rates = functions["euler_rates"]
     for precision, prefix in zip((DOUBLE, FLOAT), prefixes, strict=True):
-        write_unit(control, rates, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir)
+        write_unit(
+            control, rates, controller, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir
+        )

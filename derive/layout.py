@@ -53,9 +53,6 @@ REFERENCE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("m/s^2",) * 3 + ("m",) * 3 + ("ra
 
 PLANT = ("M", "J_xx", "J_xy", "J_xz", "J_yy", "J_yz", "J_zz", "m", "p_b_x", "p_b_y", "p_b_z", "l1", "l2", "l3", "g")
 
-# Starred gains of (8)-(9), the scalings eps_bar (8) and eps (20), and the attitude gains (25).
-GAINS = ("k1_star", "k2_star", "lambda1_star", "lambda2_star", "eps_bar", "eps", "k_P", "k_D")
-
 # Actuator and guard limits: thrust range [0, T_max], set Q (5) bound K_Q, |v_c| lower bound (17).
 LIMITS = ("T_max", "K_Q", "v_c_min")
 
@@ -104,14 +101,15 @@ ROTOR_STATE = tuple(f"f_{k}" for k in range(1, N_ROTORS + 1))
 TRUTH_STATE = STATE + ROTOR_STATE
 
 # The closed-loop parameter vector, block by block: the true plant (what is simulated), the
-# controller's model of it (what (6)-(25) use; equal to the plant unless a scenario says
-# otherwise), gains, limits, reference, wind, and the truth plant's links and rotors (read by the
-# truth-plant functions only). The generated header lists every entry by
-# dotted name ("plant.M", "model.M", ...), from which the runtime packs the vector.
+# controller's model of it (what the law uses; equal to the plant unless a scenario says
+# otherwise), limits, reference, wind, and the truth plant's links and rotors (read by the
+# truth-plant functions only), then the gains, whose names and number are the controller's
+# (derive/controllers/): last, so that every other block sits at the same offset for every
+# controller. The generated header lists every entry but the gains by dotted name ("plant.M",
+# "model.M", ...), from which the runtime packs the vector.
 CLOSED_LOOP_BLOCKS = (
     ("plant", PLANT),
     ("model", PLANT),
-    ("gains", GAINS),
     ("limits", LIMITS),
     ("reference_params", REFERENCE_PARAMS),
     ("wind", WIND),
@@ -119,3 +117,8 @@ CLOSED_LOOP_BLOCKS = (
     ("rotors", ROTORS),
 )
 CLOSED_LOOP_PARAMS = tuple(f"{block}.{name}" for block, names in CLOSED_LOOP_BLOCKS for name in names)
+
+
+def closed_loop_blocks(gains: tuple[str, ...]) -> tuple[tuple[str, tuple[str, ...]], ...]:
+    """The blocks of a controller's closed-loop parameter vector: CLOSED_LOOP_BLOCKS, then its gains."""
+    return CLOSED_LOOP_BLOCKS + (("gains", gains),)

@@ -8,7 +8,9 @@
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
- *   derive/controller.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -19,7 +21,7 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/paper.toml
- *   scenarios/default.toml (amcg_params_default)
+ *   scenarios/default.toml (params_default)
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: float.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 374
@@ -547,8 +549,8 @@ void amcg32_params_default(amcg32_params *p) {
 static int params_positive(const amcg32_params *p) {
   return p->M > 0.0f && p->J_xx > 0.0f && p->J_yy > 0.0f && p->J_zz > 0.0f && p->m > 0.0f && p->l1 > 0.0f
       && p->l2 > 0.0f && p->l3 > 0.0f && p->g > 0.0f && p->k1_star > 0.0f && p->k2_star > 0.0f && p->lambda1_star > 0.0f
-      && p->lambda2_star > 0.0f && p->eps_bar > 0.0f && p->eps > 0.0f && p->k_P > 0.0f && p->k_D > 0.0f && p->T_max > 0.0f
-      && p->K_Q > 0.0f && p->v_c_min >= 0.0f;
+      && p->lambda2_star > 0.0f && p->eps_bar > 0.0f && p->eps_bar <= 1.0f && p->eps > 0.0f && p->eps <= 1.0f && p->k_P > 0.0f
+      && p->k_D > 0.0f && p->T_max > 0.0f && p->K_Q > 0.0f && p->v_c_min >= 0.0f;
 }
 
 /* What only amcg_params_check looks at, once: J_uav positive definite (Sylvester's criterion) and
@@ -625,6 +627,7 @@ int amcg32_controller_step(const amcg32_params *p, const amcg32_real x[18], cons
   amcg32_real diagnostics[11];
   return amcg32_controller_step_diagnostics(p, x, r, u, diagnostics);
 }
+
 
 int amcg32_theta_dot_from_body_rates(const amcg32_real theta[3], const amcg32_real omega[3], amcg32_real theta_dot[3]) {
   amcg32_real cos_pitch;

@@ -8,7 +8,9 @@
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
- *   derive/controller.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -19,7 +21,7 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/paper.toml
- *   scenarios/default.toml (amcg_params_default)
+ *   scenarios/default.toml (params_default)
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: float.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 374
@@ -33,7 +35,7 @@
 extern "C" {
 #endif
 
-/* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "quadratic".
+/* Firmware controller "paper": Mimmo et al. (2020), (6)-(25): nested saturations, no integral action; saturation "quadratic".
  *
  * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
  * gravity -g e3; body thrust along +e3; theta = (roll, pitch, yaw) ZYX, R = Rz Ry Rx.
@@ -69,7 +71,7 @@ enum {
   AMCG32_ERR_EULER_SINGULAR = 7     /* |cos pitch| < AMCG32_MIN_COS_PITCH: ZYX Euler rates undefined */
 };
 
-/* Plant parameters (Table 2), gains (Table 3 style) and limits. */
+/* Plant parameters (Table 2), the controller's gains and the limits. */
 typedef struct {
   amcg32_real M;
   amcg32_real J_xx;

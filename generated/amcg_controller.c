@@ -8,7 +8,9 @@
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
- *   derive/controller.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -19,7 +21,7 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/paper.toml
- *   scenarios/default.toml (amcg_params_default)
+ *   scenarios/default.toml (params_default)
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 374
@@ -547,8 +549,8 @@ void amcg_params_default(amcg_params *p) {
 static int params_positive(const amcg_params *p) {
   return p->M > 0.0 && p->J_xx > 0.0 && p->J_yy > 0.0 && p->J_zz > 0.0 && p->m > 0.0 && p->l1 > 0.0
       && p->l2 > 0.0 && p->l3 > 0.0 && p->g > 0.0 && p->k1_star > 0.0 && p->k2_star > 0.0 && p->lambda1_star > 0.0
-      && p->lambda2_star > 0.0 && p->eps_bar > 0.0 && p->eps > 0.0 && p->k_P > 0.0 && p->k_D > 0.0 && p->T_max > 0.0
-      && p->K_Q > 0.0 && p->v_c_min >= 0.0;
+      && p->lambda2_star > 0.0 && p->eps_bar > 0.0 && p->eps_bar <= 1.0 && p->eps > 0.0 && p->eps <= 1.0 && p->k_P > 0.0
+      && p->k_D > 0.0 && p->T_max > 0.0 && p->K_Q > 0.0 && p->v_c_min >= 0.0;
 }
 
 /* What only amcg_params_check looks at, once: J_uav positive definite (Sylvester's criterion) and
@@ -625,6 +627,7 @@ int amcg_controller_step(const amcg_params *p, const amcg_real x[18], const amcg
   amcg_real diagnostics[11];
   return amcg_controller_step_diagnostics(p, x, r, u, diagnostics);
 }
+
 
 int amcg_theta_dot_from_body_rates(const amcg_real theta[3], const amcg_real omega[3], amcg_real theta_dot[3]) {
   amcg_real cos_pitch;

@@ -8,7 +8,9 @@
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
- *   derive/controller.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -19,7 +21,7 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/hanging.toml
- *   scenarios/hanging.toml (amcg_params_default)
+ *   scenarios/hanging.toml (params_default)
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 376
@@ -33,7 +35,7 @@
 extern "C" {
 #endif
 
-/* Firmware controller of Mimmo et al. (2020), eqs. (6)-(25), saturation "quadratic".
+/* Firmware controller "paper": Mimmo et al. (2020), (6)-(25): nested saturations, no integral action; saturation "quadratic".
  *
  * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
  * gravity -g e3; body thrust along +e3; theta = (roll, pitch, yaw) ZYX, R = Rz Ry Rx.
@@ -69,7 +71,7 @@ enum {
   AMCG_HANGING_ERR_EULER_SINGULAR = 7     /* |cos pitch| < AMCG_HANGING_MIN_COS_PITCH: ZYX Euler rates undefined */
 };
 
-/* Plant parameters (Table 2), gains (Table 3 style) and limits. */
+/* Plant parameters (Table 2), the controller's gains and the limits. */
 typedef struct {
   amcg_hanging_real M;
   amcg_hanging_real J_xx;
@@ -102,7 +104,7 @@ typedef struct {
 /* X-macro over the fields of amcg_hanging_params, in order: X(M) X(J_xx) ... (to fill them from a table). */
 #define AMCG_HANGING_PARAMS_FIELDS(X) X(M) X(J_xx) X(J_xy) X(J_xz) X(J_yy) X(J_yz) X(J_zz) X(m) X(p_b_x) X(p_b_y) X(p_b_z) X(l1) X(l2) X(l3) X(g) X(k1_star) X(k2_star) X(lambda1_star) X(lambda2_star) X(eps_bar) X(eps) X(k_P) X(k_D) X(T_max) X(K_Q) X(v_c_min)
 
-/* The values of scenarios/default.toml. */
+/* The values of scenarios/hanging.toml. */
 void amcg_hanging_params_default(amcg_hanging_params *p);
 
 /* AMCG_HANGING_OK, or AMCG_HANGING_ERR_BAD_PARAMS when a parameter is unusable. */

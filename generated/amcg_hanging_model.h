@@ -8,7 +8,9 @@
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
- *   derive/controller.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -25,12 +27,13 @@
  *   euler_rates: 19
  *   drawing: 126
  *   arm: 89
- *   signals: 103
  *   reference_derivatives: 105
  *   link_plant_rhs: 1456
  *   rotor_mixer: 181
  *   truth_plant_rhs: 1701
  *   saturation_quadratic: 19
+ *   saturation_quintic: 28
+ *   signals: 103
  *   control_quadratic: 376
  *   cl_rhs_quadratic: 894
  *   cl_rk4_quadratic: 3275
@@ -41,7 +44,6 @@
  *   truth_links_rk4_sampled_quadratic: 6938
  *   closed_loop_quadratic: 710
  *   cl_jacobian_quadratic: 5983
- *   saturation_quintic: 28
  *   control_quintic: 424
  *   cl_rhs_quintic: 942
  *   cl_rk4_quintic: 3467
@@ -63,6 +65,19 @@ extern "C" {
 
 #include "amcg_model.h"
 
+/* Controller 'paper' (derive/controllers/paper.py): its gains and states, by name. */
+#define AMCG_HANGING_N_GAINS 8
+#define AMCG_HANGING_GAINS_k1_star 0
+#define AMCG_HANGING_GAINS_k2_star 1
+#define AMCG_HANGING_GAINS_lambda1_star 2
+#define AMCG_HANGING_GAINS_lambda2_star 3
+#define AMCG_HANGING_GAINS_eps_bar 4
+#define AMCG_HANGING_GAINS_eps 5
+#define AMCG_HANGING_GAINS_k_P 6
+#define AMCG_HANGING_GAINS_k_D 7
+#define AMCG_HANGING_N_CLOSED_LOOP_PARAMS 97
+#define AMCG_HANGING_N_CONTROLLER_STATE 0
+
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
 void amcg_hanging_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
 /* theta_dot = Omega(theta)^-1 omega, omega in the body frame (4c). */
@@ -71,8 +86,6 @@ void amcg_hanging_euler_rates(const double theta[3], const double omega[3], doub
 void amcg_hanging_drawing(const double x[18], const double plant[15], double points[12], double R[9]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_hanging_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
-/* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_hanging_signals(const double t[1], const double params[97], double r[13], double w[9]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_hanging_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
 /* The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links). */
@@ -83,7 +96,11 @@ void amcg_hanging_rotor_mixer(const double u[7], const double rotors[7], double 
 void amcg_hanging_truth_plant_rhs(const double x[22], const double u[7], const double w[9], const double plant[15], const double links[15], const double rotors[7], double x_dot[22], double command[4], double saturated[1]);
 /* The quadratic saturation function and its derivative. */
 void amcg_hanging_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
-/* Controller (6)-(25) with the quadratic saturation. */
+/* The quintic saturation function and its derivative. */
+void amcg_hanging_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
+/* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
+void amcg_hanging_signals(const double t[1], const double params[97], double r[13], double w[9]);
+/* Controller 'paper' with the quadratic saturation. */
 void amcg_hanging_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
 void amcg_hanging_cl_rhs_quadratic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
@@ -103,9 +120,7 @@ void amcg_hanging_truth_links_rk4_sampled_quadratic(const double t[1], const dou
 void amcg_hanging_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
 void amcg_hanging_cl_jacobian_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double A[324]);
-/* The quintic saturation function and its derivative. */
-void amcg_hanging_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
-/* Controller (6)-(25) with the quintic saturation. */
+/* Controller 'paper' with the quintic saturation. */
 void amcg_hanging_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
 void amcg_hanging_cl_rhs_quintic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);

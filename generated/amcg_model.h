@@ -8,7 +8,9 @@
  *   derive/c_emitter.py
  *   derive/closed_loop.py
  *   derive/codegen.py
- *   derive/controller.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -25,12 +27,13 @@
  *   euler_rates: 19
  *   drawing: 116
  *   arm: 88
- *   signals: 103
  *   reference_derivatives: 105
  *   link_plant_rhs: 1404
  *   rotor_mixer: 181
  *   truth_plant_rhs: 1649
  *   saturation_quadratic: 19
+ *   saturation_quintic: 28
+ *   signals: 103
  *   control_quadratic: 374
  *   cl_rhs_quadratic: 892
  *   cl_rk4_quadratic: 3261
@@ -41,7 +44,6 @@
  *   truth_links_rk4_sampled_quadratic: 6680
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
- *   saturation_quintic: 28
  *   control_quintic: 422
  *   cl_rhs_quintic: 940
  *   cl_rk4_quintic: 3453
@@ -129,15 +131,6 @@ extern "C" {
 #define AMCG_PLANT_l2 12
 #define AMCG_PLANT_l3 13
 #define AMCG_PLANT_g 14
-#define AMCG_N_GAINS 8
-#define AMCG_GAINS_k1_star 0
-#define AMCG_GAINS_k2_star 1
-#define AMCG_GAINS_lambda1_star 2
-#define AMCG_GAINS_lambda2_star 3
-#define AMCG_GAINS_eps_bar 4
-#define AMCG_GAINS_eps 5
-#define AMCG_GAINS_k_P 6
-#define AMCG_GAINS_k_D 7
 #define AMCG_N_LIMITS 3
 #define AMCG_LIMITS_T_max 0
 #define AMCG_LIMITS_K_Q 1
@@ -242,16 +235,28 @@ extern "C" {
 #define AMCG_DIAGNOSTICS_phi_c 8
 #define AMCG_DIAGNOSTICS_theta_c 9
 #define AMCG_DIAGNOSTICS_psi_c 10
-#define AMCG_N_CLOSED_LOOP_PARAMS 97
 #define AMCG_CLOSED_LOOP_PLANT_OFFSET 0
 #define AMCG_CLOSED_LOOP_MODEL_OFFSET 15
-#define AMCG_CLOSED_LOOP_GAINS_OFFSET 30
-#define AMCG_CLOSED_LOOP_LIMITS_OFFSET 38
-#define AMCG_CLOSED_LOOP_REFERENCE_PARAMS_OFFSET 41
-#define AMCG_CLOSED_LOOP_WIND_OFFSET 66
-#define AMCG_CLOSED_LOOP_LINKS_OFFSET 75
-#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 90
+#define AMCG_CLOSED_LOOP_LIMITS_OFFSET 30
+#define AMCG_CLOSED_LOOP_REFERENCE_PARAMS_OFFSET 33
+#define AMCG_CLOSED_LOOP_WIND_OFFSET 58
+#define AMCG_CLOSED_LOOP_LINKS_OFFSET 67
+#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 82
+/* The gains, each controller's, follow the blocks above. */
+#define AMCG_CLOSED_LOOP_GAINS_OFFSET 89
+
+/* Controller 'paper' (derive/controllers/paper.py): its gains and states, by name. */
+#define AMCG_N_GAINS 8
+#define AMCG_GAINS_k1_star 0
+#define AMCG_GAINS_k2_star 1
+#define AMCG_GAINS_lambda1_star 2
+#define AMCG_GAINS_lambda2_star 3
+#define AMCG_GAINS_eps_bar 4
+#define AMCG_GAINS_eps 5
+#define AMCG_GAINS_k_P 6
+#define AMCG_GAINS_k_D 7
 #define AMCG_N_CLOSED_LOOP_PARAMS 97
+#define AMCG_N_CONTROLLER_STATE 0
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
 void amcg_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], double x_dot[18], double health[2]);
@@ -261,8 +266,6 @@ void amcg_euler_rates(const double theta[3], const double omega[3], double theta
 void amcg_drawing(const double x[18], const double plant[15], double points[12], double R[9]);
 /* Arm kinematics: f_kin(q), J(q) (column-major), cond J = sigma_max / sigma_min. */
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
-/* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_signals(const double t[1], const double params[97], double r[13], double w[9]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
 /* The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links). */
@@ -273,7 +276,11 @@ void amcg_rotor_mixer(const double u[7], const double rotors[7], double command[
 void amcg_truth_plant_rhs(const double x[22], const double u[7], const double w[9], const double plant[15], const double links[15], const double rotors[7], double x_dot[22], double command[4], double saturated[1]);
 /* The quadratic saturation function and its derivative. */
 void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
-/* Controller (6)-(25) with the quadratic saturation. */
+/* The quintic saturation function and its derivative. */
+void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
+/* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
+void amcg_signals(const double t[1], const double params[97], double r[13], double w[9]);
+/* Controller 'paper' with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
 void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
@@ -293,9 +300,7 @@ void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1]
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
 void amcg_cl_jacobian_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double A[324]);
-/* The quintic saturation function and its derivative. */
-void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
-/* Controller (6)-(25) with the quintic saturation. */
+/* Controller 'paper' with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
 void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);

@@ -207,7 +207,7 @@ def test_sampled_loop_matches_the_generated_held_step(certified):
     params = closed_loop_params(frozen)
     x = np.zeros(18)
     x[6:9] = q
-    A, B, K = sampled_factors(s, q, target)
+    A, B, K, _ = sampled_factors(s, q, target)
     for h in (0.002, 0.004):
         e = 1e-7
         points = np.concatenate([x + e * np.eye(18), x - e * np.eye(18)])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import ARMS, FUNCTIONS
+from aerialmanip_cg.core import ARMS, CONTROLLERS, FUNCTIONS
 
 # Every file derive/ writes, as committed: each arm's model, lanes and firmware units, the registry.
 GENERATED = sorted(p.name for p in (Path(__file__).resolve().parent.parent / "generated").iterdir())
@@ -49,20 +49,39 @@ def test_generated_header_names_its_origin(root):
         assert needle in head
 
 
-@pytest.mark.parametrize("arm", list(ARMS))
-def test_compiled_core_agrees_with_casadi_virtual_machine(derived_model, arm):
-    """Every arm's compiled functions compute what CasADi's virtual machine computes from derive/."""
+@pytest.fixture(scope="module")
+def models(derived_model):
+    """Each arm's derived model, derived once (the paper's is the session's)."""
     from derive.arms import ARMS_DIR, load
-    from derive.codegen import runtime_functions
     from derive.dynamics import derive_model
 
-    model = derived_model if arm == "paper" else derive_model(load(ARMS_DIR / f"{arm}.toml"))
+    cache = {"paper": derived_model}
+
+    def model(arm: str):
+        if arm not in cache:
+            cache[arm] = derive_model(load(ARMS_DIR / f"{arm}.toml"))
+        return cache[arm]
+
+    return model
+
+
+@pytest.mark.parametrize("arm", list(ARMS))
+@pytest.mark.parametrize("controller", list(CONTROLLERS))
+def test_compiled_core_agrees_with_casadi_virtual_machine(models, arm, controller):
+    """Every pair's compiled functions compute what CasADi's virtual machine computes from derive/
+    (the arm's own functions with its first controller)."""
+    from derive.codegen import controller_functions, plant_functions
+    from derive.controllers import load
+
+    model = models(arm)
     rng = np.random.default_rng(7)
-    generated = runtime_functions(model)
-    assert [f"{arm}/{g.name}" for g in generated] == [name for name in FUNCTIONS if name.startswith(f"{arm}/")]
+    first = controller == next(iter(CONTROLLERS))
+    generated = (plant_functions(model) if first else []) + controller_functions(model, load(controller))
+    prefix = f"{arm}/{controller}/"
+    assert [prefix + g.name for g in generated] == [name for name in FUNCTIONS if name.startswith(prefix)]
     for g in generated:
         f = g.function
-        index, in_sizes, out_sizes = FUNCTIONS[f"{arm}/{g.name}"]
+        index, in_sizes, out_sizes = FUNCTIONS[prefix + g.name]
         for _ in range(20):
             inputs = [rng.uniform(0.2, 1.2, size) for size in in_sizes]
             expected = [np.asarray(v, dtype=float).ravel(order="F") for v in f.call(inputs)]

@@ -30,3 +30,47 @@ def test_the_documented_arm_derives_and_places_its_tip(root, rng):
             F = F @ rot(np.array(arm.axes[i]), qv[i])
             tip = tip + F @ np.array(arm.directions[i]) * lengths[i]
         np.testing.assert_allclose(np.ravel(f(qv, lengths)), tip, atol=1e-15)
+
+
+def test_the_documented_controller_declares_and_computes_its_law(root, rng, default, derived_model):
+    """The controller module of "Add your controller", run as written: a valid declaration, and a
+    law that is the compiled paper controller with the end-effector target moved by k_Ie xi_e
+    (clipped to xi_e_max), with xi_e_dot = p_e - p_e*."""
+    import casadi as ca
+
+    import aerialmanip_cg as am
+    from derive import layout
+    from derive.controllers import check
+    from derive.plant import BoundModel
+    from derive.saturation import SATURATIONS
+
+    text = (root / "docs" / "extending.md").read_text()
+    block = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(re.sub(r"^   ", "", block, flags=re.M), "ee_integral.py", "exec"), namespace)  # noqa: S102
+    controller = check(namespace["CONTROLLER"], "ee_integral")
+    assert controller.gain_names[-2:] == ("k_Ie", "xi_e_max") and controller.n_states == 3
+
+    x, c, r = ca.SX.sym("x", 18), ca.SX.sym("c", 3), ca.SX.sym("r", 13)
+    gains, plant, limits = ca.SX.sym("g", len(controller.gains)), ca.SX.sym("p", 15), ca.SX.sym("lim", 3)
+    bm = BoundModel(derived_model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant)
+    out = controller.evaluate(bm, c, r, gains, limits, SATURATIONS["quadratic"])
+    law = ca.Function("law", [x, c, r, gains, plant, limits], [out.u, out.diagnostics, out.c_dot])
+
+    k_ie, xi_max = 0.5, 0.05
+    g = np.array([*default.gains.values().values(), k_ie, xi_max])
+    lim = np.array([getattr(default.limits, n) for n in layout.LIMITS])
+    p = am.plant.plant_vector(default.plant)
+    for _ in range(20):
+        xv = default.initial.nominal + rng.normal(0, [0.1] * 3 + [0.05] * 6 + [0.2] * 9)
+        rv = default.reference.at_rest() + rng.normal(0, 0.02, 13)
+        cv = rng.uniform(-2 * xi_max, 2 * xi_max, 3)
+        u, diag, c_dot = (v.full().ravel() for v in law(xv, cv, rv, g, p, lim))
+        moved = rv.copy()
+        moved[0:3] -= k_ie * np.clip(cv, -xi_max, xi_max)
+        u_paper, diag_paper = am.controller.control_with_diagnostics(
+            xv, moved, default.gains, default.plant, default.limits
+        )
+        np.testing.assert_allclose(u, u_paper, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(diag, diag_paper, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(c_dot, diag_paper[0:3] - rv[0:3], rtol=0, atol=1e-14)

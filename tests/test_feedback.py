@@ -12,7 +12,9 @@ import aerialmanip_cg as am
 def test_a_misspelt_shipped_name_gets_a_suggestion():
     with pytest.raises(am.ScenarioError, match=r"did you mean 'default'\?"):
         am.load_scenario("defualt")
-    with pytest.raises(am.ScenarioError, match="shipped: certified, default, hanging, model_error, paper, truth"):
+    with pytest.raises(
+        am.ScenarioError, match="shipped: certified, default, hanging, integral, model_error, paper, truth"
+    ):
         am.load_scenario("zzz")
 
 

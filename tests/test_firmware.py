@@ -15,8 +15,13 @@ from aerialmanip_cg.core import LAYOUTS
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Wshadow", "-Wdouble-promotion", "-Werror"]
 ARM = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
 UNITS = ("amcg", "amcg32")
-# Every arm's units: the paper's keep the names above, arm A's are amcg_A and amcg32_A.
-ALL_UNITS = UNITS + ("amcg_hanging", "amcg32_hanging")
+# Every pair's units: the paper's keep the names above, arm A's with the paper's controller are
+# amcg_A and amcg32_A, with controller C amcg_A_C and amcg32_A_C.
+INTEGRAL_UNITS = (
+    ("amcg_paper_integral", "amcg32_paper_integral"),
+    ("amcg_hanging_integral", "amcg32_hanging_integral"),
+)
+ALL_UNITS = UNITS + ("amcg_hanging", "amcg32_hanging") + tuple(u for pair in INTEGRAL_UNITS for u in pair)
 LIBM = {f"{name}{suffix}" for name in ("sin", "cos", "atan2", "sqrt", "ceil") for suffix in ("", "f")}
 DOUBLE_SYMBOLS = {
     "sin",
@@ -126,7 +131,7 @@ def test_cross_compile_sizes_stack_and_symbols(arm_objects, build, firmware_repo
         undefined_in[unit] = set(run(["arm-none-eabi-nm", "-u", str(obj)]).stdout.split()) - {"U"}
         outside_libm = {s for s in undefined_in[unit] if not s.startswith("__aeabi_")} - LIBM
         assert not outside_libm, f"{unit} needs more than libm: {outside_libm}"
-    for unit in ("amcg32", "amcg32_hanging"):  # the float units use no double arithmetic
+    for unit in (u for u in ALL_UNITS if u.startswith("amcg32")):  # the float units use no double arithmetic
         undefined = undefined_in[unit]
         assert not undefined & DOUBLE_SYMBOLS, undefined & DOUBLE_SYMBOLS
         assert not [s for s in undefined if s.startswith("__aeabi_d") or s.startswith("__aeabi_f2d")], undefined
@@ -212,6 +217,49 @@ def test_hanging_arm_units_are_its_controller_along_its_run(root, build, firmwar
     straight = res.x[:1].copy()
     straight[0, 8] = 0.0  # elbow straight: J singular for this arm too
     assert evaluate(straight, res.r[:1])[0][0] == 3
+
+
+@pytest.mark.parametrize("units", INTEGRAL_UNITS, ids=lambda u: u[0])
+def test_integral_units_keep_their_states_as_the_sampled_run_does(root, build, units, firmware_report):
+    """The integral controller's units, each with its state struct owned by the caller and stepped
+    by the control period, along the core's sampled run: u and the integrators after each step
+    are the run's, double to 1e-12, float to 1e-4 of their range."""
+    arm = units[0].split("_")[1]
+    s = am.load_scenario("integral" if arm == "paper" else "hanging").with_controller("integral")
+    s = replace(s, simulation=replace(s.simulation, control="sampled", duration=6.0))
+    res = am.simulate(s, output_every=1)
+    exe = build / f"eval_{units[0]}"
+    macros = [f"-DUNIT_{k}={u}" for k, u in zip("DF", units, strict=True)]
+    macros += [f'-DUNIT_HEADER_{k}="{u}_controller.h"' for k, u in zip("DF", units, strict=True)]
+    sources = [str(root / f"generated/{u}_controller.c") for u in units]
+    run(
+        [
+            "gcc",
+            *STRICT,
+            "-O2",
+            *macros,
+            f"-I{root / 'generated'}",
+            str(root / "tests/firmware/eval_integral.c"),
+            *sources,
+            "-lm",
+            "-o",
+            str(exe),
+        ]
+    )
+    rows = "\n".join(" ".join(repr(float(v)) for v in [*x, *r]) for x, r in zip(res.x, res.r, strict=True))
+    out = run([str(exe)], input=f"{len(res.x)} {s.simulation.step!r}\n{rows}\n").stdout.splitlines()
+    table = np.array([[float(v) for v in line.split()] for line in out])
+    code_d, u_d, c_d = table[:, 0], table[:, 1:8], table[:, 8:11]
+    code_f, u_f, c_f = table[:, 11], table[:, 12:19], table[:, 19:22]
+    assert (code_d == 0).all() and (code_f == 0).all()
+    assert np.abs(u_d - res.u).max() <= 1e-12 * np.abs(res.u).max()
+    assert np.abs(c_d[:-1] - res.controller_states[1:]).max() <= 1e-12 * np.abs(res.controller_states).max()
+    u_rel = (np.abs(u_f - res.u).max(axis=0) / np.ptp(res.u, axis=0)).max()
+    c_rel = (np.abs(c_f[:-1] - res.controller_states[1:]).max(axis=0) / np.ptp(res.controller_states, axis=0)).max()
+    firmware_report[f"{units[1]}: float vs the core's sampled run (max |error| / range)"] = (
+        f"u {u_rel:.1e}, integrators {c_rel:.1e}"
+    )
+    assert u_rel <= 1e-4 and c_rel <= 1e-4
 
 
 def test_downward_v_c_is_an_error_with_the_safe_output(default, evaluator):

@@ -17,7 +17,7 @@ import aerialmanip_cg as am
 from aerialmanip_cg import _core
 from aerialmanip_cg.campaign import CampaignError, load_campaign, run_campaign
 from aerialmanip_cg.campaign.engine import lane_cores, lane_plan
-from aerialmanip_cg.simulation import METRICS, metrics, plan, run_metrics
+from aerialmanip_cg.simulation import METRICS, initial_state, metrics, plan, run_metrics
 
 CORES = lane_cores()
 
@@ -58,21 +58,24 @@ def dispersed_runs(default, n: int, rng):
 
 
 def lane_states(lanes, scenarios, states, duration=None):
-    """The lane core's final driver states and last states of the runs, and their plans."""
+    """The lane core's final driver states and last states of the runs (the plant's and the
+    controller's), and their plans."""
     plans = [plan(s, duration) for s in scenarios]
     params = np.array([p.params for p in plans])
-    states = np.ascontiguousarray(states, dtype=float)
+    states = np.ascontiguousarray([initial_state(s, x) for s, x in zip(scenarios, states, strict=True)], dtype=float)
     last = np.empty_like(states)
     return plans, _core.simulate_lanes(lanes, plans[0].step, plans[0].config, params, states, last), last
 
 
 @pytest.mark.parametrize("lanes", sorted(CORES))
 @pytest.mark.parametrize("control", ["continuous", "sampled"])
-def test_lane_core_agrees_with_the_scalar_core(default, rng, lanes, control):
-    base = replace(default, simulation=replace(default.simulation, control=control))
+@pytest.mark.parametrize("controller", ["paper", "integral"])
+def test_lane_core_agrees_with_the_scalar_core(default, rng, lanes, control, controller):
+    base = replace(default, simulation=replace(default.simulation, control=control)).with_controller(controller)
     scenarios, states = dispersed_runs(base, 3 * lanes + 3, rng)
     plans, got, last = lane_states(lanes, scenarios, states)
-    finals = states.copy()  # run_metrics leaves each run's last state in its x
+    # run_metrics leaves each run's last state in its x
+    finals = np.array([initial_state(s, x) for s, x in zip(scenarios, states, strict=True)])
     expected = [run_metrics(p, x) for p, x in zip(plans, finals, strict=True)]
     codes = [s["code"] for s in expected]
     assert len(set(codes)) >= 3 and codes[3] == am.simulation.NOT_FINITE  # completed, left_q, the NaN
@@ -241,31 +244,42 @@ def test_lane_function_vectorizes_and_keeps_each_lane(tmp_path):
             np.testing.assert_allclose(got[lane], expected, rtol=1e-14, atol=1e-15)
 
 
+@pytest.fixture(scope="module")
+def vectorization_reports(root):
+    """GCC's vectorization report of lanes_<isa>.c for both instruction sets, compiled side by side."""
+    procs = {
+        isa: subprocess.Popen(
+            [
+                "gcc",
+                "-std=c99",
+                "-O2",
+                "-fno-math-errno",
+                "-fopenmp-simd",
+                "-DAMCG_LANE_BUILD=1",
+                "-fopt-info-vec-optimized",
+                "-c",
+                str(root / f"aerialmanip_cg/_native/lanes_{isa}.c"),
+                f"-I{root / 'generated'}",
+                f"-I{root / 'aerialmanip_cg/_native'}",
+                "-o",
+                "/dev/null",
+            ],
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for isa in ("avx512", "avx2")
+    }
+    reports = {isa: proc.communicate()[1] for isa, proc in procs.items()}
+    assert all(proc.returncode == 0 for proc in procs.values()), reports
+    return reports
+
+
 @pytest.mark.skipif(not CORES, reason="the lane core needs GCC on x86-64 with glibc's libmvec (setup.py)")
 @pytest.mark.parametrize("isa", ["avx512", "avx2"])
-def test_every_generated_lane_step_vectorizes(root, isa):
-    """Each lane function of every arm's generated/amcg*_lanes.c compiles to one vectorized loop for both instruction
+def test_every_generated_lane_step_vectorizes(vectorization_reports, isa):
+    """Each lane function of every pair's generated/amcg*_lanes.c compiles to one vectorized loop for both instruction
     sets: a new operation that GCC cannot if-convert or vectorize would silently make it scalar."""
-    out = subprocess.run(
-        [
-            "gcc",
-            "-std=c99",
-            "-O2",
-            "-fno-math-errno",
-            "-fopenmp-simd",
-            "-DAMCG_LANE_BUILD=1",
-            "-fopt-info-vec-optimized",
-            "-c",
-            str(root / f"aerialmanip_cg/_native/lanes_{isa}.c"),
-            f"-I{root / 'generated'}",
-            f"-I{root / 'aerialmanip_cg/_native'}",
-            "-o",
-            "/dev/null",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stderr
+    out = vectorization_reports[isa]
     functions = len(_core.lane_cores()[0][2])
     lane_loops = [
         line for line in out.splitlines() if re.search(r"amcg_(\w+_)?lanes\.c", line) and "loop vectorized" in line

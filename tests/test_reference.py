@@ -27,10 +27,13 @@ def page_tables() -> dict[str, dict[str, dict[str, str]]]:
 
 
 PARSED = {
-    "top level": {"name", "description", "arm"},
+    "top level": {"name", "description", "arm", "controller"},
     "[plant]": {f.name for f in fields(am.Plant)},
     "[controller_model]": {f.name for f in fields(am.Plant)},
-    "[gains]": {f.name for f in fields(am.Gains)},
+    "[gains]": {f.name for f in fields(am.scenario.GAINS["paper"])},
+    # The integral controller's own gains (its table on the page lists those beyond the paper's).
+    '[gains] of controller "integral"': {f.name for f in fields(am.scenario.GAINS["integral"])}
+    - {f.name for f in fields(am.scenario.GAINS["paper"])},
     "[limits]": {f.name for f in fields(am.Limits)},
     "[reference]": {"p_e0", "p", "psi", "sines"},
     "[[reference.sines]]": {f.name for f in fields(am.scenario.Sine)} - {"where"},
@@ -54,8 +57,12 @@ def test_every_key_of_every_table_is_on_the_page():
         assert set(page[section]) == keys, section
 
 
-def _document(table: str):
-    name = "truth.toml" if table in TRUTH_TABLES else "default.toml"
+# Sections of the page whose keys are another table's, in another scenario: (table, scenario file).
+SECTION_TABLES = {'[gains] of controller "integral"': ("gains", "integral.toml")}
+
+
+def _document(table: str, section: str = ""):
+    name = "truth.toml" if table in TRUTH_TABLES else SECTION_TABLES.get(section, ("", "default.toml"))[1]
     return tomllib.loads((ROOT / "scenarios" / name).read_text())
 
 
@@ -69,14 +76,14 @@ def _cases():
     for section, rows in page_tables().items():
         if section in ("top level", "[controller_model]", "[[reference.sines]]", "[uncertainty]", "[requirements]"):
             continue
-        table = section.strip("[]")
+        table = SECTION_TABLES.get(section, (section.strip("[]"),))[0]
         for key, row in rows.items():
-            yield pytest.param(table, key, row["default"], id=f"{table}.{key}")
+            yield pytest.param(table, key, row["default"], section, id=f"{section.strip('[]')}.{key}")
 
 
-@pytest.mark.parametrize("table, key, default", list(_cases()))
-def test_required_keys_and_defaults_match_the_parser(table, key, default):
-    doc = _document(table)
+@pytest.mark.parametrize("table, key, default, section", list(_cases()))
+def test_required_keys_and_defaults_match_the_parser(table, key, default, section):
+    doc = _document(table, section)
     _table(doc, table).pop(key, None)
     if table == "simulation" and key in ("step",):  # the default step does not divide the duration
         doc[table]["duration"] = 20.0
@@ -142,4 +149,7 @@ def test_the_units_the_figures_print_are_the_page_s():
                 section = "[[reference.sines]]" if key in ("amplitude", "frequency", "phase") else "[reference]"
             else:
                 section = sections[table]
-            assert page[section][key]["unit"] == unit, (table, key)
+            rows = dict(page[section])
+            if table == "gains":  # every controller's gains: the integral's own have their table
+                rows.update(page['[gains] of controller "integral"'])
+            assert rows[key]["unit"] == unit, (table, key)

@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 
 import aerialmanip_cg as am
 from aerialmanip_cg import _core
-from aerialmanip_cg.core import FUNCTIONS
+from aerialmanip_cg.core import FUNCTIONS, qualified
 from aerialmanip_cg.scenario import Reference, Wind
 from aerialmanip_cg.simulation import LEFT_Q, closed_loop_params, simulate
 
@@ -54,9 +54,9 @@ def test_wind_errors_are_bounded_and_end_effector_beats_uav(default):
 def test_rk4_agrees_with_accurate_solution(default):
     """RK4 at the default step against DOP853 at rtol 1e-10 on the compiled right-hand side."""
     res = simulate(default, output_every=1)
-    index = FUNCTIONS[f"paper/cl_rhs_{default.gains.saturation}"][0]
+    index = FUNCTIONS[qualified(f"cl_rhs_{default.gains.saturation}")][0]
     params = closed_loop_params(default)
-    sizes = FUNCTIONS[f"paper/cl_rhs_{default.gains.saturation}"][2]
+    sizes = FUNCTIONS[qualified(f"cl_rhs_{default.gains.saturation}")][2]
 
     def rhs(t, x):
         outs = [np.empty(n) for n in sizes]

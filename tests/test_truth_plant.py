@@ -394,7 +394,8 @@ def test_truth_scenario_is_the_default_plus_the_truth_plant(default, root):
 def test_closed_loop_vector_holds_each_table_by_name(root):
     truth = am.load_scenario(root / "scenarios" / "truth.toml")
     s = replace(truth, controller_model=replace(truth.plant, M=1.2))
-    vector = dict(zip(LAYOUTS["closed_loop_params"], simulation.closed_loop_params(s), strict=True))
+    names = [f"{block}.{name}" for block, name in am.core.closed_loop_names(s.controller)]
+    vector = dict(zip(names, simulation.closed_loop_params(s), strict=True))
     expected = {
         "plant.M": 1.05,
         "model.M": 1.2,
@@ -411,7 +412,5 @@ def test_closed_loop_vector_holds_each_table_by_name(root):
     }
     for name, value in expected.items():
         assert vector[name] == pytest.approx(value, rel=1e-15), name
-    plain = dict(
-        zip(LAYOUTS["closed_loop_params"], simulation.closed_loop_params(replace(s, rotors=None)), strict=True)
-    )
+    plain = dict(zip(names, simulation.closed_loop_params(replace(s, rotors=None)), strict=True))
     assert plain["rotors.enabled"] == 0.0 and plain["links.m_1"] == 0.01

@@ -9,7 +9,7 @@
 #include <stddef.h>
 #include <string.h>
 
-#include "amcg_arms.h"
+#include "amcg_registry.h"
 #include "lanes.h"
 #include "simulate.h"
 
@@ -43,40 +43,65 @@ static double *get_doubles(buffers *b, PyObject *obj, int writable, Py_ssize_t *
   return (double *)view->buf;
 }
 
-/* Every arm's functions, numbered in order: arm 0's first. */
+/* Every pair's functions, numbered in order: pair 0's first. */
 static int n_all_functions(void) {
   int a, n = 0;
-  for (a = 0; a < amcg_n_arms; ++a) n += *amcg_arms[a].n_functions;
+  for (a = 0; a < amcg_n_pairs; ++a) n += *amcg_pairs[a].n_functions;
   return n;
 }
 
-/* Function `index` of that numbering (NULL out of range), and its arm. */
-static const amcg_function *function_at(int index, const amcg_arm_info **arm) {
+/* Function `index` of that numbering (NULL out of range), and its pair. */
+static const amcg_function *function_at(int index, const amcg_pair_info **pair) {
   int a;
   if (index < 0) return NULL;
-  for (a = 0; a < amcg_n_arms; ++a) {
-    if (index < *amcg_arms[a].n_functions) {
-      if (arm) *arm = &amcg_arms[a];
-      return &amcg_arms[a].functions[index];
+  for (a = 0; a < amcg_n_pairs; ++a) {
+    if (index < *amcg_pairs[a].n_functions) {
+      if (pair) *pair = &amcg_pairs[a];
+      return &amcg_pairs[a].functions[index];
     }
-    index -= *amcg_arms[a].n_functions;
+    index -= *amcg_pairs[a].n_functions;
   }
   return NULL;
 }
 
-/* functions() -> [(arm/name, input sizes, output sizes)], in the numbering call() takes. */
+/* Whether "arm/controller/name" names the pair's function `name`; *name_out points into it. */
+static int names_pair(const char *qualified, const char *arm, const char *controller, const char **name_out) {
+  size_t na = strlen(arm), nc = strlen(controller);
+  if (strncmp(qualified, arm, na) != 0 || qualified[na] != '/') return 0;
+  if (strncmp(qualified + na + 1, controller, nc) != 0 || qualified[na + 1 + nc] != '/') return 0;
+  *name_out = qualified + na + nc + 2;
+  return 1;
+}
+
+/* The scalar function "arm/controller/name", or NULL. */
+static const amcg_function *function_named(const char *qualified) {
+  int a, i;
+  const char *name;
+  for (a = 0; a < amcg_n_pairs; ++a) {
+    const amcg_pair_info *pair = &amcg_pairs[a];
+    if (!names_pair(qualified, pair->arm->name, pair->controller->name, &name)) continue;
+    for (i = 0; i < *pair->n_functions; ++i)
+      if (strcmp(pair->functions[i].name, name) == 0) return &pair->functions[i];
+  }
+  return NULL;
+}
+
+/* functions() -> [(arm/controller/name, input sizes, output sizes)], in the numbering call() takes. */
 static PyObject *py_functions(PyObject *self, PyObject *unused) {
   int k, i, n = n_all_functions();
   PyObject *out = PyList_New(n);
   (void)self; (void)unused;
   if (!out) return NULL;
   for (k = 0; k < n; ++k) {
-    const amcg_arm_info *arm = NULL;
-    const amcg_function *f = function_at(k, &arm);
+    const amcg_pair_info *pair = NULL;
+    const amcg_function *f = function_at(k, &pair);
     PyObject *ins = PyTuple_New(f->n_in), *outs = PyTuple_New(f->n_out);
     for (i = 0; i < f->n_in; ++i) PyTuple_SET_ITEM(ins, i, PyLong_FromLong(f->in_sizes[i]));
     for (i = 0; i < f->n_out; ++i) PyTuple_SET_ITEM(outs, i, PyLong_FromLong(f->out_sizes[i]));
-    PyList_SET_ITEM(out, k, Py_BuildValue("(NNN)", PyUnicode_FromFormat("%s/%s", arm->name, f->name), ins, outs));
+    PyList_SET_ITEM(out, k,
+                    Py_BuildValue("(NNN)",
+                                  PyUnicode_FromFormat("%s/%s/%s", pair->arm->name, pair->controller->name, f->name),
+                                  ins, outs));
   }
   return out;
 }
@@ -86,7 +111,7 @@ static PyObject *rows3(const double (*v)[3]) {
                        v[2][2]);
 }
 
-/* arms() -> ({name, description, axes, directions, lengths, seed}, ...), amcg_arms.h. */
+/* arms() -> ({name, description, axes, directions, lengths, seed}, ...), amcg_registry.h. */
 static PyObject *py_arms(PyObject *self, PyObject *unused) {
   int a;
   PyObject *out = PyTuple_New(amcg_n_arms);
@@ -99,6 +124,38 @@ static PyObject *py_arms(PyObject *self, PyObject *unused) {
                                    arm->description, "axes", rows3(arm->axes), "directions", rows3(arm->directions),
                                    "lengths", arm->lengths[0], arm->lengths[1], arm->lengths[2], "seed", arm->seed[0],
                                    arm->seed[1], arm->seed[2]));
+  }
+  return out;
+}
+
+/* controllers() -> ({name, description, gains: ({name, unit, doc, default, low, high, low_closed}, ...),
+ * states: ({name, unit, limit, doc}, ...)}, ...), amcg_registry.h. */
+static PyObject *py_controllers(PyObject *self, PyObject *unused) {
+  int c, i;
+  PyObject *out = PyTuple_New(amcg_n_controllers);
+  (void)self; (void)unused;
+  if (!out) return NULL;
+  for (c = 0; c < amcg_n_controllers; ++c) {
+    const amcg_controller_info *ctrl = &amcg_controllers[c];
+    PyObject *gains = PyTuple_New(ctrl->n_gains), *states = PyTuple_New(ctrl->n_states), *entry;
+    if (!gains || !states) { Py_XDECREF(gains); Py_XDECREF(states); Py_DECREF(out); return NULL; }
+    for (i = 0; i < ctrl->n_gains; ++i) {
+      const amcg_gain_info *g = &ctrl->gains[i];
+      PyTuple_SET_ITEM(gains, i,
+                       Py_BuildValue("{s:s,s:s,s:s,s:d,s:d,s:d,s:O}", "name", g->name, "unit", g->unit, "doc", g->doc,
+                                     "default", g->value, "low", g->low, "high", g->high, "low_closed",
+                                     g->low_closed ? Py_True : Py_False));
+    }
+    for (i = 0; i < ctrl->n_states; ++i) {
+      const amcg_state_info *st = &ctrl->states[i];
+      PyTuple_SET_ITEM(states, i,
+                       Py_BuildValue("{s:s,s:s,s:s,s:s}", "name", st->name, "unit", st->unit, "limit", st->limit,
+                                     "doc", st->doc));
+    }
+    entry = Py_BuildValue("{s:s,s:s,s:N,s:N}", "name", ctrl->name, "description", ctrl->description, "gains", gains,
+                          "states", states);
+    if (!entry) { Py_DECREF(out); return NULL; }
+    PyTuple_SET_ITEM(out, c, entry);
   }
   return out;
 }
@@ -313,7 +370,7 @@ static PyObject *struct_dict(const field *fields, const void *base) {
 /* simulate(rk4_index, rhs_index, config, params, x, state, capacity, outputs, sensing) -> state
  * config: a dict of the fields of amcg_sim_config; state: a dict of the fields of amcg_sim_state
  * (start_state() gives a fresh one), x the state vector (the step function's size), updated in
- * place. outputs = (t, x, u, w, r, diag, rotors, rotor_command, y) with the row capacity, each None
+ * place. outputs = (t, x, u, w, r, diag, rotors, rotor_command, y, c) with the row capacity, each None
  * to skip it; t None records nothing (metrics only). sensing: None, or (noise, first, history)
  * for a step function that takes a measurement (amcg_sim_sensing; the delay is history's rows - 1);
  * None there means the controller sees the state.
@@ -328,9 +385,9 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   buffers b;
   const double *params;
   const amcg_function *rk4, *rhs;
-  const amcg_arm_info *arm = NULL, *rhs_arm = NULL;
+  const amcg_pair_info *pair = NULL, *rhs_pair = NULL;
   double *x;
-  Py_ssize_t len, cap, n_state;
+  Py_ssize_t len, cap, n_state, n_c;
   (void)self;
   b.count = 0;
   memset(&cfg, 0, sizeof cfg);
@@ -341,27 +398,33 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
     return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config") || !fill_struct(state_obj, state_fields, &st, "state"))
     return NULL;
-  rk4 = function_at(rk4_index, &arm);
-  rhs = function_at(rhs_index, &rhs_arm);
+  rk4 = function_at(rk4_index, &pair);
+  rhs = function_at(rhs_index, &rhs_pair);
   if (!rk4 || !rhs) return PyErr_Format(PyExc_IndexError, "no such function");
-  if (arm != rhs_arm) return PyErr_Format(PyExc_ValueError, "%s and %s are of different arms", rk4->name, rhs->name);
+  if (pair != rhs_pair)
+    return PyErr_Format(PyExc_ValueError, "%s and %s are of different (arm, controller) pairs", rk4->name, rhs->name);
   n_state = rk4->n_in >= 4 ? rk4->in_sizes[2] : 0;
+  n_c = n_state - (rk4->n_out == 7 ? AMCG_N_TRUTH_STATE : AMCG_N_STATE);
   measured = rk4->n_in == 5;
-  if ((n_state != AMCG_N_STATE && n_state != AMCG_N_TRUTH_STATE) || (rk4->n_out != 5 && rk4->n_out != 7))
+  if ((rk4->n_out != 5 && rk4->n_out != 7) || n_c < 0 || n_c > AMCG_MAX_CONTROLLER_STATE ||
+      rhs->n_in != 3 || rhs->in_sizes[1] != AMCG_N_STATE + n_c)
     return PyErr_Format(PyExc_ValueError, "%s is not an RK4 step function", rk4->name);
   if (cfg.method < 0 || cfg.method >= AMCG_N_METHODS)
     return PyErr_Format(PyExc_ValueError, "unknown integrator %d", cfg.method);
-  if (cfg.method != AMCG_RK4 && n_state != AMCG_N_STATE)
+  if (cfg.method != AMCG_RK4 && rk4->n_out != 5)
     return PyErr_Format(PyExc_ValueError, "the truth plant runs with RK4 only");
   if (cfg.output_every < 1) return PyErr_Format(PyExc_ValueError, "output_every must be at least 1");
   if (cfg.visit_budget < 0) return PyErr_Format(PyExc_ValueError, "visit_budget must be non-negative");
   if (cap < 0) return PyErr_Format(PyExc_ValueError, "negative capacity");
-  if (PyTuple_GET_SIZE(outs) != 9) return PyErr_Format(PyExc_TypeError, "nine output buffers expected");
+  if (PyTuple_GET_SIZE(outs) != 10) return PyErr_Format(PyExc_TypeError, "ten output buffers expected");
   if (!measured && sensing_obj != Py_None)
     return PyErr_Format(PyExc_ValueError, "%s takes no measurement: sensing must be None", rk4->name);
   params = get_doubles(&b, params_obj, 0, &len);
   if (!params) goto fail;
-  if (len != AMCG_N_CLOSED_LOOP_PARAMS) { PyErr_SetString(PyExc_ValueError, "wrong parameter count"); goto fail; }
+  if (len != rk4->in_sizes[rk4->n_in - 1]) {
+    PyErr_SetString(PyExc_ValueError, "wrong parameter count");
+    goto fail;
+  }
   x = get_doubles(&b, x_obj, 1, &len);
   if (!x) goto fail;
   if (len != n_state) { PyErr_Format(PyExc_ValueError, "state must have %zd values", n_state); goto fail; }
@@ -389,6 +452,7 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   out.rotors = optional_out(&b, PyTuple_GET_ITEM(outs, 6), cap * AMCG_N_ROTOR_STATE, &ok);
   out.rotor_command = optional_out(&b, PyTuple_GET_ITEM(outs, 7), cap * AMCG_N_ROTOR_STATE, &ok);
   out.y = optional_out(&b, PyTuple_GET_ITEM(outs, 8), cap * AMCG_N_STATE, &ok);
+  out.c = optional_out(&b, PyTuple_GET_ITEM(outs, 9), cap * n_c, &ok);
   if (!ok) goto fail;
   memcpy(st.x, x, sizeof(double) * (size_t)n_state);
   Py_BEGIN_ALLOW_THREADS
@@ -408,11 +472,11 @@ static int lane_cores(amcg_lane_core *cores) {
 #ifdef AMCG_LANE_BUILD
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq")) {
-    amcg_lane_core c = {"avx512", 8, amcg_simulate_lanes_avx512, amcg_lane_arms_avx512, &amcg_n_lane_arms_avx512};
+    amcg_lane_core c = {"avx512", 8, amcg_simulate_lanes_avx512, amcg_lane_pairs_avx512, &amcg_n_lane_pairs_avx512};
     cores[n++] = c;
   }
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
-    amcg_lane_core c = {"avx2", 4, amcg_simulate_lanes_avx2, amcg_lane_arms_avx2, &amcg_n_lane_arms_avx2};
+    amcg_lane_core c = {"avx2", 4, amcg_simulate_lanes_avx2, amcg_lane_pairs_avx2, &amcg_n_lane_pairs_avx2};
     cores[n++] = c;
   }
 #else
@@ -421,7 +485,7 @@ static int lane_cores(amcg_lane_core *cores) {
   return n;
 }
 
-/* lane_cores() -> ((isa, lanes, (arm/name...)), ...): what simulate_lanes can run here. */
+/* lane_cores() -> ((isa, lanes, (arm/controller/name...)), ...): what simulate_lanes can run here. */
 static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   amcg_lane_core cores[2];
   int n = lane_cores(cores), k, a, i;
@@ -430,10 +494,10 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   if (!out) return NULL;
   for (k = 0; k < n; ++k) {
     PyObject *names = PyList_New(0);
-    for (a = 0; a < *cores[k].n_arms; ++a) {
-      const amcg_lane_arm *arm = &cores[k].arms[a];
-      for (i = 0; i < *arm->n_functions; ++i) {
-        PyObject *name = PyUnicode_FromFormat("%s/%s", arm->arm, arm->functions[i].name);
+    for (a = 0; a < *cores[k].n_pairs; ++a) {
+      const amcg_lane_pair *pair = &cores[k].pairs[a];
+      for (i = 0; i < *pair->n_functions; ++i) {
+        PyObject *name = PyUnicode_FromFormat("%s/%s/%s", pair->arm, pair->controller, pair->functions[i].name);
         PyList_Append(names, name);
         Py_DECREF(name);
       }
@@ -444,23 +508,21 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   return out;
 }
 
-/* The lane entry of "arm/name" on a core, or NULL. */
+/* The lane entry of "arm/controller/name" on a core, or NULL. */
 static amcg_entry lane_entry(const amcg_lane_core *core, const char *qualified) {
   int a, i;
-  const char *slash = strchr(qualified, '/');
-  if (!slash) return NULL;
-  for (a = 0; a < *core->n_arms; ++a) {
-    const amcg_lane_arm *arm = &core->arms[a];
-    if (strlen(arm->arm) != (size_t)(slash - qualified) || strncmp(arm->arm, qualified, (size_t)(slash - qualified)))
-      continue;
-    for (i = 0; i < *arm->n_functions; ++i)
-      if (strcmp(arm->functions[i].name, slash + 1) == 0) return arm->functions[i].entry;
+  const char *name;
+  for (a = 0; a < *core->n_pairs; ++a) {
+    const amcg_lane_pair *pair = &core->pairs[a];
+    if (!names_pair(qualified, pair->arm, pair->controller, &name)) continue;
+    for (i = 0; i < *pair->n_functions; ++i)
+      if (strcmp(pair->functions[i].name, name) == 0) return pair->functions[i].entry;
   }
   return NULL;
 }
 
 /* simulate_lanes(lanes, name, config, params, x0, x_out[, stop]) -> [state dict per run]
- * params (n x AMCG_N_CLOSED_LOOP_PARAMS), x0 and x_out (n x 18), C-contiguous float64: n RK4 runs
+ * params (n x the pair's parameters), x0 and x_out (n x its states), C-contiguous float64: n RK4 runs
  * of the lane function `name` for their metrics (lanes.h); x_out receives each run's last state.
  * stop: a float64 array of one entry that another thread sets nonzero to end the call (lanes.h). */
 static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
@@ -470,6 +532,8 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   amcg_sim_config cfg;
   amcg_lane_core cores[2], *core = NULL;
   amcg_entry entry = NULL;
+  const amcg_function *scalar;
+  int n_x, n_p;
   amcg_sim_state *states;
   buffers b;
   const double *params, *x0;
@@ -487,7 +551,10 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
     if (cores[k].lanes == lanes) core = &cores[k];
   if (!core) return PyErr_Format(PyExc_ValueError, "no %d-lane core on this machine", lanes);
   entry = lane_entry(core, name);
-  if (!entry) return PyErr_Format(PyExc_ValueError, "no lane form of %s", name);
+  scalar = function_named(name);
+  if (!entry || !scalar) return PyErr_Format(PyExc_ValueError, "no lane form of %s", name);
+  n_x = scalar->in_sizes[2];
+  n_p = scalar->in_sizes[3];
   params = get_doubles(&b, params_obj, 0, &n_params);
   x0 = params ? get_doubles(&b, x0_obj, 0, &n_x0) : NULL;
   x_out = x0 ? get_doubles(&b, x_out_obj, 1, &n_x_out) : NULL;
@@ -497,20 +564,20 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
     if (!stop) goto done;
     if (n_stop != 1) { PyErr_SetString(PyExc_ValueError, "stop must hold one value"); goto done; }
   }
-  n = n_x0 / AMCG_N_STATE;
-  if (n_x0 % AMCG_N_STATE != 0 || n_params != n * AMCG_N_CLOSED_LOOP_PARAMS || n_x_out != n_x0) {
+  n = n_x0 / n_x;
+  if (n_x0 % n_x != 0 || n_params != n * n_p || n_x_out != n_x0) {
     PyErr_SetString(PyExc_ValueError, "params and x0 must hold the same runs");
     goto done;
   }
   states = PyMem_Calloc((size_t)(n > 0 ? n : 1), sizeof *states);
   if (!states) { PyErr_NoMemory(); goto done; }
   Py_BEGIN_ALLOW_THREADS
-  core->run(entry, &cfg, (long)n, params, x0, states, stop);
+  core->run(entry, n_x, n_p, &cfg, (long)n, params, x0, states, stop);
   Py_END_ALLOW_THREADS
   out = PyList_New(n);
   for (k = 0; out && k < n; ++k) {
     PyObject *d = struct_dict(state_fields, &states[k]);
-    memcpy(x_out + k * AMCG_N_STATE, states[k].x, sizeof(double) * AMCG_N_STATE);
+    memcpy(x_out + k * n_x, states[k].x, sizeof(double) * (size_t)n_x);
     if (!d) { Py_CLEAR(out); break; }
     PyList_SET_ITEM(out, k, d);
   }
@@ -523,7 +590,7 @@ done:
 /* start_state(t0, h0) -> a fresh state dict (amcg_sim_start); the state vector is passed apart. */
 static PyObject *py_start_state(PyObject *self, PyObject *args) {
   amcg_sim_state st;
-  double t0, h0, x0[AMCG_N_TRUTH_STATE] = {0};
+  double t0, h0, x0[AMCG_MAX_STATE] = {0};
   (void)self;
   if (!PyArg_ParseTuple(args, "dd", &t0, &h0)) return NULL;
   amcg_sim_start(&st, t0, x0, h0);
@@ -560,8 +627,9 @@ static PyObject *py_check_size(PyObject *self, PyObject *unused) {
 
 static PyMethodDef methods[] = {
     {"check_size", py_check_size, METH_NOARGS, "sizeof(bound_check): int output, int entry, double lower, upper."},
-    {"functions", py_functions, METH_NOARGS, "List of (arm/name, input sizes, output sizes)."},
-    {"arms", py_arms, METH_NOARGS, "The arms the core serves, with their descriptions (amcg_arms.h)."},
+    {"functions", py_functions, METH_NOARGS, "List of (arm/controller/name, input sizes, output sizes)."},
+    {"arms", py_arms, METH_NOARGS, "The arms the core serves, with their descriptions (amcg_registry.h)."},
+    {"controllers", py_controllers, METH_NOARGS, "The controllers the core serves: gains and states (amcg_registry.h)."},
     {"layouts", py_layouts, METH_NOARGS, "Vector layouts by block name."},
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
     {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},

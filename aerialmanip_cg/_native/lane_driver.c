@@ -12,13 +12,15 @@
 #define M_PI_2 1.57079632679489661923
 #endif
 
-enum { L = AMCG_LANES, N_PARAMS = AMCG_N_CLOSED_LOOP_PARAMS };
+/* The lane steps are the paper's plant's (cl_rk4*): the state, then the controller's. */
+enum { L = AMCG_LANES, MAX_X = AMCG_N_STATE + AMCG_MAX_CONTROLLER_STATE, MAX_PARAMS = AMCG_MAX_CLOSED_LOOP_PARAMS };
 #define LIMIT(a, name) ((a)->params[AMCG_CLOSED_LOOP_LIMITS_OFFSET + AMCG_LIMITS_##name])
 #define LANES(l) for (l = 0; l < L; ++l)
 
 typedef struct {
-  double t[1][L], h[1][L], x[AMCG_N_STATE][L], params[N_PARAMS][L];
-  double x_next[AMCG_N_STATE][L], u[AMCG_N_INPUT][L], w[AMCG_N_DISTURBANCE][L], r[AMCG_N_REFERENCE][L];
+  int n_x, n_params; /* the step function's state and parameter counts */
+  double t[1][L], h[1][L], x[MAX_X][L], params[MAX_PARAMS][L];
+  double x_next[MAX_X][L], u[AMCG_N_INPUT][L], w[AMCG_N_DISTURBANCE][L], r[AMCG_N_REFERENCE][L];
   double diag[AMCG_N_DIAGNOSTICS][L];
   /* Per lane: steps taken, the counts and the metrics' accumulators (amcg_sim_metrics). */
   double step[L], thrust_saturated[L], count[L];
@@ -29,8 +31,8 @@ typedef struct {
 /* Run k's state and parameters into lane l, its counts and metrics empty (amcg_sim_start). */
 static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const double *params, const double *x0) {
   int i;
-  for (i = 0; i < AMCG_N_STATE; ++i) a->x[i][l] = x0[k * AMCG_N_STATE + i];
-  for (i = 0; i < N_PARAMS; ++i) a->params[i][l] = params[k * N_PARAMS + i];
+  for (i = 0; i < a->n_x; ++i) a->x[i][l] = x0[k * a->n_x + i];
+  for (i = 0; i < a->n_params; ++i) a->params[i][l] = params[k * a->n_params + i];
   a->h[0][l] = cfg->h;
   a->step[l] = a->thrust_saturated[l] = a->count[l] = 0.0;
   a->ee_sumsq[l] = a->uav_sumsq[l] = 0.0;
@@ -46,7 +48,7 @@ static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
   st->step = (long)a->step[l];
   st->t = a->t[0][l];
   st->h = a->h[0][l];
-  for (i = 0; i < AMCG_N_STATE; ++i) st->x[i] = a->x[i][l];
+  for (i = 0; i < a->n_x; ++i) st->x[i] = a->x[i][l];
   st->thrust_saturated = (long)a->thrust_saturated[l];
   st->metrics.count = (long)a->count[l];
   st->metrics.ee_error_max = a->ee_max[l];
@@ -111,8 +113,9 @@ static void settle(lanes *a, const amcg_sim_config *cfg, const int *verdict, con
   }
 }
 
-void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, const amcg_sim_config *cfg, long n_runs, const double *params,
-                                        const double *x0, amcg_sim_state *out, const volatile double *stop) {
+void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, int n_x, int n_params, const amcg_sim_config *cfg, long n_runs,
+                                        const double *params, const double *x0, amcg_sim_state *out,
+                                        const volatile double *stop) {
   lanes a;
   long run_of[L], next = 0, calls = 0, k;
   int verdict[L], busy[L], l, i, active = 0;
@@ -120,7 +123,9 @@ void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, const amcg_sim_config *
   double *res[5];
   in[0] = &a.t[0][0]; in[1] = &a.h[0][0]; in[2] = &a.x[0][0]; in[3] = &a.params[0][0];
   res[0] = &a.x_next[0][0]; res[1] = &a.u[0][0]; res[2] = &a.w[0][0]; res[3] = &a.r[0][0]; res[4] = &a.diag[0][0];
-  if (n_runs <= 0) return;
+  if (n_runs <= 0 || n_x > MAX_X || n_params > MAX_PARAMS) return;
+  a.n_x = n_x;
+  a.n_params = n_params;
   /* Idle lanes hold run 0's data, so they compute finite numbers nobody reads. */
   LANES(l) {
     run_of[l] = next < n_runs ? next++ : -1;
@@ -149,7 +154,7 @@ void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, const amcg_sim_config *
       run_of[l] = next < n_runs ? next++ : -1;
       active -= run_of[l] < 0;
     }
-    for (i = 0; i < AMCG_N_STATE; ++i) LANES(l) a.x[i][l] = a.x_next[i][l];
+    for (i = 0; i < n_x; ++i) LANES(l) a.x[i][l] = a.x_next[i][l];
     LANES(l) a.step[l] += 1.0;
     LANES(l) if (run_of[l] >= 0 && !busy[l]) load(&a, l, run_of[l], cfg, params, x0);
   }

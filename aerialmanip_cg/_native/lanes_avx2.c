@@ -7,7 +7,7 @@
 #pragma GCC target("avx2,fma")
 #define AMCG_LANES 4
 #define AMCG_LANE_ISA(name) name##_avx2
-#include "amcg_lane_arms.c"
+#include "amcg_lane_registry.c"
 #include "lane_driver.c"
 #else
 typedef int amcg_no_lanes_avx2; /* ISO C forbids an empty translation unit */

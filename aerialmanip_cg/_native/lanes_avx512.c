@@ -7,7 +7,7 @@
 #pragma GCC target("avx512f,avx512dq")
 #define AMCG_LANES 8
 #define AMCG_LANE_ISA(name) name##_avx512
-#include "amcg_lane_arms.c"
+#include "amcg_lane_registry.c"
 #include "lane_driver.c"
 #else
 typedef int amcg_no_lanes_avx512; /* ISO C forbids an empty translation unit */

@@ -19,7 +19,7 @@ typedef amcg_sim_signals signals;
 
 /* The shape of an RK4 step function (simulate.h). */
 typedef struct {
-  int n_state, measured, truth;
+  int n_state, measured, truth, n_c; /* n_c controller states, after the plant's (and rotors') */
 } stepper;
 
 static stepper stepper_of(const amcg_function *f) {
@@ -27,6 +27,7 @@ static stepper stepper_of(const amcg_function *f) {
   k.measured = f->n_in == 5;
   k.truth = f->n_out == 7;
   k.n_state = f->in_sizes[2];
+  k.n_c = k.n_state - (k.truth ? AMCG_N_TRUTH_STATE : AMCG_N_STATE);
   return k;
 }
 
@@ -76,8 +77,9 @@ static void accumulate(amcg_sim_metrics *m, const double *x, const signals *s) {
   m->v_c_min = fmin(m->v_c_min, s->diag[AMCG_DIAGNOSTICS_v_c_norm]);
 }
 
-static void record(amcg_sim_output *out, long row, double t, const double *x, const signals *s, int truth) {
+static void record(amcg_sim_output *out, long row, double t, const double *x, const signals *s, int truth, int n_c) {
   out->t[row] = t;
+  if (out->c && n_c > 0) memcpy(out->c + row * n_c, x + (truth ? AMCG_N_TRUTH_STATE : AMCG_N_STATE), sizeof(double) * n_c);
   if (out->x) memcpy(out->x + row * AMCG_N_STATE, x, sizeof(double) * AMCG_N_STATE);
   if (truth && out->rotors) memcpy(out->rotors + row * AMCG_N_ROTOR_STATE, x + AMCG_N_STATE, sizeof s->rotor_command);
   if (truth && out->rotor_command)
@@ -93,7 +95,7 @@ static void record(amcg_sim_output *out, long row, double t, const double *x, co
  * buffer or a spent budget stops before anything is counted: the same point is visited again
  * on resume. */
 static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, amcg_sim_output *out,
-                 const signals *s, int last, int truth) {
+                 const signals *s, int last, int truth, int n_c) {
   int verdict = amcg_sim_guard(params, cfg, st->x, s);
   int stop = verdict != AMCG_RUNNING || last;
   int keep = out->t != NULL && (stop || st->step % cfg->output_every == 0);
@@ -106,7 +108,7 @@ static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_stat
     return 1;
   }
   st->visits++;
-  if (keep) record(out, st->rows++, st->t, st->x, s, truth);
+  if (keep) record(out, st->rows++, st->t, st->x, s, truth, n_c);
   amcg_sim_settle(cfg, params, st, s, verdict, stop, truth);
   return stop;
 }
@@ -139,7 +141,7 @@ static int measure(const amcg_sim_sensing *m, const amcg_sim_state *st, double *
 
 static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const double *params,
                     const amcg_sim_sensing *sensing, amcg_sim_state *st, amcg_sim_output *out) {
-  double x_next[AMCG_N_TRUTH_STATE];
+  double x_next[AMCG_MAX_STATE];
   signals s;
   double *res[7];
   const double *arg[5];
@@ -159,7 +161,7 @@ static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const 
       memcpy(s.y, st->x, sizeof s.y);
     }
     rk4->entry(arg, res);
-    if (visit(cfg, params, st, out, &s, st->step >= cfg->n_steps, k.truth)) return;
+    if (visit(cfg, params, st, out, &s, st->step >= cfg->n_steps, k.truth, k.n_c)) return;
     memcpy(st->x, x_next, sizeof(double) * k.n_state);
     st->step++;
   }
@@ -168,8 +170,9 @@ static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const 
 /* Bogacki-Shampine 3(2) with FSAL, the pair of Matlab's ode23. */
 static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const double *params, amcg_sim_state *st,
                      amcg_sim_output *out) {
-  enum { N = AMCG_N_STATE };
-  double k1[N], k2[N], k3[N], k4[N], y[N], y_new[N], t_stage;
+  const int N = rhs->in_sizes[1], n_c = N - AMCG_N_STATE;
+  double k1[AMCG_MAX_STATE], k2[AMCG_MAX_STATE], k3[AMCG_MAX_STATE], k4[AMCG_MAX_STATE];
+  double y[AMCG_MAX_STATE], y_new[AMCG_MAX_STATE], t_stage;
   signals s, s_new, scratch;
   const double *arg[3];
   double *res[5];
@@ -183,7 +186,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
     rhs->entry(arg, res);                                                                    \
   } while (0)
   EVAL(st->t, st->x, k1, s);
-  if (st->pending && visit(cfg, params, st, out, &s, st->t >= cfg->t_end, 0)) return;
+  if (st->pending && visit(cfg, params, st, out, &s, st->t >= cfg->t_end, 0, n_c)) return;
   for (;;) {
     double h = fmin(st->h, cfg->h_max), err = 0.0;
     int last = 0;
@@ -202,13 +205,13 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
     if (!isfinite(err)) err = INFINITY;
     if (err <= 1.0) {
       st->t = last ? cfg->t_end : st->t + h;
-      memcpy(st->x, y_new, sizeof y_new);
-      memcpy(k1, k4, sizeof k4);
+      memcpy(st->x, y_new, sizeof(double) * N);
+      memcpy(k1, k4, sizeof(double) * N);
       s = s_new;
       st->step++;
       st->pending = 1;
       st->h = h * fmin(5.0, fmax(0.2, 0.9 * pow(fmax(err, 1e-12), -1.0 / 3.0)));
-      if (visit(cfg, params, st, out, &s, last, 0)) return;
+      if (visit(cfg, params, st, out, &s, last, 0, n_c)) return;
     } else {
       st->rejected++;
       st->h = h * fmax(0.2, 0.9 * pow(err, -1.0 / 3.0));
@@ -218,7 +221,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
         } else {
           st->code = AMCG_STEP_UNDERFLOW;
         }
-        if (out->t && st->rows < out->capacity) record(out, st->rows++, st->t, st->x, &s, 0);
+        if (out->t && st->rows < out->capacity) record(out, st->rows++, st->t, st->x, &s, 0, n_c);
         return;
       }
     }

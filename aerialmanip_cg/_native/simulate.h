@@ -1,17 +1,21 @@
 /* Closed-loop integration driver over the generated core: reentrant, no heap, no globals.
  *
  * Two kinds of RK4 step functions drive it, told apart by their arguments:
- *   the paper's plant, (t, h, x[18], params) -> (x_next, u, w, r, diagnostics), and
- *   the truth plant, (t, h, x[22], [y[18],] params) -> (x_next, u, w, r, diagnostics,
+ *   the paper's plant, (t, h, x[18 + n_c], params) -> (x_next, u, w, r, diagnostics), and
+ *   the truth plant, (t, h, x[22 + n_c], [y[18],] params) -> (x_next, u, w, r, diagnostics,
  *   rotor_command, saturated), whose state appends the rotor thrusts; with the y argument the
- *   controller sees the measurement y (amcg_sim_sensing) instead of the state. */
+ *   controller sees the measurement y (amcg_sim_sensing) instead of the state.
+ * n_c is the number of the controller's own states (0 for the paper's), last in x. */
 #ifndef AMCG_SIMULATE_H
 #define AMCG_SIMULATE_H
 
 #include <float.h>
 #include <math.h>
 
-#include "amcg_model.h"
+#include "amcg_registry.h"
+
+/* The largest state of any step function: the truth state and the most controller states. */
+#define AMCG_MAX_STATE (AMCG_N_TRUTH_STATE + AMCG_MAX_CONTROLLER_STATE)
 
 /* How a call of amcg_simulate ended. amcg_status_names (simulate.c) names each code; the Python
  * layer reads the names from there. */
@@ -61,7 +65,7 @@ typedef struct {
   int code;
   long step;            /* steps taken so far (accepted, for BS23) */
   double t, h;          /* current time and (BS23) proposed step */
-  double x[AMCG_N_TRUTH_STATE]; /* the first AMCG_N_STATE, or all with the truth plant */
+  double x[AMCG_MAX_STATE]; /* the step function's state: plant, [rotors,] controller states */
   long rows;            /* rows written by this call */
   long visits;          /* points visited by this call */
   long thrust_saturated;/* steps at which T_c > T_max */
@@ -72,11 +76,12 @@ typedef struct {
 } amcg_sim_state;
 
 /* Output rows: t (1), x (18), u (7), w (9), r (13), diagnostics, and with the truth plant the
- * rotor thrusts (4), the rotor commands (4) and the measurement y (18). With t NULL nothing is
- * recorded (a run for its metrics only); otherwise each of the others may be NULL. */
+ * rotor thrusts (4), the rotor commands (4) and the measurement y (18); c, the controller's
+ * states (n_c). With t NULL nothing is recorded (a run for its metrics only); otherwise each of
+ * the others may be NULL. */
 typedef struct {
   long capacity;
-  double *t, *x, *u, *w, *r, *diag, *rotors, *rotor_command, *y;
+  double *t, *x, *u, *w, *r, *diag, *rotors, *rotor_command, *y, *c;
 } amcg_sim_output;
 
 /* What the controller measures at step k: y_k = x_k + noise row k, delayed by `delay` steps

@@ -14,6 +14,8 @@ PAPER_TITLE = (
     "The paper's sufficient conditions (Propositions 1-2 and the bounds their proofs need); they assume "
     "q(t) in Q along the trajectory and |Gamma_eta + d| <= nu_M"
 )
+# The controller the paper's conditions are proven for (derive/controllers/paper.py).
+PAPER_CONTROLLER = "paper"
 LOCAL_TITLE = "Local stability at the scenario's step (the linearized loop; with sampled control, the discrete one)"
 
 
@@ -34,10 +36,15 @@ class Report:
     theory_only: bool = False  # no runs: the verdict is the conditions' and local stability's
     certificate: Certificate | None = None
     falsification: Falsification | None = None
+    controller: str = PAPER_CONTROLLER  # the paper's conditions are proven for its controller only
+
+    @property
+    def paper_conditions_apply(self) -> bool:
+        return self.controller == PAPER_CONTROLLER
 
     @property
     def conditions_hold(self) -> bool:
-        return all(c.passed for c in self.sufficient)
+        return self.paper_conditions_apply and all(c.passed for c in self.sufficient)
 
     @property
     def locally_stable(self) -> bool:
@@ -58,6 +65,8 @@ class Report:
         """One line that says what is claimed."""
         held = sum(c.passed for c in self.sufficient)
         paper = f"the paper's sufficient conditions: {held} of {len(self.sufficient)} hold"
+        if not self.paper_conditions_apply:
+            paper = f"the paper's sufficient conditions: not applicable to controller '{self.controller}'"
         local = "locally stable at its step" if self.locally_stable else "NOT locally stable at its step"
         if self.theory_only:
             return f"{'PASS' if self.passed else 'FAIL'} (theory only, no runs): {paper}; {local}"
@@ -89,6 +98,8 @@ class Report:
             local = {k: _finite(v) if isinstance(v, float) else v for k, v in local.items()}
         return {
             "scenario": self.scenario,
+            "controller": self.controller,
+            "paper_conditions_apply": self.paper_conditions_apply,
             "passed": self.passed,
             "verdict": self.verdict(),
             "strict": self.strict,
@@ -197,16 +208,33 @@ def _table(rows: list[Condition]) -> list[str]:
     return lines
 
 
+def not_applicable(controller: str) -> str:
+    """What verify-gains says of the paper's conditions under another controller."""
+    return (
+        f"The paper's sufficient conditions (9), (21) are proven for controller '{PAPER_CONTROLLER}' only: "
+        f"not evaluated for controller '{controller}', which the certificate, the falsifier and local "
+        "stability judge"
+    )
+
+
 def format_report(report: Report) -> str:
     lines = [f"Gain conditions for scenario '{report.scenario}'", ""]
     width = max([_EQUATION] + [len(c.equation) + 2 for c in report.conditions])
     head = f"{'id':<{_ID}}{'equation':<{width}}{'lhs':>12}{'rhs':>12}{'margin':>12}  verdict"
-    lines += [PAPER_TITLE, head, "-" * len(head)]
-    lines += _table(report.sufficient)
-    lines += ["", LOCAL_TITLE, head, "-" * len(head)]
+    if report.paper_conditions_apply:
+        lines += [PAPER_TITLE, head, "-" * len(head)]
+        lines += _table(report.sufficient)
+        lines.append("")
+    else:
+        lines += [not_applicable(report.controller), ""]
+    lines += [LOCAL_TITLE, head, "-" * len(head)]
     lines += _table(report.evidence)
     lines += [""] + _runs_lines(report)
-    lines += ["", "Derived gains (8), (20): " + ", ".join(f"{k} = {v:.4g}" for k, v in report.derived_gains.items())]
+    if report.derived_gains:
+        lines += [
+            "",
+            "Derived gains (8), (20): " + ", ".join(f"{k} = {v:.4g}" for k, v in report.derived_gains.items()),
+        ]
     lines.append(
         "Reference bounds (Assumption 3.1): "
         + ", ".join(f"{k}* = {b.value:.4g} ({b.method}; sampled {b.sampled:.4g})" for k, b in report.bounds.items())
@@ -219,7 +247,8 @@ def format_report(report: Report) -> str:
         f"K_Q: the reference demands {kq['reference_max']:.4g} (limit {kq['limit']:g}; elbow branch "
         f"{kq['elbow_branch']})" + ("" if kq["reachable"] else f"; {kq['reason']}")
     )
-    lines.append(f"Largest admissible v (left side of (21)): {report.v_bar:.4g} N")
+    if report.paper_conditions_apply:
+        lines.append(f"Largest admissible v (left side of (21)): {report.v_bar:.4g} N")
     if report.local:
         loc = report.local
         lines.append(

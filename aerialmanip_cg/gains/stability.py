@@ -11,7 +11,9 @@ discrete map of one RK4 step of x' = A x + B u with u = K x_k held:
                                             Q(z) = 1 + z/2 + z^2/6 + z^3/24,
 
 stable iff its spectral radius is below 1; A = df/dx and B = df/du of the plant and K = dk/dx of
-the controller come from central differences of the compiled functions.
+the controller come from central differences of the compiled functions. A controller with states c
+(derive/controllers/) adds them to x, at zero: K = dk/d(x, c), and the sampled update
+c_{k+1} = c_k + h c_dot(x_k, c_k) (C = d c_dot / d(x, c)) adds the rows [h C_x, 1 + h C_c].
 """
 
 import math
@@ -19,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aerialmanip_cg.controller import control, controller_vectors
-from aerialmanip_cg.core import call
+from aerialmanip_cg.controller import control, controller_rates, controller_vectors
+from aerialmanip_cg.core import call, controller_states
 from aerialmanip_cg.kinematics import arm
 from aerialmanip_cg.plant import plant_rhs, plant_vector
 from aerialmanip_cg.scenario import Scenario
@@ -65,9 +67,11 @@ def rk4_max_step(eigs: np.ndarray) -> float:
 
 
 def hover_jacobians(s: Scenario, q_poses: np.ndarray, targets_inertial: np.ndarray) -> list[np.ndarray]:
-    """d x_dot / d x at hover with the end-effector at each frozen reference point."""
+    """d x_dot / d x at hover with the end-effector at each frozen reference point; x holds the
+    controller's states too, at zero."""
     n = q_poses.shape[0]
-    x = np.zeros((n, 18))
+    n_x = 18 + len(controller_states(s.controller))
+    x = np.zeros((n, n_x))
     x[:, 0:3] = s.reference.p
     x[:, 5] = s.reference.psi
     x[:, 6:9] = q_poses
@@ -82,8 +86,9 @@ def hover_jacobians(s: Scenario, q_poses: np.ndarray, targets_inertial: np.ndarr
         [x, r, np.zeros(9), plant_vector(s.plant), g, lim],
         n_checked=2,
         arm=s.arm,
+        controller=s.controller,
     )
-    return [a.reshape(18, 18).T for a in A]
+    return [a.reshape(n_x, n_x).T for a in A]
 
 
 def _central(f, x0: np.ndarray, h: float) -> np.ndarray:
@@ -94,8 +99,10 @@ def _central(f, x0: np.ndarray, h: float) -> np.ndarray:
     return ((values[:n] - values[n:]) / (2 * h)).T
 
 
-def sampled_factors(s: Scenario, q_pose: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, K) of the plant and the controller at hover with the end-effector at target."""
+def sampled_factors(s: Scenario, q_pose: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(A, B, K, C) of the plant and the controller at hover with the end-effector at target:
+    K = du/d(x, c) and C = d c_dot / d(x, c) (no rows without controller states)."""
+    n_c = len(controller_states(s.controller))
     x = np.zeros(18)
     x[0:3] = s.reference.p
     x[5] = s.reference.psi
@@ -104,31 +111,48 @@ def sampled_factors(s: Scenario, q_pose: np.ndarray, target: np.ndarray) -> tupl
     r[0:3] = target
     r[9:12] = s.reference.p
     r[12] = s.reference.psi
-    u = control(x, r, s.gains, s.plant, s.limits, s.arm)
+    c = np.zeros(n_c) if n_c else None
+    u = control(x, r, s.gains, s.plant, s.limits, s.arm, c)
     w = np.zeros(9)
     A = _central(lambda xs: plant_rhs(xs, np.tile(u, (len(xs), 1)), np.tile(w, (len(xs), 1)), s.plant, s.arm), x, 1e-6)
     B = _central(lambda us: plant_rhs(np.tile(x, (len(us), 1)), us, np.tile(w, (len(us), 1)), s.plant, s.arm), u, 1e-6)
-    K = _central(lambda xs: control(xs, np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm), x, 1e-6)
-    return A, B, K
+    xc = np.concatenate([x, np.zeros(n_c)])
+
+    def k(xs):
+        return control(
+            xs[:, :18], np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm, xs[:, 18:] if n_c else None
+        )
+
+    def rates(xs):
+        return controller_rates(xs[:, :18], xs[:, 18:], np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm)
+
+    K = _central(k, xc, 1e-6)
+    C = _central(rates, xc, 1e-6) if n_c else np.zeros((0, 18))
+    return A, B, K, C
 
 
-def sampled_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, h: float) -> np.ndarray:
-    """One RK4 step of x' = A x + B u with u = K x held over the step (module docstring)."""
+def sampled_map(A: np.ndarray, B: np.ndarray, K: np.ndarray, h: float, C: np.ndarray | None = None) -> np.ndarray:
+    """One RK4 step of x' = A x + B u with u = K (x, c) held over the step, and the controller's
+    states' sampled update c + h C (x, c) (module docstring)."""
+    n, n_c = A.shape[0], 0 if C is None else C.shape[0]
     Z = h * A
-    eye = np.eye(A.shape[0])
+    eye = np.eye(n)
     Z2 = Z @ Z
     Z3 = Z2 @ Z
     P = eye + Z + Z2 / 2 + Z3 / 6 + Z3 @ Z / 24
     Q = eye + Z / 2 + Z2 / 6 + Z3 / 24
-    return P + h * Q @ B @ K
+    plant_rows = np.hstack([P, np.zeros((n, n_c))]) + h * Q @ B @ K
+    if not n_c:
+        return plant_rows
+    return np.vstack([plant_rows, h * C + np.hstack([np.zeros((n_c, n)), np.eye(n_c)])])
 
 
-def sampled_max_step(factors: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h_guess: float) -> float:
+def sampled_max_step(factors: list[tuple[np.ndarray, ...]], h_guess: float) -> float:
     """The largest control period h below which every sampled map has spectral radius < 1 (the
     first loss of stability on a grid up to 4 h_guess, then bisection); inf if none is found."""
 
     def stable(h: float) -> bool:
-        return all(np.abs(np.linalg.eigvals(sampled_map(A, B, K, h))).max() < 1.0 for A, B, K in factors)
+        return all(np.abs(np.linalg.eigvals(sampled_map(A, B, K, h, C))).max() < 1.0 for A, B, K, C in factors)
 
     grid = np.linspace(4 * h_guess / 200, 4 * h_guess, 200)
     first_bad = next((h for h in grid if not stable(h)), None)

@@ -34,12 +34,11 @@ from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import local_stability, sample_indices
 from aerialmanip_cg.gains.verify import verify_gains
 from aerialmanip_cg.runs import run_outcomes, widest_lanes
-from aerialmanip_cg.scenario import GAIN_NAMES, Gains, Scenario, ScenarioError
+from aerialmanip_cg.scenario import Gains, Scenario, ScenarioError
 from aerialmanip_cg.uncertainty import uncertainty_of
 
 RK4_FRACTION = 0.8
 BOX = 100.0
-UNIT_GAINS = ("eps", "eps_bar")  # at most 1: (8) and (20) scale the starred gains down
 OBJECTIVE = "ee_error_max"
 MARGIN_BUFFER = 0.02
 N_DESIGN = 64
@@ -120,12 +119,21 @@ def tune(
     certificate. budget is the falsifier's."""
     import cma
 
-    unknown = sorted(set(keep) - set(GAIN_NAMES))
+    names = type(scenario.gains).names()
+    unknown = sorted(set(keep) - set(names))
     if unknown:
-        raise ScenarioError(f"--keep: no gain named {', '.join(unknown)} (one of {', '.join(GAIN_NAMES)})")
-    free = tuple(n for n in GAIN_NAMES if n not in keep)
+        raise ScenarioError(f"--keep: no gain named {', '.join(unknown)} (one of {', '.join(names)})")
+    free = tuple(n for n in names if n not in keep)
     if not free:
         raise ScenarioError("--keep holds every gain: there is nothing to tune")
+    zero = [n for n in free if getattr(scenario.gains, n) <= 0]
+    if zero:
+        raise ScenarioError(
+            f"tune searches the logarithm of each gain: {', '.join(zero)} = 0 cannot move; "
+            "give it a positive value or --keep it"
+        )
+    # The box is also held inside each gain's declared range (eps and eps_bar at most 1).
+    highs = {g["name"]: g["high"] for g in type(scenario.gains).declared}
     u = uncertainty_of(scenario)
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
@@ -135,7 +143,7 @@ def tune(
     lanes = widest_lanes(scenario)
     x0 = np.log([getattr(scenario.gains, n) for n in free])
     low = x0 - math.log(BOX)
-    up = [min(v + math.log(BOX), 0.0) if n in UNIT_GAINS else v + math.log(BOX) for n, v in zip(free, x0, strict=True)]
+    up = [min(v + math.log(BOX), math.log(highs[n])) for n, v in zip(free, x0, strict=True)]
     high = np.array(up)
     x0 = np.clip(x0, low, high)
     draws = _design_draws(u, seed, 0, design_draws)
@@ -223,8 +231,9 @@ def tuned_text(source: str, result: TuneResult) -> str:
     while end > start + 1 and not lines[end - 1].strip():
         end -= 1
     g = result.gains
-    block = ["[gains]"] + [f"{n} = {getattr(g, n)!r}" for n in GAIN_NAMES] + [f'saturation = "{g.saturation}"']
-    searched = ", ".join(n for n in GAIN_NAMES if n not in result.kept)
+    names = type(g).names()
+    block = ["[gains]"] + [f"{n} = {getattr(g, n)!r}" for n in names] + [f'saturation = "{g.saturation}"']
+    searched = ", ".join(n for n in names if n not in result.kept)
     tradeoff = "; ".join(f"{where}: {p * 1e3:.3g} mm" for where, p in result.tradeoff[:6] if math.isfinite(p))
     header = [
         f"{_HEADER_MARK} [gains] by `aerialmanip-cg tune`: CMA-ES over the log of {searched}",

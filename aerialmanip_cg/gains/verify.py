@@ -11,7 +11,9 @@ Three groups, each claiming what it can (docs/gain_conditions.md):
 
 The verdict holds iff the certificate holds, the falsifier finds nothing and the loop is locally
 stable at its step; strict also requires the paper's conditions, theory_only runs nothing and
-judges the conditions and local stability alone.
+judges the conditions and local stability alone. The paper's conditions are proven for its
+controller only: for any other (derive/controllers/) they are not evaluated, and strict and
+theory_only, which need them, are refused.
 """
 
 import math
@@ -24,12 +26,12 @@ from aerialmanip_cg.gains.bounds import arm_poses, disturbances, elbow_branch, r
 from aerialmanip_cg.gains.certificate import BETA, RISK, certify, sample_size
 from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions, unit_consistent
 from aerialmanip_cg.gains.falsify import BUDGET, falsify
-from aerialmanip_cg.gains.report import Report
+from aerialmanip_cg.gains.report import PAPER_CONTROLLER, Report
 from aerialmanip_cg.gains.stability import LocalStability, local_stability
 from aerialmanip_cg.gains.suggestions import suggestions
 from aerialmanip_cg.kinematics import arm
 from aerialmanip_cg.plant import plant_vector
-from aerialmanip_cg.scenario import Scenario
+from aerialmanip_cg.scenario import Scenario, ScenarioError
 from aerialmanip_cg.simulation import Result, Stop, simulate
 from aerialmanip_cg.uncertainty import uncertainty_of
 
@@ -122,20 +124,28 @@ def verify_gains(
 ) -> Report:
     """Every group for a scenario (module docstring). maps adds the admissible-gain grids; runs
     False is --theory-only; progress is called with the fraction of the runs done."""
+    paper = scenario.controller == PAPER_CONTROLLER
+    if not paper and (strict or not runs):
+        option = "--strict" if strict else "--theory-only"
+        raise ScenarioError(
+            f"{option} needs the paper's sufficient conditions, which are proven for controller "
+            f"'{PAPER_CONTROLLER}' only (the scenario's is '{scenario.controller}'): drop {option}"
+        )
     if runs:
         uncertainty_of(scenario)  # a bad [uncertainty] or [requirements] fails before any work
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
     dist = disturbances(scenario)
-    rows, v_bar = sufficient_conditions(scenario, bounds, poses, dist)
+    rows, v_bar = sufficient_conditions(scenario, bounds, poses, dist) if paper else ([], math.nan)
     nominal = simulate(scenario)
     sup_gamma = float(np.max(gamma_eta_plus_d(nominal))) if nominal.t.size else math.nan
-    rows += unit_consistent(scenario, bounds, dist, sup_gamma)
+    rows += unit_consistent(scenario, bounds, dist, sup_gamma) if paper else []
     local = local_stability(scenario, poses, pos)
     rows += local_rows(scenario, local, poses["reason"])
     report = Report(
         scenario=scenario.name,
-        derived_gains=derived_gains(scenario),
+        controller=scenario.controller,
+        derived_gains=derived_gains(scenario) if paper else {},
         bounds=bounds,
         disturbances={"d": dist.d, "d_e": dist.d_e, "d_omega": dist.d_omega},
         K_Q={
@@ -148,7 +158,7 @@ def verify_gains(
         v_bar=v_bar,
         conditions=rows,
         local=local,
-        suggestions=suggestions(scenario, rows, bounds, poses, dist, local),
+        suggestions=suggestions(scenario, rows, bounds, poses, dist, local) if paper else [],
         sup_gamma_eta_d=sup_gamma,
         strict=strict,
         theory_only=not runs,
@@ -160,7 +170,7 @@ def verify_gains(
         report.certificate = certify(scenario, risk=risk, beta=beta, progress=on_runs, **shared)
         on_search = None if progress is None else lambda f: progress((n + f * budget) / (n + budget))
         report.falsification = falsify(scenario, budget=budget, progress=on_search, **shared)
-    if maps and poses["reachable"]:
+    if maps and paper and poses["reachable"]:
         from aerialmanip_cg.gains.maps import admissible_gains
 
         report.maps = admissible_gains(scenario, bounds, poses, pos, dist, None)

@@ -1,0 +1,149 @@
+/*
+ * aerialmanip-cg firmware controller unit, arm 'paper', controller 'integral'.
+ *
+ * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
+ * Generated from:
+ *   derive/__init__.py
+ *   derive/arms.py
+ *   derive/c_emitter.py
+ *   derive/closed_loop.py
+ *   derive/codegen.py
+ *   derive/controllers/__init__.py
+ *   derive/controllers/integral.py
+ *   derive/controllers/paper.py
+ *   derive/dynamics.py
+ *   derive/firmware.py
+ *   derive/kinematics.py
+ *   derive/layout.py
+ *   derive/links.py
+ *   derive/plant.py
+ *   derive/rotors.py
+ *   derive/saturation.py
+ *   derive/sympy_to_casadi.py
+ *   arms/paper.toml
+ *   scenarios/default.toml (params_default)
+ * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
+ * Operations per call (arithmetic and math, after common-subexpression elimination):
+ *   control_quadratic: 387
+ *   euler_rates: 19
+ */
+
+#ifndef AMCG_PAPER_INTEGRAL_CONTROLLER_H
+#define AMCG_PAPER_INTEGRAL_CONTROLLER_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Firmware controller "integral": the paper's law with integral action on the UAV position, inside the saturations; saturation "quadratic".
+ *
+ * C99, libm only: no heap, no static mutable state, reentrant. SI units; inertial frame z up,
+ * gravity -g e3; body thrust along +e3; theta = (roll, pitch, yaw) ZYX, R = Rz Ry Rx.
+ *
+ * x[18] = p (3), theta (3), q (3), p_dot (3), theta_dot (3), q_dot (3)   [m, rad, m/s, rad/s]
+ * r[13] = p_e* (3), p_e*' (3), p_e*'' (3), p* (3), psi*                   [m, m/s, m/s^2, m, rad]
+ * u[7]  = tau_q (3) joint torques [N m], T thrust [N], tau (3) body torques [N m]
+ *
+ * amcg_paper_integral_controller_step returns AMCG_PAPER_INTEGRAL_OK (0), or an error code; on error u holds the safe output:
+ * tau_q = 0, tau = 0, T = min((M + m) g, T_max) (level hover thrust), never NaN or inf.
+ * x, r, u, diagnostics and the parameters must not overlap one another (restrict pointers inside).
+ * Compile without -ffast-math: the checks need IEEE NaN and infinity (an #error says so).
+ */
+
+typedef double amcg_paper_integral_real;
+
+#define AMCG_PAPER_INTEGRAL_N_STATE 18
+#define AMCG_PAPER_INTEGRAL_N_REFERENCE 13
+#define AMCG_PAPER_INTEGRAL_N_INPUT 7
+#define AMCG_PAPER_INTEGRAL_N_DIAGNOSTICS 11
+/* Scalar temporaries of the controller evaluation (all on the stack, no work array). */
+#define AMCG_PAPER_INTEGRAL_CONTROLLER_N_TEMPORARIES 52
+#define AMCG_PAPER_INTEGRAL_CONTROLLER_OPERATIONS 387
+
+enum {
+  AMCG_PAPER_INTEGRAL_OK = 0,
+  AMCG_PAPER_INTEGRAL_ERR_INPUT_NOT_FINITE = 1,  /* a NaN or infinity in x or r */
+  AMCG_PAPER_INTEGRAL_ERR_BAD_PARAMS = 2,        /* a parameter not finite, or not positive where it must be (not v_c_min) */
+  AMCG_PAPER_INTEGRAL_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
+  AMCG_PAPER_INTEGRAL_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
+  AMCG_PAPER_INTEGRAL_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
+  AMCG_PAPER_INTEGRAL_ERR_VC_DOWN = 6,           /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
+  AMCG_PAPER_INTEGRAL_ERR_EULER_SINGULAR = 7     /* |cos pitch| < AMCG_PAPER_INTEGRAL_MIN_COS_PITCH: ZYX Euler rates undefined */,
+  AMCG_PAPER_INTEGRAL_ERR_BAD_STEP = 8            /* dt negative or not finite */
+};
+
+/* Plant parameters (Table 2), the controller's gains and the limits. */
+typedef struct {
+  amcg_paper_integral_real M;
+  amcg_paper_integral_real J_xx;
+  amcg_paper_integral_real J_xy;
+  amcg_paper_integral_real J_xz;
+  amcg_paper_integral_real J_yy;
+  amcg_paper_integral_real J_yz;
+  amcg_paper_integral_real J_zz;
+  amcg_paper_integral_real m;
+  amcg_paper_integral_real p_b_x;
+  amcg_paper_integral_real p_b_y;
+  amcg_paper_integral_real p_b_z;
+  amcg_paper_integral_real l1;
+  amcg_paper_integral_real l2;
+  amcg_paper_integral_real l3;
+  amcg_paper_integral_real g;
+  amcg_paper_integral_real k1_star;
+  amcg_paper_integral_real k2_star;
+  amcg_paper_integral_real lambda1_star;
+  amcg_paper_integral_real lambda2_star;
+  amcg_paper_integral_real eps_bar;
+  amcg_paper_integral_real eps;
+  amcg_paper_integral_real k_P;
+  amcg_paper_integral_real k_D;
+  amcg_paper_integral_real k_I;
+  amcg_paper_integral_real xi_max;
+  amcg_paper_integral_real T_max;
+  amcg_paper_integral_real K_Q;
+  amcg_paper_integral_real v_c_min;
+} amcg_paper_integral_params;
+
+/* X-macro over the fields of amcg_paper_integral_params, in order: X(M) X(J_xx) ... (to fill them from a table). */
+#define AMCG_PAPER_INTEGRAL_PARAMS_FIELDS(X) X(M) X(J_xx) X(J_xy) X(J_xz) X(J_yy) X(J_yz) X(J_zz) X(m) X(p_b_x) X(p_b_y) X(p_b_z) X(l1) X(l2) X(l3) X(g) X(k1_star) X(k2_star) X(lambda1_star) X(lambda2_star) X(eps_bar) X(eps) X(k_P) X(k_D) X(k_I) X(xi_max) X(T_max) X(K_Q) X(v_c_min)
+
+/* The values of scenarios/default.toml and the declared gains. */
+void amcg_paper_integral_params_default(amcg_paper_integral_params *p);
+
+/* AMCG_PAPER_INTEGRAL_OK, or AMCG_PAPER_INTEGRAL_ERR_BAD_PARAMS when a parameter is unusable. */
+int amcg_paper_integral_params_check(const amcg_paper_integral_params *p);
+
+/* The controller's states: xi_x [m s], xi_y [m s], xi_z [m s], each kept in [-limit, limit] (xi_max) by anti-windup.
+ * The caller owns them: amcg_paper_integral_state_reset before the first step (and after any safe output it
+ * does not want integrated on). Each successful step advances them by dt, the time to the next
+ * step (the control period): c <- clip(c + dt c_dot). A step that fails leaves them as they were. */
+#define AMCG_PAPER_INTEGRAL_N_CONTROLLER_STATE 3
+typedef struct {
+  amcg_paper_integral_real c[3];
+} amcg_paper_integral_state;
+
+/* Every state to zero. */
+void amcg_paper_integral_state_reset(amcg_paper_integral_state *s);
+
+/* One controller evaluation; returns AMCG_PAPER_INTEGRAL_OK or an error code (u then holds the safe output, the states are kept). */
+int amcg_paper_integral_controller_step(const amcg_paper_integral_params *p, amcg_paper_integral_state *s, const amcg_paper_integral_real x[18], const amcg_paper_integral_real r[13], amcg_paper_integral_real dt, amcg_paper_integral_real u[7]);
+
+/* The same, also writing the diagnostics: p_e (3), p_e_dot (3), cond J, |v_c|, theta_c (3). */
+int amcg_paper_integral_controller_step_diagnostics(const amcg_paper_integral_params *p, amcg_paper_integral_state *s, const amcg_paper_integral_real x[18], const amcg_paper_integral_real r[13],
+                                   amcg_paper_integral_real dt, amcg_paper_integral_real u[7], amcg_paper_integral_real diagnostics[11]);
+
+/* Euler rates for the state from the gyros' body rates: theta_dot = Omega(theta)^-1 omega, the
+ * inverse of omega = Omega(theta) theta_dot of (4c) (S(omega) = R^T R_dot), generated from the
+ * model's own Omega. Returns AMCG_PAPER_INTEGRAL_OK, AMCG_PAPER_INTEGRAL_ERR_INPUT_NOT_FINITE, or AMCG_PAPER_INTEGRAL_ERR_EULER_SINGULAR
+ * when |cos pitch| < AMCG_PAPER_INTEGRAL_MIN_COS_PITCH (theta_dot is then zero). */
+#define AMCG_PAPER_INTEGRAL_MIN_COS_PITCH 0.001
+int amcg_paper_integral_theta_dot_from_body_rates(const amcg_paper_integral_real theta[3], const amcg_paper_integral_real omega[3], amcg_paper_integral_real theta_dot[3]);
+
+/* A short name for an error code. */
+const char *amcg_paper_integral_error_name(int code);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
