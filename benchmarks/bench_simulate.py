@@ -113,19 +113,6 @@ def truth_plant() -> None:
     print(f"  target, all three under 3x the default run on the paper model: {ratio:.2f}x, {verdict}")
 
 
-def arms() -> None:
-    """The default run with each compiled arm: the paper's (the baseline) beside the others."""
-    from aerialmanip_cg.core import ARMS
-
-    base = am.load_scenario(ROOT / "scenarios" / "default.toml")
-    cases = {"paper": base, **{a: am.load_scenario(ROOT / "scenarios" / f"{a}.toml") for a in ARMS if a != "paper"}}
-    times = fastest_runs(cases)
-    print("arms: each arm's scenario (20 s, rk4 4 ms), best of 20 runs")
-    for name, t in times.items():
-        print(f"  {name:10s}: {t * 1e3:7.2f} ms  ({t / times['paper']:4.2f}x the paper's arm)")
-
-
 if __name__ == "__main__":
     main()
     truth_plant()
-    arms()
