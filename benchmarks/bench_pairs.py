@@ -1,6 +1,7 @@
 """Every (arm, controller) pair's speed, and the paper pair's beside a baseline build.
 
-For each pair: the closed-loop right-hand side cl_rhs_quadratic per row of a 20,000-row batch,
+For each pair: the closed-loop right-hand side cl_rhs_quadratic per row of a 20,000-row batch
+(the compiled core's batched call, its outputs allocated once),
 and simulate() of its scenario (20 s of RK4 at 4 ms), each the best of many rounds. With
 --baseline DIR (an older tree installed there with `pip install --target DIR .`), the paper
 pair's two figures are also measured on that build: each round runs one subprocess per build, the
@@ -27,7 +28,8 @@ def measure(pairs: bool) -> dict[str, dict[str, float]]:
     import numpy as np
 
     import aerialmanip_cg as am
-    from aerialmanip_cg.core import call
+    from aerialmanip_cg import _core
+    from aerialmanip_cg.core import FUNCTIONS, qualified
     from aerialmanip_cg.simulation import closed_loop_params, initial_state
 
     default = am.load_scenario(ROOT / "scenarios" / "default.toml")
@@ -45,11 +47,15 @@ def measure(pairs: bool) -> dict[str, dict[str, float]]:
         x = np.array([initial_state(s, s.initial.draw_with(rng)) for _ in range(ROWS)])
         t = np.zeros((ROWS, 1))
         params = closed_loop_params(s)
-        pair = {"arm": s.arm, "controller": s.controller} if pairs else {}
+        # The function's index as either build names it (qualified takes the arm, and here the
+        # controller); the outputs are allocated once, so that page faults are not timed.
+        index, _, sizes = FUNCTIONS[qualified("cl_rhs_quadratic", *((s.arm, s.controller) if pairs else ()))]
+        outputs = tuple(np.empty((ROWS, size)) for size in sizes)
+        _core.call(index, ROWS, (t, x, params), outputs)
         rhs = []
         for _ in range(5):
             start = time.perf_counter()
-            call("cl_rhs_quadratic", ROWS, [t, x, params], **pair)
+            _core.call(index, ROWS, (t, x, params), outputs)
             rhs.append((time.perf_counter() - start) / ROWS)
         am.simulate(s)
         runs = []
