@@ -210,3 +210,23 @@ def test_every_pair_runs_campaigns_and_gets_a_verdict(root, tmp_path, capsys):
             assert (
                 code in (0, 1) and "Verdict: " in stdout and "Certificate (over the declared uncertainty" in stdout
             ), err
+
+
+def test_a_dispersion_of_another_controllers_gain_is_refused(root, tmp_path, capsys):
+    """gains.k_I disperses the integral's gain; on the paper's controller it names the mistake."""
+    campaign = tmp_path / "c.toml"
+    campaign.write_text(
+        f'scenario = "{root / "scenarios" / "default.toml"}"\nruns = 8\n[dispersions]\n'
+        '"gains.k_I" = { distribution = "uniform", low = 0.0, high = 0.1 }\n'
+    )
+    code, _, err = run_cli(["campaign", campaign, "--out", tmp_path / "out", "--quiet"], capsys)
+    assert code == 2 and "[gains] of controller 'paper' has no key 'k_I'" in err, err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_the_notebook_report_of_another_controller(integral):
+    """The report's HTML view says the paper's conditions are not evaluated, and lists none."""
+    report = am.gains.verify_gains(integral, maps=False, risk=0.5, budget=8)
+    page = report._repr_html_()
+    assert "not evaluated for controller &#x27;integral&#x27;" in page and ">9a<" not in page
+    assert not report.sufficient and report.derived_gains == {} and report.controller == "integral"

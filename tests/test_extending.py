@@ -1,4 +1,5 @@
-"""docs/extending.md as written: its example arm parses, derives and agrees with a NumPy chain."""
+"""docs/extending.md as written: its example arm (parsed, derived, against a NumPy chain) and its
+example controller (declared, its law against the compiled paper controller, its closed loop flown)."""
 
 import re
 import tomllib
@@ -32,23 +33,28 @@ def test_the_documented_arm_derives_and_places_its_tip(root, rng):
         np.testing.assert_allclose(np.ravel(f(qv, lengths)), tip, atol=1e-15)
 
 
-def test_the_documented_controller_declares_and_computes_its_law(root, rng, default, derived_model):
-    """The controller module of "Add your controller", run as written: a valid declaration, and a
-    law that is the compiled paper controller with the end-effector target moved by k_Ie xi_e
-    (clipped to xi_e_max), with xi_e_dot = p_e - p_e*."""
-    import casadi as ca
-
-    import aerialmanip_cg as am
-    from derive import layout
+def documented_controller(root):
+    """The module of "Add your controller", run as written, its CONTROLLER checked."""
     from derive.controllers import check
-    from derive.plant import BoundModel
-    from derive.saturation import SATURATIONS
 
     text = (root / "docs" / "extending.md").read_text()
     block = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     namespace: dict = {}
-    exec(compile(re.sub(r"^   ", "", block, flags=re.M), "ee_integral.py", "exec"), namespace)  # noqa: S102
-    controller = check(namespace["CONTROLLER"], "ee_integral")
+    exec(compile(block, "ee_integral.py", "exec"), namespace)  # noqa: S102
+    return check(namespace["CONTROLLER"], "ee_integral")
+
+
+def test_the_documented_controller_declares_and_computes_its_law(root, rng, default, derived_model):
+    """The documented law is the compiled paper controller with the end-effector target moved by
+    k_Ie xi_e (clipped to xi_e_max), with xi_e_dot = p_e - p_e*."""
+    import casadi as ca
+
+    import aerialmanip_cg as am
+    from derive import layout
+    from derive.plant import BoundModel
+    from derive.saturation import SATURATIONS
+
+    controller = documented_controller(root)
     assert controller.gain_names[-2:] == ("k_Ie", "xi_e_max") and controller.n_states == 3
 
     x, c, r = ca.SX.sym("x", 18), ca.SX.sym("c", 3), ca.SX.sym("r", 13)
@@ -74,3 +80,33 @@ def test_the_documented_controller_declares_and_computes_its_law(root, rng, defa
         np.testing.assert_allclose(u, u_paper, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(diag, diag_paper, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(c_dot, diag_paper[0:3] - rv[0:3], rtol=0, atol=1e-14)
+
+
+def test_the_documented_controller_flies_its_closed_loop(root, default, derived_model):
+    """The closed loop step 2 generates, the sampled RK4 step with the controller's states after
+    the plant's, flown in CasADi for a second of the default run: the integrators are the sum of
+    h (p_e - p_e*) over the steps, clipped to xi_e_max, and the UAV stays near its target."""
+    import casadi as ca
+
+    from aerialmanip_cg.simulation import closed_loop_params
+    from derive.closed_loop import n_closed_loop_params, rk4_step_sampled
+    from derive.saturation import SATURATIONS
+
+    controller = documented_controller(root)
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    x = ca.SX.sym("x", 18 + controller.n_states)
+    params = ca.SX.sym("params", n_closed_loop_params(controller))
+    x_next, first = rk4_step_sampled(derived_model, controller, t, h, x, params, SATURATIONS["quadratic"])
+    step = ca.Function("step", [t, h, x, params], [x_next, first.r, first.diagnostics])
+    k_ie, xi_max = 0.5, 0.05
+    values = np.concatenate([closed_loop_params(default), [k_ie, xi_max]])  # the paper's gains, then its own
+    h_step = default.simulation.step
+    state = np.concatenate([default.initial.draw(), np.zeros(3)])
+    expected = np.zeros(3)
+    for k in range(int(round(1.0 / h_step))):
+        nxt, r, diag = (v.full().ravel() for v in step(k * h_step, h_step, state, values))
+        expected = np.clip(expected + h_step * (diag[0:3] - r[0:3]), -xi_max, xi_max)
+        state = nxt
+        np.testing.assert_allclose(state[18:], expected, rtol=0, atol=1e-15)
+    assert np.abs(expected).max() > 1e-4 and np.isfinite(state).all()
+    assert np.linalg.norm(state[0:3] - default.reference.p) < 0.3
