@@ -60,13 +60,14 @@ typedef {real} {P}_real;
 
 enum {{
   {PU}_OK = 0,
-  {PU}_ERR_INPUT_NOT_FINITE = 1,  /* a NaN or infinity in x or r */
+  {PU}_ERR_INPUT_NOT_FINITE = 1,  /* a NaN or infinity in x or r{IN_STATES} */
   {PU}_ERR_BAD_PARAMS = 2,        /* a parameter not finite, or not positive where it must be (not v_c_min) */
   {PU}_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
   {PU}_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
   {PU}_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
   {PU}_ERR_VC_DOWN = 6,           /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
-  {PU}_ERR_EULER_SINGULAR = 7     /* |cos pitch| < {PU}_MIN_COS_PITCH: ZYX Euler rates undefined */{STATE_ERROR}
+  {PU}_ERR_EULER_SINGULAR = 7{STATE_COMMA}     /* |cos pitch| < {PU}_MIN_COS_PITCH: ZYX Euler rates undefined */\
+{STATE_ERROR}
 }};
 
 /* Plant parameters (Table 2), the controller's gains and the limits. */
@@ -293,10 +294,12 @@ def _state_text(controller: Controller, prefix: str, precision: Precision) -> di
     P, PU, lit = prefix, prefix.upper(), precision.literal
     n = controller.n_states
     if n == 0:
-        keys = "STATE_DECL STATE_ARG STATE_ARG_CONST DT_ARG DT_PARAM STATE_FINITE DT_CHECK C_DOT_DECL DT_FAST"
-        keys += " STATE_PASS DT_PASS DT_PASS_FIRST STATE_UPDATE STATE_FUNCS STATE_ERROR STATE_ERROR_NAME KEPT"
+        keys = "STATE_DECL STATE_ARG STATE_ARG_CONST DT_ARG DT_PARAM STATE_FINITE DT_CHECK C_DOT_DECL"
+        keys += " DT_FAST STATE_PASS DT_PASS DT_PASS_FIRST STATE_UPDATE STATE_FUNCS STATE_COMMA STATE_ERROR"
+        keys += " STATE_ERROR_NAME KEPT"
         out = dict.fromkeys(keys.split(), "")
         out["EVAL_ARGS"] = "x, r, p, u, diagnostics"
+        out["IN_STATES"] = ""
         return out
     names = ", ".join(f"{st.name} [{st.unit}]" for st in controller.states)
     limits = ", ".join(sorted({st.limit for st in controller.states}))
@@ -337,10 +340,12 @@ void {P}_state_reset({P}_state *s) {{
   for (i = 0; i < {n}; ++i) s->c[i] = {lit(0.0)};
 }}
 """,
-        "STATE_ERROR": f",\n  {PU}_ERR_BAD_STEP = 8            /* dt negative or not finite */",
+        "STATE_COMMA": ",",
+        "STATE_ERROR": f"\n  {PU}_ERR_BAD_STEP = 8            /* dt negative or not finite */",
         "STATE_ERROR_NAME": f'\n    case {PU}_ERR_BAD_STEP: return "bad time step";',
         "KEPT": ", the states are kept",
         "EVAL_ARGS": "x, s->c, r, p, u, diagnostics, c_dot",
+        "IN_STATES": ", or in the states",
     }
 
 

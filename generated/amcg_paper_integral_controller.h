@@ -62,13 +62,13 @@ typedef double amcg_paper_integral_real;
 
 enum {
   AMCG_PAPER_INTEGRAL_OK = 0,
-  AMCG_PAPER_INTEGRAL_ERR_INPUT_NOT_FINITE = 1,  /* a NaN or infinity in x or r */
+  AMCG_PAPER_INTEGRAL_ERR_INPUT_NOT_FINITE = 1,  /* a NaN or infinity in x or r, or in the states */
   AMCG_PAPER_INTEGRAL_ERR_BAD_PARAMS = 2,        /* a parameter not finite, or not positive where it must be (not v_c_min) */
   AMCG_PAPER_INTEGRAL_ERR_OUTSIDE_Q = 3,         /* cond J(q) > K_Q, set Q (5), or J singular */
   AMCG_PAPER_INTEGRAL_ERR_VC_LOW = 4,            /* |v_c| < v_c_min, bound (17): thrust direction undefined */
   AMCG_PAPER_INTEGRAL_ERR_OUTPUT_NOT_FINITE = 5, /* the control itself overflowed */
   AMCG_PAPER_INTEGRAL_ERR_VC_DOWN = 6,           /* v_c points down (|theta_c| >= pi/2): (18) would flip the attitude */
-  AMCG_PAPER_INTEGRAL_ERR_EULER_SINGULAR = 7     /* |cos pitch| < AMCG_PAPER_INTEGRAL_MIN_COS_PITCH: ZYX Euler rates undefined */,
+  AMCG_PAPER_INTEGRAL_ERR_EULER_SINGULAR = 7,     /* |cos pitch| < AMCG_PAPER_INTEGRAL_MIN_COS_PITCH: ZYX Euler rates undefined */
   AMCG_PAPER_INTEGRAL_ERR_BAD_STEP = 8            /* dt negative or not finite */
 };
 

@@ -493,17 +493,26 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   (void)self; (void)unused;
   if (!out) return NULL;
   for (k = 0; k < n; ++k) {
-    PyObject *names = PyList_New(0);
+    PyObject *names = PyList_New(0), *entry;
+    if (!names) { Py_DECREF(out); return NULL; }
     for (a = 0; a < *cores[k].n_pairs; ++a) {
       const amcg_lane_pair *pair = &cores[k].pairs[a];
       for (i = 0; i < *pair->n_functions; ++i) {
         PyObject *name = PyUnicode_FromFormat("%s/%s/%s", pair->arm, pair->controller, pair->functions[i].name);
-        PyList_Append(names, name);
+        if (!name || PyList_Append(names, name) != 0) {
+          Py_XDECREF(name);
+          Py_DECREF(names);
+          Py_DECREF(out);
+          return NULL;
+        }
         Py_DECREF(name);
       }
     }
-    PyTuple_SET_ITEM(out, k, Py_BuildValue("(siN)", cores[k].isa, cores[k].lanes, PyList_AsTuple(names)));
+    /* "N" with a NULL tuple (PyList_AsTuple failed) makes Py_BuildValue return NULL. */
+    entry = Py_BuildValue("(siN)", cores[k].isa, cores[k].lanes, PyList_AsTuple(names));
     Py_DECREF(names);
+    if (!entry) { Py_DECREF(out); return NULL; }
+    PyTuple_SET_ITEM(out, k, entry);
   }
   return out;
 }
