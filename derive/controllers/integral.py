@@ -21,7 +21,7 @@ M s^3 + 2 k2 s^2 + 4 k1 k2 s + 4 k1 k2 k_I with k1 = eps k1*, k2 = eps k2*, is H
 k_I < 2 k2 / M = 19 1/s, and k_I = 0.3 would put the integral's pair at -0.5 +- 0.2i. But the runs
 that fail under wind and model error (campaigns/wind_and_model_error.toml) leave Q in the first
 3 s, while the UAV is still closing its initial offset: an integrator that fast winds up on that
-offset and overshoots, and fails more runs than the paper's law (3,032 against 2,334 of 10,000).
+offset and overshoots: with xi_max = 0.5 m s it failed 3,032 runs of 10,000, the paper's 2,334.
 On a separate seed of that campaign (3,000 runs each), k_I = 0.01, 0.03, 0.05 and 0.1 failed 642,
 615, 617 and 660 runs against the paper's 664: k_I = 0.03 (a time constant of about 30 s) takes up
 the slow offset without feeding the transient. xi_max = 2 m s gives k_I xi up to 6 cm, past the
