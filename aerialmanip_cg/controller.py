@@ -62,61 +62,47 @@ def control_with_diagnostics(
     batch; diagnostics as in derive/layout.py DIAGNOSTICS. c holds the controller's own states
     (core.controller_states; zero when None)."""
     controller = _controller_of(gains)
-    n_c = len(controller_states(controller))
-    if n_c:
-        return _stateful(x, r, gains, plant, limits, arm, c)[:2]
-    if c is not None and np.size(c):
+    stateless = not controller_states(controller)
+    if stateless and c is not None and np.size(c):
         raise ValueError(f"controller '{controller}' has no states, got c of size {np.size(c)}")
-    g, lim = controller_vectors(gains, limits)
-    params = plant_vector(plant)
-    index = _CONTROL[arm, controller, gains.saturation]
-    if type(x) is np.ndarray and x.ndim == 1 and type(r) is np.ndarray and r.ndim == 1:
+    one_row = type(x) is np.ndarray and x.ndim == 1 and type(r) is np.ndarray and r.ndim == 1
+    if stateless and one_row:  # straight to the core, without the batch's bookkeeping
+        g, lim = controller_vectors(gains, limits)
         u, diag = np.empty(7), np.empty(N_DIAGNOSTICS)
+        index = _CONTROL[arm, controller, gains.saturation]
         try:
-            if _core.call(index, 1, (x, r, g, params, lim), (u, diag), _CHECKS, 2) < 0:
+            if _core.call(index, 1, (x, r, g, plant_vector(plant), lim), (u, diag), _CHECKS, 2) < 0:
                 return u, diag
         except (TypeError, ValueError, BufferError):
             pass  # not float64, not contiguous or not the right size: the general path says which
-    rows = [("x", as_rows("x", x, 18, STATE_LAYOUT)), ("r", as_rows("r", r, 13, REFERENCE_LAYOUT))]
-    n = batch_size(rows)
-    inputs = [rows[0][1], rows[1][1], g, params, lim]
-    (u, diag), bad = call(f"control_{gains.saturation}", n, inputs, _CHECKS, 2, arm=arm, controller=controller)
-    _raise_bad(bad, rows, diag)
-    single = np.ndim(x) == 1 and np.ndim(r) == 1
-    return (u[0], diag[0]) if single else (u, diag)
+    return _evaluate(x, r, gains, plant, limits, arm, c)[:2]
 
 
-def _raise_bad(bad: int, rows: list[tuple[str, np.ndarray]], diag: np.ndarray) -> None:
-    """ValueError naming the first bad row's problem: a non-finite input, or a singular pose."""
-    if bad < 0:
-        return
-    for name, a in rows:
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} has non-finite entries")
-    raise ValueError(
-        f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; the controller needs J invertible"
-    )
-
-
-def _stateful(
+def _evaluate(
     x: ArrayLike, r: ArrayLike, gains: Gains, plant: Plant, limits: Limits | None, arm: str, c: ArrayLike | None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(u, diagnostics, c_dot) of a controller with states."""
+) -> tuple[np.ndarray, ...]:
+    """(u, diagnostics) of the controller, and c_dot for one with states, each one row or a batch."""
     controller = _controller_of(gains)
     names = controller_states(controller)
     g, lim = controller_vectors(gains, limits)
-    layout = f"c = ({', '.join(names)})"
-    rows = [
-        ("x", as_rows("x", x, 18, STATE_LAYOUT)),
-        ("c", as_rows("c", np.zeros(len(names)) if c is None else c, len(names), layout)),
-        ("r", as_rows("r", r, 13, REFERENCE_LAYOUT)),
-    ]
+    rows = [("x", as_rows("x", x, 18, STATE_LAYOUT))]
+    if names:
+        layout = f"c = ({', '.join(names)})"
+        rows.append(("c", as_rows("c", np.zeros(len(names)) if c is None else c, len(names), layout)))
+    rows.append(("r", as_rows("r", r, 13, REFERENCE_LAYOUT)))
     n = batch_size(rows)
     inputs = [a for _, a in rows] + [g, plant_vector(plant), lim]
-    (u, diag, c_dot), bad = call(f"control_{gains.saturation}", n, inputs, _CHECKS, 3, arm=arm, controller=controller)
-    _raise_bad(bad, rows, diag)
+    outputs, bad = call(f"control_{gains.saturation}", n, inputs, _CHECKS, len(rows), arm=arm, controller=controller)
+    if bad >= 0:
+        for name, a in rows:
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} has non-finite entries")
+        diag = outputs[1]
+        raise ValueError(
+            f"singular arm pose at row {bad}: cond J = {diag[bad, COND_J]:.3g}; the controller needs J invertible"
+        )
     single = np.ndim(x) == 1 and np.ndim(r) == 1 and (c is None or np.ndim(c) == 1)
-    return (u[0], diag[0], c_dot[0]) if single else (u, diag, c_dot)
+    return tuple(o[0] for o in outputs) if single else tuple(outputs)
 
 
 def controller_rates(
@@ -131,7 +117,7 @@ def controller_rates(
     """c_dot, the rate of the controller's own states before anti-windup (derive/controllers/)."""
     if not controller_states(_controller_of(gains)):
         raise ValueError(f"controller '{_controller_of(gains)}' has no states")
-    return _stateful(x, r, gains, plant, limits, arm, c)[2]
+    return _evaluate(x, r, gains, plant, limits, arm, c)[2]
 
 
 def control(

@@ -536,6 +536,15 @@ def check_name(name: Any) -> str:
     return name
 
 
+def check_controller(controller: Any) -> str:
+    """controller, if the core was generated for it; ScenarioError naming the ones it was."""
+    if not isinstance(controller, str) or controller not in CONTROLLERS:
+        raise ScenarioError(
+            f"'controller' must be one of {list(CONTROLLERS)} (derive/controllers/, compiled), got {controller!r}"
+        )
+    return controller
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A closed-loop run: the true plant, the controller (its gains, limits and its model of the
@@ -572,11 +581,7 @@ class Scenario:
         check_name(self.name)
         if self.arm not in ARMS:
             raise ScenarioError(f"'arm' must be one of {list(ARMS)} (arms/*.toml, compiled), got {self.arm!r}")
-        if self.controller not in CONTROLLERS:
-            raise ScenarioError(
-                f"'controller' must be one of {list(CONTROLLERS)} (derive/controllers/, compiled), "
-                f"got {self.controller!r}"
-            )
+        check_controller(self.controller)
         if isinstance(self.gains, Gains) and type(self.gains).controller != self.controller:
             raise ScenarioError(
                 f"the gains are controller '{type(self.gains).controller}''s, the scenario's controller is "
@@ -638,9 +643,7 @@ class Scenario:
     def with_controller(self, controller: str) -> "Scenario":
         """A copy under another controller: the gains it shares with this one keep their values,
         the others take their declared defaults."""
-        if controller not in GAINS:
-            raise ScenarioError(f"'controller' must be one of {list(GAINS)}, got {controller!r}")
-        cls = GAINS[controller]
+        cls = GAINS[check_controller(controller)]
         shared = {k: v for k, v in self.gains.values().items() if k in cls.names()}
         return replace(self, controller=controller, gains=cls(**shared, saturation=self.gains.saturation))
 
@@ -761,11 +764,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     name = top.get("name", default_name(source))
     top.get("description", "")
     arm = top.get("arm", DEFAULT_ARM)
-    controller = top.get("controller", DEFAULT_CONTROLLER)
-    if not isinstance(controller, str) or controller not in GAINS:
-        raise ScenarioError(
-            f"'controller' must be one of {list(GAINS)} (derive/controllers/, compiled), got {controller!r}"
-        )
+    controller = check_controller(top.get("controller", DEFAULT_CONTROLLER))
     sections = {
         key: top.table(key, {} if key == "gains" else _REQUIRED) for key in ("plant", "gains", "limits", "reference")
     }

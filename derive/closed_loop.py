@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from derive import layout, rotors
-from derive.controllers import Controller, clamp
+from derive.controllers import Controller, LawOutput, clamp
 from derive.dynamics import LagrangianModel
 from derive.plant import BoundModel
 
@@ -31,11 +31,6 @@ def split_params(params: ca.SX, controller: Controller) -> dict[str, ca.SX]:
 
 def n_closed_loop_params(controller: Controller) -> int:
     return sum(len(names) for _, names in layout.closed_loop_blocks(controller.gain_names))
-
-
-def state_limits(controller: Controller, gains: ca.SX) -> ca.SX:
-    """The anti-windup bound of each controller state, from the gain vector."""
-    return controller.state_limits({n: gains[i] for i, n in enumerate(controller.gain_names)})
 
 
 def windup_stopped(c: ca.SX, c_dot: ca.SX, limits: ca.SX) -> ca.SX:
@@ -121,6 +116,19 @@ def _control(model: LagrangianModel, controller: Controller, y: ca.SX, c: ca.SX,
     return controller.evaluate(bm, c, r, blocks["gains"], blocks["limits"], sigma)
 
 
+def fused(
+    model: LagrangianModel, controller: Controller, x: ca.SX, r: ca.SX, w: ca.SX, blocks: dict, sigma
+) -> tuple[ca.SX, LawOutput, BoundModel]:
+    """x_dot of the plant of blocks["plant"] under the controller, which uses blocks["model"], at
+    x (the plant state and the controller's states) with r and w given; also the law's output and
+    the true vehicle."""
+    plant_x, c = x[0:18], x[18:]
+    ctrl = _control(model, controller, plant_x, c, r, blocks, sigma)
+    truth = BoundModel(model, plant_x, ctrl.u, w, blocks["plant"])
+    c_rate = windup_stopped(c, ctrl.c_dot, controller.state_limits(blocks["gains"]))
+    return ca.vertcat(truth.rhs(), c_rate), ctrl, truth
+
+
 def closed_loop(
     model: LagrangianModel, controller: Controller, t: ca.SX, x: ca.SX, params: ca.SX, sigma: Callable[[ca.SX], ca.SX]
 ) -> ClosedLoop:
@@ -133,12 +141,8 @@ def closed_loop(
     blocks = split_params(params, controller)
     r = reference(t, blocks["reference_params"])
     w = wind(t, blocks["wind"])
-    plant_x, c = x[0:18], x[18:]
-    ctrl = _control(model, controller, plant_x, c, r, blocks, sigma)
-    truth = BoundModel(model, plant_x, ctrl.u, w, blocks["plant"])
-    diagnostics = _true_diagnostics(truth, ctrl)
-    c_rate = windup_stopped(c, ctrl.c_dot, state_limits(controller, blocks["gains"]))
-    return ClosedLoop(ca.vertcat(truth.rhs(), c_rate), ctrl.u, w, r, diagnostics, ctrl.c_dot)
+    x_dot, ctrl, truth = fused(model, controller, x, r, w, blocks, sigma)
+    return ClosedLoop(x_dot, ctrl.u, w, r, _true_diagnostics(truth, ctrl), ctrl.c_dot)
 
 
 def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], t: ca.SX, h: ca.SX, x: ca.SX, k1: ca.SX) -> ca.SX:
@@ -158,7 +162,7 @@ def rk4_step(
     def f(tau, state):
         return closed_loop(model, controller, tau, state, params, sigma).x_dot
 
-    limits = state_limits(controller, split_params(params, controller)["gains"])
+    limits = controller.state_limits(split_params(params, controller)["gains"])
     return clamped(_rk4(f, t, h, x, first.x_dot), 18, limits), first
 
 
@@ -175,7 +179,7 @@ def rk4_step_sampled(
         return BoundModel(model, state, first.u, wind(tau, blocks["wind"]), blocks["plant"]).rhs()
 
     plant_next = _rk4(held, t, h, x[0:18], first.x_dot[0:18])
-    c_next = sampled_update(x[18:], first.c_dot, h, state_limits(controller, blocks["gains"]))
+    c_next = sampled_update(x[18:], first.c_dot, h, controller.state_limits(blocks["gains"]))
     return ca.vertcat(plant_next, c_next), first
 
 
@@ -241,7 +245,7 @@ def truth_closed_loop(
     command, saturated = rotor_command(ctrl.u, blocks["rotors"])
     truth = BoundModel(model, x[0:18], ctrl.u, w, blocks["plant"])
     diagnostics = _true_diagnostics(truth, ctrl)
-    c_rate = windup_stopped(c, ctrl.c_dot, state_limits(controller, blocks["gains"]))
+    c_rate = windup_stopped(c, ctrl.c_dot, controller.state_limits(blocks["gains"]))
     x_dot = ca.vertcat(truth_rhs(plant, x[0:N_TRUTH], ctrl.u, command, w, blocks), c_rate)
     return TruthLoop(x_dot, ctrl.u, w, r, diagnostics, command, saturated, ctrl.c_dot)
 
@@ -255,7 +259,7 @@ def truth_rk4_step(
         return truth_closed_loop(model, controller, plant, tau, state, state[0:18], params, sigma)
 
     first = f(t, x)
-    limits = state_limits(controller, split_params(params, controller)["gains"])
+    limits = controller.state_limits(split_params(params, controller)["gains"])
     return clamped(_rk4(lambda tau, state: f(tau, state).x_dot, t, h, x, first.x_dot), N_TRUTH, limits), first
 
 
@@ -272,5 +276,5 @@ def truth_rk4_step_sampled(
         return truth_rhs(plant, state, first.u, first.rotor_command, wind(tau, blocks["wind"]), blocks)
 
     plant_next = _rk4(held, t, h, x[0:N_TRUTH], first.x_dot[0:N_TRUTH])
-    c_next = sampled_update(x[N_TRUTH:], first.c_dot, h, state_limits(controller, blocks["gains"]))
+    c_next = sampled_update(x[N_TRUTH:], first.c_dot, h, controller.state_limits(blocks["gains"]))
     return ca.vertcat(plant_next, c_next), first

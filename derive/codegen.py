@@ -25,6 +25,7 @@ from derive.c_emitter import (
 )
 from derive.closed_loop import (
     closed_loop,
+    fused,
     n_closed_loop_params,
     paper_plant,
     reference,
@@ -33,12 +34,10 @@ from derive.closed_loop import (
     rk4_step_sampled,
     rotor_command,
     split_params,
-    state_limits,
     truth_rhs,
     truth_rk4_step,
     truth_rk4_step_sampled,
     wind,
-    windup_stopped,
 )
 from derive.controllers import Controller
 from derive.dynamics import LagrangianModel, derive_model
@@ -71,7 +70,6 @@ def _fn(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX]) -> ca.Function
 def _symbols(controller: Controller):
     return (
         ca.SX.sym("x", 18),
-        ca.SX.sym("u", 7),
         ca.SX.sym("w", 9),
         ca.SX.sym("plant", len(layout.PLANT)),
         ca.SX.sym("gains", len(controller.gains)),
@@ -194,7 +192,7 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
     def add(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX], doc: str) -> None:
         out.append(Generated(name, _fn(name, ins, outs), doc))
 
-    x18, _, w, plant, gains, limits, r = _symbols(controller)
+    x18, w, plant, gains, limits, r = _symbols(controller)
     n_c = controller.n_states
     c = ca.SX.sym("c", n_c)
     x = ca.SX.sym("x", 18 + n_c)
@@ -261,18 +259,12 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
                 f"One RK4 step on the truth plant ({variant} arm, rotors), the control from the measurement y, held.",
             )
         # The closed loop with r and w given, on (x, c): what local stability linearizes.
-        c_of_x = x[18:]
-        fused = controller.evaluate(
-            BoundModel(model, x[0:18], ca.SX.zeros(7), ca.SX.zeros(9), plant), c_of_x, r, gains, limits, sigma
-        )
-        x_dot = ca.vertcat(
-            BoundModel(model, x[0:18], fused.u, w, plant).rhs(),
-            windup_stopped(c_of_x, fused.c_dot, state_limits(controller, gains)),
-        )
+        given = {"plant": plant, "model": plant, "gains": gains, "limits": limits}
+        x_dot, law, _ = fused(model, controller, x, r, w, given, sigma)
         add(
             f"closed_loop_{sat_name}",
             {"x": x, "r": r, "w": w, "plant": plant, "gains": gains, "limits": limits},
-            {"x_dot": x_dot, "u": fused.u, "diagnostics": fused.diagnostics},
+            {"x_dot": x_dot, "u": law.u, "diagnostics": law.diagnostics},
             "Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given.",
         )
         add(

@@ -199,8 +199,9 @@ def test_every_pair_runs_campaigns_and_gets_a_verdict(root, tmp_path, capsys):
     pairs = {"default": "integral", "hanging": hanging_integral}
     for a, b in pairs.items():
         out = tmp_path / f"compare-{a}"
-        args = ["compare", a, b, "--campaign", "wind_and_model_error", "--runs", "16", "--out", out]
-        code, stdout, err = run_cli(args, capsys)
+        code, stdout, err = run_cli(
+            ["compare", a, b, "--campaign", "wind_and_model_error", "--runs", "16", "--out", out], capsys
+        )
         assert code in (0, 1) and "16 paired runs" in stdout, err
         assert json.loads((out / "summary.json").read_text())["runs"] == 16
         for scenario in (a, b):

@@ -111,17 +111,14 @@ def sampled_factors(s: Scenario, q_pose: np.ndarray, target: np.ndarray) -> tupl
     r[0:3] = target
     r[9:12] = s.reference.p
     r[12] = s.reference.psi
-    c = np.zeros(n_c) if n_c else None
-    u = control(x, r, s.gains, s.plant, s.limits, s.arm, c)
+    u = control(x, r, s.gains, s.plant, s.limits, s.arm, np.zeros(n_c))
     w = np.zeros(9)
     A = _central(lambda xs: plant_rhs(xs, np.tile(u, (len(xs), 1)), np.tile(w, (len(xs), 1)), s.plant, s.arm), x, 1e-6)
     B = _central(lambda us: plant_rhs(np.tile(x, (len(us), 1)), us, np.tile(w, (len(us), 1)), s.plant, s.arm), u, 1e-6)
     xc = np.concatenate([x, np.zeros(n_c)])
 
     def k(xs):
-        return control(
-            xs[:, :18], np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm, xs[:, 18:] if n_c else None
-        )
+        return control(xs[:, :18], np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm, xs[:, 18:])
 
     def rates(xs):
         return controller_rates(xs[:, :18], xs[:, 18:], np.tile(r, (len(xs), 1)), s.gains, s.plant, s.limits, s.arm)

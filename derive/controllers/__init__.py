@@ -90,12 +90,14 @@ class Controller:
         """The law on the gain and limit vectors (this controller's gain order, layout.LIMITS),
         with c clamped to its anti-windup bounds first."""
         named = {name: gains[i] for i, name in enumerate(self.gain_names)}
-        bounded = clamp(c, self.state_limits(named))
+        bounded = clamp(c, self.state_limits(gains))
         return self.law(LawInputs(bm, bounded, r, named, {n: limits[i] for i, n in enumerate(layout.LIMITS)}, sigma))
 
-    def state_limits(self, gains: Mapping[str, ca.SX]) -> ca.SX:
-        """The anti-windup bound of each state, from the gains."""
-        return ca.vertcat(*(gains[s.limit] for s in self.states)) if self.states else ca.SX(0, 1)
+    def state_limits(self, gains: ca.SX) -> ca.SX:
+        """The anti-windup bound of each state, from the gain vector (this controller's order)."""
+        if not self.states:
+            return ca.SX(0, 1)
+        return ca.vertcat(*(gains[self.gain_names.index(s.limit)] for s in self.states))
 
 
 def clamp(c: ca.SX, limits: ca.SX) -> ca.SX:
@@ -107,9 +109,9 @@ def check(controller: Controller, name: str) -> Controller:
     """The controller, if it is a valid declaration for derive/controllers/<name>.py: named so,
     distinct gains whose defaults lie in their ranges, each state bounded by one of its gains."""
     where = f"derive/controllers/{name}.py"
-    names = controller.gain_names
     if not isinstance(controller, Controller) or controller.name != name:
         raise ValueError(f"{where}: CONTROLLER must be a Controller named {name!r}")
+    names = controller.gain_names
     if len(set(names)) != len(names):
         raise ValueError(f"{where}: the gains must have distinct names, got {list(names)}")
     for g in controller.gains:
