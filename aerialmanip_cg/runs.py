@@ -16,17 +16,19 @@ import numpy as np
 from aerialmanip_cg import _core
 from aerialmanip_cg.scenario import Scenario, ScenarioError
 from aerialmanip_cg.simulation import (
+    GUARDS,
     METRICS,
     PAUSED,
     STATUS_NAMES,
     Interrupted,
     Stop,
+    guard_margins,
     initial_state,
     metrics,
     plan,
     run_metrics,
 )
-from aerialmanip_cg.uncertainty import failed, margins
+from aerialmanip_cg.uncertainty import failed, margins, requirement_margins
 
 # Runs handed to the lane core per call, in lane widths: between calls a stopping search is seen.
 LANE_BATCH = 64
@@ -80,28 +82,40 @@ def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int, stop: St
 @dataclass(frozen=True)
 class Outcomes:
     """Outcomes of runs, one entry per run: status names, stop times, METRICS, the robustness
-    margin (uncertainty.margins) and whether each run failed its requirements."""
+    margin (uncertainty.margins), its parts (each guard's and each requirement's margin) and
+    whether each run failed its requirements."""
 
     status: np.ndarray
     t_stop: np.ndarray
     metrics: dict[str, np.ndarray]
     margin: np.ndarray
     failed: np.ndarray
+    # "guard <status>" and "requirement <metric>": the margin is their smallest, row by row.
+    parts: dict[str, np.ndarray]
 
     def __len__(self) -> int:
         return self.status.size
+
+    def nearest(self, k: int) -> str:
+        """The guard or requirement run k came closest to violating (or violated most)."""
+        return min(self.parts, key=lambda name: self.parts[name][k])
 
     @staticmethod
     def of(states: Sequence[dict], requirements: dict[str, float]) -> "Outcomes":
         rows = [metrics(s) for s in states]
         status = np.array([STATUS_NAMES[s["code"]] for s in states], dtype=object)
         values = {k: np.array([r[k] for r in rows], dtype=float) for k in METRICS}
+        guards = [guard_margins(s) for s in states]
+        parts = {f"guard {g}": np.array([m[g] for m in guards], dtype=float) for g in GUARDS}
+        required = requirement_margins(values["guard_margin"], values, requirements)
+        parts |= {f"requirement {k}": m for k, m in required.items()}
         return Outcomes(
             status=status,
             t_stop=np.array([s["t"] for s in states], dtype=float),
             metrics=values,
             margin=margins(values["guard_margin"], values, requirements),
             failed=np.array([failed(st, r, requirements) for st, r in zip(status, rows, strict=True)], dtype=bool),
+            parts=parts,
         )
 
 

@@ -67,6 +67,9 @@ METRICS = (
     "rotor_saturation",
     "guard_margin",
 )
+# The guards, by the status each stops a run with; the driver's state holds each one's margin over
+# the run as margin_<status> (simulate.h), and guard_margin is the smallest of them.
+GUARDS: tuple[str, ...] = _core.guards()
 
 
 @dataclass(frozen=True)
@@ -111,6 +114,8 @@ class Result:
     measured: np.ndarray | None = None
     rotor_saturated_steps: int = 0
     controller_states: np.ndarray | None = None
+    # Each guard's margin over the run, by the status it stops a run with (guard_margins()).
+    guard_margins: dict[str, float] | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -424,6 +429,12 @@ class Stop:
         return self._event.is_set()
 
 
+def guard_margins(state: dict) -> dict[str, float]:
+    """Each guard's margin over the run (by status name): its smallest normalized distance to
+    firing, negative iff it stopped the run (simulate.h)."""
+    return {g: state[f"margin_{g}"] for g in GUARDS}
+
+
 def run_metrics(p: Plan, x0: np.ndarray, stop: "Stop | threading.Event | None" = None) -> dict:
     """A run for its metrics only: nothing recorded. x0 is initial_state's. Returns the driver's
     final state; raises Interrupted at a pause once stop is set."""
@@ -524,6 +535,7 @@ def _run_one(
         measured=out["y"],
         rotor_saturated_steps=state["rotor_saturated"],
         controller_states=out["c"],
+        guard_margins=guard_margins(state),
     )
 
 

@@ -8,8 +8,9 @@ constructor and so checked as a value typed into a file is. [requirements] and a
 
     a run fails  iff  a guard stopped it  or  a metric crosses its bound.
 
-The robustness margin of a run is the smallest of its guard margin (computed in C at every
-step, simulate.h) and each requirement's normalized margin; it is negative iff the run fails.
+The robustness margin of a run is the smallest of its guards' margins (computed in C at every
+step, simulate.h) and its requirements' margins, each normalized by its own threshold; it is
+negative iff the run fails.
 """
 
 import math
@@ -444,19 +445,30 @@ def failed(status: str, metrics: dict[str, float], requirements: dict[str, float
     return False
 
 
-def margins(guard_margin: np.ndarray, metrics: dict[str, np.ndarray], requirements: dict[str, float]) -> np.ndarray:
-    """The robustness margin of runs: the smallest of the guard margin and, for each requirement,
-    (bound - value) / |bound| ((value - bound) / |bound| for a lower bound; |bound| = 1 when it
-    is 0); -inf where a required metric of a run no guard stopped is not finite. Negative iff the
-    run fails (a value at its bound holds, as in failed())."""
-    out = np.array(guard_margin, dtype=float, copy=True)
+def requirement_margins(
+    guard_margin: np.ndarray, metrics: dict[str, np.ndarray], requirements: dict[str, float]
+) -> dict[str, np.ndarray]:
+    """Each requirement's normalized margin over runs: (bound - value) / |bound| ((value - bound) /
+    |bound| for a lower bound; |bound| = 1 when it is 0), each scaled by its own bound only;
+    -inf where the metric of a run no guard stopped is not finite. Negative iff the run fails it
+    (a value at its bound holds, as in failed())."""
+    stopped = np.asarray(guard_margin, dtype=float) < 0
+    out = {}
     for key, bound in requirements.items():
         value = np.asarray(metrics[key], dtype=float)
         scale = abs(bound) if bound != 0 else 1.0
         m = (value - bound) / scale if key in LOWER_BOUNDED else (bound - value) / scale
         # A metric that is not finite fails the run (-inf), unless a guard stopped it first: then
         # the guard's margin, already negative, says how far it went.
-        m = np.where(np.isfinite(value), m, np.where(out < 0, np.inf, -np.inf))
+        out[key] = np.where(np.isfinite(value), m, np.where(stopped, np.inf, -np.inf))
+    return out
+
+
+def margins(guard_margin: np.ndarray, metrics: dict[str, np.ndarray], requirements: dict[str, float]) -> np.ndarray:
+    """The robustness margin of runs: the smallest of the guard margin (itself the smallest of the
+    guards' margins) and the requirements' margins. Negative iff the run fails."""
+    out = np.array(guard_margin, dtype=float, copy=True)
+    for m in requirement_margins(guard_margin, metrics, requirements).values():
         out = np.minimum(out, m)
     return out
 

@@ -295,6 +295,7 @@ static const field config_fields[] = {
 
 #define STATE_FIELD(name, type) {#name, type, offsetof(amcg_sim_state, name)}
 #define METRIC_FIELD(name, type) {#name, type, offsetof(amcg_sim_state, metrics) + offsetof(amcg_sim_metrics, name)}
+#define METRIC_FIELD_AS(name, member) {#name, 'd', offsetof(amcg_sim_state, metrics) + offsetof(amcg_sim_metrics, member)}
 static const field state_fields[] = {
     STATE_FIELD(code, 'i'),     STATE_FIELD(step, 'l'),       STATE_FIELD(t, 'd'),
     STATE_FIELD(h, 'd'),        STATE_FIELD(rows, 'l'),       STATE_FIELD(visits, 'l'),
@@ -303,7 +304,10 @@ static const field state_fields[] = {
     METRIC_FIELD(count, 'l'),   METRIC_FIELD(ee_error_max, 'd'), METRIC_FIELD(ee_error_sumsq, 'd'),
     METRIC_FIELD(uav_error_max, 'd'), METRIC_FIELD(uav_error_sumsq, 'd'), METRIC_FIELD(thrust_max, 'd'),
     METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'), METRIC_FIELD(guard_margin, 'd'),
-    {NULL, 0, 0}};
+    /* One per guard, named by its status (amcg_guard_status). */
+    METRIC_FIELD_AS(margin_left_q, guard_margins[AMCG_GUARD_Q]), METRIC_FIELD_AS(margin_vc_low, guard_margins[AMCG_GUARD_VC_LOW]),
+    METRIC_FIELD_AS(margin_pitch, guard_margins[AMCG_GUARD_PITCH]),
+    METRIC_FIELD_AS(margin_vc_down, guard_margins[AMCG_GUARD_VC_DOWN]), {NULL, 0, 0}};
 
 static int n_fields(const field *f) {
   int n = 0;
@@ -619,6 +623,14 @@ static PyObject *py_statuses(PyObject *self, PyObject *unused) {
   return names_tuple(amcg_status_names, AMCG_N_STATUSES);
 }
 
+static PyObject *py_guards(PyObject *self, PyObject *unused) {
+  const char *names[AMCG_N_GUARDS];
+  int g;
+  (void)self; (void)unused;
+  for (g = 0; g < AMCG_N_GUARDS; ++g) names[g] = amcg_status_names[amcg_guard_status[g]];
+  return names_tuple(names, AMCG_N_GUARDS);
+}
+
 static PyObject *py_methods(PyObject *self, PyObject *unused) {
   (void)self; (void)unused;
   return names_tuple(amcg_method_names, AMCG_N_METHODS);
@@ -646,6 +658,7 @@ static PyMethodDef methods[] = {
     {"lane_cores", py_lane_cores, METH_NOARGS, "The lane cores this build and CPU run: (isa, lanes, names)."},
     {"simulate_lanes", py_simulate_lanes, METH_VARARGS, "Many RK4 runs for their metrics on a lane core."},
     {"statuses", py_statuses, METH_NOARGS, "Names of the driver's status codes, by code."},
+    {"guards", py_guards, METH_NOARGS, "The status of each guard, in the order of the guard margins (margin_<status>)."},
     {"methods", py_methods, METH_NOARGS, "Names of the integrators, by code."},
     {"code_hash", py_code_hash, METH_NOARGS, "SHA-256 of the C sources this extension was built from."},
     {NULL, NULL, 0, NULL},

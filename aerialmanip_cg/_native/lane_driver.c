@@ -25,12 +25,12 @@ typedef struct {
   /* Per lane: steps taken, the counts and the metrics' accumulators (amcg_sim_metrics). */
   double step[L], thrust_saturated[L], count[L];
   double ee_max[L], ee_sumsq[L], uav_max[L], uav_sumsq[L], thrust_max[L], cond_J_max[L], v_c_min[L];
-  double guard_margin[L];
+  double guard_margin[L], guard_margins[AMCG_N_GUARDS][L];
 } lanes;
 
 /* Run k's state and parameters into lane l, its counts and metrics empty (amcg_sim_start). */
 static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const double *params, const double *x0) {
-  int i;
+  int i, g;
   for (i = 0; i < a->n_x; ++i) a->x[i][l] = x0[k * a->n_x + i];
   for (i = 0; i < a->n_params; ++i) a->params[i][l] = params[k * a->n_params + i];
   a->h[0][l] = cfg->h;
@@ -38,11 +38,12 @@ static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const doub
   a->ee_sumsq[l] = a->uav_sumsq[l] = 0.0;
   a->ee_max[l] = a->uav_max[l] = a->thrust_max[l] = a->cond_J_max[l] = -INFINITY;
   a->v_c_min[l] = a->guard_margin[l] = INFINITY;
+  for (g = 0; g < AMCG_N_GUARDS; ++g) a->guard_margins[g][l] = INFINITY;
 }
 
 /* Lane l's run as the scalar driver leaves it. */
 static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
-  int i;
+  int i, g;
   memset(st, 0, sizeof *st);
   st->code = code;
   st->step = (long)a->step[l];
@@ -59,6 +60,7 @@ static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
   st->metrics.cond_J_max = a->cond_J_max[l];
   st->metrics.v_c_min = a->v_c_min[l];
   st->metrics.guard_margin = a->guard_margin[l];
+  for (g = 0; g < AMCG_N_GUARDS; ++g) st->metrics.guard_margins[g] = a->guard_margins[g][l];
 }
 
 /* The guard verdicts of every lane (amcg_sim_guard). x - x is 0 for a finite x and NaN
@@ -97,9 +99,13 @@ static void settle(lanes *a, const amcg_sim_config *cfg, const int *verdict, con
     double v_c = a->diag[AMCG_DIAGNOSTICS_v_c_norm][l];
     a->thrust_saturated[l] += busy[l] && v_c > LIMIT(a, T_max)[l];
     if (busy[l]) {
-      double m = amcg_guard_margin(LIMIT(a, K_Q)[l], LIMIT(a, v_c_min)[l], LIMIT(a, T_max)[l], cfg->max_pitch,
-                                   a->x[4][l], cond, v_c, a->diag[AMCG_DIAGNOSTICS_theta_c][l], verdict[l]);
-      a->guard_margin[l] = m < a->guard_margin[l] ? m : a->guard_margin[l];
+      double m[AMCG_N_GUARDS];
+      int g;
+      double least = amcg_guard_margins(LIMIT(a, K_Q)[l], LIMIT(a, v_c_min)[l], cfg->max_pitch, a->x[4][l], cond, v_c,
+                                        a->diag[AMCG_DIAGNOSTICS_theta_c][l], verdict[l], m);
+      a->guard_margin[l] = least < a->guard_margin[l] ? least : a->guard_margin[l];
+      for (g = 0; g < AMCG_N_GUARDS; ++g)
+        a->guard_margins[g][l] = m[g] < a->guard_margins[g][l] ? m[g] : a->guard_margins[g][l];
     }
     if (!on) continue;
     a->count[l] += 1.0;

@@ -12,6 +12,7 @@
 const char *const amcg_status_names[AMCG_N_STATUSES] = {
     "completed", "left_q", "vc_low", "pitch", "not_finite", "step_underflow", "vc_down", "buffer_full", "paused"};
 const char *const amcg_method_names[AMCG_N_METHODS] = {"rk4", "bs23"};
+const int amcg_guard_status[AMCG_N_GUARDS] = {AMCG_LEFT_Q, AMCG_VC_LOW, AMCG_PITCH, AMCG_VC_DOWN};
 
 #define LIMIT(params, name) ((params)[AMCG_CLOSED_LOOP_LIMITS_OFFSET + AMCG_LIMITS_##name])
 
@@ -44,6 +45,7 @@ static double distance3(const double *a, const double *b) {
 }
 
 void amcg_sim_start(amcg_sim_state *st, double t0, const double *x0, double h0) {
+  int g;
   memset(st, 0, sizeof *st);
   st->t = t0;
   st->h = h0;
@@ -52,6 +54,7 @@ void amcg_sim_start(amcg_sim_state *st, double t0, const double *x0, double h0) 
   st->metrics.ee_error_max = st->metrics.uav_error_max = -INFINITY;
   st->metrics.thrust_max = st->metrics.cond_J_max = -INFINITY;
   st->metrics.v_c_min = st->metrics.guard_margin = INFINITY;
+  for (g = 0; g < AMCG_N_GUARDS; ++g) st->metrics.guard_margins[g] = INFINITY;
 }
 
 int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const double *x, const signals *s) {
@@ -115,14 +118,16 @@ static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_stat
 
 void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, const signals *s,
                      int verdict, int stop, int truth) {
+  double m[AMCG_N_GUARDS], least;
+  int g;
   if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] > LIMIT(params, T_max)) st->thrust_saturated++;
   if (truth && s->saturated > 0.5) st->rotor_saturated++;
   if (verdict != AMCG_NOT_FINITE && st->t >= cfg->transient) accumulate(&st->metrics, st->x, s);
-  st->metrics.guard_margin =
-      fmin(st->metrics.guard_margin,
-           amcg_guard_margin(LIMIT(params, K_Q), LIMIT(params, v_c_min), LIMIT(params, T_max), cfg->max_pitch,
-                             st->x[4], s->diag[AMCG_DIAGNOSTICS_cond_J], s->diag[AMCG_DIAGNOSTICS_v_c_norm],
-                             s->diag[AMCG_DIAGNOSTICS_theta_c], verdict));
+  least = amcg_guard_margins(LIMIT(params, K_Q), LIMIT(params, v_c_min), cfg->max_pitch, st->x[4],
+                             s->diag[AMCG_DIAGNOSTICS_cond_J], s->diag[AMCG_DIAGNOSTICS_v_c_norm],
+                             s->diag[AMCG_DIAGNOSTICS_theta_c], verdict, m);
+  st->metrics.guard_margin = fmin(st->metrics.guard_margin, least);
+  for (g = 0; g < AMCG_N_GUARDS; ++g) st->metrics.guard_margins[g] = fmin(st->metrics.guard_margins[g], m[g]);
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;
 }

@@ -50,14 +50,21 @@ typedef struct {
   double transient;     /* the metrics count the points at t >= transient */
 } amcg_sim_config;
 
+/* The run guards, in the order of their margins (amcg_sim_metrics.guard_margins): each stops a
+ * run with its status (amcg_guard_status, simulate.c). */
+enum amcg_guard { AMCG_GUARD_Q = 0, AMCG_GUARD_VC_LOW = 1, AMCG_GUARD_PITCH = 2, AMCG_GUARD_VC_DOWN = 3, AMCG_N_GUARDS = 4 };
+extern const int amcg_guard_status[AMCG_N_GUARDS];
+
 /* Figures of merit over the visited points at t >= transient whose signals are finite.
  * Errors are Euclidean norms: |p_e - p_e*| (the true end-effector) and |p - p*|.
- * guard_margin is the smallest amcg_guard_margin over every visited point, transient included:
- * negative iff a guard stopped the run. */
+ * guard_margins[g] is the smallest margin of guard g over every visited point, transient
+ * included (amcg_guard_margins), and guard_margin the smallest of them: negative iff a guard
+ * stopped the run. */
 typedef struct {
   long count;
   double ee_error_max, ee_error_sumsq, uav_error_max, uav_error_sumsq;
   double thrust_max, cond_J_max, v_c_min, guard_margin;
+  double guard_margins[AMCG_N_GUARDS];
 } amcg_sim_metrics;
 
 /* Where a run stands; in and out, so a full buffer or a pause can be continued. */
@@ -103,22 +110,31 @@ typedef struct {
 /* The guard verdict at a state with its signals: AMCG_RUNNING, or the status that stops the run. */
 int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const double *x, const amcg_sim_signals *s);
 
-/* How far a point is from every guard, each distance normalized by its limit:
- *   min((K_Q - cond J) / K_Q, (|v_c| - v_c_min) / T_max, (max_pitch - |pitch|) / max_pitch,
- *       (pi/2 - |theta_c|) / (pi/2)),
- * -inf at a non-finite point, and below zero whenever `verdict` stops the run (the equality
- * |theta_c| = pi/2 included), so that it is negative iff a guard fires. Inline: the lane driver
- * evaluates it in its vectorized loop. */
-static inline double amcg_guard_margin(double K_Q, double v_c_min, double T_max, double max_pitch, double pitch,
-                                       double cond_J, double v_c_norm, double theta_c, int verdict) {
+/* How far a point is from each guard, each distance normalized by the guard's own threshold so
+ * that no other limit can scale it (T_max, which never stops a run, is in none of them):
+ *   m[Q]       = (K_Q - cond J) / K_Q,
+ *   m[VC_LOW]  = (|v_c| - v_c_min) / v_c_min,
+ *   m[PITCH]   = (max_pitch - |pitch|) / max_pitch,
+ *   m[VC_DOWN] = (pi/2 - |theta_c|) / (pi/2);
+ * +inf for a guard that cannot fire (K_Q = inf, v_c_min = 0), -inf for every guard at a
+ * non-finite point, and the guard that `verdict` names below zero (the equality |theta_c| = pi/2
+ * included), so that each is negative iff its guard fires. Returns the smallest. Inline and
+ * branch-free: the lane driver evaluates it in its vectorized loop. */
+static inline double amcg_guard_margins(double K_Q, double v_c_min, double max_pitch, double pitch, double cond_J,
+                                        double v_c_norm, double theta_c, int verdict, double *m) {
   const double half_pi = 1.57079632679489661923;
-  double m = (K_Q - cond_J) / K_Q, v = (v_c_norm - v_c_min) / T_max;
-  double p = (max_pitch - fabs(pitch)) / max_pitch, up = (half_pi - fabs(theta_c)) / half_pi;
-  m = m < v ? m : v;
-  m = m < p ? m : p;
-  m = m < up ? m : up;
-  if (verdict == AMCG_NOT_FINITE) return -INFINITY;
-  return verdict == AMCG_RUNNING || m < 0.0 ? m : -DBL_MIN;
+  int g;
+  double least = INFINITY;
+  m[AMCG_GUARD_Q] = K_Q < INFINITY ? (K_Q - cond_J) / K_Q : INFINITY;
+  m[AMCG_GUARD_VC_LOW] = v_c_min > 0.0 ? (v_c_norm - v_c_min) / v_c_min : INFINITY;
+  m[AMCG_GUARD_PITCH] = (max_pitch - fabs(pitch)) / max_pitch;
+  m[AMCG_GUARD_VC_DOWN] = (half_pi - fabs(theta_c)) / half_pi;
+  for (g = 0; g < AMCG_N_GUARDS; ++g) {
+    double fired = verdict == amcg_guard_status[g] && !(m[g] < 0.0) ? -DBL_MIN : m[g];
+    m[g] = verdict == AMCG_NOT_FINITE ? -INFINITY : fired;
+    least = m[g] < least ? m[g] : least;
+  }
+  return least;
 }
 
 /* What a visited point adds to the run: the saturation counts, the metrics after the transient,

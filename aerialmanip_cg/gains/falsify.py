@@ -3,7 +3,12 @@
 The search space is the unit cube of the [uncertainty] dispersions (a point u maps to each
 value through its inverse CDF, so the box is each distribution's support, or mean +- 6 std for a
 normal) and of the initial state's components with a spread (u maps to nominal + (2u - 1) spread).
-The objective is the run's robustness margin (uncertainty.margins), negative iff the run fails.
+The objective is the run's robustness margin (uncertainty.margins), negative iff the run fails:
+the smallest of its parts, each guard's and each requirement's margin, each normalized by its own
+threshold. A part that stays small everywhere (a guard the design keeps close but never crosses)
+would still flatten that minimum and hide a part that can be driven below zero in a corner, so
+the search minimizes every part too: one CMA-ES per objective (the margin, then each part that
+can fire), their populations evaluated together in one call of the cores, until any run fails.
 
 Method: CMA-ES (the `cma` package) and IPOP restarts, searching R^n through the reflection
 z = 1 - |(x mod 2) - 1|, which folds every point onto the cube and is continuous, so the search
@@ -28,14 +33,17 @@ from pathlib import Path
 import numpy as np
 
 from aerialmanip_cg.files import atomic_write
+from aerialmanip_cg.gains.certificate import MAX_RUNS
 from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import InitialState, Scenario, ScenarioError, scenario_toml
 from aerialmanip_cg.simulation import Stop
 from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of, values_at, with_noise_seed
 
 BUDGET = 2000
-# The smallest population: CMA-ES's own default (4 + 3 ln n) is smaller than a lane call needs.
+# The smallest population of the search on the margin: CMA-ES's own default (4 + 3 ln n) is
+# smaller than a lane call needs. The searches on its parts share that call, with smaller ones.
 MIN_POPULATION = 32
+MIN_PART_POPULATION = 16
 # Counterexamples kept: the most negative margins of the generation that found them.
 KEEP = 3
 
@@ -48,10 +56,11 @@ class Counterexample:
     values: dict[str, float]
     x0: np.ndarray
     scenario: Scenario  # pinned: its initial state has no spread and every drawn value is written in
+    nearest: str  # the guard or requirement whose margin is the run's ("guard left_q", "requirement ee_error_max")
 
     @property
     def note(self) -> str:
-        return f"margin {self.margin:+.4g}: {self.status} at t = {self.t_stop:.4g} s"
+        return f"margin {self.margin:+.4g} ({self.nearest}): {self.status} at t = {self.t_stop:.4g} s"
 
 
 @dataclass(frozen=True)
@@ -70,12 +79,13 @@ class Falsification:
         return bool(self.counterexamples)
 
     def claim(self) -> str:
+        nearest = f" ({self.worst.nearest})" if self.worst is not None else ""
         if self.found:
             return (
                 f"falsifier: {len(self.counterexamples)} counterexample(s) in {self.runs:,} runs, "
-                f"worst margin {self.worst_margin:+.3g}"
+                f"worst margin {self.worst_margin:+.3g}{nearest}"
             )
-        return f"falsifier: {self.runs:,} runs, worst margin {self.worst_margin:+.3g}"
+        return f"falsifier: {self.runs:,} runs, worst margin {self.worst_margin:+.3g}{nearest}"
 
 
 class _Space:
@@ -114,8 +124,8 @@ def falsify(
 ) -> Falsification:
     """Search the declared uncertainty for failing runs with at most `budget` runs; the search
     stops after the generation that finds one."""
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
-        raise ScenarioError(f"the falsifier's budget must be a positive number of runs, got {budget!r}")
+    if isinstance(budget, bool) or not isinstance(budget, int) or not 1 <= budget <= MAX_RUNS:
+        raise ScenarioError(f"the falsifier's budget must be a number of runs from 1 to {MAX_RUNS:,}, got {budget!r}")
     u = uncertainty_of(scenario)
     space = _Space(u, seed)
     lanes = widest_lanes(scenario) if lanes is None else lanes
@@ -133,7 +143,7 @@ def falsify(
         runs = [space.run(z, evaluated + i) for i, z in enumerate(points)]
         out = run_outcomes([r[:2] for r in runs], u.requirements, lanes=lanes, workers=workers, stop=stop, pool=pool)
         for i in range(len(points)):
-            entry = (float(out.margin[i]), (runs[i], str(out.status[i]), float(out.t_stop[i])))
+            entry = (float(out.margin[i]), (runs[i], str(out.status[i]), float(out.t_stop[i]), out.nearest(i)))
             if best is None or entry[0] < best[0]:
                 best = entry
             if out.failed[i]:
@@ -171,31 +181,73 @@ def reflect(x: np.ndarray) -> np.ndarray:
     return 1.0 - np.abs(np.mod(x, 2.0) - 1.0)
 
 
-def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, found) -> int:
-    """CMA-ES with IPOP restarts until the budget is spent or a run fails; returns the restarts."""
-    import cma
+class _Objective:
+    """One CMA-ES with IPOP restarts on one objective: the margin, or one of its parts."""
 
-    population, restarts = max(MIN_POPULATION, 4 + int(3 * math.log(dim))), 0
-    while True:
-        x0 = 0.5 * np.ones(dim) if restarts == 0 else rng.uniform(0.2, 0.8, dim)
-        options = {"popsize": population, "seed": int(rng.integers(1, 2**31 - 1)), "verbose": -9}
-        es = cma.CMAEvolutionStrategy(x0, 0.3, options)
-        while spent() < budget and not found() and not es.stop():
-            x = np.array(es.ask(number=min(population, budget - spent())))
-            margins = evaluate(reflect(x)).margin
-            if len(x) < population:  # the budget's last runs: evaluated, not told
-                break
-            # A non-finite run has margin -inf; CMA-ES takes finite values (and the search stops there).
-            es.tell(list(x), list(np.maximum(margins, -1e6)))
-        if spent() >= budget or found():
-            return restarts
-        restarts += 1
-        population *= 2  # IPOP: a larger population explores more of the box
+    def __init__(self, part: str | None, dim: int, population: int, rng: np.random.Generator):
+        self.part, self.dim, self.population, self.rng = part, dim, population, rng
+        self.restarts = -1
+        self.restart()
+
+    def restart(self) -> None:
+        import cma
+
+        if self.restarts >= 0:
+            self.population *= 2  # IPOP: a larger population explores more of the box
+        x0 = 0.5 * np.ones(self.dim) if self.restarts < 0 else self.rng.uniform(0.2, 0.8, self.dim)
+        options = {"popsize": self.population, "seed": int(self.rng.integers(1, 2**31 - 1)), "verbose": -9}
+        self.es = cma.CMAEvolutionStrategy(x0, 0.3, options)
+        self.restarts += 1
+
+    def values(self, out: Outcomes, rows: slice) -> np.ndarray:
+        return (out.margin if self.part is None else out.parts[self.part])[rows]
+
+
+def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, found) -> int:
+    """CMA-ES on the margin, and on each of its parts that can fire (finite in the first
+    generation), until the budget is spent or a run fails; returns the restarts.
+
+    Every generation asks the margin's search for its population and the parts' searches, in
+    turn, for as many runs again: the margin keeps half the runs (where it is not masked it is
+    the fastest way to a failure), and no part goes unsearched."""
+    margin = _Objective(None, dim, max(MIN_POPULATION, 4 + int(3 * math.log(dim))), rng)
+    parts: list[_Objective] = []
+    turn, first = 0, True
+    while spent() < budget and not found():
+        chosen = [margin]
+        share = 0
+        while parts and share < margin.population and len(chosen) <= len(parts):
+            chosen.append(parts[turn % len(parts)])
+            share += chosen[-1].population
+            turn += 1
+        asked = []
+        for search in chosen:
+            take = min(search.population, budget - spent() - sum(len(x) for _, x in asked))
+            if take > 0:
+                asked.append((search, np.array(search.es.ask(number=take))))
+        out = evaluate(reflect(np.concatenate([x for _, x in asked])))
+        start = 0
+        for search, x in asked:
+            rows = slice(start, start + len(x))
+            start += len(x)
+            if len(x) == search.population:  # the budget's last runs: evaluated, not told
+                # A non-finite run has margin -inf; CMA-ES takes finite values (and the search stops there).
+                search.es.tell(list(x), list(np.maximum(search.values(out, rows), -1e6)))
+            if search.es.stop():
+                search.restart()
+        if first:
+            # A part that is +inf in every run is a guard that cannot fire (no limit) or a
+            # requirement no run reaches: nothing to search. With one part left it is the margin.
+            population = max(MIN_PART_POPULATION, 4 + int(3 * math.log(dim)))
+            live = [name for name, m in out.parts.items() if np.isfinite(m).any()]
+            parts = [_Objective(name, dim, population, rng) for name in live] if len(live) > 1 else []
+            first = False
+    return sum(search.restarts for search in [margin, *parts])
 
 
 def _example(entry: tuple[float, tuple]) -> Counterexample:
-    margin, ((scenario, x0, values), status, t_stop) = entry
-    return Counterexample(margin, status, t_stop, values, x0, pinned(scenario, x0))
+    margin, ((scenario, x0, values), status, t_stop, nearest) = entry
+    return Counterexample(margin, status, t_stop, values, x0, pinned(scenario, x0), nearest)
 
 
 def write_counterexamples(result: Falsification, out: Path, source: Scenario) -> list[Path]:

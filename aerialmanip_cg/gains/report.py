@@ -168,10 +168,17 @@ def _falsifier(f: Falsification | None) -> dict | None:
         "runs": f.runs,
         "budget": f.budget,
         "worst_margin": _finite(f.worst_margin),
+        "worst_nearest": f.worst.nearest if f.worst is not None else None,
         "generations": f.generations,
         "restarts": f.restarts,
         "counterexamples": [
-            {"margin": _finite(c.margin), "status": c.status, "t_stop": c.t_stop, "values": c.values}
+            {
+                "margin": _finite(c.margin),
+                "nearest": c.nearest,
+                "status": c.status,
+                "t_stop": c.t_stop,
+                "values": c.values,
+            }
             for c in f.counterexamples
         ],
     }
