@@ -7,6 +7,7 @@ f_kin(q) = R3(q1) [R2(q2) (R2(q3) e1 l3 + e1 l2) + e3 l1] + p_b.
 """
 
 import functools
+import math
 from dataclasses import dataclass
 
 import sympy as sp
@@ -128,32 +129,44 @@ def _general_inverse(J: sp.Matrix):
     """J^-1 = adj(J) / det J and the extreme singular values of any 3x3 J, without iteration.
 
     The eigenvalues of A = J^T J by the trigonometric solution of its characteristic cubic give
-    sigma_max^2 = lambda_max accurately. The two others, from their sum s = tr A - lambda_max and
-    product det(J)^2 / lambda_max, as the larger root lambda_mid = (s + sqrt(s^2 - 4 P)) / 2 (no
-    cancellation), and sigma_min = |det J| / sqrt(lambda_max lambda_mid): small singular values keep
-    their relative accuracy, which a difference of eigenvalues would not."""
-    # Formed on a matrix of plain symbols and then bound to J's entries: SymPy's determinants of
-    # the trigonometric entries themselves take minutes, and CasADi shares the subexpressions.
+    sigma_max^2 = lambda_max and the middle root lambda_mid, each to rounding of A's entries (the
+    smallest root, a difference of nearly equal numbers at a near-singular J, is not used), and
+    sigma_min = |det J| / sqrt(lambda_max lambda_mid): a small singular value keeps its relative
+    accuracy, and so do nearly equal ones (a quadratic for the two smaller roots would lose half
+    their digits near an isotropic J).
+
+    Each stage is written on symbols of the one before (J, then A, then its deviatoric part D =
+    A - mean I), and bound only at the end, unevaluated: SymPy would otherwise expand the spread
+    sqrt(|D|_F^2 / 6) into a polynomial of J's entries that rounding makes negative (NaN at an
+    isotropic J, an arm's best pose). As a sum of squares of D's entries it cannot be."""
     Jm = sp.Matrix(3, 3, sp.symbols("jac0:9", real=True))
+    Am = sp.Matrix(3, 3, lambda i, j: sp.Symbol(f"ata{min(i, j)}{max(i, j)}", real=True))
+    Dm = sp.Matrix(3, 3, lambda i, j: sp.Symbol(f"dev{min(i, j)}{max(i, j)}", real=True))
+    mean_s, spread_s = sp.symbols("ata_mean ata_spread", real=True)
     det = Jm.det(method="berkowitz")
-    A = Jm.T * Jm
-    mean = A.trace() / 3
-    off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
-    spread = sp.sqrt(((A[0, 0] - mean) ** 2 + (A[1, 1] - mean) ** 2 + (A[2, 2] - mean) ** 2 + 2 * off) / 6)
-    # An isotropic J (A = mean I) has spread 0, where the cubic's angle is arbitrary: any is exact.
-    safe = sp.Max(spread, sp.Float(1e-300))
-    half_det = ((A - mean * sp.eye(3)) / safe).det(method="berkowitz") / 2
+    spread = sp.sqrt(sum((Dm[i, j] ** 2 for i in range(3) for j in range(3)), sp.Integer(0)) / 6)
+    # Below a relative 1e-12 the spread is rounding: the angle of the cubic is then arbitrary (any
+    # is exact to that order), and D / scale stays bounded, so its determinant is finite.
+    scale = sp.Max(spread_s, sp.Float(1e-12) * sp.Abs(mean_s), sp.Float(1e-300))
+    half_det = (Dm / scale).det(method="berkowitz") / 2
     angle = sp.acos(sp.Max(-1, sp.Min(1, half_det))) / 3
-    lam_max = mean + 2 * spread * sp.cos(angle)
-    rest = A.trace() - lam_max
-    product = det**2 / lam_max
-    lam_mid = (rest + sp.sqrt(sp.Max(0, rest**2 - 4 * product))) / 2
+    lam_max = mean_s + 2 * spread_s * sp.cos(angle)
+    lam_mid = mean_s + 2 * spread_s * sp.cos(angle - sp.Float(2 * math.pi / 3))
     out = (Jm.adjugate(method="berkowitz") / det, sp.sqrt(lam_max), sp.Abs(det) / sp.sqrt(lam_max * lam_mid))
-    bind = dict(zip(Jm, J, strict=True))
-    # Unevaluated: evaluating Max, Min and Abs of the bound entries asks SymPy's assumptions
-    # about them, which takes minutes; the values are the same.
+    # Bound from the last stage to the first, each unevaluated: evaluating Max, Min and Abs of the
+    # bound entries also asks SymPy's assumptions about them, which takes minutes.
+    A = Jm.T * Jm
+    stages = (
+        {spread_s: spread},
+        {Dm[i, j]: Am[i, j] - (mean_s if i == j else 0) for i in range(3) for j in range(i, 3)},
+        {mean_s: (Am[0, 0] + Am[1, 1] + Am[2, 2]) / 3},
+        {Am[i, j]: A[i, j] for i in range(3) for j in range(i, 3)},
+        dict(zip(Jm, J, strict=True)),
+    )
     with sp.evaluate(False):
-        return tuple(e.xreplace(bind) for e in out)
+        for bind in stages:
+            out = tuple(e.xreplace(bind) for e in out)
+    return out
 
 
 def arm_kinematics(arm: ArmDescription, q: sp.Matrix, lengths: dict[str, sp.Expr], p_b: sp.Matrix) -> Arm:

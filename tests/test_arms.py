@@ -12,6 +12,7 @@ from conftest import run_cli
 
 import aerialmanip_cg as am
 from aerialmanip_cg.kinematics import Unreachable, arm, inverse_kinematics
+from aerialmanip_cg.scenario import ScenarioError
 from aerialmanip_cg.urdf import to_urdf
 from derive.arms import ARMS_DIR, SHIPPED, ArmError, load, parse
 from derive.kinematics import _general_inverse, _planar_inverse, chain_position, rotation
@@ -98,13 +99,107 @@ def test_general_kinematics_of_an_arm_without_the_planar_structure(rng):
         np.testing.assert_allclose(np.array(J(qv, lengths, base), dtype=float), fd, atol=1e-9)
     M = sp.Matrix(3, 3, sp.symbols("m0:9", real=True))
     inverse, s_max, s_min = (sp.lambdify([list(M)], e, "numpy") for e in _general_inverse(M))
-    U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
-    matrices = [rng.normal(size=(3, 3)) for _ in range(30)] + [U @ np.diag([2.0, 1.0, 1e-7]) @ Vt, 0.3 * U @ Vt]
-    for m in matrices:
+    for m in _hard_matrices(rng):
         s = np.linalg.svd(m, compute_uv=False)
         np.testing.assert_allclose(np.array(inverse(m.ravel()), dtype=float) @ m, np.eye(3), atol=1e-8 * s[0] / s[-1])
-        assert s_max(m.ravel()) == pytest.approx(s[0], rel=1e-12)
-        assert s_min(m.ravel()) == pytest.approx(s[-1], rel=1e-8)
+        _assert_extreme_singular_values(s_max(m.ravel()), s_min(m.ravel()), s)
+
+
+def _hard_matrices(rng) -> list[np.ndarray]:
+    """Random 3x3 matrices and, each under 20 random rotations, the poses where closed forms
+    break: isotropic (three equal singular values, an arm's best pose), near-isotropic (equal to
+    1e-8 relative), two equal, near-singular (1e-7 and 1e-10 of the largest)."""
+    spectra = (
+        [0.3] * 3,
+        [0.3, 0.3 * (1 + 1e-8), 0.3 * (1 - 1e-8)],
+        [1.0, 0.5, 0.5],
+        [2.0, 1.0, 1e-7],
+        [1.0, 0.7, 1e-10],
+    )
+    out = [rng.normal(size=(3, 3)) for _ in range(30)]
+    for _ in range(20):
+        U, _, Vt = np.linalg.svd(rng.normal(size=(3, 3)))
+        out += [U @ np.diag(sv) @ Vt for sv in spectra]
+    return out
+
+
+def _assert_extreme_singular_values(s_max: float, s_min: float, s: np.ndarray) -> None:
+    """Against NumPy's SVD, finite and never NaN, to what the closed form can promise: a few eps of
+    |J| (the matrix itself is only that exact), and at a double root distinct from the third
+    (two equal singular values) sqrt(eps) of the spectrum's width, where acos of the cubic's
+    angle has an infinite slope. Isotropic and near-isotropic J are not such a case: their width
+    is zero or 1e-8 of |J|."""
+    assert np.isfinite(s_max) and np.isfinite(s_min)
+    width = s[0] - s[-1]
+    double = min(s[0] - s[1], s[1] - s[2]) < 1e-6 * width
+    tol = 1e-11 * s[0] + (1e-7 * width if double else 0.0)
+    assert abs(s_max - s[0]) <= tol and abs(s_min - s[-1]) <= tol, (s_max, s_min, s)
+    if s[-1] < 1e-6 * s[0] and not double:
+        # Near-singular: sigma_min = |det J| / sqrt(lambda_max lambda_mid) keeps its relative
+        # digits, to the rounding of det J's terms (a few eps of |J|^3 against |det J| = 7e-11).
+        assert s_min == pytest.approx(s[-1], rel=1e-3)
+
+
+LANE_PRAGMAS = {"avx2": ('#pragma GCC target("avx2,fma")', 4), "avx512": ('#pragma GCC target("avx512f,avx512dq")', 8)}
+
+
+def test_general_singular_values_in_generated_c(rng, tmp_path):
+    """The general sigma_max and sigma_min as the C emitter writes them for an arm without the
+    planar block, compiled here: the scalar function, and the lane form on every instruction set
+    this CPU runs (as the lane core builds it: target pragma, O3, glibc's vector math), on the
+    hard matrices against NumPy's SVD."""
+    import ctypes
+    import subprocess
+
+    import casadi as ca
+
+    from aerialmanip_cg.runs import lane_cores
+    from derive.c_emitter import DOUBLE, emit_function, emit_lane_function, lane_math_declarations
+    from derive.sympy_to_casadi import Translator
+
+    M = sp.Matrix(3, 3, sp.symbols("m0:9", real=True))
+    j = ca.SX.sym("j", 9)
+    translate = Translator(dict(zip(M, ca.vertsplit(j), strict=True)))
+    _, s_max, s_min = _general_inverse(M)
+    f = ca.Function("svd", [j], [ca.vertcat(translate.expr(s_max), translate.expr(s_min))], ["j"], ["s"])
+    scalar = emit_function(f, "svd_scalar", DOUBLE).code
+    source = [f"#include <math.h>\n{scalar}", "void scalar_n(const double *j, double *s, long n) {",
+              "  long k; for (k = 0; k < n; ++k) svd_scalar(j + 9 * k, s + 2 * k);\n}"]  # fmt: skip
+    cores = lane_cores()
+    for isa, (pragma, lanes) in LANE_PRAGMAS.items():
+        if lanes not in cores:
+            continue
+        lane = emit_lane_function(f, f"svd_{isa}", str(lanes)).code
+        source += [
+            f'#pragma GCC push_options\n{pragma}\n#pragma GCC optimize("O3", "no-trapping-math")',
+            lane,
+            f"void {isa}_n(const double *j, double *s, long n) {{",
+            f"  double in[9][{lanes}], out[2][{lanes}]; long k; int i, l;",
+            f"  for (k = 0; k < n; k += {lanes}) {{",
+            f"    for (i = 0; i < 9; ++i) for (l = 0; l < {lanes}; ++l) in[i][l] = j[9 * (k + l) + i];",
+            f"    svd_{isa}(in, out);",
+            f"    for (i = 0; i < 2; ++i) for (l = 0; l < {lanes}; ++l) s[2 * (k + l) + i] = out[i][l];",
+            "  }\n}\n#pragma GCC pop_options",
+        ]
+    c_file, lib = tmp_path / "svd.c", tmp_path / "libsvd.so"
+    c_file.write_text(lane_math_declarations() + "\n" + "\n".join(source) + "\n")
+    subprocess.run(
+        ["cc", "-O2", "-std=c99", "-fno-math-errno", "-fopenmp-simd", "-fPIC", "-shared", str(c_file), "-o", str(lib),
+         "-lmvec", "-lm"],
+        check=True,
+    )  # fmt: skip
+    so = ctypes.CDLL(str(lib))
+    matrices = _hard_matrices(rng)
+    matrices += matrices[: -len(matrices) % 8]  # whole lane widths
+    batch = np.ascontiguousarray([m.T.ravel() for m in matrices])  # CasADi's column-major order
+    pointer = ctypes.POINTER(ctypes.c_double)
+    for name in ["scalar", *(isa for isa, (_, lanes) in LANE_PRAGMAS.items() if lanes in cores)]:
+        out = np.empty((len(matrices), 2))
+        getattr(so, f"{name}_n")(
+            batch.ctypes.data_as(pointer), out.ctypes.data_as(pointer), ctypes.c_long(len(matrices))
+        )
+        for m, (hi, lo) in zip(matrices, out, strict=True):
+            _assert_extreme_singular_values(hi, lo, np.linalg.svd(m, compute_uv=False))
 
 
 def test_urdf_export_imports_back_to_the_same_arm(tmp_path):
@@ -239,3 +334,26 @@ def test_results_of_an_arm_this_core_lacks_are_refused_by_name(capsys, tmp_path)
     code, _, err = run_cli(["animate", tmp_path / "h", "--out", tmp_path / "h.gif"], capsys)
     assert code == 2 and "'tentacle'" in err and "Traceback" not in err
     assert not (tmp_path / "h.gif").exists()
+
+
+def test_massless_links_have_no_inertia_in_any_direction():
+    """A link off its frame's axes needs its inertia given only when it has mass: a massless one
+    has none, whatever its direction and length (0 * inf included)."""
+    from aerialmanip_cg.scenario import Links
+
+    tilted = [[0.0, 0.6, 0.8], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    np.testing.assert_array_equal(Links(mass=np.zeros(3)).moments(np.array([0.1, 0.2, 1e160]), tilted), 0.0)
+    with pytest.raises(ScenarioError, match="off its frame's axes"):
+        Links(mass=np.array([0.01, 0.0, 0.0])).moments(np.array([0.1, 0.2, 0.2]), tilted)
+
+
+def test_urdf_export_refuses_values_that_overflow(default):
+    """l3 = 1e160 is a valid scenario. With massless links the URDF is finite (the paper's model);
+    with link masses their inertias overflow, and the export says so instead of writing nan."""
+    from aerialmanip_cg.scenario import Links
+
+    far = replace(default, plant=replace(default.plant, l=np.array([0.1, 0.2, 1e160])))
+    text = to_urdf(far)
+    assert "nan" not in text and "inf" not in text and 'ixx="0.0"' in text
+    with pytest.raises(ScenarioError, match="overflows"):
+        to_urdf(replace(far, links=Links(mass=np.array([0.01, 0.01, 0.01]))))
