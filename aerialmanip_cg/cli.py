@@ -69,8 +69,9 @@ def _nonnegative_int(text: str) -> int:
 
 def _confidence(text: str) -> float:
     """1 - beta, written as 0.999999 or 1-1e-6; returns beta."""
+    compact = text.replace(" ", "")
     try:
-        beta = float(text[2:]) if text.replace(" ", "").startswith("1-") else 1.0 - float(text)
+        beta = float(compact[2:]) if compact.startswith("1-") else 1.0 - float(compact)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a confidence such as 0.999999 or 1-1e-6: {text!r}") from None
     if not 0 < beta < 1:

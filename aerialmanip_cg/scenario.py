@@ -212,13 +212,16 @@ class Links:
         if self.inertia is not None:
             return self.inertia
         d = np.asarray(directions, dtype=float)
-        if np.any(np.count_nonzero(d, axis=1) != 1):
+        massive = self.mass != 0
+        if np.any((np.count_nonzero(d, axis=1) != 1) & massive):
             raise ScenarioError(
                 "[plant.links]: the arm has a link off its frame's axes, where a uniform rod's inertia is not "
                 "diagonal: give 'inertia' (principal moments in each link's frame)"
             )
-        across = self.mass * np.asarray(lengths) ** 2 / 12
-        return across[:, None] * (1.0 - d**2)
+        # A massless link has no inertia, whatever its direction and length (0 * inf is not 0).
+        with np.errstate(over="ignore", invalid="ignore"):
+            across = np.where(massive, self.mass * np.asarray(lengths, dtype=float) ** 2 / 12, 0.0)
+            return np.where(massive[:, None], across[:, None] * (1.0 - d**2), 0.0)
 
     def values(self, lengths: np.ndarray, directions=DEFAULT_DIRECTIONS) -> dict[str, float]:
         out = {f"m_{i + 1}": self.mass[i] for i in range(3)}
@@ -579,7 +582,7 @@ class Scenario:
 
     def __post_init__(self):
         check_name(self.name)
-        if self.arm not in ARMS:
+        if not isinstance(self.arm, str) or self.arm not in ARMS:
             raise ScenarioError(f"'arm' must be one of {list(ARMS)} (arms/*.toml, compiled), got {self.arm!r}")
         check_controller(self.controller)
         if isinstance(self.gains, Gains) and type(self.gains).controller != self.controller:

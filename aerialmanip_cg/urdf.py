@@ -10,26 +10,36 @@ and inertia J_uav about its origin. URDF leaves the floating base to the reader 
 in Pinocchio).
 """
 
+import math
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from aerialmanip_cg.core import ARMS
-from aerialmanip_cg.scenario import Links, Scenario
+from aerialmanip_cg.scenario import Links, Scenario, ScenarioError
 
 ARM = ("link1", "link2", "link3")
 
 
+def _number(x) -> str:
+    """A finite number as URDF text (a plain Python float's repr); an overflowed length, mass or
+    inertia is refused rather than written as nan or inf, which URDF readers take or reject."""
+    x = float(x)
+    if not math.isfinite(x):
+        raise ScenarioError(f"the vehicle's URDF would hold {x}: a length, mass or inertia of the scenario overflows")
+    return repr(x)
+
+
 def _vector(v) -> str:
-    return " ".join(repr(float(x)) for x in v)
+    return " ".join(_number(x) for x in v)
 
 
 def _inertial(mass: float, com, inertia: np.ndarray) -> str:
-    i = np.asarray(inertia, dtype=float).tolist()  # Python floats: repr gives plain numbers
+    i = [[_number(x) for x in row] for row in np.asarray(inertia, dtype=float)]
     return (
-        f'<inertial><origin xyz="{_vector(com)}" rpy="0 0 0"/><mass value="{float(mass)!r}"/>'
-        f'<inertia ixx="{i[0][0]!r}" ixy="{i[0][1]!r}" ixz="{i[0][2]!r}" iyy="{i[1][1]!r}" iyz="{i[1][2]!r}" '
-        f'izz="{i[2][2]!r}"/></inertial>'
+        f'<inertial><origin xyz="{_vector(com)}" rpy="0 0 0"/><mass value="{_number(mass)}"/>'
+        f'<inertia ixx="{i[0][0]}" ixy="{i[0][1]}" ixz="{i[0][2]}" iyy="{i[1][1]}" iyz="{i[1][2]}" '
+        f'izz="{i[2][2]}"/></inertial>'
     )
 
 

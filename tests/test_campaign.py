@@ -221,7 +221,19 @@ BAD = [
     ("ee_error_max = 0.05", "ee_eror_max = 0.008", "unknown key(s) 'ee_eror_max'"),
     ("max_failure_probability = 0.5", "max_failure_probability = 1.5", "must be in [0, 1]"),
     ('scenario = "short.toml"', 'scenario = "missing.toml"', "cannot read the scenario file"),
+    ('scenario = "short.toml"', 'scenario = "defualt"', "did you mean 'default'?"),
 ]
+
+
+def test_a_campaign_names_its_scenario_as_simulate_does(root, tmp_path):
+    """'scenario' is a file relative to the campaign or, given as a bare name with no such file, a
+    shipped scenario (or one of the checkout's scenarios/), as `simulate NAME` takes it."""
+    _write(tmp_path, root)
+    path = tmp_path / "by_name.toml"
+    path.write_text(SPEC.replace('scenario = "short.toml"', 'scenario = "default"').format(runs=4, sampling="random"))
+    campaign = load_campaign(path)
+    assert campaign.scenario.name == "default" and campaign.scenario.simulation.duration == 20.0
+    assert campaign.scenario_ref == "default"
 
 
 @pytest.mark.parametrize("old, new, message", BAD)

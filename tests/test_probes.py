@@ -328,3 +328,32 @@ def test_ctrl_c_while_the_package_imports(tmp_path):
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=30)
         assert proc.returncode == 130 and "Traceback" not in err, (delay, err)
+
+
+@pytest.mark.parametrize("value", ['["paper"]', '{ name = "paper" }', "3"])
+def test_an_arm_that_is_not_a_name_is_refused(root, tmp_path, capsys, value):
+    """arm = a list, an inline table or a number: one line naming 'arm', not an unhashable type."""
+    text = (root / "scenarios" / "default.toml").read_text()
+    (tmp_path / "d.toml").write_text(text.replace('name = "default"', f'name = "d"\narm = {value}', 1))
+    _refused(["simulate", tmp_path / "d.toml", "--duration", "0.1", "--no-plots"], capsys, "'arm' must be one of")
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--risk", "1e-320"], "more than 1,000,000"),
+        (["--budget", "1000000000"], "from 1 to 1,000,000"),
+    ],
+)
+def test_verdict_sizes_beyond_reach_are_refused(capsys, args, message):
+    """A risk so small that the run count is infinite, a falsifier budget beyond any certificate's:
+    refused up front, with no OverflowError and no endless search."""
+    _refused(["verify-gains", "certified", *args], capsys, message)
+
+
+def test_a_confidence_with_spaces_is_read(capsys):
+    """--confidence "1 - 0.1" as 1-0.1: spaces are ignored (22 runs at risk 0.1 and beta 0.1)."""
+    code, out, err = run_cli(["verify-gains", "certified", "--confidence", "1 - 0.1", "--risk", "0.1", "--json",
+                              "--budget", "32", "--quiet"], capsys)  # fmt: skip
+    assert code in (0, 1), err
+    assert json.loads(out)["certificate"]["runs"] == 22

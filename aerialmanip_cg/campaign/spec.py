@@ -114,12 +114,26 @@ def parse_campaign(data: dict, path: str, document: dict | None = None) -> Campa
         raise CampaignError(str(exc)) from None
 
 
+def _scenario_file(ref: str, path: str) -> Path:
+    """The campaign's scenario: a file relative to the campaign file, or else, for a bare name, a
+    shipped scenario of that name (as `simulate NAME` finds it)."""
+    from aerialmanip_cg.builtin import resolve
+
+    candidate = Path(path).parent / ref
+    if candidate.exists() or Path(ref).suffix or len(Path(ref).parts) > 1:
+        return candidate
+    try:
+        return resolve(ref, "scenarios")
+    except ScenarioError as exc:
+        raise CampaignError(f"{path}: 'scenario' {exc}") from None
+
+
 def _parse_campaign(data: dict, path: str, document: dict | None) -> Campaign:
     top = Reader(data, path)
     scenario_rel = top.get("scenario")
     if not isinstance(scenario_rel, str) or not scenario_rel:
         raise CampaignError(f"{path}: 'scenario' must be the path of a scenario file, got {scenario_rel!r}")
-    scenario_path = Path(path).parent / scenario_rel
+    scenario_path = _scenario_file(scenario_rel, path)
     if document is None:
         document = read_toml(scenario_path)
     try:

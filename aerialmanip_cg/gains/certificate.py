@@ -32,12 +32,14 @@ def sample_size(risk: float, beta: float) -> int:
     """N = ceil(ln(1/beta) / -ln(1 - risk)): the runs that certify P(fail) <= risk at 1 - beta."""
     if not 0 < risk < 1 or not 0 < beta < 1:
         raise ScenarioError(f"the risk and 1 - confidence must be in (0, 1), got {risk} and {beta}")
-    n = math.ceil(math.log(1.0 / beta) / -math.log1p(-risk))
-    if n > MAX_RUNS:
+    # -log(beta), not log(1 / beta): 1 / beta overflows for the smallest beta; the quotient is
+    # checked before ceil, which cannot take the inf that a risk of 1e-320 gives.
+    runs = -math.log(beta) / -math.log1p(-risk)
+    if not runs <= MAX_RUNS:
         raise ScenarioError(
-            f"risk {risk:g} at confidence 1 - {beta:g} needs {n:,} runs, more than {MAX_RUNS:,}: ask for less"
+            f"risk {risk:g} at confidence 1 - {beta:g} needs {runs:,.0f} runs, more than {MAX_RUNS:,}: ask for less"
         )
-    return n
+    return math.ceil(runs)
 
 
 _lgamma = np.vectorize(math.lgamma, otypes=[float])
