@@ -17,8 +17,11 @@ $(STAMP): $(SOURCES)
 	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
 
-$(DEV_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e ".[campaign,test,codegen]"
+# The extras' packages alone: installing the package again with its extras would compile the core
+# a second time.
+$(DEV_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/python -c 'import tomllib; x = tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]; print("\n".join(x["campaign"] + x["test"] + x["codegen"]))' > $(VENV)/extras.txt
+	$(BIN)/python -m pip install --quiet -r $(VENV)/extras.txt
 	touch $(DEV_STAMP)
 
 setup: $(STAMP)
@@ -48,6 +51,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
 	$(BIN)/python benchmarks/bench_certificate.py
+	$(BIN)/python benchmarks/bench_build.py
 
 ## The README's images, from the code (docs/readme_images.py).
 readme-images: setup-dev
@@ -71,7 +75,8 @@ firmware-deps:
 
 ## The firmware example: a fixed-rate loop with the controller unit against the compiled plant.
 PY ?= $(if $(wildcard $(BIN)/python),$(BIN)/python,$(PYTHON))
-HOST_CFLAGS := -O2 -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Werror -Igenerated
+# -O1, as setup.py builds the core: the model compiles a third faster and runs as fast.
+HOST_CFLAGS := -O1 -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Werror -Igenerated
 ARM_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2 -std=c99
 
 # The data files come from the package: a fresh clone sets it up first.

@@ -5,15 +5,18 @@ so that processes that must run the same code (campaign workers) can check that 
 """
 
 import hashlib
+import os
 import platform
 import shutil
 import subprocess
 import sys
 import sysconfig
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 
 NATIVE = "aerialmanip_cg/_native"
@@ -66,6 +69,11 @@ def lane_core_buildable() -> bool:
 
 LANES = lane_core_buildable()
 
+# -O1: the straight-line model files compile in 15 s instead of 23 s at -O2 and run as fast
+# (closed-loop RHS 268-280 ns at either level, benchmarks/bench_build.py); C99 without fast-math
+# gives the same bits at any level. The lane files set their own level (lanes_<isa>.c).
+OPTIMIZATION = "-O1"
+
 
 def code_hash(paths: list[str]) -> str:
     digest = hashlib.sha256()
@@ -87,8 +95,29 @@ class BuildWithData(build_py):
                 shutil.copyfile(path, target / path.name)
 
 
+class ParallelBuildExt(build_ext):
+    """Compile the extension's sources one compiler process per core (setuptools compiles one
+    file at a time), the largest first so that the long ones do not finish last."""
+
+    def build_extension(self, ext):
+        compile_one = self.compiler.compile
+
+        def compile_all(sources, *args, **kwargs):
+            order = sorted(sources, key=lambda src: -Path(src).stat().st_size)
+            with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+                built = pool.map(lambda src: compile_one([src], *args, **kwargs), order)
+                objects = dict(zip(order, built, strict=True))
+            return [obj for src in sources for obj in objects[src]]
+
+        self.compiler.compile = compile_all
+        try:
+            super().build_extension(ext)
+        finally:
+            del self.compiler.compile
+
+
 setup(
-    cmdclass={"build_py": BuildWithData},
+    cmdclass={"build_py": BuildWithData, "build_ext": ParallelBuildExt},
     ext_modules=[
         Extension(
             "aerialmanip_cg._core",
@@ -96,7 +125,7 @@ setup(
             include_dirs=["generated", "aerialmanip_cg/_native"],
             define_macros=[("AMCG_CODE_HASH", f'"{code_hash(SOURCES + HEADERS)}"')]
             + ([("AMCG_LANE_BUILD", "1")] if LANES else []),
-            extra_compile_args=["-O2", "-std=c99", "-fno-math-errno"] + (["-fopenmp-simd"] if LANES else []),
+            extra_compile_args=[OPTIMIZATION, "-std=c99", "-fno-math-errno"] + (["-fopenmp-simd"] if LANES else []),
             libraries=["mvec", "m"] if LANES else [],
             depends=HEADERS,
         )

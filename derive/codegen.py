@@ -5,7 +5,9 @@ on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set
 """
 
 import argparse
+import os
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -751,24 +753,60 @@ def write_pair(target: Target, model: LagrangianModel, own: list[Generated], out
     )
 
 
+def generate(out: Path, arm_names: list[str] | None) -> None:
+    """Every file of the pairs (of these arms only, when given) and the registry, into out."""
+    pairs = targets()
+    write_registry(pairs, out)
+    for arm in dict.fromkeys(t.arm for t in pairs):
+        if arm_names is not None and arm.name not in arm_names:
+            continue
+        model = derive_model(arm)
+        own = plant_functions(model)
+        for target in (t for t in pairs if t.arm == arm):
+            write_pair(target, model, own, out)
+
+
+def install(staged: Path, out: Path, complete: bool) -> list[str]:
+    """Move the staged files into out, each replaced atomically and only where its bytes changed
+    (an unchanged file keeps its time stamp, so nothing is recompiled for it); when the staging
+    is complete, files of out that it no longer holds are removed. Returns the names changed."""
+    out.mkdir(parents=True, exist_ok=True)
+    changed = []
+    for path in sorted(staged.iterdir()):
+        target = out / path.name
+        if not target.exists() or target.read_bytes() != path.read_bytes():
+            os.replace(path, target)
+            changed.append(path.name)
+    if complete:
+        produced = {p.name for p in staged.iterdir()} | set(changed)
+        for stale in sorted(out.glob("amcg*")):
+            if stale.name not in produced:
+                stale.unlink()
+                changed.append(stale.name)
+    return changed
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "generated", help="output folder")
     parser.add_argument("--arm", action="append", help="write this arm's files only (repeatable; default: all)")
     args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
-    pairs = targets()
-    unknown = set(args.arm or ()) - {t.arm.name for t in pairs}
-    if unknown:
-        parser.error(f"no arm {sorted(unknown)} in derive.arms.SHIPPED {list(arms.SHIPPED)}")
-    write_registry(pairs, args.out)
-    for arm in dict.fromkeys(t.arm for t in pairs):
-        if args.arm is not None and arm.name not in args.arm:
-            continue
-        model = derive_model(arm)
-        own = plant_functions(model)
-        for target in (t for t in pairs if t.arm == arm):
-            write_pair(target, model, own, args.out)
+    try:
+        unknown = set(args.arm or ()) - {t.arm.name for t in targets()}
+        if unknown:
+            parser.error(f"no arm {sorted(unknown)} in derive.arms.SHIPPED {list(arms.SHIPPED)}")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        # Everything is written beside the output first: a failure leaves the output as it was.
+        with tempfile.TemporaryDirectory(dir=args.out.parent, prefix=".codegen-") as staging:
+            generate(Path(staging), args.arm)
+            changed = install(Path(staging), args.out, complete=args.arm is None)
+    except KeyboardInterrupt:
+        print(f"codegen: interrupted; {args.out} is as it was", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - one line naming the cause, whatever the derivation raised
+        print(f"codegen: {type(exc).__name__}: {exc}; {args.out} is as it was", file=sys.stderr)
+        return 2
+    print(f"codegen: {len(changed)} file(s) of {args.out} changed" + (f": {', '.join(changed)}" if changed else ""))
     return 0
 
 

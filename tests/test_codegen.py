@@ -91,3 +91,47 @@ def test_compiled_core_agrees_with_casadi_virtual_machine(models, arm, controlle
                 np.testing.assert_allclose(
                     got, want, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(want).max()), err_msg=g.name
                 )
+
+
+def test_a_failed_codegen_leaves_the_output_as_it_was(tmp_path, monkeypatch, capsys):
+    """A derivation that fails after writing part of its files (here: a missing scenario, as a
+    new arm's first `make codegen` met it) changes nothing in the output folder and says why in
+    one line, exit 2."""
+    from derive import codegen
+
+    out = tmp_path / "generated"
+    out.mkdir()
+    (out / "amcg_model.c").write_text("the committed file\n")
+
+    def partial(staging, arm_names):
+        (staging / "amcg_model.c").write_text("half of a new file")
+        raise FileNotFoundError(2, "No such file or directory", "scenarios/wrist.toml")
+
+    monkeypatch.setattr(codegen, "generate", partial)
+    assert codegen.main(["--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "scenarios/wrist.toml" in err and "as it was" in err
+    assert [p.name for p in out.iterdir()] == ["amcg_model.c"]
+    assert (out / "amcg_model.c").read_text() == "the committed file\n"
+    assert not list(tmp_path.glob(".codegen-*"))
+
+
+def test_codegen_replaces_only_the_files_that_changed(tmp_path):
+    """An unchanged file keeps its time stamp (make recompiles nothing for it); a changed one is
+    replaced; a file the generation no longer writes is removed."""
+    import os
+
+    from derive.codegen import install
+
+    out, staged = tmp_path / "generated", tmp_path / "staged"
+    out.mkdir()
+    staged.mkdir()
+    for name, text in (("amcg_same.c", "same"), ("amcg_changed.c", "old"), ("amcg_stale.c", "gone")):
+        (out / name).write_text(text)
+        os.utime(out / name, (1_000_000, 1_000_000))
+    (staged / "amcg_same.c").write_text("same")
+    (staged / "amcg_changed.c").write_text("new")
+    assert sorted(install(staged, out, complete=True)) == ["amcg_changed.c", "amcg_stale.c"]
+    assert sorted(p.name for p in out.iterdir()) == ["amcg_changed.c", "amcg_same.c"]
+    assert (out / "amcg_same.c").stat().st_mtime == 1_000_000
+    assert (out / "amcg_changed.c").read_text() == "new"
