@@ -115,6 +115,8 @@ def _simulate(args) -> int:
         progress=None if args.quiet else _ProgressLine("simulating"),
     )
     code = _report_run(result, out, args.no_plots, args.format, args.dpi)
+    if code == EXIT_OK:
+        code = _judge_requirements(result)
     if args.animate:
         from aerialmanip_cg.animation import Frames, animate
 
@@ -200,6 +202,43 @@ def _output_folder(out: Path) -> Path:
     return out
 
 
+def _named_folder(text: str) -> Path:
+    """--out as given; an empty one names no folder (Path('') would be the working folder)."""
+    if not text.strip():
+        raise ValueError(f"--out {text!r} names no folder")
+    return Path(text)
+
+
+def _check_plot(path: Path, scenario) -> None:
+    """--plot checked before any run: a PNG file name whose folder exists or can be made, and a
+    scenario of the paper's controller (the maps are of its gains)."""
+    from aerialmanip_cg.core import DEFAULT_CONTROLLER
+
+    if scenario.controller != DEFAULT_CONTROLLER:
+        raise ValueError(
+            f"--plot: the admissible-gain maps are of the '{DEFAULT_CONTROLLER}' controller's gains, and "
+            f"{scenario.name} uses '{scenario.controller}'"
+        )
+    if path.suffix.lower() != ".png" or path.is_dir():
+        raise ValueError(f"--plot {path}: must name a .png file")
+    _check_writable(path, "--plot")
+
+
+def _check_writable(path: Path, option: str) -> None:
+    """A file can be written at path (its folders made as needed), tried with a temporary file in
+    the nearest folder that exists: permissions alone do not tell (root, read-only mounts, /proc)."""
+    import tempfile
+
+    folder = next(p for p in path.absolute().parents if p.exists())
+    if not folder.is_dir():
+        raise ValueError(f"{option} {path}: {folder} is a file, not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{option} {path}: cannot write in {folder}: {exc.strerror}") from None
+
+
 def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 110) -> int:
     """Write a run's files and print what it did. The folder keeps only this run's outputs: the
     files an earlier run wrote there (and only those) are removed first."""
@@ -243,11 +282,33 @@ def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 
     return EXIT_OK if result.status.ok else EXIT_FAILED
 
 
+def _judge_requirements(result) -> int:
+    """A completed run against its scenario's [requirements], as a certificate judges it: exit 1
+    naming each one it fails, so that a replayed failure (--draw, a counterexample) fails again."""
+    from aerialmanip_cg.uncertainty import parse_requirements, violated
+
+    scenario = result.scenario
+    required = parse_requirements(dict(scenario.requirements), f"{scenario.source or scenario.name}: [requirements]")
+    if required and result.t[-1] < scenario.simulation.transient:
+        print("  [requirements] not judged: the run ended before its transient")
+        return EXIT_OK
+    failures = violated(result.metrics, required)
+    if failures:
+        print(f"  FAILED [requirements]: {'; '.join(failures)}")
+        return EXIT_FAILED
+    if required:
+        print(f"  met [requirements]: {', '.join(required)}")
+    return EXIT_OK
+
+
 def _verify_gains(args) -> int:
     from aerialmanip_cg.gains import format_report, verify_gains
+    from aerialmanip_cg.gains.falsify import counterexample_folder
 
     scenario = load_scenario(args.scenario)
-    out = _output_folder(Path(args.out)) if args.out else None
+    out = counterexample_folder(_output_folder(_named_folder(args.out))) if args.out is not None else None
+    if args.plot:
+        _check_plot(Path(args.plot), scenario)
     progress = None if args.quiet else _ProgressLine("verifying gains")
     report = verify_gains(
         scenario,
@@ -278,10 +339,10 @@ def _verify_gains(args) -> int:
 
 
 def _falsify(args) -> int:
-    from aerialmanip_cg.gains.falsify import falsify, write_counterexamples
+    from aerialmanip_cg.gains.falsify import counterexample_folder, falsify, write_counterexamples
 
     scenario = load_scenario(args.scenario)
-    out = _output_folder(Path(args.out))
+    out = counterexample_folder(_output_folder(_named_folder(args.out)))
     result = falsify(
         scenario,
         budget=args.budget,
@@ -305,6 +366,7 @@ def _tune(args) -> int:
     out = Path(args.out)
     if out.exists() and out.is_dir():
         raise ValueError(f"{out}: --out must be a file, not a folder")
+    _check_writable(out, "--out")
     if out.exists() and out.resolve() == Path(scenario.source).resolve():
         raise ValueError(f"{out}: --out is the input scenario; write the tuned design to another file")
     result = tune(

@@ -392,9 +392,9 @@ def apply(base: Scenario, dispersions: tuple[Dispersion, ...], values: dict[str,
     (the scenario parser's checks); UncertaintyError names a draw that makes an invalid scenario.
     plant.* changes leave the controller's model as it was."""
     pending: dict[str, dict] = {}
-    for d in dispersions:
-        d.changes(values[d.name], base, pending)
     try:
+        for d in dispersions:
+            d.changes(values[d.name], base, pending)  # a sine is rebuilt here, with its checks
         tables = {}
         for table, fields in pending.items():
             if "sines" in fields:
@@ -434,15 +434,21 @@ def parse_requirements(table: Any, where: str) -> dict[str, float]:
     return {k: v for k, v in bounds.items() if v is not None}
 
 
-def failed(status: str, metrics: dict[str, float], requirements: dict[str, float]) -> bool:
-    """A run fails when it stopped early (a guard) or a metric crosses its bound."""
-    if status != "completed":
-        return True
+def violated(metrics: dict[str, float], requirements: dict[str, float]) -> list[str]:
+    """The requirements a run's metrics fail, each as 'metric = value > bound' (or < for a lower
+    bound; a metric that is not finite fails its bound)."""
+    out = []
     for key, bound in requirements.items():
         value = metrics[key]
-        if not math.isfinite(value) or (value < bound if key in LOWER_BOUNDED else value > bound):
-            return True
-    return False
+        lower = key in LOWER_BOUNDED
+        if not math.isfinite(value) or (value < bound if lower else value > bound):
+            out.append(f"{key} = {value:.6g} {'<' if lower else '>'} {bound:g}")
+    return out
+
+
+def failed(status: str, metrics: dict[str, float], requirements: dict[str, float]) -> bool:
+    """A run fails when it stopped early (a guard) or a metric crosses its bound."""
+    return status != "completed" or bool(violated(metrics, requirements))
 
 
 def requirement_margins(

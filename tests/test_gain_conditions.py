@@ -283,6 +283,21 @@ def test_tune_writes_only_gains_and_beats_its_input(root, tmp_path):
     assert text.startswith("#: [gains] by `aerialmanip-cg tune`") and "verify-gains:" in text
     again = tuned_text(text, r)
     assert again.count("#: [gains] by") == 1
+    # Edited as TOML, not by pattern: a "[gains]" line inside a multi-line description, a table
+    # written [ gains ], or none at all (every gain at its default) all fly the tuned gains, and
+    # every comment of the input is kept.
+    plain = source.read_text()
+    description = next(line for line in plain.splitlines() if line.startswith("description = "))
+    hostile = plain.replace("\n[gains]", "\n[ gains ]  # spaced").replace(
+        description, 'description = """Retired\n[gains]\nk1_star = 99.0\n"""', 1
+    )
+    gains_start = plain.index("\n[gains]") + 1
+    no_gains = plain[:gains_start] + plain[plain.index("\n[", gains_start + 1) + 1 :]
+    for variant in (hostile, no_gains):
+        written = tuned_text(variant, r)
+        assert am.load_scenario(written).gains == r.gains
+        kept = [line for line in variant.splitlines() if line.lstrip().startswith("#")]
+        assert all(line in written for line in kept)
 
 
 def test_tune_refuses_what_it_cannot_search(retired):

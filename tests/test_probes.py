@@ -357,3 +357,66 @@ def test_a_confidence_with_spaces_is_read(capsys):
                               "--budget", "32", "--quiet"], capsys)  # fmt: skip
     assert code in (0, 1), err
     assert json.loads(out)["certificate"]["runs"] == 22
+
+
+def test_simulate_judges_the_scenarios_requirements(root, tmp_path, capsys):
+    """A run that completes but fails a [requirements] bound exits 1 and names it, as the
+    certificate counts it: every replay line and counterexample of a requirement fails again."""
+    text = (root / "scenarios" / "default.toml").read_text().replace("ee_error_max = 0.02 ", "ee_error_max = 0.001 ")
+    (tmp_path / "tight.toml").write_text(text)
+    code, out, _ = run_cli(["simulate", tmp_path / "tight.toml", "--duration", "6", "--no-plots", "--out",
+                            tmp_path / "o"], capsys)  # fmt: skip
+    assert code == 1 and "FAILED [requirements]: ee_error_max = " in out and "> 0.001" in out
+    code, out, _ = run_cli(["simulate", "default", "--duration", "6", "--no-plots", "--out", tmp_path / "p"], capsys)
+    assert code == 0 and "met [requirements]: ee_error_max" in out
+
+
+def test_counterexample_folders_hold_this_search_only(tmp_path, capsys):
+    """--out '' names no folder; a counterexample-1.toml that is a folder is refused before the
+    search; counterexample files of an earlier search are removed (other files are kept), so a
+    PASS never sits beside an old counterexample."""
+    _refused(["falsify", "default", "--out", "", "--budget", "32"], capsys, "names no folder")
+    (tmp_path / "a" / "counterexample-1.toml").mkdir(parents=True)
+    _refused(["falsify", "default", "--out", tmp_path / "a", "--budget", "32"], capsys, "is a folder")
+    folder = tmp_path / "b"
+    folder.mkdir()
+    (folder / "counterexample-2.toml").write_text("stale")
+    (folder / "counterexample-notes.toml").write_text("the user's")
+    code, out, _ = run_cli(["verify-gains", "certified", "--out", folder, "--budget", "64", "--quiet"], capsys)
+    assert code == 0 and "PASS" in out
+    assert sorted(p.name for p in folder.iterdir()) == ["counterexample-notes.toml"]
+
+
+@pytest.mark.parametrize(
+    "plot, message",
+    [("maps.txt", "must name a .png file"), (".", "must name a .png file"), ("afile/x.png", "is a file, not a folder")],
+)
+def test_plot_paths_are_checked_before_the_runs(tmp_path, capsys, monkeypatch, plot, message):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "afile").write_text("")
+    _refused(["verify-gains", "certified", "--plot", plot], capsys, message)
+
+
+def test_plot_of_another_controller_is_refused_for_its_reason(capsys):
+    _refused(["verify-gains", "integral", "--plot", "x.png"], capsys, "maps are of the 'paper' controller's gains")
+
+
+def test_tune_checks_its_output_first_and_takes_any_seed(tmp_path, capsys):
+    """--out under a file is refused before minutes of search; a seed past CMA-ES's own range
+    (2^32 - 1) is folded into it, not passed on to fail there."""
+    (tmp_path / "afile").write_text("")
+    _refused(["tune", "certified", "--out", tmp_path / "afile" / "t.toml"], capsys, "is a file, not a folder")
+    code, out, err = run_cli(["tune", "certified", "--out", tmp_path / "t.toml", "--seed", "4294967295",
+                              "--design-draws", "8", "--evaluations", "12", "--rounds", "1", "--budget", "32",
+                              "--quiet"], capsys)  # fmt: skip
+    assert code in (0, 1) and "Traceback" not in err and "Seed must be" not in err, err
+
+
+def test_a_dispersed_sine_that_can_turn_negative_names_its_entry(root, tmp_path, capsys):
+    """A sine's frequency dispersed by a normal can be drawn negative: the file and the
+    [uncertainty] entry are named (the sine's own check used to speak alone)."""
+    text = (root / "scenarios" / "default.toml").read_text()
+    entry = '"reference.sines[0].frequency" = { distribution = "normal", mean = 0.8, std = 0.2 }'
+    (tmp_path / "s.toml").write_text(text.replace("[requirements]", f"{entry}\n\n[requirements]", 1))
+    err = _refused(["verify-gains", tmp_path / "s.toml"], capsys, "'reference.sines[0].frequency' can draw")
+    assert "s.toml: [uncertainty]" in err and "a truncnormal bounds the draws" in err

@@ -250,6 +250,19 @@ def _example(entry: tuple[float, tuple]) -> Counterexample:
     return Counterexample(margin, status, t_stop, values, x0, pinned(scenario, x0), nearest)
 
 
+def counterexample_folder(out: Path) -> Path:
+    """out made ready for write_counterexamples before any run: the files it will write are not
+    folders, and the counterexample files an earlier search left there (and only those) are
+    removed, so that the folder holds this search's counterexamples or none."""
+    for k in range(1, KEEP + 1):
+        if (out / f"counterexample-{k}.toml").is_dir():
+            raise ScenarioError(f"{out / f'counterexample-{k}.toml'}: is a folder, where a counterexample is written")
+    for old in out.glob("counterexample-*.toml"):
+        if old.stem.removeprefix("counterexample-").isdigit() and old.is_file():
+            old.unlink()
+    return out
+
+
 def write_counterexamples(result: Falsification, out: Path, source: Scenario) -> list[Path]:
     """Each counterexample as a scenario file in out (counterexample-K.toml) that `aerialmanip-cg
     simulate` reproduces: its initial state and every drawn value written in."""

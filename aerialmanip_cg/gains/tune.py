@@ -21,7 +21,6 @@ design of Campi and Garatti.
 """
 
 import math
-import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -175,8 +174,10 @@ def tune(
     base_failures, base_p95 = int(baseline.failed.sum()), _score(baseline)[2]
     best, report, tried = x0, None, 0
     for tried in range(1, rounds + 1):
+        # CMA-ES takes seeds 1 .. 2^32 - 1 (0 is its clock); seed + tried for every seed below that.
+        es_seed = 1 + (seed + tried - 1) % (2**32 - 1)
         es = cma.CMAEvolutionStrategy(
-            best, 0.5, {"bounds": [list(low), list(high)], "popsize": 12, "seed": seed + tried, "verbose": -9}
+            best, 0.5, {"bounds": [list(low), list(high)], "popsize": 12, "seed": es_seed, "verbose": -9}
         )
         es.optimize(evaluate, maxfun=evaluations)
         best = np.clip(es.result.xbest, low, high)
@@ -214,25 +215,29 @@ def tune(
     return result
 
 
-_TABLE = re.compile(r"^\s*\[")
 _HEADER_MARK = "#:"
 
 
 def tuned_text(source: str, result: TuneResult) -> str:
-    """The scenario file's text with only its [gains] table replaced, and a header that records
-    the search, the certificate and the trade-off (an earlier tune's header is replaced)."""
+    """The scenario file's text with only its [gains] values replaced (or a [gains] table added),
+    edited as TOML with tomlkit, which keeps every comment and the layout of the rest; and a header
+    that records the search, the certificate and the trade-off (an earlier tune's is replaced)."""
+    import tomlkit
+
     lines = source.splitlines()
     while lines and lines[0].startswith(_HEADER_MARK):
         lines.pop(0)
-    start = next((i for i, line in enumerate(lines) if re.match(r"^\s*\[gains\]\s*(#.*)?$", line)), None)
-    if start is None:
-        raise ScenarioError("the scenario file has no [gains] table to replace")
-    end = next((i for i in range(start + 1, len(lines)) if _TABLE.match(lines[i])), len(lines))
-    while end > start + 1 and not lines[end - 1].strip():
-        end -= 1
+    doc = tomlkit.parse("\n".join(lines) + "\n")
+    if "gains" not in doc:
+        doc["gains"] = tomlkit.table()
+    table = doc["gains"]
     g = result.gains
     names = type(g).names()
-    block = ["[gains]"] + [f"{n} = {getattr(g, n)!r}" for n in names] + [f'saturation = "{g.saturation}"']
+    for key in [k for k in table if k not in (*names, "saturation")]:
+        del table[key]  # a gain of another controller cannot be in a valid file; nothing else is
+    for n in names:
+        table[n] = float(getattr(g, n))
+    table["saturation"] = g.saturation
     searched = ", ".join(n for n in names if n not in result.kept)
     tradeoff = "; ".join(f"{where}: {p * 1e3:.3g} mm" for where, p in result.tradeoff[:6] if math.isfinite(p))
     header = [
@@ -247,7 +252,7 @@ def tuned_text(source: str, result: TuneResult) -> str:
     ]
     if result.report is not None:
         header.append(f"{_HEADER_MARK} verify-gains: {result.report.verdict()}")
-    return "\n".join(header + lines[:start] + block + lines[end:]) + "\n"
+    return "\n".join(header) + "\n" + tomlkit.dumps(doc)
 
 
 def write_tuned(source_path: Path, result: TuneResult, out: Path) -> None:
