@@ -83,11 +83,16 @@ ARM_FLAGS := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2 -std
 build/firmware_scenario.txt build/qemu_states.h: examples/firmware/write_scenario.py scenarios/default.toml generated/amcg_model.h | $(STAMP)
 	$(PY) examples/firmware/write_scenario.py scenarios/default.toml build
 
-build/firmware-example: examples/firmware/main.c generated/amcg_model.c generated/amcg_controller.c build/firmware_scenario.txt
-	$(CC) $(HOST_CFLAGS) examples/firmware/main.c generated/amcg_model.c generated/amcg_controller.c -lm -o $@
+# The plant the example flies (1.7 MB of C), compiled once for both examples.
+build/amcg_model.o: generated/amcg_model.c generated/amcg_model.h
+	mkdir -p build
+	$(CC) $(HOST_CFLAGS) -c generated/amcg_model.c -o $@
 
-build/firmware-example-f32: examples/firmware/main.c generated/amcg_model.c generated/amcg32_controller.c build/firmware_scenario.txt
-	$(CC) $(HOST_CFLAGS) -DAMCG_F32 examples/firmware/main.c generated/amcg_model.c generated/amcg32_controller.c -lm -o $@
+build/firmware-example: examples/firmware/main.c build/amcg_model.o generated/amcg_controller.c build/firmware_scenario.txt
+	$(CC) $(HOST_CFLAGS) examples/firmware/main.c build/amcg_model.o generated/amcg_controller.c -lm -o $@
+
+build/firmware-example-f32: examples/firmware/main.c build/amcg_model.o generated/amcg32_controller.c build/firmware_scenario.txt
+	$(CC) $(HOST_CFLAGS) -DAMCG_F32 examples/firmware/main.c build/amcg_model.o generated/amcg32_controller.c -lm -o $@
 
 firmware-example: build/firmware-example build/firmware-example-f32
 

@@ -41,9 +41,10 @@ from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of, values_at, w
 
 BUDGET = 2000
 # The smallest population of the search on the margin: CMA-ES's own default (4 + 3 ln n) is
-# smaller than a lane call needs. The searches on its parts share that call, with smaller ones.
+# smaller than a lane call needs. One search on a part shares each call, with PART_SHARE of it.
 MIN_POPULATION = 32
 MIN_PART_POPULATION = 16
+PART_SHARE = 0.5
 # Counterexamples kept: the most negative margins of the generation that found them.
 KEEP = 3
 
@@ -207,19 +208,21 @@ def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, fo
     """CMA-ES on the margin, and on each of its parts that can fire (finite in the first
     generation), until the budget is spent or a run fails; returns the restarts.
 
-    Every generation asks the margin's search for its population and the parts' searches, in
-    turn, for as many runs again: the margin keeps half the runs (where it is not masked it is
-    the fastest way to a failure), and no part goes unsearched."""
+    Every generation asks the margin's search for its population and, in turn, one part's search
+    for PART_SHARE of that: where the margin is not masked it is the fastest way to a failure, and
+    no part goes unsearched. A part that is the smallest in most of the margin search's last runs
+    is what that search already minimizes, and waits for its next turn."""
     margin = _Objective(None, dim, max(MIN_POPULATION, 4 + int(3 * math.log(dim))), rng)
     parts: list[_Objective] = []
-    turn, first = 0, True
+    turn, led = 0, None
     while spent() < budget and not found():
         chosen = [margin]
-        share = 0
-        while parts and share < margin.population and len(chosen) <= len(parts):
-            chosen.append(parts[turn % len(parts)])
-            share += chosen[-1].population
+        for _ in range(len(parts)):
+            candidate = parts[turn % len(parts)]
             turn += 1
+            if candidate.part != led:
+                chosen.append(candidate)
+                break
         asked = []
         for search in chosen:
             take = min(search.population, budget - spent() - sum(len(x) for _, x in asked))
@@ -235,13 +238,15 @@ def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, fo
                 search.es.tell(list(x), list(np.maximum(search.values(out, rows), -1e6)))
             if search.es.stop():
                 search.restart()
-        if first:
+        if led is None and not parts:
             # A part that is +inf in every run is a guard that cannot fire (no limit) or a
             # requirement no run reaches: nothing to search. With one part left it is the margin.
-            population = max(MIN_PART_POPULATION, 4 + int(3 * math.log(dim)))
+            population = max(MIN_PART_POPULATION, int(PART_SHARE * margin.population))
             live = [name for name, m in out.parts.items() if np.isfinite(m).any()]
             parts = [_Objective(name, dim, population, rng) for name in live] if len(live) > 1 else []
-            first = False
+        own = range(len(asked[0][1]))
+        leaders = [out.nearest(k) for k in own]
+        led = max(set(leaders), key=leaders.count) if leaders else None
     return sum(search.restarts for search in [margin, *parts])
 
 

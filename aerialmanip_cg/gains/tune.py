@@ -1,18 +1,19 @@
 """tune: robust gains. The design that tracks best over draws of the declared uncertainty, with
 none of them failing, then certified on fresh draws (docs/gain_conditions.md).
 
-The search runs over the logarithms of the starred gains, eps_bar, eps, k_P and k_D (less the
-ones held fixed), in a box from 1/100 to 100 times the scenario's values (eps and eps_bar at
-most 1). Every candidate flies the same N_design draws of [uncertainty] and [initial.spread]
-(common random numbers, so candidates differ by their gains alone), half of them with the
-initial state at a random vertex of its box, where the falsifier finds failures first. Its score is the objective,
+The search runs over the logarithms of the controller's gains (less the ones held fixed), in a
+box from 1/100 of the smaller to 100 times the larger of the scenario's value and the declared
+default, inside each gain's declared range (eps and eps_bar at most 1). Every candidate flies
+the same N_design draws of [uncertainty] and [initial.spread] (common random numbers, so
+candidates differ by their gains alone), half of them with the initial state at a random vertex
+of its box, where the falsifier finds failures first. Its score is the objective,
 the p95 of ee_error_max over those runs, when none fails and every run keeps a robustness margin
 of at least MARGIN_BUFFER (room for the draws the design set does not hold, which the falsifier
 looks for); 0.5 m plus the shortfall when one comes closer; otherwise 1 m plus the fraction that
 failed and the depth of the worst margin, so that the search is led back to zero failures.
 Candidates that are not locally stable, or whose RK4 step exceeds RK4_FRACTION of the largest
 stable one, score above every candidate that flies. CMA-ES searches the box from the scenario's
-gains.
+gains and, in the first round, from the declared defaults too (half the candidates each).
 
 The best design is then put to verify_gains (a certificate on fresh draws and the falsifier).
 When that fails, the failing draws and the falsifier's counterexamples join the design draws,
@@ -85,6 +86,18 @@ def _design_draws(u, seed: int, start: int, stop: int) -> list[tuple[Scenario, n
     return out
 
 
+def _box(x0: np.ndarray, defaults: np.ndarray, declared: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """The search box over the gains' logarithms: from 1/BOX of the smaller to BOX times the
+    larger of the input and the declared default, inside each gain's declared range."""
+    low = np.minimum(x0, defaults) - math.log(BOX)
+    high = np.maximum(x0, defaults) + math.log(BOX)
+    for i, g in enumerate(declared):
+        if g["low"] > 0:
+            low[i] = max(low[i], math.log(g["low"]))
+        high[i] = min(high[i], math.log(g["high"]))
+    return low, high
+
+
 def _score(outcomes) -> tuple[float, str, float]:
     """(score, class, p95 objective over the runs that have it) of a candidate's design runs
     (module docstring); the class names where the candidate stands for the trade-off record."""
@@ -131,8 +144,7 @@ def tune(
             f"tune searches the logarithm of each gain: {', '.join(zero)} = 0 cannot move; "
             "give it a positive value or --keep it"
         )
-    # The box is also held inside each gain's declared range (eps and eps_bar at most 1).
-    highs = {g["name"]: g["high"] for g in type(scenario.gains).declared}
+    declared = {g["name"]: g for g in type(scenario.gains).declared}
     u = uncertainty_of(scenario)
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
@@ -141,9 +153,8 @@ def tune(
     idx = sample_indices(scenario, poses, 4)
     lanes = widest_lanes(scenario)
     x0 = np.log([getattr(scenario.gains, n) for n in free])
-    low = x0 - math.log(BOX)
-    up = [min(v + math.log(BOX), math.log(highs[n])) for n, v in zip(free, x0, strict=True)]
-    high = np.array(up)
+    defaults = np.log([declared[n]["default"] for n in free])
+    low, high = _box(x0, defaults, [declared[n] for n in free])
     x0 = np.clip(x0, low, high)
     draws = _design_draws(u, seed, 0, design_draws)
     count = 0
@@ -176,11 +187,17 @@ def tune(
     for tried in range(1, rounds + 1):
         # CMA-ES takes seeds 1 .. 2^32 - 1 (0 is its clock); seed + tried for every seed below that.
         es_seed = 1 + (seed + tried - 1) % (2**32 - 1)
-        es = cma.CMAEvolutionStrategy(
-            best, 0.5, {"bounds": [list(low), list(high)], "popsize": 12, "seed": es_seed, "verbose": -9}
-        )
-        es.optimize(evaluate, maxfun=evaluations)
-        best = np.clip(es.result.xbest, low, high)
+        options = {"bounds": [list(low), list(high)], "popsize": 12, "seed": es_seed, "verbose": -9}
+        # The first round starts from the input and from the declared defaults, half the
+        # candidates each, and keeps the better: an input far from good gains is repaired from
+        # the defaults' side of the box. Later rounds start from the best so far.
+        starts = [best] if tried > 1 or np.allclose(best, np.clip(defaults, low, high)) else [best, defaults]
+        found = []
+        for start in starts:
+            es = cma.CMAEvolutionStrategy(np.clip(start, low, high), 0.5, options)
+            es.optimize(evaluate, maxfun=max(evaluations // len(starts), 1))
+            found.append((es.result.fbest, np.clip(es.result.xbest, low, high)))
+        best = min(found, key=lambda f: f[0])[1]
         tuned = _trial(scenario, free, best)
         report = verify_gains(tuned, maps=False, seed=seed, workers=workers, budget=budget)
         if report.passed:
