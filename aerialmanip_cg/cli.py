@@ -105,6 +105,7 @@ def _simulate(args) -> int:
         scenario = _drawn(scenario, args.draw, args.seed or 0)
     out = _output_folder(Path(args.out) if args.out else Path("out") / scenario.name)
     plan(scenario, args.duration, args.output_every)  # bad requests fail before any warning
+    required = _requirements(scenario)
     if not args.quiet:
         _warn(scenario, args.duration)
     result = simulate(
@@ -116,7 +117,7 @@ def _simulate(args) -> int:
     )
     code = _report_run(result, out, args.no_plots, args.format, args.dpi)
     if code == EXIT_OK:
-        code = _judge_requirements(result)
+        code = _judge_requirements(result, required)
     if args.animate:
         from aerialmanip_cg.animation import Frames, animate
 
@@ -282,13 +283,19 @@ def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 
     return EXIT_OK if result.status.ok else EXIT_FAILED
 
 
-def _judge_requirements(result) -> int:
+def _requirements(scenario) -> dict[str, float]:
+    """The scenario's [requirements], checked (before any run)."""
+    from aerialmanip_cg.uncertainty import parse_requirements
+
+    return parse_requirements(dict(scenario.requirements), f"{scenario.source or scenario.name}: [requirements]")
+
+
+def _judge_requirements(result, required: dict[str, float]) -> int:
     """A completed run against its scenario's [requirements], as a certificate judges it: exit 1
     naming each one it fails, so that a replayed failure (--draw, a counterexample) fails again."""
-    from aerialmanip_cg.uncertainty import parse_requirements, violated
+    from aerialmanip_cg.uncertainty import violated
 
     scenario = result.scenario
-    required = parse_requirements(dict(scenario.requirements), f"{scenario.source or scenario.name}: [requirements]")
     if required and result.t[-1] < scenario.simulation.transient:
         print("  [requirements] not judged: the run ended before its transient")
         return EXIT_OK
