@@ -10,6 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 import aerialmanip_cg as am
 from aerialmanip_cg.gains import tune, verify_gains
@@ -305,3 +306,29 @@ def test_tune_refuses_what_it_cannot_search(retired):
         tune(retired, keep=("k_Q",))
     with pytest.raises(am.ScenarioError, match="nothing to tune"):
         tune(retired, keep=tuple(am.scenario.GAIN_NAMES))
+
+
+def test_tune_certifies_on_draws_its_design_never_saw(root, tmp_path, capsys):
+    """Each round's certificate has a seed of its own, held at beta / rounds; a failed round's
+    seed joins the design seeds (its failures join the design draws); the file records both, and
+    verify-gains refuses to certify it on a design seed, through main."""
+    from aerialmanip_cg.gains.certificate import BETA, sample_size
+    from aerialmanip_cg.gains.provenance import design_seeds
+    from aerialmanip_cg.gains.tune import _DESIGN_SEED, certificate_seed, write_tuned
+
+    # model_error's uncertainty fails a quarter of the default gains' runs: a short search cannot
+    # pass its first certificate, so the second round runs.
+    source = root / "scenarios" / "model_error.toml"
+    r = tune(am.load_scenario(source), seed=3, design_draws=8, evaluations=12, rounds=2, budget=32)
+    assert r.rounds == 2 and r.design_seeds[0] == _DESIGN_SEED + 3
+    assert r.certificate_seed == certificate_seed(3, r.rounds) and r.certificate_seed not in r.design_seeds
+    assert r.design_seeds[1:] == [certificate_seed(3, k) for k in range(1, r.rounds)]
+    assert r.report.certificate.seed == r.certificate_seed
+    assert r.report.certificate.runs == sample_size(0.01, BETA / 2) > sample_size(0.01, BETA)
+    out = tmp_path / "tuned.toml"
+    write_tuned(source, r, out)
+    assert design_seeds(out.read_text()) == set(r.design_seeds)
+    code, _, err = run_cli(["verify-gains", out, "--seed", str(_DESIGN_SEED + 3), "--budget", "32"], capsys)
+    assert code == 2 and "its design saw the draws of seed 1000000003" in err
+    code, _, err = run_cli(["verify-gains", out, "--budget", "32", "--quiet"], capsys)
+    assert code in (0, 1), err

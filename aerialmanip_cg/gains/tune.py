@@ -18,7 +18,11 @@ gains and, in the first round, from the declared defaults too (half the candidat
 The best design is then put to verify_gains (a certificate on fresh draws and the falsifier).
 When that fails, the failing draws and the falsifier's counterexamples join the design draws,
 their number doubles, and the search runs again (at most ROUNDS times): the repetitive scenario
-design of Campi and Garatti.
+design of Campi and Garatti. Each round certifies on a seed of its own (certificate_seed), which
+no design step has used: the failures of round k join the design, so round k + 1 may not certify
+on them. Each round's certificate holds at 1 - beta / rounds, so that the one that passes holds
+at 1 - beta whichever round it was (the union bound). The written file records the seeds
+(gains/provenance.py), and verify-gains refuses to certify it on its design's.
 """
 
 import math
@@ -28,7 +32,9 @@ from pathlib import Path
 import numpy as np
 
 from aerialmanip_cg.files import atomic_write
+from aerialmanip_cg.gains import provenance
 from aerialmanip_cg.gains.bounds import arm_poses, reference_bounds
+from aerialmanip_cg.gains.certificate import BETA
 from aerialmanip_cg.gains.falsify import BUDGET
 from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import local_stability, sample_indices
@@ -44,8 +50,11 @@ MARGIN_BUFFER = 0.02
 N_DESIGN = 64
 ROUNDS = 4
 EVALUATIONS = 200  # candidates per round
-# The design draws' seed stream, apart from the certificate's seeds (0, 1, ...).
+# The seed streams (gains/provenance.py): the design draws', and each round's certificate's, apart
+# from each other and from verify-gains' default seeds (0, 1, ...).
 _DESIGN_SEED = 10**9
+_CERTIFICATE_SEED = 2 * 10**9
+MAX_ROUNDS = 100
 
 
 @dataclass
@@ -67,10 +76,18 @@ class TuneResult:
     design_failures: int = 0  # of the tuned gains, on every design draw (the added ones too)
     tradeoff: list[tuple[str, float]] = field(default_factory=list)  # (where a candidate stood, best p95 there)
     notes: list[str] = field(default_factory=list)
+    design_seeds: list[int] = field(default_factory=list)  # every draw the design saw is of these seeds
+    certificate_seed: int = 0  # the last round's certificate's: no design step saw its draws
+    rounds_allowed: int = ROUNDS  # beta is split over them
 
 
 def _trial(s: Scenario, free: tuple[str, ...], z: np.ndarray) -> Scenario:
     return replace(s, gains=replace(s.gains, **{n: float(math.exp(v)) for n, v in zip(free, z, strict=True)}))
+
+
+def certificate_seed(seed: int, round_: int) -> int:
+    """The seed of round round_'s certificate (1, 2, ...): a stream of its own for every round."""
+    return _CERTIFICATE_SEED + seed * MAX_ROUNDS + round_ - 1
 
 
 def _design_draws(u, seed: int, start: int, stop: int) -> list[tuple[Scenario, np.ndarray]]:
@@ -135,6 +152,11 @@ def tune(
     unknown = sorted(set(keep) - set(names))
     if unknown:
         raise ScenarioError(f"--keep: no gain named {', '.join(unknown)} (one of {', '.join(names)})")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= MAX_ROUNDS:
+        raise ScenarioError(f"--rounds must be from 1 to {MAX_ROUNDS}, got {rounds!r}")
+    for k in range(1, rounds + 1):
+        # A tuned input records what its own design saw: no round of this one may certify on it.
+        provenance.check_independent(scenario, certificate_seed(seed, k))
     free = tuple(n for n in names if n not in keep)
     if not free:
         raise ScenarioError("--keep holds every gain: there is nothing to tune")
@@ -183,7 +205,8 @@ def tune(
     base_runs = [(replace(s, gains=scenario.gains), x) for s, x in draws]
     baseline = run_outcomes(base_runs, u.requirements, lanes=lanes, workers=workers)
     base_failures, base_p95 = int(baseline.failed.sum()), _score(baseline)[2]
-    best, report, tried = x0, None, 0
+    best, report, tried, cert_seed = x0, None, 0, 0
+    design_seeds = [_DESIGN_SEED + seed]
     for tried in range(1, rounds + 1):
         # CMA-ES takes seeds 1 .. 2^32 - 1 (0 is its clock); seed + tried for every seed below that.
         es_seed = 1 + (seed + tried - 1) % (2**32 - 1)
@@ -199,12 +222,17 @@ def tune(
             found.append((es.result.fbest, np.clip(es.result.xbest, low, high)))
         best = min(found, key=lambda f: f[0])[1]
         tuned = _trial(scenario, free, best)
-        report = verify_gains(tuned, maps=False, seed=seed, workers=workers, budget=budget)
+        # Each round certifies on draws no design step has seen, at beta / rounds (module docstring).
+        cert_seed = certificate_seed(seed, tried)
+        report = verify_gains(tuned, maps=False, seed=cert_seed, beta=BETA / rounds, workers=workers, budget=budget)
         if report.passed:
             break
-        # Repetitive scenario design: what failed joins the design draws, which double.
+        # Repetitive scenario design: what failed joins the design draws, which double; this
+        # round's certificate seed is then the design's, and the next round certifies on another.
         more = _design_draws(u, seed, len(draws), 2 * len(draws))
-        failed = [u.draw(seed, f.run)[:2] for f in report.certificate.failed[:16]]
+        failed = [u.draw(cert_seed, f.run)[:2] for f in report.certificate.failed[:16]]
+        if tried < rounds:  # the next round's search sees them
+            design_seeds.append(cert_seed)
         examples = [(ex.scenario, ex.x0) for ex in report.falsification.counterexamples]
         examples.append((report.falsification.worst.scenario, report.falsification.worst.x0))
         draws = draws + more + failed + examples
@@ -227,12 +255,12 @@ def tune(
         baseline_draws=len(base_runs),
         tradeoff=sorted(seen.items(), key=lambda kv: (int(kv[0].split()[0]), kv[0])),
         design_failures=failures,
+        design_seeds=design_seeds,
+        certificate_seed=cert_seed,
+        rounds_allowed=rounds,
     )
     result.notes.append(f"{failures} of {len(draws)} design draws fail with the tuned gains")
     return result
-
-
-_HEADER_MARK = "#:"
 
 
 def tuned_text(source: str, result: TuneResult) -> str:
@@ -242,7 +270,7 @@ def tuned_text(source: str, result: TuneResult) -> str:
     import tomlkit
 
     lines = source.splitlines()
-    while lines and lines[0].startswith(_HEADER_MARK):
+    while lines and lines[0].startswith(provenance.MARK):
         lines.pop(0)
     doc = tomlkit.parse("\n".join(lines) + "\n")
     if "gains" not in doc:
@@ -258,17 +286,18 @@ def tuned_text(source: str, result: TuneResult) -> str:
     searched = ", ".join(n for n in names if n not in result.kept)
     tradeoff = "; ".join(f"{where}: {p * 1e3:.3g} mm" for where, p in result.tradeoff[:6] if math.isfinite(p))
     header = [
-        f"{_HEADER_MARK} [gains] by `aerialmanip-cg tune`: CMA-ES over the log of {searched}",
-        f"{_HEADER_MARK} (kept: {', '.join(result.kept) or 'none'}; eps_bar > eps required: "
+        f"{provenance.MARK} [gains] by `aerialmanip-cg tune`: CMA-ES over the log of {searched}",
+        f"{provenance.MARK} (kept: {', '.join(result.kept) or 'none'}; eps_bar > eps required: "
         f"{'yes' if result.paper_ordering else 'no'}), {result.evaluations} candidates, {result.rounds} round(s),",
-        f"{_HEADER_MARK} each on the same {result.design_draws} draws of [uncertainty] and [initial.spread].",
-        f"{_HEADER_MARK} Objective, p95 of {OBJECTIVE} over them: {result.objective * 1e3:.4g} mm, "
+        f"{provenance.MARK} each on the same {result.design_draws} draws of [uncertainty] and [initial.spread].",
+        f"{provenance.MARK} Objective, p95 of {OBJECTIVE} over them: {result.objective * 1e3:.4g} mm, "
         f"{result.design_failures} failed (the input gains on the first {result.baseline_draws}: "
         f"{result.baseline * 1e3:.4g} mm, {result.baseline_failures} failed).",
-        f"{_HEADER_MARK} Trade-off seen (the best p95 of the candidates in each class): {tradeoff or 'none'}.",
+        f"{provenance.MARK} Trade-off seen (the best p95 of the candidates in each class): {tradeoff or 'none'}.",
     ]
     if result.report is not None:
-        header.append(f"{_HEADER_MARK} verify-gains: {result.report.verdict()}")
+        header += provenance.record_lines(result.design_seeds, result.certificate_seed, BETA, result.rounds_allowed)
+        header.append(f"{provenance.MARK} verify-gains: {result.report.verdict()}")
     return "\n".join(header) + "\n" + tomlkit.dumps(doc)
 
 

@@ -26,6 +26,7 @@ from aerialmanip_cg.gains.bounds import arm_poses, disturbances, elbow_branch, r
 from aerialmanip_cg.gains.certificate import BETA, RISK, certify, sample_size
 from aerialmanip_cg.gains.conditions import EVIDENCE, Condition, row, sufficient_conditions, unit_consistent
 from aerialmanip_cg.gains.falsify import BUDGET, falsify
+from aerialmanip_cg.gains.provenance import check_independent
 from aerialmanip_cg.gains.report import PAPER_CONTROLLER, Report
 from aerialmanip_cg.gains.stability import LocalStability, local_stability
 from aerialmanip_cg.gains.suggestions import suggestions
@@ -133,6 +134,7 @@ def verify_gains(
         )
     if runs:
         uncertainty_of(scenario)  # a bad [uncertainty] or [requirements] fails before any work
+        check_independent(scenario, seed)
     bounds, t, pos = reference_bounds(scenario)
     poses = arm_poses(scenario, t, pos)
     dist = disturbances(scenario)
