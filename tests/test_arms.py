@@ -357,3 +357,45 @@ def test_urdf_export_refuses_values_that_overflow(default):
     assert "nan" not in text and "inf" not in text and 'ixx="0.0"' in text
     with pytest.raises(ScenarioError, match="overflows"):
         to_urdf(replace(far, links=Links(mass=np.array([0.01, 0.01, 0.01]))))
+
+
+def test_pose_of_an_arm_file_before_any_build(tmp_path, capsys):
+    """python -m derive.arms FILE --q ...: the p_e0 of a new arm's initial pose and its cond J,
+    against the test's NumPy chain and the SVD of its finite-difference J; a bad file is one line,
+    exit 2."""
+    from derive import arms as arms_module
+
+    text = """description = "x, y, z"
+[[joints]]
+axis = [1, 0, 0]
+direction = [0, 0, -1]
+length = "l1"
+[[joints]]
+axis = [0, 1, 0]
+direction = [1, 0, 0]
+length = "l2"
+[[joints]]
+axis = [0, 0, 1]
+direction = [0.6, 0.8, 0]
+length = "l3"
+"""
+    path = tmp_path / "xyz.toml"
+    path.write_text(text)
+    q, lengths, p_b = [0.3, -0.7, 1.1], [0.1, 0.25, 0.15], [0.05, -0.02, 0.01]
+    args = [str(path), "--q", *map(str, q), "--lengths", *map(str, lengths), "--p-b", *map(str, p_b)]
+    assert arms_module.main(args) == 0
+    out = capsys.readouterr().out
+    printed = [float(v) for v in out.split("[", 1)[1].split("]", 1)[0].split(",")]
+    d = load(path)
+    np.testing.assert_allclose(printed, _chain(d, q, lengths, p_b), rtol=1e-5)
+    h = 1e-6
+    J = np.column_stack(
+        [(_chain(d, np.add(q, h * e), lengths, p_b) - _chain(d, np.subtract(q, h * e), lengths, p_b)) / (2 * h)
+         for e in np.eye(3)]
+    )  # fmt: skip
+    s = np.linalg.svd(J, compute_uv=False)
+    assert float(out.split("cond J = ")[1].split()[0]) == pytest.approx(s[0] / s[-1], rel=1e-3)
+    path.write_text(text.replace("[0.6, 0.8, 0]", "[0.6, 0.8, 1]"))
+    assert arms_module.main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert "unit vector" in err and "\n" not in err

@@ -33,6 +33,23 @@ def test_the_documented_arm_derives_and_places_its_tip(root, rng):
         np.testing.assert_allclose(np.ravel(f(qv, lengths)), tip, atol=1e-15)
 
 
+def test_the_documented_pose_command_prints_what_the_page_says(root, tmp_path, capsys):
+    """Step 3's `python -m derive.arms` line on the page's arm prints the page's two comment lines,
+    and the pose it recommends lies in the default's Q (cond J < K_Q = 2.5)."""
+    from derive import arms
+
+    text = (root / "docs" / "extending.md").read_text()
+    block = re.search(r"```toml\n(.*?)```", text, re.S).group(1)
+    (tmp_path / "wrist.toml").write_text(re.sub(r"^   ", "", block, flags=re.M))
+    command = re.search(r"python -m derive.arms arms/wrist.toml (.*)\n((?:   # .*\n)+)", text)
+    args = [str(tmp_path / "wrist.toml"), *command.group(1).split()]
+    assert arms.main(args) == 0
+    printed = capsys.readouterr().out.splitlines()
+    documented = [line.strip().removeprefix("# ") for line in command.group(2).splitlines()]
+    assert printed == documented
+    assert float(printed[1].split("cond J = ")[1].split()[0]) < 2.5
+
+
 def documented_controller(root):
     """The module of "Add your controller", run as written, its CONTROLLER checked."""
     from derive.controllers import check

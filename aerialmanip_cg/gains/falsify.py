@@ -7,8 +7,9 @@ The objective is the run's robustness margin (uncertainty.margins), negative iff
 the smallest of its parts, each guard's and each requirement's margin, each normalized by its own
 threshold. A part that stays small everywhere (a guard the design keeps close but never crosses)
 would still flatten that minimum and hide a part that can be driven below zero in a corner, so
-the search minimizes every part too: one CMA-ES per objective (the margin, then each part that
-can fire), their populations evaluated together in one call of the cores, until any run fails.
+the search minimizes every part too: a CMA-ES on the margin and one on each part that can fire,
+the parts taking turns beside the margin's generations in one call of the cores (_search), until
+any run fails.
 
 Method: CMA-ES (the `cma` package) and IPOP restarts, searching R^n through the reflection
 z = 1 - |(x mod 2) - 1|, which folds every point onto the cube and is continuous, so the search
