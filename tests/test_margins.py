@@ -175,3 +175,34 @@ def test_falsifier_finds_each_guard_crossed_in_a_small_corner(corner_base, guard
         assert flown.status.code != 0 and example.status == guard
         assert flown.guard_margins[guard] < 0
     assert all(m >= 0 for g, m in flown.guard_margins.items() if g != guard)
+
+
+def test_falsifier_finds_the_attitude_reference_flipping_in_a_small_corner(corner_base):
+    """vc_down's threshold is fixed (|theta_c| = pi/2): the corner is made by the design instead.
+    With eps = eps_bar = 1 the vertical command can exceed the weight; lambda2* is set by
+    bisection where 3 or so of 1,024 learning draws command a downward thrust. Fresh draws fail
+    rarely and only there, and the falsifier finds such a run and names the guard."""
+    base, _ = corner_base
+    lanes = next(iter(lane_cores()), 1)
+
+    def design(lambda2: float):
+        return replace(base, gains=replace(base.gains, lambda2_star=lambda2, eps_bar=1.0, eps=1.0))
+
+    def crossings(lambda2: float, seed: int) -> tuple[int, object]:
+        u = uncertainty_of(design(lambda2))
+        o = run_outcomes([u.draw(seed, k)[:2] for k in range(1024)], u.requirements, lanes=lanes)
+        return int((o.parts["guard vc_down"] < 0).sum()), o
+
+    low, high = 6.0, 8.0  # 0 and 8 of the learning draws cross, measured
+    assert crossings(low, 11)[0] == 0 and crossings(high, 11)[0] >= 3
+    for _ in range(7):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if crossings(mid, 11)[0] < 3 else (low, mid)
+    count, fresh = crossings(high, 12)
+    assert 0 < fresh.failed.sum() <= 10 and count == fresh.failed.sum()
+    assert all(fresh.nearest(k) == "guard vc_down" for k in np.flatnonzero(fresh.failed))
+    result = falsify(design(high))
+    assert result.found and result.counterexamples[0].nearest == "guard vc_down", result.claim()
+    flown = am.simulate(result.counterexamples[0].scenario)
+    assert flown.status.code != 0 and flown.guard_margins["vc_down"] < 0
+    assert all(m >= 0 for g, m in flown.guard_margins.items() if g != "vc_down")
