@@ -27,6 +27,7 @@ drawn value and the initial state written in) that `simulate` reproduces.
 import math
 import os
 import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -215,7 +216,7 @@ def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, fo
     is what that search already minimizes, and waits for its next turn."""
     margin = _Objective(None, dim, max(MIN_POPULATION, 4 + int(3 * math.log(dim))), rng)
     parts: list[_Objective] = []
-    turn, led = 0, None
+    turn, led, first = 0, None, True
     while spent() < budget and not found():
         chosen = [margin]
         for _ in range(len(parts)):
@@ -239,15 +240,17 @@ def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, fo
                 search.es.tell(list(x), list(np.maximum(search.values(out, rows), -1e6)))
             if search.es.stop():
                 search.restart()
-        if led is None and not parts:
+        if first:
             # A part that is +inf in every run is a guard that cannot fire (no limit) or a
             # requirement no run reaches: nothing to search. With one part left it is the margin.
             population = max(MIN_PART_POPULATION, int(PART_SHARE * margin.population))
             live = [name for name, m in out.parts.items() if np.isfinite(m).any()]
             parts = [_Objective(name, dim, population, rng) for name in live] if len(live) > 1 else []
-        own = range(len(asked[0][1]))
-        leaders = [out.nearest(k) for k in own]
-        led = max(set(leaders), key=leaders.count) if leaders else None
+            first = False
+        # The part most of the margin search's runs came closest to (ties: the first part listed,
+        # so the search does not depend on the hash seed).
+        leaders = Counter(out.nearest(k) for k in range(len(asked[0][1])))
+        led = leaders.most_common(1)[0][0] if leaders else None
     return sum(search.restarts for search in [margin, *parts])
 
 
