@@ -51,7 +51,9 @@ def test_tune(root, tmp_path, capsys):
     assert code == 0, text
     tuned, before = am.load_scenario(out), am.load_scenario("certified")
     assert all(getattr(tuned.gains, n) == getattr(before.gains, n) for n in keep)
-    assert "PASS" in out.read_text().splitlines()[5] and "wrote" in text
+    header = [line for line in out.read_text().splitlines() if line.startswith("#:")]
+    assert any(line.startswith("#: verify-gains: PASS") for line in header) and "wrote" in text
+    assert any(line.startswith("#: design seeds: ") for line in header)
 
 
 def test_compare(tmp_path, capsys):
