@@ -28,7 +28,7 @@ from aerialmanip_cg.simulation import (
     plan,
     run_metrics,
 )
-from aerialmanip_cg.uncertainty import failed, margins, requirement_margins
+from aerialmanip_cg.uncertainty import failed, requirement_margins
 
 # Runs handed to the lane core per call, in lane widths: between calls a stopping search is seen.
 LANE_BATCH = 64
@@ -113,7 +113,7 @@ class Outcomes:
             status=status,
             t_stop=np.array([s["t"] for s in states], dtype=float),
             metrics=values,
-            margin=margins(values["guard_margin"], values, requirements),
+            margin=np.minimum.reduce(list(parts.values())),  # uncertainty.margins, from its parts
             failed=np.array([failed(st, r, requirements) for st, r in zip(status, rows, strict=True)], dtype=bool),
             parts=parts,
         )

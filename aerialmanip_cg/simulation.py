@@ -68,7 +68,7 @@ METRICS = (
     "guard_margin",
 )
 # The guards, by the status each stops a run with; the driver's state holds each one's margin over
-# the run as margin_<status> (simulate.h), and guard_margin is the smallest of them.
+# the run as margin_<status> (simulate.h), and the metric guard_margin is the smallest of them.
 GUARDS: tuple[str, ...] = _core.guards()
 
 
@@ -342,7 +342,7 @@ def metrics(state: dict) -> dict[str, float]:
     """METRICS from the driver's accumulators; NaN when no point passed the transient."""
     n = state["count"]
     if n == 0:
-        return {**dict.fromkeys(METRICS, math.nan), "guard_margin": state["guard_margin"]}
+        return {**dict.fromkeys(METRICS, math.nan), "guard_margin": min(guard_margins(state).values())}
     return {
         "ee_error_max": state["ee_error_max"],
         "ee_error_rms": math.sqrt(state["ee_error_sumsq"] / n),
@@ -352,7 +352,7 @@ def metrics(state: dict) -> dict[str, float]:
         "cond_J_max": state["cond_J_max"],
         "v_c_min": state["v_c_min"],
         "rotor_saturation": state["rotor_saturated"] / max(state["step"], 1),
-        "guard_margin": state["guard_margin"],
+        "guard_margin": min(guard_margins(state).values()),
     }
 
 

@@ -303,7 +303,7 @@ static const field state_fields[] = {
     STATE_FIELD(pending, 'i'),
     METRIC_FIELD(count, 'l'),   METRIC_FIELD(ee_error_max, 'd'), METRIC_FIELD(ee_error_sumsq, 'd'),
     METRIC_FIELD(uav_error_max, 'd'), METRIC_FIELD(uav_error_sumsq, 'd'), METRIC_FIELD(thrust_max, 'd'),
-    METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'), METRIC_FIELD(guard_margin, 'd'),
+    METRIC_FIELD(cond_J_max, 'd'), METRIC_FIELD(v_c_min, 'd'),
     /* One per guard, named by its status (amcg_guard_status). */
     METRIC_FIELD_AS(margin_left_q, guard_margins[AMCG_GUARD_Q]), METRIC_FIELD_AS(margin_vc_low, guard_margins[AMCG_GUARD_VC_LOW]),
     METRIC_FIELD_AS(margin_pitch, guard_margins[AMCG_GUARD_PITCH]),

@@ -25,7 +25,7 @@ typedef struct {
   /* Per lane: steps taken, the counts and the metrics' accumulators (amcg_sim_metrics). */
   double step[L], thrust_saturated[L], count[L];
   double ee_max[L], ee_sumsq[L], uav_max[L], uav_sumsq[L], thrust_max[L], cond_J_max[L], v_c_min[L];
-  double guard_margin[L], guard_margins[AMCG_N_GUARDS][L];
+  double guard_margins[AMCG_N_GUARDS][L];
 } lanes;
 
 /* Run k's state and parameters into lane l, its counts and metrics empty (amcg_sim_start). */
@@ -37,7 +37,7 @@ static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const doub
   a->step[l] = a->thrust_saturated[l] = a->count[l] = 0.0;
   a->ee_sumsq[l] = a->uav_sumsq[l] = 0.0;
   a->ee_max[l] = a->uav_max[l] = a->thrust_max[l] = a->cond_J_max[l] = -INFINITY;
-  a->v_c_min[l] = a->guard_margin[l] = INFINITY;
+  a->v_c_min[l] = INFINITY;
   for (g = 0; g < AMCG_N_GUARDS; ++g) a->guard_margins[g][l] = INFINITY;
 }
 
@@ -59,7 +59,6 @@ static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
   st->metrics.thrust_max = a->thrust_max[l];
   st->metrics.cond_J_max = a->cond_J_max[l];
   st->metrics.v_c_min = a->v_c_min[l];
-  st->metrics.guard_margin = a->guard_margin[l];
   for (g = 0; g < AMCG_N_GUARDS; ++g) st->metrics.guard_margins[g] = a->guard_margins[g][l];
 }
 
@@ -101,9 +100,8 @@ static void settle(lanes *a, const amcg_sim_config *cfg, const int *verdict, con
     if (busy[l]) {
       double m[AMCG_N_GUARDS];
       int g;
-      double least = amcg_guard_margins(LIMIT(a, K_Q)[l], LIMIT(a, v_c_min)[l], cfg->max_pitch, a->x[4][l], cond, v_c,
-                                        a->diag[AMCG_DIAGNOSTICS_theta_c][l], verdict[l], m);
-      a->guard_margin[l] = least < a->guard_margin[l] ? least : a->guard_margin[l];
+      amcg_guard_margins(LIMIT(a, K_Q)[l], LIMIT(a, v_c_min)[l], cfg->max_pitch, a->x[4][l], cond, v_c,
+                         a->diag[AMCG_DIAGNOSTICS_theta_c][l], verdict[l], m);
       for (g = 0; g < AMCG_N_GUARDS; ++g)
         a->guard_margins[g][l] = m[g] < a->guard_margins[g][l] ? m[g] : a->guard_margins[g][l];
     }

@@ -53,7 +53,7 @@ void amcg_sim_start(amcg_sim_state *st, double t0, const double *x0, double h0) 
   memcpy(st->x, x0, sizeof st->x);
   st->metrics.ee_error_max = st->metrics.uav_error_max = -INFINITY;
   st->metrics.thrust_max = st->metrics.cond_J_max = -INFINITY;
-  st->metrics.v_c_min = st->metrics.guard_margin = INFINITY;
+  st->metrics.v_c_min = INFINITY;
   for (g = 0; g < AMCG_N_GUARDS; ++g) st->metrics.guard_margins[g] = INFINITY;
 }
 
@@ -118,15 +118,14 @@ static int visit(const amcg_sim_config *cfg, const double *params, amcg_sim_stat
 
 void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_state *st, const signals *s,
                      int verdict, int stop, int truth) {
-  double m[AMCG_N_GUARDS], least;
+  double m[AMCG_N_GUARDS];
   int g;
   if (s->diag[AMCG_DIAGNOSTICS_v_c_norm] > LIMIT(params, T_max)) st->thrust_saturated++;
   if (truth && s->saturated > 0.5) st->rotor_saturated++;
   if (verdict != AMCG_NOT_FINITE && st->t >= cfg->transient) accumulate(&st->metrics, st->x, s);
-  least = amcg_guard_margins(LIMIT(params, K_Q), LIMIT(params, v_c_min), cfg->max_pitch, st->x[4],
-                             s->diag[AMCG_DIAGNOSTICS_cond_J], s->diag[AMCG_DIAGNOSTICS_v_c_norm],
-                             s->diag[AMCG_DIAGNOSTICS_theta_c], verdict, m);
-  st->metrics.guard_margin = fmin(st->metrics.guard_margin, least);
+  amcg_guard_margins(LIMIT(params, K_Q), LIMIT(params, v_c_min), cfg->max_pitch, st->x[4],
+                     s->diag[AMCG_DIAGNOSTICS_cond_J], s->diag[AMCG_DIAGNOSTICS_v_c_norm],
+                     s->diag[AMCG_DIAGNOSTICS_theta_c], verdict, m);
   for (g = 0; g < AMCG_N_GUARDS; ++g) st->metrics.guard_margins[g] = fmin(st->metrics.guard_margins[g], m[g]);
   st->pending = 0;
   if (stop) st->code = verdict == AMCG_RUNNING ? AMCG_COMPLETED : verdict;

@@ -58,12 +58,12 @@ extern const int amcg_guard_status[AMCG_N_GUARDS];
 /* Figures of merit over the visited points at t >= transient whose signals are finite.
  * Errors are Euclidean norms: |p_e - p_e*| (the true end-effector) and |p - p*|.
  * guard_margins[g] is the smallest margin of guard g over every visited point, transient
- * included (amcg_guard_margins), and guard_margin the smallest of them: negative iff a guard
- * stopped the run. */
+ * included (amcg_guard_margins): negative iff guard g stopped the run. The run's guard margin is
+ * the smallest of them (the Python layer's guard_margin). */
 typedef struct {
   long count;
   double ee_error_max, ee_error_sumsq, uav_error_max, uav_error_sumsq;
-  double thrust_max, cond_J_max, v_c_min, guard_margin;
+  double thrust_max, cond_J_max, v_c_min;
   double guard_margins[AMCG_N_GUARDS];
 } amcg_sim_metrics;
 
@@ -118,13 +118,12 @@ int amcg_sim_guard(const double *params, const amcg_sim_config *cfg, const doubl
  *   m[VC_DOWN] = (pi/2 - |theta_c|) / (pi/2);
  * +inf for a guard that cannot fire (K_Q = inf, v_c_min = 0), -inf for every guard at a
  * non-finite point, and the guard that `verdict` names below zero (the equality |theta_c| = pi/2
- * included), so that each is negative iff its guard fires. Returns the smallest. Inline and
- * branch-free: the lane driver evaluates it in its vectorized loop. */
-static inline double amcg_guard_margins(double K_Q, double v_c_min, double max_pitch, double pitch, double cond_J,
-                                        double v_c_norm, double theta_c, int verdict, double *m) {
+ * included), so that each is negative iff its guard fires. Inline and branch-free: the lane
+ * driver evaluates it in its vectorized loop. */
+static inline void amcg_guard_margins(double K_Q, double v_c_min, double max_pitch, double pitch, double cond_J,
+                                      double v_c_norm, double theta_c, int verdict, double *m) {
   const double half_pi = 1.57079632679489661923;
   int g;
-  double least = INFINITY;
   m[AMCG_GUARD_Q] = K_Q < INFINITY ? (K_Q - cond_J) / K_Q : INFINITY;
   m[AMCG_GUARD_VC_LOW] = v_c_min > 0.0 ? (v_c_norm - v_c_min) / v_c_min : INFINITY;
   m[AMCG_GUARD_PITCH] = (max_pitch - fabs(pitch)) / max_pitch;
@@ -132,9 +131,7 @@ static inline double amcg_guard_margins(double K_Q, double v_c_min, double max_p
   for (g = 0; g < AMCG_N_GUARDS; ++g) {
     double fired = verdict == amcg_guard_status[g] && !(m[g] < 0.0) ? -DBL_MIN : m[g];
     m[g] = verdict == AMCG_NOT_FINITE ? -INFINITY : fired;
-    least = m[g] < least ? m[g] : least;
   }
-  return least;
 }
 
 /* What a visited point adds to the run: the saturation counts, the metrics after the transient,

@@ -45,7 +45,6 @@ BUDGET = 2000
 # The smallest population of the search on the margin: CMA-ES's own default (4 + 3 ln n) is
 # smaller than a lane call needs. One search on a part shares each call, with PART_SHARE of it.
 MIN_POPULATION = 32
-MIN_PART_POPULATION = 16
 PART_SHARE = 0.5
 # Counterexamples kept: the most negative margins of the generation that found them.
 KEEP = 3
@@ -243,7 +242,7 @@ def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, fo
         if first:
             # A part that is +inf in every run is a guard that cannot fire (no limit) or a
             # requirement no run reaches: nothing to search. With one part left it is the margin.
-            population = max(MIN_PART_POPULATION, int(PART_SHARE * margin.population))
+            population = int(PART_SHARE * margin.population)
             live = [name for name, m in out.parts.items() if np.isfinite(m).any()]
             parts = [_Objective(name, dim, population, rng) for name in live] if len(live) > 1 else []
             first = False

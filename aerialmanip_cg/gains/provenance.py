@@ -37,12 +37,17 @@ def design_seeds(text: str) -> set[int]:
     return set()
 
 
-def check_independent(scenario: Scenario, seed: int) -> None:
-    """ScenarioError when the scenario's file records that its design saw the draws of `seed`."""
+def seen_seeds(scenario: Scenario) -> set[int]:
+    """The design seeds the scenario's file records (none for a scenario without a file)."""
     if not scenario.source or not Path(scenario.source).is_file():
-        return
-    seen = design_seeds(Path(scenario.source).read_text())
-    if seed in seen:
+        return set()
+    return design_seeds(Path(scenario.source).read_text())
+
+
+def check_independent(scenario: Scenario, seed: int, seen: set[int] | None = None) -> None:
+    """ScenarioError when the scenario's file (or seen, its seen_seeds) records that its design
+    saw the draws of `seed`."""
+    if seed in (seen_seeds(scenario) if seen is None else seen):
         raise ScenarioError(
             f"{scenario.source}: its design saw the draws of seed {seed} (its '{MARK} {_DESIGN}' line), so a "
             "certificate on them would not be independent of the design: certify with another --seed"

@@ -154,9 +154,10 @@ def tune(
         raise ScenarioError(f"--keep: no gain named {', '.join(unknown)} (one of {', '.join(names)})")
     if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= MAX_ROUNDS:
         raise ScenarioError(f"--rounds must be from 1 to {MAX_ROUNDS}, got {rounds!r}")
+    seen = provenance.seen_seeds(scenario)
     for k in range(1, rounds + 1):
         # A tuned input records what its own design saw: no round of this one may certify on it.
-        provenance.check_independent(scenario, certificate_seed(seed, k))
+        provenance.check_independent(scenario, certificate_seed(seed, k), seen)
     free = tuple(n for n in names if n not in keep)
     if not free:
         raise ScenarioError("--keep holds every gain: there is nothing to tune")
