@@ -126,7 +126,8 @@ setup(
             define_macros=[("AMCG_CODE_HASH", f'"{code_hash(SOURCES + HEADERS)}"')]
             + ([("AMCG_LANE_BUILD", "1")] if LANES else []),
             extra_compile_args=[OPTIMIZATION, "-std=c99", "-fno-math-errno"] + (["-fopenmp-simd"] if LANES else []),
-            libraries=["mvec", "m"] if LANES else [],
+            # dl: the loader of the build cache's pair libraries (in libc itself from glibc 2.34 on).
+            libraries=(["mvec", "m"] if LANES else []) + (["dl"] if sys.platform == "linux" else []),
             depends=HEADERS,
         )
     ],

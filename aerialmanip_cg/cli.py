@@ -641,6 +641,54 @@ def _with_defaults(add_parser):
     return add
 
 
+def _build(args) -> int:
+    from aerialmanip_cg import pairs
+    from aerialmanip_cg.scenario import load_scenario
+
+    for name in args.scenario:
+        s = load_scenario(name)
+        served = pairs.SERVED.get((s.arm, s.controller))
+        where = f"in the build cache: {served.entry}" if served else "compiled into the package"
+        print(f"{s.name}: arm '{s.arm}' x controller '{s.controller}', {where}")
+    return EXIT_OK
+
+
+def _cache(args) -> int:
+    from aerialmanip_cg import pairs
+
+    folder = pairs.cache_dir()
+    if args.action == "clear":
+        print(f"removed {pairs.clear()} entries from {folder}")
+        return EXIT_OK
+    listed = pairs.entries()
+    for entry, record, size in listed:
+        what = f"{record['arm_source']} x {record['controller_source']}" if record else "damaged: rebuilt on next use"
+        print(f"{entry.name}  {size / 1e6:.1f} MB  {what}")
+    print(f"{len(listed)} entries in {folder}")
+    return EXIT_OK
+
+
+def _firmware(args) -> int:
+    from aerialmanip_cg import firmware
+    from aerialmanip_cg.builtin import resolve
+    from aerialmanip_cg.scenario import load_scenario
+
+    path = resolve(args.scenario, "scenarios")
+    scenario = load_scenario(path)
+    out = Path(args.out)
+    _check_writable(out / "unit.c", "--out")
+    written = firmware.write(scenario, path, out)
+    for f in written:
+        print(f"wrote {f}")
+    single, double = sorted(str(f) for f in written if f.suffix == ".c")  # amcg32_* sorts first
+    print(f"compile on the host (double): cc -std=c99 -O2 -c {double}")
+    print(
+        "compile for a Cortex-M4F (float): arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "
+        f"-mfloat-abi=hard -O2 -std=c99 -c {single}"
+    )
+    return EXIT_OK
+
+
 def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
     from aerialmanip_cg.gains.certificate import BETA, RISK
@@ -754,6 +802,16 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--output-every", type=_positive_int, default=1, help="record every N-th step")
     r.add_argument("--no-plots", action="store_true", help="skip the figures")
     r.set_defaults(handler=_replay)
+    b = sub.add_parser("build", help="build the pairs of scenarios into the build cache ahead of their first use")
+    b.add_argument("scenario", nargs="+", help="scenario TOML files, or shipped scenarios' names")
+    b.set_defaults(handler=_build)
+    h = sub.add_parser("cache", help="show or empty the build cache of pairs (AERIALMANIP_CG_CACHE)")
+    h.add_argument("action", choices=("list", "clear"), help="list the entries, or remove them all")
+    h.set_defaults(handler=_cache)
+    w = sub.add_parser("firmware", help="the firmware controller units of a scenario's pair, its values as defaults")
+    w.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
+    w.add_argument("--out", required=True, help="folder for the units (<prefix>_controller.{h,c}, double and float)")
+    w.set_defaults(handler=_firmware)
     return p
 
 

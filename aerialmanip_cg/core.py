@@ -26,6 +26,14 @@ LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
 CLOSED_LOOP_PARAMS = tuple(tuple(name.split(".", 1)) for name in LAYOUTS["closed_loop_params"])
 
 
+def register(arm: dict, controller: dict) -> None:
+    """Serve a pair the core has just loaded (aerialmanip_cg/pairs.py): its functions join FUNCTIONS
+    (the numbers given out stay valid), its arm and controller ARMS and CONTROLLERS."""
+    FUNCTIONS.update({name: (i, ins, outs) for i, (name, ins, outs) in enumerate(_core.functions())})
+    ARMS.setdefault(arm["name"], arm)
+    CONTROLLERS.setdefault(controller["name"], controller)
+
+
 def gain_names(controller: str = DEFAULT_CONTROLLER) -> tuple[str, ...]:
     """The controller's gains, in its order."""
     return tuple(g["name"] for g in CONTROLLERS[controller]["gains"])

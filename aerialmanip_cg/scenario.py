@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from aerialmanip_cg import _core
+from aerialmanip_cg import _core, pairs
 from aerialmanip_cg.core import ARMS, CONTROLLERS, DEFAULT_ARM, DEFAULT_CONTROLLER, FUNCTIONS, LAYOUTS, qualified
 
 # Written once in derive/ and the driver, read here from the compiled core: the sinusoids per
@@ -341,9 +341,13 @@ class Gains:
         return {k: getattr(self, k) for k in self.names()}
 
 
+def _gains_class_name(info: dict) -> str:
+    return "".join(part.title() for part in info["name"].split("_")) + "Gains"
+
+
 def _gains_class(info: dict) -> type[Gains]:
     """The Gains of one controller: its gains as fields, in its order, with their defaults."""
-    name = "".join(part.title() for part in info["name"].split("_")) + "Gains"
+    name = _gains_class_name(info)
     specs = [(g["name"], float, field(default=g["default"])) for g in info["gains"]]
     doc = f"The gains of controller '{info['name']}' ({info['description']}), and the saturation."
     cls = make_dataclass(
@@ -357,9 +361,27 @@ def _gains_class(info: dict) -> type[Gains]:
     return cls
 
 
-# Each controller's Gains, by controller name; module attributes too, so that pickle finds them.
-GAINS: dict[str, type[Gains]] = {name: _gains_class(info) for name, info in CONTROLLERS.items()}
-globals().update({cls.__name__: cls for cls in GAINS.values()})
+class _GainsByController(dict):
+    """Each controller's Gains, by controller name, made when first asked for (a pair loaded from
+    the build cache brings its controller); module attributes too, so that pickle finds them."""
+
+    def __missing__(self, name: str) -> type[Gains]:
+        cls = self[name] = _gains_class(CONTROLLERS[name])
+        globals()[cls.__name__] = cls
+        return cls
+
+
+GAINS: dict[str, type[Gains]] = _GainsByController()
+for _name in CONTROLLERS:
+    GAINS[_name]
+
+
+def __getattr__(name: str):
+    """A loaded controller's Gains class by its name, for pickle (PEP 562)."""
+    for controller, info in CONTROLLERS.items():
+        if _gains_class_name(info) == name:
+            return GAINS[controller]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -540,10 +562,11 @@ def check_name(name: Any) -> str:
 
 
 def check_controller(controller: Any) -> str:
-    """controller, if the core was generated for it; ScenarioError naming the ones it was."""
+    """controller, if the core serves it; ScenarioError naming the ones it does."""
     if not isinstance(controller, str) or controller not in CONTROLLERS:
         raise ScenarioError(
-            f"'controller' must be one of {list(CONTROLLERS)} (derive/controllers/, compiled), got {controller!r}"
+            f"'controller' must be one of {list(CONTROLLERS)} or, in a scenario file, a controller module (.py), "
+            f"got {controller!r}"
         )
     return controller
 
@@ -583,7 +606,10 @@ class Scenario:
     def __post_init__(self):
         check_name(self.name)
         if not isinstance(self.arm, str) or self.arm not in ARMS:
-            raise ScenarioError(f"'arm' must be one of {list(ARMS)} (arms/*.toml, compiled), got {self.arm!r}")
+            raise ScenarioError(
+                f"'arm' must be one of {list(ARMS)} or, in a scenario file, an arm file (.toml or .urdf), "
+                f"got {self.arm!r}"
+            )
         check_controller(self.controller)
         if isinstance(self.gains, Gains) and type(self.gains).controller != self.controller:
             raise ScenarioError(
@@ -766,12 +792,19 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     top = _Table(data, source, top=True)
     name = top.get("name", default_name(source))
     top.get("description", "")
-    arm = top.get("arm", DEFAULT_ARM)
-    controller = check_controller(top.get("controller", DEFAULT_CONTROLLER))
+    # A file names its arm and controller relative to itself; a document from Python, relative to
+    # the working folder.
+    base = Path(source).parent if not source.startswith("<") else Path.cwd()
+    try:
+        arm, controller = pairs.resolve(top.get("arm", DEFAULT_ARM), top.get("controller", DEFAULT_CONTROLLER), base)
+    except pairs.PairError as exc:
+        raise ScenarioError(str(exc)) from None
     sections = {
         key: top.table(key, {} if key == "gains" else _REQUIRED) for key in ("plant", "gains", "limits", "reference")
     }
     links = sections["plant"].table("links", None) if "links" in sections["plant"].data else None
+    if links is None and pairs.links(arm) is not None:  # a URDF arm's inertials
+        links = _Table(pairs.links(arm), f"{source} [plant.links] (from the URDF)")
     rotors = top.table("rotors", None) if "rotors" in data else None
     sensing = top.table("sensing", None) if "sensing" in data else None
     model = top.table("controller_model", {})
@@ -824,8 +857,8 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     doc: dict[str, Any] = {"name": s.name}
     if description:
         doc["description"] = description
-    doc["arm"] = s.arm
-    doc["controller"] = s.controller
+    doc["arm"] = pairs.reference("arm", s.arm)
+    doc["controller"] = pairs.reference("controller", s.controller)
     doc["plant"] = _table_of(s.plant)
     if s.links is not None:
         doc["plant"]["links"] = _table_of(s.links)

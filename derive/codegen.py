@@ -5,6 +5,7 @@ on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set
 """
 
 import argparse
+import hashlib
 import os
 import sys
 import tempfile
@@ -43,7 +44,7 @@ from derive.closed_loop import (
 )
 from derive.controllers import Controller
 from derive.dynamics import LagrangianModel, derive_model
-from derive.firmware import write_firmware
+from derive.firmware import UnitDefaults, file_defaults, write_firmware
 from derive.links import link_frames
 from derive.plant import BoundModel, link_plant
 from derive.rotors import mix
@@ -51,9 +52,17 @@ from derive.saturation import SATURATIONS
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = ROOT / "scenarios" / "default.toml"
-# The modules the generated C comes from, controllers included (urdf_import writes arm
-# descriptions, not C).
-SOURCES = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "derive").rglob("*.py") if p.name != "urdf_import.py")
+# The modules every pair's C comes from: the derivation and the controllers' API with the paper's
+# law, on which other laws build. A pair adds its arm file and its controller module (Target.sources);
+# urdf_import writes arm descriptions, not C.
+SOURCES = sorted(
+    p.relative_to(ROOT).as_posix()
+    for p in (ROOT / "derive").rglob("*.py")
+    if p.name != "urdf_import.py" and (p.parent.name != "controllers" or p.name in ("__init__.py", "paper.py"))
+)
+# The prefix of a pair built alone, into a shared library of the build cache: its symbols are the
+# library's own (hidden but for the export), so every such pair has the same names.
+STANDALONE_PREFIX = "amcg_pair_"
 
 
 @dataclass(frozen=True)
@@ -185,6 +194,28 @@ def plant_functions(model: LagrangianModel) -> list[Generated]:
     return out
 
 
+def control_function(model: LagrangianModel, controller: Controller, sat_name: str, sigma) -> Generated:
+    """The law with one saturation: u = k(x, [c,] r, gains, plant, limits), as the runtime and the
+    firmware units evaluate it."""
+    x18, _, plant, gains, limits, r = _symbols(controller)
+    c = ca.SX.sym("c", controller.n_states)
+    stated = {"c": c} if controller.n_states else {}
+    ctrl = controller.evaluate(
+        BoundModel(model, x18, ca.SX.zeros(7), ca.SX.zeros(9), plant), c, r, gains, limits, sigma
+    )
+    name = f"control_{sat_name}"
+    return Generated(
+        name,
+        _fn(
+            name,
+            {"x": x18, **stated, "r": r, "gains": gains, "plant": plant, "limits": limits},
+            {"u": ctrl.u, "diagnostics": ctrl.diagnostics, **({"c_dot": ctrl.c_dot} if controller.n_states else {})},
+        ),
+        f"Controller '{controller.name}' with the {sat_name} saturation"
+        + (": u, the diagnostics and the rate of its states c." if controller.n_states else "."),
+    )
+
+
 def controller_functions(model: LagrangianModel, controller: Controller) -> list[Generated]:
     """The functions of one (arm, controller) pair, in a fixed order. A controller with states
     takes them after the plant's: x holds the state (or the truth state), then c; the control
@@ -196,7 +227,6 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
 
     x18, w, plant, gains, limits, r = _symbols(controller)
     n_c = controller.n_states
-    c = ca.SX.sym("c", n_c)
     x = ca.SX.sym("x", 18 + n_c)
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     params = ca.SX.sym("params", n_closed_loop_params(controller))
@@ -218,17 +248,8 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
     plants = {"paper": paper_plant(model), "links": link_plant(model)}
     x_truth = ca.SX.sym("x", len(layout.TRUTH_STATE) + n_c)
     y = ca.SX.sym("y", 18)
-    stated = {"c": c} if n_c else {}
     for sat_name, sigma in SATURATIONS.items():
-        ctrl_model = BoundModel(model, x18, ca.SX.zeros(7), ca.SX.zeros(9), plant)
-        ctrl = controller.evaluate(ctrl_model, c, r, gains, limits, sigma)
-        add(
-            f"control_{sat_name}",
-            {"x": x18, **stated, "r": r, "gains": gains, "plant": plant, "limits": limits},
-            {"u": ctrl.u, "diagnostics": ctrl.diagnostics, **({"c_dot": ctrl.c_dot} if n_c else {})},
-            f"Controller '{controller.name}' with the {sat_name} saturation"
-            + (": u, the diagnostics and the rate of its states c." if n_c else "."),
-        )
+        out.append(control_function(model, controller, sat_name, sigma))
         cl = closed_loop(model, controller, t, x, params, sigma)
         add(
             f"cl_rhs_{sat_name}",
@@ -283,7 +304,17 @@ def runtime_functions(model: LagrangianModel, controller: Controller | None = No
     return plant_functions(model) + controller_functions(model, controller or controllers.shipped()[0])
 
 
-def _banner(title: str, precision: Precision, functions: list[Generated], extra_sources: tuple[str, ...] = ()) -> str:
+REGENERATE = "Regenerate with `make codegen` (python -m derive.codegen)."
+CACHE_BUILD = "Built by the build cache (`aerialmanip-cg build SCENARIO`); remove the entry to rebuild."
+
+
+def _banner(
+    title: str,
+    precision: Precision,
+    functions: list[Generated],
+    extra_sources: tuple[str, ...] = (),
+    how: str = REGENERATE,
+) -> str:
     counts = "".join(
         ["\n * Operations per call (arithmetic and math, after common-subexpression elimination):"]
         + [f"\n *   {g.name}: {count_operations(g.function)}" for g in functions]
@@ -294,7 +325,7 @@ def _banner(title: str, precision: Precision, functions: list[Generated], extra_
     return f"""/*
  * {title}
  *
- * GENERATED FILE: DO NOT EDIT. Regenerate with `make codegen` (python -m derive.codegen).
+ * GENERATED FILE: DO NOT EDIT. {how}
  * Generated from:
 {sources}
  * Tools: CasADi {ca.__version__}, SymPy {sp.__version__}. Precision: {precision.real}.{counts}
@@ -309,19 +340,32 @@ class Target:
     units amcg_controller and amcg32_controller, so that code built on them keeps building. Arm A
     with the first controller is amcg_A_* (amcg_A_model.{h,c}, amcg_A_lanes.c, amcg_A_controller,
     amcg32_A_controller); arm A with controller C is amcg_A_C_*, likewise. The first controller's
-    pair of each arm also carries the arm's own functions (plant_functions)."""
+    pair of each arm also carries the arm's own functions (plant_functions).
+
+    A standalone pair (the build cache's) is amcg_pair_*: its header holds every type it needs
+    and its own functions, the arm's included, and amcg_pair_export.c exports it to the core.
+    Its sources are the user's files, named with their SHA-256."""
 
     arm: ArmDescription
     controller: Controller
     first_arm: bool
     first_controller: bool
+    standalone: bool = False
+    user_sources: tuple[str, ...] = ()
 
     @property
     def first(self) -> bool:
-        return self.first_arm and self.first_controller
+        return self.first_arm and self.first_controller and not self.standalone
+
+    @property
+    def owns_arm(self) -> bool:
+        """Whether the pair's table holds the arm's own functions (plant_functions)."""
+        return self.first_controller or self.standalone
 
     @property
     def prefix(self) -> str:
+        if self.standalone:
+            return STANDALONE_PREFIX
         if self.first:
             return "amcg_"
         return f"amcg_{self.arm.name}_" if self.first_controller else f"amcg_{self.arm.name}_{self.controller.name}_"
@@ -341,13 +385,20 @@ class Target:
 
     @property
     def sources(self) -> tuple[str, ...]:
-        return (f"arms/{self.arm.name}.toml",)
+        if self.user_sources:
+            return self.user_sources
+        own = () if self.controller.name == "paper" else (f"derive/controllers/{self.controller.name}.py",)
+        return (f"arms/{self.arm.name}.toml", *own)
+
+    @property
+    def how(self) -> str:
+        return CACHE_BUILD if self.standalone else REGENERATE
 
     def title(self, what: str) -> str:
         """A file's title line; the first pair's files keep theirs unchanged."""
         if self.first:
             return f"aerialmanip-cg {what}."
-        if self.first_controller:
+        if self.first_controller and not self.standalone:
             return f"aerialmanip-cg {what}, arm '{self.arm.name}'."
         return f"aerialmanip-cg {what}, arm '{self.arm.name}', controller '{self.controller.name}'."
 
@@ -464,9 +515,23 @@ extern const amcg_layout amcg_layouts[];
 extern const int amcg_n_layouts;"""
 
 
-def write_runtime(functions: list[Generated], target: Target, out_dir: Path) -> None:
-    """The pair's runtime functions. The first pair's header also holds the layouts and the types
-    every pair's functions share; another pair's includes it."""
+def _split(codes: list[str], parts: int) -> list[list[str]]:
+    """The functions' code in `parts` groups of about equal size (largest first onto the smallest
+    group), each group in the order of codes: translation units that compile in parallel."""
+    groups: list[list[int]] = [[] for _ in range(max(1, min(parts, len(codes))))]
+    sizes = [0] * len(groups)
+    for i in sorted(range(len(codes)), key=lambda i: (-len(codes[i]), i)):
+        k = sizes.index(min(sizes))
+        groups[k].append(i)
+        sizes[k] += len(codes[i])
+    return [[codes[i] for i in sorted(g)] for g in groups]
+
+
+def write_runtime(functions: list[Generated], target: Target, out_dir: Path, parts: int = 1) -> None:
+    """The pair's runtime functions: {model}.h and {model}.c, or with parts > 1 {model}_0.c ..
+    (the function table in the first). The first pair's header also holds the layouts and the
+    types every pair's functions share, another pair's includes it; a standalone pair's holds
+    them itself, with the registry's types and the export's."""
     emitted = [emit_function(g.function, f"{target.prefix}{g.name}", DOUBLE) for g in functions]
     protos = "\n".join(f"/* {g.doc} */\n{e.prototype};" for g, e in zip(functions, emitted, strict=True))
     guard = f"{target.model.upper()}_H"
@@ -475,17 +540,19 @@ def write_runtime(functions: list[Generated], target: Target, out_dir: Path) -> 
         DOUBLE,
         functions,
         target.sources,
+        target.how,
     )
     own = _pair_layout_c(target)
-    if target.first:
-        layout_decl, layout_defs = _layout_c()
+    table = f"extern const amcg_function {target.prefix}functions[];\nextern const int {target.prefix}n_functions;"
+    layout_decl, layout_defs = _layout_c()
+    if target.standalone:
+        layout_defs = ""
+        shared = "\n\n".join([layout_decl, own, RUNTIME_TYPES, REGISTRY_TYPES, export_types(), protos, table])
+    elif target.first:
         shared = f"{layout_decl}\n\n{own}\n\n{protos}\n\n{RUNTIME_TYPES}"
     else:
         layout_defs = ""
-        shared = (
-            f'#include "amcg_model.h"\n\n{own}\n\n{protos}\n\n'
-            f"extern const amcg_function {target.prefix}functions[];\nextern const int {target.prefix}n_functions;"
-        )
+        shared = f'#include "amcg_model.h"\n\n{own}\n\n{protos}\n\n{table}'
     header = f"""{banner}
 #ifndef {guard}
 #define {guard}
@@ -502,18 +569,15 @@ extern "C" {{
 
 #endif
 """
-    source = "\n".join(
-        [
-            banner,
-            f'#include <math.h>\n#include "{target.model}.h"\n',
-            *[e.code for e in emitted],
-            _registry([e.signature for e in emitted], target),
-            *([layout_defs] if layout_defs else []),
-            "",
-        ]
-    )
     (out_dir / f"{target.model}.h").write_text(header)
-    (out_dir / f"{target.model}.c").write_text(source)
+    groups = _split([e.code for e in emitted], parts)
+    for k, codes in enumerate(groups):
+        tail = [_registry([e.signature for e in emitted], target), *([layout_defs] if layout_defs else [])]
+        source = "\n".join(
+            [banner, f'#include <math.h>\n#include "{target.model}.h"\n', *codes, *(tail if k == 0 else []), ""]
+        )
+        name = target.model if len(groups) == 1 else f"{target.model}_{k}"
+        (out_dir / f"{name}.c").write_text(source)
 
 
 # The steps campaigns run, generated in lane form too (write_lanes).
@@ -542,6 +606,7 @@ def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> No
         DOUBLE,
         lane,
         target.sources,
+        target.how,
     )
     text = "\n".join(
         [
@@ -550,7 +615,7 @@ def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> No
             '#error "included by aerialmanip_cg/_native/lanes_<isa>.c, which sets AMCG_LANES"',
             "#endif",
             f'#include <math.h>\n#include "{target.model}.h"\n',
-            *([lane_math_declarations(), ""] if target.first else []),
+            *([lane_math_declarations(), ""] if target.first or target.standalone else []),
             *[e.code for e in emitted],
             "\n\n".join(wrappers),
             "",
@@ -629,6 +694,65 @@ typedef struct {
 } amcg_lane_pair;"""
 
 
+EXPORT_TYPES = """\
+/* A pair built alone into a shared library (the build cache, aerialmanip_cg/pairs.py), as the
+ * core's loader reads it from the symbol AMCG_PAIR_EXPORT_SYMBOL: abi is AMCG_PAIR_ABI, the hash
+ * of every type the library and the core share; the lane tables are NULL in a library built
+ * without the lane core. */
+typedef struct {
+  const char *abi;
+  amcg_pair_info pair;
+  const amcg_lane_function *lanes_avx512;
+  const int *n_lanes_avx512;
+  const amcg_lane_function *lanes_avx2;
+  const int *n_lanes_avx2;
+} amcg_pair_export;
+#define AMCG_PAIR_EXPORT_SYMBOL "amcg_pair_export_table"
+"""
+
+
+def export_types() -> str:
+    """EXPORT_TYPES and AMCG_PAIR_ABI: a library whose types differ from the core's is refused."""
+    shared = "\n".join([_layout_c()[0], RUNTIME_TYPES, REGISTRY_TYPES, EXPORT_TYPES])
+    abi = hashlib.sha256(shared.encode()).hexdigest()[:16]
+    return f'{EXPORT_TYPES}\n#define AMCG_PAIR_ABI "{abi}"'
+
+
+def write_export(target: Target, out_dir: Path) -> None:
+    """amcg_pair_export.c: a standalone pair's arm, controller, function table and lane tables,
+    in the one symbol the library exports."""
+    c = target.controller
+    states = f"states_{c.name}" if c.states else "NULL"
+    banner = _banner(target.title("pair export"), DOUBLE, [], target.sources, target.how)
+    p = target.prefix
+    text = f"""{banner}
+#include <math.h>
+#include <stddef.h>
+#include "{target.model}.h"
+
+static const amcg_arm_info arm =
+{_arm_row(target.arm)};
+
+{_controller_tables(c)}
+static const amcg_controller_info controller = {{
+  {_c_string(c.name)}, {_c_string(c.description)}, {len(c.gains)}, gains_{c.name}, {c.n_states}, {states}
+}};
+
+#ifdef AMCG_LANE_BUILD
+extern const amcg_lane_function {p}lane_functions_avx512[], {p}lane_functions_avx2[];
+extern const int {p}n_lane_functions_avx512, {p}n_lane_functions_avx2;
+#define LANES(isa) {p}lane_functions_##isa, &{p}n_lane_functions_##isa
+#else
+#define LANES(isa) NULL, NULL
+#endif
+
+__attribute__((visibility("default"))) const amcg_pair_export amcg_pair_export_table = {{
+  AMCG_PAIR_ABI, {{&arm, &controller, {p}functions, &{p}n_functions}}, LANES(avx512), LANES(avx2)
+}};
+"""
+    (out_dir / f"{p}export.c").write_text(text)
+
+
 def _arm_row(a: ArmDescription) -> str:
     lengths = ", ".join(f'"{n}"' for n in a.lengths)
     return (
@@ -665,19 +789,23 @@ def write_registry(pairs: list[Target], out_dir: Path) -> None:
     sources = tuple(dict.fromkeys(src for t in pairs for src in t.sources))
     banner = _banner("aerialmanip-cg registry: every arm, controller and (arm, controller) pair.", DOUBLE, [], sources)
     includes = "\n".join(f'#include "{t.model}.h"' for t in pairs)
-    max_states = max(c.n_states for c in ctrl_list)
-    max_params = max(n_closed_loop_params(c) for c in ctrl_list)
+    # Room for a loaded pair's controller too (layout.MAX_CONTROLLER_STATES, MAX_GAINS).
+    max_states = max(layout.MAX_CONTROLLER_STATES, *(c.n_states for c in ctrl_list))
+    max_params = max(len(layout.CLOSED_LOOP_PARAMS) + layout.MAX_GAINS, *(n_closed_loop_params(c) for c in ctrl_list))
     header = f"""{banner}
 #ifndef AMCG_REGISTRY_H
 #define AMCG_REGISTRY_H
 
 {includes}
 
-/* The most controller states and closed-loop parameters of any pair (for drivers' buffers). */
+/* The most controller states and closed-loop parameters of any pair the core serves, a loaded
+ * one's included (for drivers' buffers). */
 #define AMCG_MAX_CONTROLLER_STATE {max_states}
 #define AMCG_MAX_CLOSED_LOOP_PARAMS {max_params}
 
 {REGISTRY_TYPES}
+
+{export_types()}
 
 #endif
 """
@@ -729,28 +857,63 @@ def scenario_of(target: Target) -> Path:
     return DEFAULT_SCENARIO if target.first_arm else ROOT / "scenarios" / f"{target.arm.name}.toml"
 
 
-def write_pair(target: Target, model: LagrangianModel, own: list[Generated], out_dir: Path) -> None:
-    """Every file of one pair: runtime core, lane core and firmware units; own is the arm's
-    plant_functions, which the first controller's pair carries."""
-    functions = controller_functions(model, target.controller)
-    write_runtime((own if target.first_controller else []) + functions, target, out_dir)
-    write_lanes(functions, target, out_dir)
-    by_name = {g.name: g for g in own + functions}
-    scenario = scenario_of(target)
-    source = f"{scenario.relative_to(ROOT).as_posix()} (params_default)"
+def write_units(
+    target: Target, functions: dict[str, Generated], defaults: UnitDefaults, out_dir: Path, how: str | None = None
+) -> None:
+    """The pair's firmware units (double and single), with these defaults."""
     write_firmware(
-        {name: g.function for name, g in by_name.items()},
+        {name: g.function for name, g in functions.items()},
         target.controller,
-        scenario,
+        defaults,
         lambda precision, saturation: _banner(
             target.title("firmware controller unit"),
             precision,
-            [by_name[f"control_{saturation}"], by_name["euler_rates"]],
-            (*target.sources, source),
+            [functions[f"control_{saturation}"], functions["euler_rates"]],
+            (*target.sources, f"{defaults.source} (params_default)"),
+            how or target.how,
         ),
         target.firmware,
         out_dir,
     )
+
+
+def write_pair(target: Target, model: LagrangianModel, own: list[Generated], out_dir: Path) -> None:
+    """Every file of one pair: runtime core, lane core and firmware units; own is the arm's
+    plant_functions, which the first controller's pair carries."""
+    functions = controller_functions(model, target.controller)
+    write_runtime((own if target.owns_arm else []) + functions, target, out_dir)
+    write_lanes(functions, target, out_dir)
+    scenario = scenario_of(target)
+    write_units(target, {g.name: g for g in own + functions}, file_defaults(scenario, target.controller), out_dir)
+
+
+def write_standalone(
+    arm: ArmDescription, controller: Controller, out_dir: Path, parts: int, sources: tuple[str, ...]
+) -> None:
+    """A pair built alone, for the build cache (aerialmanip_cg/pairs.py): its runtime functions, the
+    arm's included, in `parts` translation units that compile in parallel, its lane steps and its
+    export; sources name the user's files in the headers. The same writers as the shipped pairs'."""
+    model = derive_model(arm)
+    target = Target(arm, controller, False, False, standalone=True, user_sources=sources)
+    functions = controller_functions(model, controller)
+    write_runtime(plant_functions(model) + functions, target, out_dir, parts)
+    write_lanes(functions, target, out_dir)
+    write_export(target, out_dir)
+
+
+FIRMWARE_COMMAND = "Written by `aerialmanip-cg firmware SCENARIO --out DIR`: write it again after editing the scenario."
+
+
+def write_pair_units(target: Target, defaults: UnitDefaults, out_dir: Path) -> None:
+    """The firmware units of any pair (aerialmanip-cg firmware): only the law with the defaults'
+    saturation and the Euler rates are derived for them."""
+    model = derive_model(target.arm)
+    sigma = SATURATIONS[defaults.saturation]
+    functions = {
+        f"control_{defaults.saturation}": control_function(model, target.controller, defaults.saturation, sigma),
+        "euler_rates": Generated("euler_rates", _fn("euler_rates", *body_rates(model)), ""),
+    }
+    write_units(target, functions, defaults, out_dir, FIRMWARE_COMMAND)
 
 
 def generate(out: Path, arm_names: list[str] | None) -> None:

@@ -6,8 +6,10 @@ precision (float constants and float math calls in amcg32_), wrapped in a step f
 checks its inputs and falls back to documented safe outputs.
 """
 
+import hashlib
 import math
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -80,6 +82,9 @@ typedef struct {{
 
 /* The values of {DEFAULTS_FROM}. */
 void {P}_params_default({P}_params *p);
+/* The SHA-256 of the scenario file those values come from: a unit written from another version
+ * of the file is stale. */
+#define {PU}_SCENARIO_SHA256 "{SCENARIO_SHA256}"
 
 /* {PU}_OK, or {PU}_ERR_BAD_PARAMS when a parameter is unusable. */
 int {P}_params_check(const {P}_params *p);
@@ -354,7 +359,7 @@ def write_unit(
     rates: ca.Function,
     controller: Controller,
     saturation: str,
-    defaults: tuple[str, dict[str, float]],
+    defaults: "UnitDefaults",
     precision: Precision,
     prefix: str,
     banner: str,
@@ -371,7 +376,7 @@ def write_unit(
     )
     rates_code = emit_function(rates, f"{prefix}_rates_eval", precision, storage="static ").code
     lit = precision.literal
-    defaults_from, values = defaults
+    defaults_from, values = defaults.source, defaults.values
     positive = [f"p->{n} > {lit(0.0)}" for n in ("M", "J_xx", "J_yy", "J_zz", "m", "l1", "l2", "l3", "g")]
     positive += _gain_checks(controller, lit) + [f"p->{n} > {lit(0.0)}" for n in ("T_max", "K_Q")]
     summed = [f"x[{i}]" for i in range(len(layout.STATE))] + [f"r[{i}]" for i in range(len(layout.REFERENCE))]
@@ -402,6 +407,7 @@ def write_unit(
         "XFIELDS": " ".join(f"X({n})" for n in fields),
         "ONE": lit(1.0),
         "DEFAULTS_FROM": defaults_from,
+        "SCENARIO_SHA256": defaults.sha256,
         "DEFAULTS": "\n".join(f"  p->{n} = {lit(values[n])};" for n in fields),
         "POSITIVE": _wrapped(positive + [f"p->v_c_min >= {lit(0.0)}"], " && ", 6),
         "FINITE": ", ".join(f"p->{n}" for n in fields),
@@ -424,24 +430,52 @@ def _wrapped(terms: list[str], operator: str, per_line: int) -> str:
     return f"\n     {operator.rstrip()} ".join(lines)
 
 
+@dataclass(frozen=True)
+class UnitDefaults:
+    """What a unit's params_default holds: the values (params_fields), the saturation, where they
+    come from (for its comment) and the SHA-256 of that scenario file."""
+
+    source: str
+    sha256: str
+    saturation: str
+    values: dict[str, float]
+
+
+def file_defaults(scenario: Path, controller: Controller) -> UnitDefaults:
+    """The defaults of a scenario file as make codegen reads it (derive/ runs before the compiled
+    package exists): its values, and the declared gains it does not give."""
+    raw = scenario.read_bytes()
+    data = tomllib.loads(raw.decode())
+    gains_from = "" if all(g.name in data.get("gains", {}) for g in controller.gains) else " and the declared gains"
+    return UnitDefaults(
+        f"{scenario.parent.name}/{scenario.name}{gains_from}",
+        hashlib.sha256(raw).hexdigest(),
+        data.get("gains", {}).get("saturation", "quadratic"),
+        default_values(data, controller),
+    )
+
+
 def write_firmware(
     functions: dict[str, ca.Function],
     controller: Controller,
-    scenario: Path,
+    defaults: UnitDefaults,
     banner,
     prefixes: tuple[str, str],
     out_dir: Path,
 ) -> None:
     """Both units (double, float: their prefixes) of the controller, with the saturation and the
-    parameter defaults of the scenario file."""
-    data = tomllib.loads(scenario.read_text())
-    saturation = data.get("gains", {}).get("saturation", "quadratic")
-    control = functions[f"control_{saturation}"]
-    where = scenario.parent.name + "/" + scenario.name
-    gains_from = "" if all(g.name in data.get("gains", {}) for g in controller.gains) else " and the declared gains"
-    defaults = (f"{where}{gains_from}", default_values(data, controller))
+    parameter defaults given."""
+    control = functions[f"control_{defaults.saturation}"]
     rates = functions["euler_rates"]
     for precision, prefix in zip((DOUBLE, FLOAT), prefixes, strict=True):
         write_unit(
-            control, rates, controller, saturation, defaults, precision, prefix, banner(precision, saturation), out_dir
+            control,
+            rates,
+            controller,
+            defaults.saturation,
+            defaults,
+            precision,
+            prefix,
+            banner(precision, defaults.saturation),
+            out_dir,
         )

@@ -122,3 +122,8 @@ CLOSED_LOOP_PARAMS = tuple(f"{block}.{name}" for block, names in CLOSED_LOOP_BLO
 def closed_loop_blocks(gains: tuple[str, ...]) -> tuple[tuple[str, tuple[str, ...]], ...]:
     """The blocks of a controller's closed-loop parameter vector: CLOSED_LOOP_BLOCKS, then its gains."""
     return CLOSED_LOOP_BLOCKS + (("gains", gains),)
+
+# The most controller states and gains of a pair the core can load (a user's pair, built into the
+# build cache): the drivers' buffers are sized by these, at least as large as any shipped pair's.
+MAX_CONTROLLER_STATES = 12
+MAX_GAINS = 64

@@ -99,6 +99,47 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
     return description, positions[0], lengths
 
 
+def link_inertials(path: Path, base: str | None = None, tip: str | None = None) -> dict | None:
+    """[plant.links] from the URDF: each revolute joint's child link's mass, centre of mass (the
+    fraction of the link's length along its direction) and principal moments in the arm's link
+    frame at q = 0; None when the chain's links carry no mass. ArmError when an inertia is not
+    diagonal in that frame (a scenario must then give [plant.links] itself)."""
+    urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
+    links = {link.name: link for link in urdf.robot.links}
+    description, p_b, lengths = import_arm(path, Path(path).stem, base, tip)
+    if base is None:
+        base = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})[0]
+    T = np.eye(4)
+    mass, com, inertia = [], [], []
+    k = 0
+    for joint in _chain(urdf, base, tip):
+        T = T @ _origin(joint)
+        if joint.type not in REVOLUTE:
+            continue
+        inertial = links[joint.child].inertial
+        d, length = np.array(description.directions[k]), lengths[k]
+        joint_at = T[:3, 3]
+        if inertial is None or not inertial.mass:
+            mass.append(0.0), com.append(0.5), inertia.append([0.0, 0.0, 0.0])
+        else:
+            origin = inertial.origin if inertial.origin is not None else np.eye(4)
+            R = T[:3, :3] @ origin[:3, :3]
+            I_base = R @ np.asarray(inertial.inertia, dtype=float) @ R.T
+            if np.abs(I_base - np.diag(np.diag(I_base))).max() > 1e-9 * max(np.abs(I_base).max(), 1e-300):
+                raise ArmError(
+                    f"{path}: link '{joint.child}''s inertia is not diagonal in the arm's link frame: "
+                    "give [plant.links] in the scenario"
+                )
+            centre = T[:3, 3] + T[:3, :3] @ origin[:3, 3]
+            mass.append(float(inertial.mass))
+            com.append(float(np.clip(np.dot(centre - joint_at, d) / length, 0.0, 1.0)))
+            inertia.append([float(v) for v in np.diag(I_base)])
+        k += 1
+    if not any(mass):
+        return None
+    return {"mass": mass, "com": com, "inertia": inertia}
+
+
 def arm_toml(description: ArmDescription, p_b: np.ndarray, lengths: np.ndarray) -> str:
     """The text of arms/<name>.toml, with the plant values as comments."""
     lines = [

@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
@@ -106,6 +105,9 @@ typedef struct {
 
 /* The values of scenarios/default.toml. */
 void amcg32_params_default(amcg32_params *p);
+/* The SHA-256 of the scenario file those values come from: a unit written from another version
+ * of the file is stale. */
+#define AMCG32_SCENARIO_SHA256 "c0fed10b984b37b72c77ffc5da0644ca0ea622041cd82c0a686da0c038b2d88e"
 
 /* AMCG32_OK, or AMCG32_ERR_BAD_PARAMS when a parameter is unusable. */
 int amcg32_params_check(const amcg32_params *p);

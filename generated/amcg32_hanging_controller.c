@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py

@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
@@ -21,7 +20,8 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/hanging.toml
- *   scenarios/hanging.toml (params_default)
+ *   derive/controllers/integral.py
+ *   scenarios/hanging.toml and the declared gains (params_default)
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: float.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 389
@@ -109,6 +109,9 @@ typedef struct {
 
 /* The values of scenarios/hanging.toml and the declared gains. */
 void amcg32_hanging_integral_params_default(amcg32_hanging_integral_params *p);
+/* The SHA-256 of the scenario file those values come from: a unit written from another version
+ * of the file is stale. */
+#define AMCG32_HANGING_INTEGRAL_SCENARIO_SHA256 "e60aa5c320a112b7c265d0140c1fd5288de4fc422ee577b0653fdf0df1c7eec5"
 
 /* AMCG32_HANGING_INTEGRAL_OK, or AMCG32_HANGING_INTEGRAL_ERR_BAD_PARAMS when a parameter is unusable. */
 int amcg32_hanging_integral_params_check(const amcg32_hanging_integral_params *p);

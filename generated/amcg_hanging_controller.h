@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
@@ -106,6 +105,9 @@ typedef struct {
 
 /* The values of scenarios/hanging.toml. */
 void amcg_hanging_params_default(amcg_hanging_params *p);
+/* The SHA-256 of the scenario file those values come from: a unit written from another version
+ * of the file is stale. */
+#define AMCG_HANGING_SCENARIO_SHA256 "e60aa5c320a112b7c265d0140c1fd5288de4fc422ee577b0653fdf0df1c7eec5"
 
 /* AMCG_HANGING_OK, or AMCG_HANGING_ERR_BAD_PARAMS when a parameter is unusable. */
 int amcg_hanging_params_check(const amcg_hanging_params *p);

@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
@@ -21,7 +20,8 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/paper.toml
- *   scenarios/default.toml (params_default)
+ *   derive/controllers/integral.py
+ *   scenarios/default.toml and the declared gains (params_default)
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   control_quadratic: 387
@@ -109,6 +109,9 @@ typedef struct {
 
 /* The values of scenarios/default.toml and the declared gains. */
 void amcg_paper_integral_params_default(amcg_paper_integral_params *p);
+/* The SHA-256 of the scenario file those values come from: a unit written from another version
+ * of the file is stale. */
+#define AMCG_PAPER_INTEGRAL_SCENARIO_SHA256 "c0fed10b984b37b72c77ffc5da0644ca0ea622041cd82c0a686da0c038b2d88e"
 
 /* AMCG_PAPER_INTEGRAL_OK, or AMCG_PAPER_INTEGRAL_ERR_BAD_PARAMS when a parameter is unusable. */
 int amcg_paper_integral_params_check(const amcg_paper_integral_params *p);

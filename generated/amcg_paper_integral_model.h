@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
@@ -21,6 +20,7 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/paper.toml
+ *   derive/controllers/integral.py
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  * Operations per call (arithmetic and math, after common-subexpression elimination):
  *   signals: 103

@@ -9,7 +9,6 @@
  *   derive/closed_loop.py
  *   derive/codegen.py
  *   derive/controllers/__init__.py
- *   derive/controllers/integral.py
  *   derive/controllers/paper.py
  *   derive/dynamics.py
  *   derive/firmware.py
@@ -21,6 +20,7 @@
  *   derive/saturation.py
  *   derive/sympy_to_casadi.py
  *   arms/paper.toml
+ *   derive/controllers/integral.py
  *   arms/hanging.toml
  * Tools: CasADi 3.8.2, SymPy 1.14.0. Precision: double.
  */
@@ -33,9 +33,10 @@
 #include "amcg_hanging_model.h"
 #include "amcg_hanging_integral_model.h"
 
-/* The most controller states and closed-loop parameters of any pair (for drivers' buffers). */
-#define AMCG_MAX_CONTROLLER_STATE 3
-#define AMCG_MAX_CLOSED_LOOP_PARAMS 99
+/* The most controller states and closed-loop parameters of any pair the core serves, a loaded
+ * one's included (for drivers' buffers). */
+#define AMCG_MAX_CONTROLLER_STATE 12
+#define AMCG_MAX_CLOSED_LOOP_PARAMS 153
 
 /* An arm (derive/arms.py): joint i turns about axes[i] (in frame i-1, the body frame for i = 0),
  * link i points along directions[i] (in frame i) with the plant length lengths[i] ("l1".."l3");
@@ -89,5 +90,21 @@ typedef struct {
   const amcg_lane_function *functions;
   const int *n_functions;
 } amcg_lane_pair;
+
+/* A pair built alone into a shared library (the build cache, aerialmanip_cg/pairs.py), as the
+ * core's loader reads it from the symbol AMCG_PAIR_EXPORT_SYMBOL: abi is AMCG_PAIR_ABI, the hash
+ * of every type the library and the core share; the lane tables are NULL in a library built
+ * without the lane core. */
+typedef struct {
+  const char *abi;
+  amcg_pair_info pair;
+  const amcg_lane_function *lanes_avx512;
+  const int *n_lanes_avx512;
+  const amcg_lane_function *lanes_avx2;
+  const int *n_lanes_avx2;
+} amcg_pair_export;
+#define AMCG_PAIR_EXPORT_SYMBOL "amcg_pair_export_table"
+
+#define AMCG_PAIR_ABI "65a2d5ee897dea20"
 
 #endif

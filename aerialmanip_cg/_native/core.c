@@ -5,6 +5,7 @@
  * C runs, so threads can run scenarios in parallel. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <dlfcn.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -43,10 +44,25 @@ static double *get_doubles(buffers *b, PyObject *obj, int writable, Py_ssize_t *
   return (double *)view->buf;
 }
 
-/* Every pair's functions, numbered in order: pair 0's first. */
+/* The pairs loaded at run time (load_pair), after the compiled ones: a library stays loaded for
+ * the life of the process, so that no function pointer handed out goes stale. Loading happens
+ * with the GIL held, and a pair is added only once complete. */
+#define AMCG_MAX_LOADED_PAIRS 256
+static const amcg_pair_export *loaded_pairs[AMCG_MAX_LOADED_PAIRS];
+static int n_loaded_pairs;
+
+static int n_pairs(void) { return amcg_n_pairs + n_loaded_pairs; }
+
+/* Pair a: the compiled ones first, then the loaded ones in the order they were loaded. */
+static const amcg_pair_info *pair_at(int a) {
+  return a < amcg_n_pairs ? &amcg_pairs[a] : &loaded_pairs[a - amcg_n_pairs]->pair;
+}
+
+/* Every pair's functions, numbered in order: pair 0's first. A loaded pair's come after all
+ * others, so the numbers already given out stay valid. */
 static int n_all_functions(void) {
   int a, n = 0;
-  for (a = 0; a < amcg_n_pairs; ++a) n += *amcg_pairs[a].n_functions;
+  for (a = 0; a < n_pairs(); ++a) n += *pair_at(a)->n_functions;
   return n;
 }
 
@@ -54,12 +70,13 @@ static int n_all_functions(void) {
 static const amcg_function *function_at(int index, const amcg_pair_info **pair) {
   int a;
   if (index < 0) return NULL;
-  for (a = 0; a < amcg_n_pairs; ++a) {
-    if (index < *amcg_pairs[a].n_functions) {
-      if (pair) *pair = &amcg_pairs[a];
-      return &amcg_pairs[a].functions[index];
+  for (a = 0; a < n_pairs(); ++a) {
+    const amcg_pair_info *p = pair_at(a);
+    if (index < *p->n_functions) {
+      if (pair) *pair = p;
+      return &p->functions[index];
     }
-    index -= *amcg_pairs[a].n_functions;
+    index -= *p->n_functions;
   }
   return NULL;
 }
@@ -77,8 +94,8 @@ static int names_pair(const char *qualified, const char *arm, const char *contro
 static const amcg_function *function_named(const char *qualified) {
   int a, i;
   const char *name;
-  for (a = 0; a < amcg_n_pairs; ++a) {
-    const amcg_pair_info *pair = &amcg_pairs[a];
+  for (a = 0; a < n_pairs(); ++a) {
+    const amcg_pair_info *pair = pair_at(a);
     if (!names_pair(qualified, pair->arm->name, pair->controller->name, &name)) continue;
     for (i = 0; i < *pair->n_functions; ++i)
       if (strcmp(pair->functions[i].name, name) == 0) return &pair->functions[i];
@@ -111,53 +128,110 @@ static PyObject *rows3(const double (*v)[3]) {
                        v[2][2]);
 }
 
-/* arms() -> ({name, description, axes, directions, lengths, seed}, ...), amcg_registry.h. */
+static PyObject *arm_dict(const amcg_arm_info *arm) {
+  return Py_BuildValue("{s:s,s:s,s:N,s:N,s:(sss),s:(ddd)}", "name", arm->name, "description", arm->description, "axes",
+                       rows3(arm->axes), "directions", rows3(arm->directions), "lengths", arm->lengths[0],
+                       arm->lengths[1], arm->lengths[2], "seed", arm->seed[0], arm->seed[1], arm->seed[2]);
+}
+
+/* {name, description, gains: ({name, unit, doc, default, low, high, low_closed}, ...),
+ * states: ({name, unit, limit, doc}, ...)}, amcg_registry.h. */
+static PyObject *controller_dict(const amcg_controller_info *ctrl) {
+  int i;
+  PyObject *gains = PyTuple_New(ctrl->n_gains), *states = PyTuple_New(ctrl->n_states);
+  if (!gains || !states) { Py_XDECREF(gains); Py_XDECREF(states); return NULL; }
+  for (i = 0; i < ctrl->n_gains; ++i) {
+    const amcg_gain_info *g = &ctrl->gains[i];
+    PyTuple_SET_ITEM(gains, i,
+                     Py_BuildValue("{s:s,s:s,s:s,s:d,s:d,s:d,s:O}", "name", g->name, "unit", g->unit, "doc", g->doc,
+                                   "default", g->value, "low", g->low, "high", g->high, "low_closed",
+                                   g->low_closed ? Py_True : Py_False));
+  }
+  for (i = 0; i < ctrl->n_states; ++i) {
+    const amcg_state_info *st = &ctrl->states[i];
+    PyTuple_SET_ITEM(states, i,
+                     Py_BuildValue("{s:s,s:s,s:s,s:s}", "name", st->name, "unit", st->unit, "limit", st->limit, "doc",
+                                   st->doc));
+  }
+  return Py_BuildValue("{s:s,s:s,s:N,s:N}", "name", ctrl->name, "description", ctrl->description, "gains", gains,
+                       "states", states);
+}
+
+/* arms() -> ({name, description, axes, directions, lengths, seed}, ...): the compiled arms. */
 static PyObject *py_arms(PyObject *self, PyObject *unused) {
   int a;
   PyObject *out = PyTuple_New(amcg_n_arms);
   (void)self; (void)unused;
   if (!out) return NULL;
   for (a = 0; a < amcg_n_arms; ++a) {
-    const amcg_arm_info *arm = &amcg_arms[a];
-    PyTuple_SET_ITEM(out, a,
-                     Py_BuildValue("{s:s,s:s,s:N,s:N,s:(sss),s:(ddd)}", "name", arm->name, "description",
-                                   arm->description, "axes", rows3(arm->axes), "directions", rows3(arm->directions),
-                                   "lengths", arm->lengths[0], arm->lengths[1], arm->lengths[2], "seed", arm->seed[0],
-                                   arm->seed[1], arm->seed[2]));
+    PyObject *entry = arm_dict(&amcg_arms[a]);
+    if (!entry) { Py_DECREF(out); return NULL; }
+    PyTuple_SET_ITEM(out, a, entry);
   }
   return out;
 }
 
-/* controllers() -> ({name, description, gains: ({name, unit, doc, default, low, high, low_closed}, ...),
- * states: ({name, unit, limit, doc}, ...)}, ...), amcg_registry.h. */
+/* controllers() -> (controller_dict, ...): the compiled controllers. */
 static PyObject *py_controllers(PyObject *self, PyObject *unused) {
-  int c, i;
+  int c;
   PyObject *out = PyTuple_New(amcg_n_controllers);
   (void)self; (void)unused;
   if (!out) return NULL;
   for (c = 0; c < amcg_n_controllers; ++c) {
-    const amcg_controller_info *ctrl = &amcg_controllers[c];
-    PyObject *gains = PyTuple_New(ctrl->n_gains), *states = PyTuple_New(ctrl->n_states), *entry;
-    if (!gains || !states) { Py_XDECREF(gains); Py_XDECREF(states); Py_DECREF(out); return NULL; }
-    for (i = 0; i < ctrl->n_gains; ++i) {
-      const amcg_gain_info *g = &ctrl->gains[i];
-      PyTuple_SET_ITEM(gains, i,
-                       Py_BuildValue("{s:s,s:s,s:s,s:d,s:d,s:d,s:O}", "name", g->name, "unit", g->unit, "doc", g->doc,
-                                     "default", g->value, "low", g->low, "high", g->high, "low_closed",
-                                     g->low_closed ? Py_True : Py_False));
-    }
-    for (i = 0; i < ctrl->n_states; ++i) {
-      const amcg_state_info *st = &ctrl->states[i];
-      PyTuple_SET_ITEM(states, i,
-                       Py_BuildValue("{s:s,s:s,s:s,s:s}", "name", st->name, "unit", st->unit, "limit", st->limit,
-                                     "doc", st->doc));
-    }
-    entry = Py_BuildValue("{s:s,s:s,s:N,s:N}", "name", ctrl->name, "description", ctrl->description, "gains", gains,
-                          "states", states);
+    PyObject *entry = controller_dict(&amcg_controllers[c]);
     if (!entry) { Py_DECREF(out); return NULL; }
     PyTuple_SET_ITEM(out, c, entry);
   }
   return out;
+}
+
+/* load_pair(path) -> (arm dict, controller dict): dlopen a pair library of the build cache and
+ * serve its functions and lane steps with the compiled pairs'. The caller checks the file's hash
+ * first (aerialmanip_cg/pairs.py); here the library must export AMCG_PAIR_EXPORT_SYMBOL with this
+ * core's AMCG_PAIR_ABI, a pair not yet served, and sizes within the drivers' buffers. */
+static PyObject *py_load_pair(PyObject *self, PyObject *args) {
+  const char *path;
+  void *handle;
+  const amcg_pair_export *export;
+  const amcg_pair_info *pair;
+  int a;
+  (void)self;
+  if (!PyArg_ParseTuple(args, "s", &path)) return NULL;
+  if (n_loaded_pairs == AMCG_MAX_LOADED_PAIRS)
+    return PyErr_Format(PyExc_RuntimeError, "%d pairs are loaded already: the most one process serves",
+                        AMCG_MAX_LOADED_PAIRS);
+  handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+  if (!handle) return PyErr_Format(PyExc_OSError, "cannot load %s: %s", path, dlerror());
+  export = (const amcg_pair_export *)dlsym(handle, AMCG_PAIR_EXPORT_SYMBOL);
+  if (!export) {
+    dlclose(handle);
+    return PyErr_Format(PyExc_ValueError, "%s is not a pair library (no %s)", path, AMCG_PAIR_EXPORT_SYMBOL);
+  }
+  if (!export->abi || strcmp(export->abi, AMCG_PAIR_ABI) != 0) {
+    PyErr_Format(PyExc_ValueError, "%s was built for another core (types %s; this core's %s)", path,
+                 export->abi ? export->abi : "none", AMCG_PAIR_ABI);
+    dlclose(handle);
+    return NULL;
+  }
+  pair = &export->pair;
+  for (a = 0; a < n_pairs(); ++a)
+    if (strcmp(pair_at(a)->arm->name, pair->arm->name) == 0 &&
+        strcmp(pair_at(a)->controller->name, pair->controller->name) == 0) {
+      PyErr_Format(PyExc_ValueError, "arm '%s' x controller '%s' is served already", pair->arm->name,
+                   pair->controller->name);
+      dlclose(handle);
+      return NULL;
+    }
+  if (pair->controller->n_states > AMCG_MAX_CONTROLLER_STATE ||
+      AMCG_CLOSED_LOOP_GAINS_OFFSET + pair->controller->n_gains > AMCG_MAX_CLOSED_LOOP_PARAMS) {
+    PyErr_Format(PyExc_ValueError, "%s: controller '%s' has %d states and %d gains; the core takes at most %d and %d",
+                 path, pair->controller->name, pair->controller->n_states, pair->controller->n_gains,
+                 AMCG_MAX_CONTROLLER_STATE, AMCG_MAX_CLOSED_LOOP_PARAMS - AMCG_CLOSED_LOOP_GAINS_OFFSET);
+    dlclose(handle);
+    return NULL;
+  }
+  loaded_pairs[n_loaded_pairs++] = export;
+  return Py_BuildValue("(NN)", arm_dict(pair->arm), controller_dict(pair->controller));
 }
 
 static PyObject *py_layouts(PyObject *self, PyObject *unused) {
@@ -489,6 +563,24 @@ static int lane_cores(amcg_lane_core *cores) {
   return n;
 }
 
+/* A core's lane pairs: the compiled ones, then those loaded pairs that have this core's lane form. */
+static const int no_functions = 0;
+
+static int n_lane_pairs(const amcg_lane_core *core) { return *core->n_pairs + n_loaded_pairs; }
+
+static amcg_lane_pair lane_pair_at(const amcg_lane_core *core, int a) {
+  const amcg_pair_export *e;
+  amcg_lane_pair pair;
+  if (a < *core->n_pairs) return core->pairs[a];
+  e = loaded_pairs[a - *core->n_pairs];
+  pair.arm = e->pair.arm->name;
+  pair.controller = e->pair.controller->name;
+  pair.functions = strcmp(core->isa, "avx512") == 0 ? e->lanes_avx512 : e->lanes_avx2;
+  pair.n_functions = strcmp(core->isa, "avx512") == 0 ? e->n_lanes_avx512 : e->n_lanes_avx2;
+  if (!pair.functions || !pair.n_functions) pair.n_functions = &no_functions;
+  return pair;
+}
+
 /* lane_cores() -> ((isa, lanes, (arm/controller/name...)), ...): what simulate_lanes can run here. */
 static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   amcg_lane_core cores[2];
@@ -499,10 +591,10 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
   for (k = 0; k < n; ++k) {
     PyObject *names = PyList_New(0), *entry;
     if (!names) { Py_DECREF(out); return NULL; }
-    for (a = 0; a < *cores[k].n_pairs; ++a) {
-      const amcg_lane_pair *pair = &cores[k].pairs[a];
-      for (i = 0; i < *pair->n_functions; ++i) {
-        PyObject *name = PyUnicode_FromFormat("%s/%s/%s", pair->arm, pair->controller, pair->functions[i].name);
+    for (a = 0; a < n_lane_pairs(&cores[k]); ++a) {
+      amcg_lane_pair pair = lane_pair_at(&cores[k], a);
+      for (i = 0; i < *pair.n_functions; ++i) {
+        PyObject *name = PyUnicode_FromFormat("%s/%s/%s", pair.arm, pair.controller, pair.functions[i].name);
         if (!name || PyList_Append(names, name) != 0) {
           Py_XDECREF(name);
           Py_DECREF(names);
@@ -525,11 +617,11 @@ static PyObject *py_lane_cores(PyObject *self, PyObject *unused) {
 static amcg_entry lane_entry(const amcg_lane_core *core, const char *qualified) {
   int a, i;
   const char *name;
-  for (a = 0; a < *core->n_pairs; ++a) {
-    const amcg_lane_pair *pair = &core->pairs[a];
-    if (!names_pair(qualified, pair->arm, pair->controller, &name)) continue;
-    for (i = 0; i < *pair->n_functions; ++i)
-      if (strcmp(pair->functions[i].name, name) == 0) return pair->functions[i].entry;
+  for (a = 0; a < n_lane_pairs(core); ++a) {
+    amcg_lane_pair pair = lane_pair_at(core, a);
+    if (!names_pair(qualified, pair.arm, pair.controller, &name)) continue;
+    for (i = 0; i < *pair.n_functions; ++i)
+      if (strcmp(pair.functions[i].name, name) == 0) return pair.functions[i].entry;
   }
   return NULL;
 }
@@ -641,6 +733,20 @@ static PyObject *py_code_hash(PyObject *self, PyObject *unused) {
   return PyUnicode_FromString(AMCG_CODE_HASH);
 }
 
+static PyObject *py_pair_abi(PyObject *self, PyObject *unused) {
+  (void)self; (void)unused;
+  return PyUnicode_FromString(AMCG_PAIR_ABI);
+}
+
+static PyObject *py_lane_build(PyObject *self, PyObject *unused) {
+  (void)self; (void)unused;
+#ifdef AMCG_LANE_BUILD
+  Py_RETURN_TRUE;
+#else
+  Py_RETURN_FALSE;
+#endif
+}
+
 static PyObject *py_check_size(PyObject *self, PyObject *unused) {
   (void)self; (void)unused;
   return PyLong_FromSize_t(sizeof(bound_check));
@@ -651,6 +757,9 @@ static PyMethodDef methods[] = {
     {"functions", py_functions, METH_NOARGS, "List of (arm/controller/name, input sizes, output sizes)."},
     {"arms", py_arms, METH_NOARGS, "The arms the core serves, with their descriptions (amcg_registry.h)."},
     {"controllers", py_controllers, METH_NOARGS, "The controllers the core serves: gains and states (amcg_registry.h)."},
+    {"load_pair", py_load_pair, METH_VARARGS, "load_pair(path) -> (arm, controller): serve a pair library's functions."},
+    {"pair_abi", py_pair_abi, METH_NOARGS, "The hash of the types a pair library must share with this core."},
+    {"lane_build", py_lane_build, METH_NOARGS, "Whether this core was built with the lane core (a pair library is too)."},
     {"layouts", py_layouts, METH_NOARGS, "Vector layouts by block name."},
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
     {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},

@@ -25,7 +25,7 @@ import pandas as pd
 if TYPE_CHECKING:
     import distributed
 
-from aerialmanip_cg import _core
+from aerialmanip_cg import _core, pairs
 from aerialmanip_cg.campaign import storage
 from aerialmanip_cg.campaign.analysis import summarize
 from aerialmanip_cg.campaign.design import unit_design, values_of
@@ -245,6 +245,9 @@ def _on_dask(campaign: Campaign, chunks: Iterator[Chunk], client, lanes: int) ->
     from distributed import wait as dask_wait
 
     check_workers(client)
+    # Each worker serves the pairs this process loaded from the build cache, built there when it
+    # has none, with the same key, before the campaign (whose gains are those pairs') reaches it.
+    client.run(pairs.check_served, pairs.served_specs())
     shared = client.scatter(campaign, broadcast=True)
     code = _core.code_hash()
     n = max(1, sum(client.nthreads().values()))

@@ -91,7 +91,26 @@ class Controller:
         with c clamped to its anti-windup bounds first."""
         named = {name: gains[i] for i, name in enumerate(self.gain_names)}
         bounded = clamp(c, self.state_limits(gains))
-        return self.law(LawInputs(bm, bounded, r, named, {n: limits[i] for i, n in enumerate(layout.LIMITS)}, sigma))
+        out = self.law(LawInputs(bm, bounded, r, named, {n: limits[i] for i, n in enumerate(layout.LIMITS)}, sigma))
+        return self._checked(out)
+
+    def _checked(self, out) -> LawOutput:
+        """The law's output, if it has the sizes of layout.INPUT, layout.DIAGNOSTICS and the states."""
+        if not isinstance(out, LawOutput):
+            raise ValueError(f"controller '{self.name}': the law must return a LawOutput, got {type(out).__name__}")
+        for what, value, size in (
+            ("u", out.u, len(layout.INPUT)),
+            ("diagnostics", out.diagnostics, len(layout.DIAGNOSTICS)),
+            ("c_dot", out.c_dot, self.n_states),
+        ):
+            shape = getattr(value, "shape", None)
+            column = isinstance(value, (ca.SX, ca.DM)) and value.numel() == size and (size == 0 or shape == (size, 1))
+            if not column:
+                raise ValueError(
+                    f"controller '{self.name}': the law's {what} must be a CasADi column of {size}, got "
+                    f"{type(value).__name__} of shape {shape}"
+                )
+        return out
 
     def state_limits(self, gains: ca.SX) -> ca.SX:
         """The anti-windup bound of each state, from the gain vector (this controller's order)."""
@@ -105,12 +124,29 @@ def clamp(c: ca.SX, limits: ca.SX) -> ca.SX:
     return ca.fmin(ca.fmax(c, -limits), limits) if c.numel() else c
 
 
-def check(controller: Controller, name: str) -> Controller:
-    """The controller, if it is a valid declaration for derive/controllers/<name>.py: named so,
-    distinct gains whose defaults lie in their ranges, each state bounded by one of its gains."""
-    where = f"derive/controllers/{name}.py"
-    if not isinstance(controller, Controller) or controller.name != name:
-        raise ValueError(f"{where}: CONTROLLER must be a Controller named {name!r}")
+def check(controller: Controller, name: str, where: str = "") -> Controller:
+    """The controller, if it is a valid declaration for the module `where` (by default
+    derive/controllers/<name>.py): named so, distinct gains whose defaults lie in their ranges,
+    each state bounded by one of its gains, within what the core can load (layout.MAX_GAINS and
+    MAX_CONTROLLER_STATES)."""
+    where = where or f"derive/controllers/{name}.py"
+    if not isinstance(controller, Controller):
+        raise ValueError(
+            f"{where}: CONTROLLER must be an aerialmanip_cg.controllers.Controller, got {type(controller).__name__}"
+        )
+    if controller.name != name:
+        raise ValueError(f"{where}: CONTROLLER must be named {name!r} after its file, got {controller.name!r}")
+    if not isinstance(controller.description, str) or not callable(controller.law):
+        raise ValueError(f"{where}: CONTROLLER needs a description (text) and a law (a function of LawInputs)")
+    if not all(isinstance(g, Gain) for g in controller.gains) or not all(
+        isinstance(s, State) for s in controller.states
+    ):
+        raise ValueError(f"{where}: CONTROLLER's gains must be Gain and its states State")
+    if len(controller.gains) > layout.MAX_GAINS or controller.n_states > layout.MAX_CONTROLLER_STATES:
+        raise ValueError(
+            f"{where}: {len(controller.gains)} gains and {controller.n_states} states; the core takes at most "
+            f"{layout.MAX_GAINS} and {layout.MAX_CONTROLLER_STATES}"
+        )
     names = controller.gain_names
     if len(set(names)) != len(names):
         raise ValueError(f"{where}: the gains must have distinct names, got {list(names)}")

@@ -1,0 +1,535 @@
+"""Your own arm and controller: a pair built once into the build cache and loaded at run time.
+
+A scenario's `arm` is a shipped arm's name, an arm file (.toml, the format of arms/*.toml) or a
+URDF (.urdf); its `controller` is a shipped controller's name or a module (.py) that defines
+CONTROLLER. Paths are relative to the scenario file. A pair (arm, controller) that the compiled
+core does not hold is generated from derive/ (the `codegen` extra) and compiled into a shared
+library in the cache folder the first time it is used, then loaded into the core, which serves it
+like a compiled pair: simulate, the lane core, campaigns, verdicts, compare, animate.
+
+A cache entry is keyed by the SHA-256 of everything its C depends on (KEY_PARTS): the toolkit's
+version and derive/ sources, the types the core and a library share, the pinned CasADi and SymPy,
+the compiler and its flags, and the text of the arm and controller files. An entry is loaded only
+when its key and the library's own SHA-256, both recorded beside it, match; anything else is
+rebuilt. Builds take a lock per entry and move the finished entry into place in one rename, so
+two processes build a pair once and an interrupted build leaves nothing behind.
+
+A controller module is Python that this toolkit imports to build the pair: run only modules you
+trust, as with any Python you import.
+"""
+
+import hashlib
+import importlib.metadata
+import importlib.util
+import json
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+from aerialmanip_cg import _core, core
+
+ENV_CACHE = "AERIALMANIP_CG_CACHE"
+SUFFIXES = {"arm": (".toml", ".urdf"), "controller": (".py",)}
+# Names become C strings and file names: what the shipped ones use.
+NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,47}$")
+MAX_SOURCE_BYTES = 1 << 20
+LIBRARY = "pair.so"
+RECORD = "pair.json"
+# Flags of every translation unit of a pair library: those setup.py compiles the core with (-O1:
+# the straight-line model compiles a third faster than at -O2 and runs as fast), position-
+# independent, every symbol hidden but the export.
+FLAGS = ("-O1", "-std=c99", "-fno-math-errno", "-fPIC", "-fvisibility=hidden")
+# The lane units: what aerialmanip_cg/_native/lanes_<isa>.c set (tests/test_pairs.py holds the two equal).
+LANE_ISAS = {
+    "avx512": ('#pragma GCC optimize("O3", "no-trapping-math")', '#pragma GCC target("avx512f,avx512dq")', 8),
+    "avx2": ('#pragma GCC optimize("O3", "no-trapping-math")', '#pragma GCC target("avx2,fma")', 4),
+}
+
+
+class PairError(ValueError):
+    """An arm or controller that cannot be built or loaded, with the file and the reason."""
+
+
+@dataclass(frozen=True)
+class Source:
+    """One side of a pair: a shipped arm or controller (path None), or a user's file and its text."""
+
+    kind: str
+    name: str
+    path: Path | None = None
+    text: str = ""
+
+    @property
+    def shipped(self) -> bool:
+        return self.path is None
+
+    @property
+    def label(self) -> str:
+        return self.name if self.shipped else str(self.path)
+
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()
+
+
+# --- the sources a scenario names ----------------------------------------------------------------
+
+
+def is_path(kind: str, value: str) -> bool:
+    """Whether a scenario's value names a file (by its suffix or a folder in it), not a shipped name."""
+    return value.endswith(SUFFIXES[kind]) or "/" in value or os.sep in value
+
+
+def source(kind: str, value, base: Path) -> Source:
+    """The arm or controller a scenario names: a shipped name, or a file relative to base."""
+    if not isinstance(value, str) or not value:
+        raise PairError(f"'{kind}' must be a shipped {kind}'s name or a path, got {value!r}")
+    if not is_path(kind, value):
+        compiled = list(dict.fromkeys(pair[kind == "controller"] for pair in _compiled_pairs()))
+        if value not in compiled:
+            files = " or ".join(SUFFIXES[kind])
+            raise PairError(f"'{kind}' must be one of {compiled} or a path to a {files} file, got {value!r}")
+        return Source(kind, value)
+    path = (base / value).resolve()
+    if path.suffix not in SUFFIXES[kind]:
+        raise PairError(f"{path}: an {kind} file ends with {' or '.join(SUFFIXES[kind])}")
+    try:
+        if not path.is_file():
+            raise PairError(f"{path}: no such {kind} file (paths are relative to the scenario file)")
+        if path.stat().st_size > MAX_SOURCE_BYTES:
+            raise PairError(f"{path}: larger than {MAX_SOURCE_BYTES // 1024} KiB; an {kind} file is a few kB")
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise PairError(f"{path}: not UTF-8 text") from None
+    except OSError as exc:
+        raise PairError(f"{path}: cannot read the {kind} file ({exc.strerror})") from None
+    name = path.stem
+    if not NAME.fullmatch(name):
+        raise PairError(f"{path}: the file's name '{name}' names the {kind}: a letter, then letters, digits or '_'")
+    if name in {pair[kind == "controller"] for pair in _compiled_pairs()}:
+        raise PairError(f"{path}: '{name}' is a shipped {kind}'s name; give the file another name")
+    return Source(kind, name, path, text)
+
+
+@cache
+def _compiled_pairs() -> tuple[tuple[str, str], ...]:
+    """The (arm, controller) pairs compiled into the core, in its order."""
+    return tuple(dict.fromkeys(tuple(name.split("/")[:2]) for name, _, _ in _core.functions()))
+
+
+# --- the key -----------------------------------------------------------------------------------
+
+
+@cache
+def _derive_digest() -> str:
+    """SHA-256 of derive/'s sources, which write every pair's C."""
+    import derive
+
+    root = Path(derive.__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+@cache
+def pins() -> dict[str, str]:
+    """The versions of the codegen extra the package pins exactly (pyproject.toml): the C depends on them."""
+    out = {}
+    for req in importlib.metadata.requires("aerialmanip-cg") or ():
+        m = re.match(r"^\s*([A-Za-z0-9_.-]+)\s*==\s*([^;\s]+)\s*;.*extra\s*==\s*['\"]codegen['\"]", req)
+        if m:
+            out[m.group(1).lower()] = m.group(2)
+    return out
+
+
+@cache
+def compiler() -> tuple[str, ...]:
+    """The C compiler the core was built with (sysconfig's CC), as argv."""
+    return tuple(shlex.split(sysconfig.get_config_var("CC") or "cc"))
+
+
+@cache
+def compiler_identity() -> str:
+    """The compiler's first line of --version; PairError when there is none."""
+    cc = compiler()
+    try:
+        out = subprocess.run([*cc, "--version"], capture_output=True, text=True, check=True, timeout=60).stdout
+    except (OSError, subprocess.SubprocessError):
+        raise PairError(
+            f"building a pair needs a C compiler ({cc[0]} is not there): install one (Debian: apt-get install gcc)"
+        ) from None
+    return out.splitlines()[0] if out else cc[0]
+
+
+def key(arm: Source, controller: Source) -> str:
+    """The cache key of a pair: SHA-256 of KEY_PARTS."""
+    digest = hashlib.sha256()
+    for part in key_parts(arm, controller).values():
+        digest.update(part.encode() + b"\0")
+    return digest.hexdigest()
+
+
+def key_parts(arm: Source, controller: Source) -> dict[str, str]:
+    """Everything a pair's library depends on, by name."""
+    shipped_arm = json.dumps(core.ARMS.get(arm.name), sort_keys=True) if arm.shipped else ""
+    return {
+        "toolkit": importlib.metadata.version("aerialmanip-cg"),
+        "derive": _derive_digest(),
+        "abi": _core.pair_abi(),
+        "pins": json.dumps(pins(), sort_keys=True),
+        "compiler": compiler_identity(),
+        "flags": " ".join(FLAGS) + (" lanes" if _core.lane_build() else ""),
+        "arm": f"{arm.kind}:{arm.name}:{arm.path.suffix if arm.path else ''}:{arm.text}{shipped_arm}",
+        "controller": f"{controller.name}:{controller.text}",
+    }
+
+
+# --- the cache folder -----------------------------------------------------------------------------
+
+
+def cache_dir() -> Path:
+    """AERIALMANIP_CG_CACHE, or the platform's user cache folder (platformdirs)."""
+    env = os.environ.get(ENV_CACHE)
+    if env:
+        return Path(env).expanduser().resolve()
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("aerialmanip-cg")) / "pairs"
+
+
+def entry_dir(arm: Source, controller: Source, digest: str) -> Path:
+    return cache_dir() / f"{arm.name}-{controller.name}-{digest[:16]}"
+
+
+def _file_sha256(path: Path) -> str:
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def read_record(entry: Path) -> dict | None:
+    """An entry's record, or None when it is missing or unreadable."""
+    try:
+        record = json.loads((entry / RECORD).read_text())
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) else None
+
+
+def valid(entry: Path, digest: str) -> dict | None:
+    """The entry's record when its key is digest and the library's SHA-256 is the one recorded."""
+    record = read_record(entry)
+    if record is None or record.get("key") != digest:
+        return None
+    try:
+        return record if _file_sha256(entry / LIBRARY) == record.get("library_sha256") else None
+    except OSError:
+        return None
+
+
+def entries() -> list[tuple[Path, dict | None, int]]:
+    """Every entry of the cache folder: its path, its record (None when damaged) and its size in bytes."""
+    folder = cache_dir()
+    if not folder.is_dir():
+        return []
+    out = []
+    for entry in sorted(p for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        size = sum(f.stat().st_size for f in entry.rglob("*") if f.is_file())
+        out.append((entry, read_record(entry), size))
+    return out
+
+
+def clear() -> int:
+    """Remove every entry (and unfinished build) of the cache folder; returns how many entries."""
+    folder = cache_dir()
+    if not folder.is_dir():
+        return 0
+    n = 0
+    for path in sorted(folder.iterdir()):
+        if path.is_dir():
+            n += not path.name.startswith(".")
+            shutil.rmtree(path, ignore_errors=True)
+        elif path.suffix == ".lock":
+            path.unlink(missing_ok=True)
+    return n
+
+
+# --- building -----------------------------------------------------------------------------------
+
+
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def label_with_hash(s: Source) -> str:
+    """How a generated file's header names one of its sources."""
+    return f"{s.path.name} (sha256 {s.sha256()})" if not s.shipped else f"{s.kind} '{s.name}' (shipped)"
+
+
+def require_codegen():
+    """derive.codegen, with the pinned CasADi and SymPy; PairError naming the pip command otherwise."""
+    try:
+        import casadi
+        import sympy
+
+        from derive import codegen
+    except ImportError as exc:
+        raise PairError(
+            f"building a pair needs the codegen extra ({exc.name} is missing): pip install 'aerialmanip-cg[codegen]'"
+        ) from None
+    have = {"casadi": casadi.__version__, "sympy": sympy.__version__}
+    wrong = {n: v for n, v in have.items() if n in pins() and pins()[n] != v}
+    if wrong:
+        detail = ", ".join(f"{n} {v} (pinned {pins()[n]})" for n, v in wrong.items())
+        raise PairError(
+            f"building a pair needs the pinned codegen extra, found {detail}: pip install 'aerialmanip-cg[codegen]'"
+        )
+    return codegen
+
+
+def arm_description(arm: Source):
+    """The derive.arms.ArmDescription of the arm, and the URDF's link inertials (or None)."""
+    from derive import arms
+
+    if arm.shipped:
+        a = core.ARMS[arm.name]
+        description = arms.ArmDescription(
+            arm.name, a["description"], tuple(a["axes"]), tuple(a["directions"]), tuple(a["lengths"]), tuple(a["seed"])
+        )
+        return description, None
+    try:
+        if arm.path.suffix == ".urdf":
+            from derive import urdf_import
+
+            return urdf_import.import_arm(arm.path, arm.name)[0], urdf_import.link_inertials(arm.path)
+        return arms.load(arm.path), None
+    except arms.ArmError as exc:
+        raise PairError(str(exc)) from None
+
+
+def controller_of(controller: Source):
+    """The derive.controllers.Controller: a shipped one, or the CONTROLLER of the user's module."""
+    from derive import controllers
+
+    if controller.shipped:
+        return controllers.load(controller.name)
+    where = str(controller.path)
+    spec = importlib.util.spec_from_file_location(f"aerialmanip_cg_controller_{controller.name}", controller.path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - the user's module may raise anything; name it
+        raise PairError(f"{where}: importing the controller module raised {type(exc).__name__}: {exc}") from None
+    if not hasattr(module, "CONTROLLER"):
+        raise PairError(f"{where}: defines no CONTROLLER (an aerialmanip_cg.controllers.Controller)")
+    try:
+        return controllers.check(module.CONTROLLER, controller.name, where)
+    except ValueError as exc:
+        raise PairError(str(exc)) from None
+
+
+def _compile(src: Path, out: Path, jobs: int) -> None:
+    """Every translation unit of src, one compiler per core (the largest first), linked into out."""
+    cc = compiler()
+    units = [(p, FLAGS) for p in sorted(src.glob("amcg_pair_model*.c"))]
+    lanes = _core.lane_build()
+    units.append((src / "amcg_pair_export.c", FLAGS + (("-DAMCG_LANE_BUILD",) if lanes else ())))
+    if lanes:
+        for isa, (optimize, target, width) in LANE_ISAS.items():
+            unit = src / f"amcg_pair_lanes_{isa}.c"
+            unit.write_text(
+                f"{optimize}\n{target}\n#define AMCG_LANES {width}\n#define AMCG_LANE_ISA(name) name##_{isa}\n"
+                '#include "amcg_pair_lanes.c"\n'
+            )
+            units.append((unit, FLAGS + ("-fopenmp-simd",)))
+    units.sort(key=lambda u: -u[0].stat().st_size)
+
+    def one(unit):
+        path, flags = unit
+        obj = path.with_suffix(".o")
+        done = subprocess.run(
+            [*cc, *flags, "-I", str(src), "-c", str(path), "-o", str(obj)], capture_output=True, text=True
+        )
+        if done.returncode:
+            raise PairError(f"compiling {path.name} failed: {done.stderr.strip()[-2000:]}")
+        return obj
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        objects = list(pool.map(one, units))
+    libraries = ["-lmvec", "-lm"] if lanes else ["-lm"]
+    done = subprocess.run(
+        [*cc, "-shared", *map(str, objects), *libraries, "-o", str(out)], capture_output=True, text=True
+    )
+    if done.returncode:
+        raise PairError(f"linking {out.name} failed: {done.stderr.strip()[-2000:]}")
+
+
+def _jobs() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
+    """Generate and compile the pair into a new entry; returns its record. The entry appears whole
+    (one rename of a finished folder) or not at all."""
+    codegen = require_codegen()
+    compiler_identity()
+    jobs = _jobs()
+    _say(f"building arm '{arm.name}' x controller '{controller.name}' (first use; cached in {entry})")
+    start = time.perf_counter()
+    entry.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".build-{entry.name}-", dir=entry.parent))
+    try:
+        src = tmp / "src"
+        src.mkdir()
+        description, links = arm_description(arm)
+        law = controller_of(controller)
+        sources = (label_with_hash(arm), label_with_hash(controller))
+        try:
+            codegen.write_standalone(description, law, src, jobs, sources)
+        except (ValueError, TypeError, RuntimeError) as exc:
+            raise PairError(f"{controller.label}: generating the pair with arm '{arm.name}' failed: {exc}") from None
+        generated = time.perf_counter() - start
+        _say(f"  generated in {generated:.1f} s; compiling on {jobs} core{'s' if jobs > 1 else ''}")
+        _compile(src, tmp / LIBRARY, jobs)
+        record = {
+            "key": digest,
+            "library_sha256": _file_sha256(tmp / LIBRARY),
+            "arm": arm.name,
+            "controller": controller.name,
+            "arm_source": arm.label,
+            "controller_source": controller.label,
+            "links": links,
+            "parts": key_parts(arm, controller) | {"arm": arm.sha256(), "controller": controller.sha256()},
+            "seconds": {"generate": round(generated, 2), "total": round(time.perf_counter() - start, 2)},
+        }
+        (tmp / RECORD).write_text(json.dumps(record, indent=1) + "\n")
+        if entry.exists():
+            shutil.rmtree(entry)
+        os.replace(tmp, entry)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    _say(f"  built in {time.perf_counter() - start:.1f} s")
+    return record
+
+
+def get(arm: Source, controller: Source) -> tuple[Path, dict]:
+    """The entry of the pair, built under the entry's lock when it is missing or damaged."""
+    from filelock import FileLock
+
+    digest = key(arm, controller)
+    entry = entry_dir(arm, controller, digest)
+    record = valid(entry, digest)
+    if record is not None:
+        return entry, record
+    entry.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(entry.with_name(entry.name + ".lock"))):
+        record = valid(entry, digest)  # another process may have built it while this one waited
+        if record is None:
+            if entry.exists():
+                _say(f"rebuilding {entry}: its library does not match its key")
+            record = build(arm, controller, digest, entry)
+    return entry, record
+
+
+# --- serving --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Served:
+    """A loaded pair: its sources, key and cache record."""
+
+    arm: Source
+    controller: Source
+    key: str
+    entry: Path
+    record: dict
+
+
+# The pairs this process loaded, by (arm, controller); the sources of user arms and controllers by name.
+SERVED: dict[tuple[str, str], Served] = {}
+_SOURCES: dict[tuple[str, str], Source] = {}
+
+
+def _claim(s: Source) -> None:
+    """Refuse a second, different file under a name this process already serves."""
+    if s.shipped:
+        return
+    known = _SOURCES.setdefault((s.kind, s.name), s)
+    if known != s:
+        raise PairError(
+            f"{s.path}: {s.kind} '{s.name}' is already loaded from {known.path} with other contents in this process; "
+            "give the files different names"
+        )
+
+
+def serve(arm: Source, controller: Source) -> tuple[str, str]:
+    """Make the pair servable by the core (built and loaded once per process); returns its names."""
+    pair = (arm.name, controller.name)
+    if (arm.shipped and controller.shipped and pair in _compiled_pairs()) or (
+        pair in SERVED and SERVED[pair].arm == arm and SERVED[pair].controller == controller
+    ):
+        return pair
+    _claim(arm)
+    _claim(controller)
+    entry, record = get(arm, controller)
+    try:
+        arm_info, controller_info = _core.load_pair(str(entry / LIBRARY))
+    except (OSError, ValueError) as exc:
+        raise PairError(f"{entry}: {exc}") from None
+    core.register(arm_info, controller_info)
+    SERVED[pair] = Served(arm, controller, record["key"], entry, record)
+    return pair
+
+
+def resolve(arm_value, controller_value, base: Path) -> tuple[str, str]:
+    """The (arm, controller) names of a scenario's values, its pair served."""
+    return serve(source("arm", arm_value, base), source("controller", controller_value, base))
+
+
+def sources_of(arm: str, controller: str) -> tuple[Source, Source]:
+    """The sources of a pair the core serves, by its names."""
+    return _SOURCES.get(("arm", arm), Source("arm", arm)), _SOURCES.get(("controller", controller), Source("controller", controller))
+
+
+def reference(kind: str, name: str) -> str:
+    """What a scenario file says for this arm or controller: its name, or its file's absolute path."""
+    s = _SOURCES.get((kind, name))
+    return str(s.path) if s is not None else name
+
+
+def links(arm: str) -> dict | None:
+    """The link inertials a URDF arm's build read ([plant.links] when a scenario gives none)."""
+    for served in SERVED.values():
+        if served.arm.name == arm and served.record.get("links"):
+            return served.record["links"]
+    return None
+
+
+def check_served(specs: list[tuple[Source, Source, str]]) -> None:
+    """On a campaign worker: serve the pairs the client serves, from their sources, and refuse any
+    whose key differs here (another toolkit, compiler or CasADi), as workers check the core's hash."""
+    for arm, controller, digest in specs:
+        mine = key(arm, controller)
+        if mine != digest:
+            raise PairError(
+                f"this worker would build arm '{arm.name}' x controller '{controller.name}' from other inputs "
+                f"(key {mine[:12]}, the client's {digest[:12]}): install the same toolkit, extras and compiler "
+                "everywhere"
+            )
+        serve(arm, controller)
+
+
+def served_specs() -> list[tuple[Source, Source, str]]:
+    """The sources and keys of every pair this process loaded, for check_served on workers."""
+    return [(s.arm, s.controller, s.key) for s in SERVED.values()]
