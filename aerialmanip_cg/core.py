@@ -14,6 +14,11 @@ from aerialmanip_cg import _core
 # Every (arm, controller) pair's functions by "arm/controller/name" (amcg_registry.h), numbered as
 # _core.call takes them. An arm's own functions (no controller in them) are its first pair's.
 FUNCTIONS = {name: (index, ins, outs) for index, (name, ins, outs) in enumerate(_core.functions())}
+# Each arm's own functions (plant_rhs, arm, drawing, ...) by (arm, name): the first pair of the arm
+# that holds them (a pair from the build cache holds its arm's).
+ARM_FUNCTIONS = {}
+for _name in FUNCTIONS:
+    ARM_FUNCTIONS.setdefault((_name.split("/")[0], _name.split("/")[2]), _name)
 # The arms and controllers the core serves, by name: the arms' descriptions (derive/arms.py), the
 # controllers' gains and states (derive/controllers/). The first of each is every scenario's default.
 ARMS: dict[str, dict] = {a["name"]: a for a in _core.arms()}
@@ -30,6 +35,8 @@ def register(arm: dict, controller: dict) -> None:
     """Serve a pair the core has just loaded (aerialmanip_cg/pairs.py): its functions join FUNCTIONS
     (the numbers given out stay valid), its arm and controller ARMS and CONTROLLERS."""
     FUNCTIONS.update({name: (i, ins, outs) for i, (name, ins, outs) in enumerate(_core.functions())})
+    for name in FUNCTIONS:
+        ARM_FUNCTIONS.setdefault((name.split("/")[0], name.split("/")[2]), name)
     ARMS.setdefault(arm["name"], arm)
     CONTROLLERS.setdefault(controller["name"], controller)
 
@@ -110,9 +117,9 @@ def pack_checks(checks: Sequence[tuple[int, int, float, float]]) -> bytes:
 
 def qualified(name: str, arm: str = DEFAULT_ARM, controller: str = DEFAULT_CONTROLLER) -> str:
     """The key in FUNCTIONS of the pair's function `name`, "arm/controller/name"; the arm's own
-    functions are found under its first controller."""
+    functions are found under the first pair of the arm that holds them (ARM_FUNCTIONS)."""
     key = f"{arm}/{controller}/{name}"
-    return key if key in FUNCTIONS else f"{arm}/{DEFAULT_CONTROLLER}/{name}"
+    return key if key in FUNCTIONS else ARM_FUNCTIONS.get((arm, name), key)
 
 
 def call(

@@ -43,9 +43,8 @@ def write(scenario: Scenario, path: Path, out: Path) -> list[Path]:
     description = pairs.arm_description(arm_source)[0]
     controller, unit_defaults = defaults(scenario, path)
     sources = tuple(pairs.label_with_hash(s) for s in (arm_source, controller_source))
-    target = codegen.Target(
-        description, controller, scenario.arm == DEFAULT_ARM, scenario.controller == DEFAULT_CONTROLLER, user_sources=sources
-    )
+    first = (scenario.arm == DEFAULT_ARM, scenario.controller == DEFAULT_CONTROLLER)
+    target = codegen.Target(description, controller, *first, user_sources=sources)
     out.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".firmware-", dir=out))
     try:

@@ -384,16 +384,17 @@ def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
     (one rename of a finished folder) or not at all."""
     codegen = require_codegen()
     compiler_identity()
+    start = time.perf_counter()
+    # The user's files are read and checked before anything is said or written.
+    description, links = arm_description(arm)
+    law = controller_of(controller)
     jobs = _jobs()
     _say(f"building arm '{arm.name}' x controller '{controller.name}' (first use; cached in {entry})")
-    start = time.perf_counter()
     entry.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{entry.name}-", dir=entry.parent))
     try:
         src = tmp / "src"
         src.mkdir()
-        description, links = arm_description(arm)
-        law = controller_of(controller)
         sources = (label_with_hash(arm), label_with_hash(controller))
         try:
             codegen.write_standalone(description, law, src, jobs, sources)
@@ -463,10 +464,8 @@ _SOURCES: dict[tuple[str, str], Source] = {}
 
 def _claim(s: Source) -> None:
     """Refuse a second, different file under a name this process already serves."""
-    if s.shipped:
-        return
-    known = _SOURCES.setdefault((s.kind, s.name), s)
-    if known != s:
+    known = _SOURCES.get((s.kind, s.name))
+    if known is not None and known != s:
         raise PairError(
             f"{s.path}: {s.kind} '{s.name}' is already loaded from {known.path} with other contents in this process; "
             "give the files different names"
@@ -488,6 +487,9 @@ def serve(arm: Source, controller: Source) -> tuple[str, str]:
     except (OSError, ValueError) as exc:
         raise PairError(f"{entry}: {exc}") from None
     core.register(arm_info, controller_info)
+    for s in (arm, controller):
+        if not s.shipped:
+            _SOURCES[(s.kind, s.name)] = s
     SERVED[pair] = Served(arm, controller, record["key"], entry, record)
     return pair
 
@@ -499,7 +501,10 @@ def resolve(arm_value, controller_value, base: Path) -> tuple[str, str]:
 
 def sources_of(arm: str, controller: str) -> tuple[Source, Source]:
     """The sources of a pair the core serves, by its names."""
-    return _SOURCES.get(("arm", arm), Source("arm", arm)), _SOURCES.get(("controller", controller), Source("controller", controller))
+    return (
+        _SOURCES.get(("arm", arm), Source("arm", arm)),
+        _SOURCES.get(("controller", controller), Source("controller", controller)),
+    )
 
 
 def reference(kind: str, name: str) -> str:

@@ -274,8 +274,8 @@ def _check_structured_form(model: LagrangianModel, n_points: int) -> None:
         )
     )
     T, D = model.mass_factor, model.inertia
-    generic = sp.lambdify(args, [T.T * D * T, model.b - T.T * D * model.T_dot_xdot], "numpy")
-    fast = sp.lambdify(args, structured, "numpy")
+    generic = sp.lambdify(args, [T.T * D * T, model.b - T.T * D * model.T_dot_xdot], "numpy", cse=True)
+    fast = sp.lambdify(args, structured, "numpy", cse=True)
     rng = np.random.default_rng(20200430)
     for _ in range(n_points):
         x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.6, 0.6, 3), rng.uniform(-1, 1, 3) + [0, 0.4, 1.2]])

@@ -55,14 +55,16 @@ def euler_rate_matrix(theta: sp.Matrix) -> sp.Matrix:
 
 @functools.cache
 def _euler_rate_matrix(angles: tuple[sp.Symbol, ...]) -> sp.Matrix:
-    """euler_rate_matrix, derived once per set of symbols: the simplification takes seconds and
-    every arm shares it."""
-    theta = sp.Matrix(angles)
-    rates = sp.Matrix(sp.symbols("rate0:3"))
-    R = attitude(theta)
-    R_dot = sum((R.diff(theta[i]) * rates[i] for i in range(3)), sp.zeros(3, 3))
-    omega = vee(sp.simplify(R.T * R_dot))
-    return sp.simplify(omega.jacobian(rates))
+    """euler_rate_matrix, by composing the rotations of R = Rz(psi) Ry(vartheta) Rx(phi): each
+    angle's rate turns about its axis carried into the body frame by the rotations after it,
+
+        omega = e1 phi_dot + Rx^T e2 vartheta_dot + (Ry Rx)^T e3 psi_dot,
+
+    which is vee(R^T R_dot) without simplifying it (seconds of trigsimp for every new pair;
+    tests/test_model.py holds the two equal)."""
+    phi, vartheta, _ = angles
+    e = sp.eye(3)
+    return sp.Matrix.hstack(e[:, 0], rot_x(phi).T * e[:, 1], (rot_y(vartheta) * rot_x(phi)).T * e[:, 2])
 
 
 def without_tan(m: sp.Matrix) -> sp.Matrix:

@@ -123,6 +123,7 @@ def closed_loop_blocks(gains: tuple[str, ...]) -> tuple[tuple[str, tuple[str, ..
     """The blocks of a controller's closed-loop parameter vector: CLOSED_LOOP_BLOCKS, then its gains."""
     return CLOSED_LOOP_BLOCKS + (("gains", gains),)
 
+
 # The most controller states and gains of a pair the core can load (a user's pair, built into the
 # build cache): the drivers' buffers are sized by these, at least as large as any shipped pair's.
 MAX_CONTROLLER_STATES = 12

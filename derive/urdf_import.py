@@ -62,6 +62,8 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
     except Exception as exc:  # yourdfpy raises what lxml and its own checks raise
         raise ArmError(f"{path}: not a URDF yourdfpy can read ({exc})") from None
+    if not urdf.robot.joints:
+        raise ArmError(f"{path}: has no joints; an arm is a chain of three revolute joints")
     if base is None:
         roots = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})
         if len(roots) != 1:

@@ -101,3 +101,22 @@ def test_euler_rates_from_body_rates_invert_omega(rng):
     for t, w, td in zip(theta, omega, theta_dot, strict=True):
         np.testing.assert_allclose(euler_rates(t) @ td, w, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(cos_pitch[:, 0], np.abs(np.cos(theta[:, 1])))
+
+
+def test_the_euler_rate_matrix_is_vee_of_r_transpose_r_dot(rng):
+    """Omega (4c), composed from the elementary rotations (derive/kinematics.py), against the
+    definition S(omega) = R^T R_dot, evaluated at random attitudes and rates."""
+    import sympy as sp
+
+    from derive.kinematics import attitude, euler_rate_matrix
+
+    theta, rates = sp.Matrix(sp.symbols("phi vartheta psi")), sp.Matrix(sp.symbols("r0:3"))
+    R = attitude(theta)
+    R_dot = sum((R.diff(theta[i]) * rates[i] for i in range(3)), sp.zeros(3, 3))
+    S = sp.lambdify([list(theta), list(rates)], R.T * R_dot, "numpy")
+    Omega = sp.lambdify([list(theta)], euler_rate_matrix(theta), "numpy")
+    for _ in range(20):
+        a, w = rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3)
+        s = np.asarray(S(a, w), dtype=float)
+        np.testing.assert_allclose([s[2, 1], s[0, 2], s[1, 0]], np.asarray(Omega(a), dtype=float) @ w, atol=1e-14)
+        np.testing.assert_allclose(s, -s.T, atol=1e-14)

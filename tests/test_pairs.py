@@ -1,0 +1,318 @@
+"""A user's own pair, as a user with the installed package works: an arm file and a controller
+module in a folder outside the source tree, a scenario that names them, a fresh build cache.
+
+The user's arm is the paper's geometry and the user's law is the paper's, written through the
+public API (aerialmanip_cg.controllers): the pair built from them in the cache must fly, certify,
+campaign (on Dask workers), compare and write firmware units exactly as the pair compiled into
+the package, which tests/test_model.py and the others hold to independent models."""
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+import aerialmanip_cg as am
+from aerialmanip_cg import pairs
+
+EXE = str(Path(sys.executable).parent / "aerialmanip-cg")
+BUILDING = "building arm 'wrist' x controller 'my_law'"
+LAW = '''"""The paper's law, from the installed package's API."""
+from aerialmanip_cg.controllers import PAPER_GAINS, Controller, LawInputs, LawOutput, paper_law
+
+
+def law(inputs: LawInputs) -> LawOutput:
+    return paper_law(inputs)
+
+
+CONTROLLER = Controller(
+    name="my_law", description="the paper's law, as a user module", gains=PAPER_GAINS, states=(), law=law
+)
+'''
+
+
+def user_scenario(root: Path, arm: str | None, controller: str | None, duration: float = 6.0) -> str:
+    """scenarios/certified.toml, shorter, naming its arm and controller."""
+    text = (root / "scenarios" / "certified.toml").read_text()
+    keys = "".join(f'{k} = "{v}"\n' for k, v in (("arm", arm), ("controller", controller)) if v)
+    text = text.replace("[plant]\n", f"{keys}\n[plant]\n", 1)
+    return re.sub(r"(?m)^duration = .*$", f"duration = {duration}", text, count=1)
+
+
+def cli(args, folder: Path, env: dict, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([EXE, *map(str, args)], cwd=folder, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def user(root, tmp_path_factory):
+    """The user's folder (outside the source tree), its files, and an environment with a fresh
+    cache and nothing of the checkout on the path; the pair built by two processes at once."""
+    folder = tmp_path_factory.mktemp("user_folder")
+    assert root not in folder.parents
+    (folder / "wrist.toml").write_text((root / "arms" / "paper.toml").read_text())
+    (folder / "my_law.py").write_text(LAW)
+    (folder / "mine.toml").write_text(
+        user_scenario(root, "wrist.toml", "my_law.py").replace('"certified"', '"mine"', 1)
+    )
+    (folder / "compiled.toml").write_text(user_scenario(root, None, None).replace('"certified"', '"compiled"', 1))
+    for name in ("mine", "compiled"):
+        (folder / f"{name}-campaign.toml").write_text(
+            f'scenario = "{name}.toml"\nruns = 500\nseed = 3\n\n[dispersions]\n'
+            '"wind.s0" = { distribution = "uniform", low = 0.5, high = 2.0 }\n\n[failure]\nee_error_max = 0.02\n'
+        )
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["AERIALMANIP_CG_CACHE"] = str(folder / "cache")
+    start = time.perf_counter()
+    procs = [
+        subprocess.Popen(
+            [EXE, "build", "mine.toml"], cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
+    done = [p.communicate(timeout=900) for p in procs]
+    seconds = time.perf_counter() - start
+    assert all(p.returncode == 0 for p in procs), done
+    assert sum(err.count(BUILDING) for _, err in done) == 1, done  # one build, under the lock
+    assert all("arm 'wrist' x controller 'my_law', in the build cache" in out for out, _ in done)
+    return {"folder": folder, "env": env, "cold_seconds": seconds}
+
+
+@pytest.fixture()
+def served(user, monkeypatch):
+    """This process serving the user's pair from the same cache."""
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(user["folder"] / "cache"))
+    return am.load_scenario(user["folder"] / "mine.toml")
+
+
+def test_the_users_pair_flies_bitwise_as_the_compiled_pair(user):
+    folder, env = user["folder"], user["env"]
+    for name in ("mine", "compiled"):
+        res = cli(["simulate", f"{name}.toml", "--out", name, "--no-plots"], folder, env)
+        assert res.returncode == 0, res.stderr
+        assert BUILDING not in res.stderr  # cached: nothing to say
+    a, b = np.load(folder / "mine" / "results.npz"), np.load(folder / "compiled" / "results.npz")
+    assert sorted(a.files) == sorted(b.files)
+    numeric = [k for k in a.files if a[k].dtype.kind in "fiub"]
+    assert {"t", "x", "u"} <= set(numeric)
+    for key in numeric:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert str(a["arm"]) == "wrist" and str(b["arm"]) == "paper"
+
+
+def test_verify_gains_on_the_users_pair_is_the_compiled_pairs(user):
+    folder, env = user["folder"], user["env"]
+    reports = []
+    for name in ("mine", "compiled"):
+        res = cli(
+            ["verify-gains", f"{name}.toml", "--risk", "0.05", "--budget", "300", "--json", "--quiet"], folder, env
+        )
+        assert res.returncode in (0, 1), res.stderr
+        report = json.loads(res.stdout)
+        reports.append(report)
+    for part in ("certificate", "falsifier"):
+        assert reports[0][part] == reports[1][part]
+    assert reports[0]["certificate"]["runs"] > 0 and reports[0]["certificate"]["holds"]
+    # The paper's sufficient conditions are the paper's law's: a user's law is not assumed to be it.
+    assert "not applicable to controller 'my_law'" in reports[0]["verdict"]
+
+
+def test_a_campaign_on_two_dask_workers_and_compare(user):
+    """500 runs of the user's pair on a local Dask cluster of two worker processes (each serves the
+    pair from the cache after checking its key), run for run the compiled pair's on threads; and
+    compare of the two designs finds them identical."""
+    import pandas as pd
+
+    folder, env = user["folder"], user["env"]
+    res = cli(
+        ["campaign", "mine-campaign.toml", "--dask", "local:2", "--out", "c-mine", "--no-plots", "--quiet"], folder, env
+    )
+    assert res.returncode in (0, 1), res.stderr
+    res = cli(["campaign", "compiled-campaign.toml", "--out", "c-compiled", "--no-plots", "--quiet"], folder, env)
+    assert res.returncode in (0, 1), res.stderr
+    from aerialmanip_cg.campaign.storage import read_parts
+
+    tables = [read_parts(folder / f"c-{n}").sort_values("run").reset_index(drop=True) for n in ("mine", "compiled")]
+    assert len(tables[0]) == 500
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+    res = cli(
+        ["compare", "mine.toml", "compiled.toml", "--campaign", "mine-campaign.toml", "--runs", "200", "--out", "k"],
+        folder,
+        env,
+    )
+    assert res.returncode in (0, 1), res.stderr
+    summary = json.loads((folder / "k" / "summary.json").read_text())
+    assert summary["mcnemar"]["p_value"] == 1.0 and summary["mcnemar"]["a_only"] == summary["mcnemar"]["b_only"] == 0
+
+
+def test_firmware_units_of_the_users_pair(root, user, served, tmp_path):
+    """`firmware` writes the pair's double and float units with the scenario's values and its hash;
+    they compile strictly on the host and for the Cortex-M4F, the float one with no double math,
+    and compute the pair's controller along its run (double to 1e-12, float to 1e-4)."""
+    from test_firmware import ARM, DOUBLE_SYMBOLS, STRICT
+
+    folder, env = user["folder"], user["env"]
+    res = cli(["firmware", "mine.toml", "--out", "fw"], folder, env)
+    assert res.returncode == 0, res.stderr
+    units = ("amcg_wrist_my_law", "amcg32_wrist_my_law")
+    fw = folder / "fw"
+    header = (fw / f"{units[0]}_controller.h").read_text()
+    digest = re.search(r'AMCG_WRIST_MY_LAW_SCENARIO_SHA256 "([0-9a-f]{64})"', header).group(1)
+    assert digest == __import__("hashlib").sha256((folder / "mine.toml").read_bytes()).hexdigest()
+    assert "compile for a Cortex-M4F" in res.stdout
+    exe = tmp_path / "eval"
+    macros = [f"-DUNIT_{k}={u}" for k, u in zip("DF", units, strict=True)]
+    macros += [f'-DUNIT_HEADER_{k}="{u}_controller.h"' for k, u in zip("DF", units, strict=True)]
+    subprocess.run(
+        ["gcc", *STRICT, "-O2", *macros, f"-I{fw}", str(root / "tests/firmware/eval_states.c"),
+         *(str(fw / f"{u}_controller.c") for u in units), "-lm", "-o", str(exe)],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    if shutil.which("arm-none-eabi-gcc"):
+        obj = tmp_path / "f32.o"
+        subprocess.run(
+            ["arm-none-eabi-gcc", *STRICT, *ARM, f"-I{fw}", "-c", str(fw / f"{units[1]}_controller.c"), "-o", str(obj)],
+            check=True,
+        )
+        undefined = set(
+            subprocess.run(["arm-none-eabi-nm", "-u", str(obj)], capture_output=True, text=True).stdout.split()
+        )
+        assert not undefined & DOUBLE_SYMBOLS and not any(s.startswith("__aeabi_d") for s in undefined), undefined
+    result = am.simulate(served, output_every=25)
+    rows = "\n".join(" ".join(repr(float(v)) for v in [*x, *r]) for x, r in zip(result.x, result.r, strict=True))
+    out = subprocess.run(
+        [str(exe)], input=f"{len(result.x)}\n{rows}\n", capture_output=True, text=True, check=True
+    ).stdout
+    table = np.array([[float(v) for v in line.split()] for line in out.splitlines()])
+    expected = am.control(result.x, result.r, served.gains, served.plant, served.limits, arm="wrist")
+    assert (table[:, 0] == 0).all() and (table[:, 8] == 0).all()
+    assert np.abs(table[:, 1:8] - expected).max() <= 1e-12 * np.abs(expected).max()
+    span = expected.max(axis=0) - expected.min(axis=0)
+    assert (np.abs(table[:, 9:16] - expected).max(axis=0) / span).max() <= 1e-4
+
+
+ARM_FILE = "description = 'x'\n" + "".join(
+    f"[[joints]]\naxis = {a}\ndirection = [1, 0, 0]\nlength = 'l{i}'\n"
+    for i, a in enumerate(("[0, 0, 1]", "[0, 1, 0]", "[0, 1, 0]"), 1)
+)
+
+
+@pytest.mark.parametrize(
+    "files, arm, controller, message",
+    [
+        ({"bent.toml": ARM_FILE.replace("[0, 0, 1]", "[0, 0, 2]", 1)}, "bent.toml", None, "must be a unit vector"),
+        ({"two.toml": ARM_FILE.rsplit("[[joints]]", 1)[0]}, "two.toml", None, "needs exactly three [[joints]] tables"),
+        ({}, "nowhere.toml", None, "no such arm file"),
+        ({"paper.toml": ARM_FILE}, "paper.toml", None, "is a shipped arm's name"),
+        (
+            {"chain.urdf": "<robot name='r'><link name='a'/></robot>"},
+            "chain.urdf",
+            None,
+            "three revolute joints",
+        ),  # no joints
+        ({"law.py": "X = 1\n"}, None, "law.py", "defines no CONTROLLER"),
+        ({"law.py": "raise RuntimeError('boom')\n"}, None, "law.py", "raised RuntimeError: boom"),
+        ({"law.py": LAW.replace("my_law", "other")}, None, "law.py", "must be named 'law' after its file"),
+    ],
+)
+def test_bad_arm_and_controller_files_name_the_file(
+    root, tmp_path, capsys, monkeypatch, files, arm, controller, message
+):
+    """Through main: one line naming the file and the problem, exit 2, nothing in the cache."""
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "s.toml").write_text(user_scenario(root, arm, controller, 1.0))
+    code, _, err = run_cli(["simulate", tmp_path / "s.toml", "--out", tmp_path / "o"], capsys)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    named = next(iter(files), arm or controller)
+    assert named in err
+    cache = tmp_path / "cache"
+    assert not [p for p in cache.iterdir() if p.is_dir()] if cache.exists() else True
+
+
+def test_a_law_with_wrong_output_sizes_is_refused(root, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
+    bad = LAW.replace(
+        "return paper_law(inputs)",
+        "out = paper_law(inputs)\n    return LawOutput(out.u[0:6], out.diagnostics, out.c_dot)",
+    )
+    (tmp_path / "short.py").write_text(bad.replace("my_law", "short"))
+    (tmp_path / "s.toml").write_text(user_scenario(root, None, "short.py", 1.0))
+    code, _, err = run_cli(["simulate", tmp_path / "s.toml", "--out", tmp_path / "o"], capsys)
+    assert code == 2 and "short.py" in err and "u must be a CasADi column of 7" in err, err
+    assert not [p for p in (tmp_path / "cache").iterdir() if p.is_dir()]
+
+
+def test_an_interrupted_build_leaves_no_entry(root, tmp_path):
+    """Ctrl-C during a build: exit 130, no entry and no unfinished build left in the cache."""
+    (tmp_path / "wrist.toml").write_text((root / "arms" / "paper.toml").read_text())
+    (tmp_path / "s.toml").write_text(user_scenario(root, "wrist.toml", "integral", 1.0))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"AERIALMANIP_CG_CACHE": str(tmp_path / "cache")}
+    proc = subprocess.Popen([EXE, "build", "s.toml"], cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True)
+    assert "building arm 'wrist' x controller 'integral'" in proc.stderr.readline()
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=60) == 130, proc.stderr.read()
+    assert sorted(p.name for p in (tmp_path / "cache").iterdir() if not p.name.endswith(".lock")) == []
+
+
+def test_a_damaged_or_foreign_library_is_never_loaded(user, served, tmp_path, monkeypatch, capsys):
+    """An entry whose library does not hash to its record is not valid (get() rebuilds it), a
+    library under another key is not either, and the core refuses a file that is not a pair's."""
+    entry = pairs.SERVED[("wrist", "my_law")].entry
+    copy = tmp_path / entry.name
+    shutil.copytree(entry, copy)
+    record = pairs.read_record(copy)
+    assert pairs.valid(copy, record["key"]) is not None
+    assert pairs.valid(copy, "0" * 64) is None
+    library = copy / pairs.LIBRARY
+    library.write_bytes(library.read_bytes()[: library.stat().st_size // 2])
+    assert pairs.valid(copy, record["key"]) is None
+    with pytest.raises(ValueError, match="is not a pair library"):
+        am._core.load_pair(str(next(Path(np.__file__).parent.rglob("_multiarray_umath*.so"))))
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path))
+    rebuilt = []
+    monkeypatch.setattr(pairs, "build", lambda *a: rebuilt.append(a[3]) or pairs.read_record(entry))
+    arm, controller = pairs.sources_of("wrist", "my_law")
+    monkeypatch.setattr(pairs, "entry_dir", lambda *a: copy)
+    pairs.get(arm, controller)
+    assert rebuilt == [copy] and "rebuilding" in capsys.readouterr().err
+
+
+def test_cache_list_and_clear(user, capsys, monkeypatch, tmp_path):
+    cache = tmp_path / "c"
+    shutil.copytree(user["folder"] / "cache", cache)
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(cache))
+    code, out, _ = run_cli(["cache", "list"], capsys)
+    assert code == 0 and "wrist.toml x " in out and out.strip().endswith(f"1 entries in {cache}")
+    code, out, _ = run_cli(["cache", "clear"], capsys)
+    assert code == 0 and out.startswith("removed 1 entries")
+    assert run_cli(["cache", "list"], capsys)[1].strip() == f"0 entries in {cache}"
+
+
+def test_without_the_codegen_extra_a_cached_pair_runs_and_a_new_one_names_the_pip_command(root, user, tmp_path):
+    blocked = tmp_path / "blocked"
+    blocked.mkdir()
+    (blocked / "casadi.py").write_text("raise ImportError('no casadi here', name='casadi')\n")
+    env = user["env"] | {"PYTHONPATH": str(blocked)}
+    res = cli(["simulate", "mine.toml", "--duration", "1", "--no-plots", "--out", tmp_path / "o"], user["folder"], env)
+    assert res.returncode == 0, res.stderr
+    (user["folder"] / "other.toml").write_text(user_scenario(root, "wrist.toml", "integral", 1.0))
+    res = cli(["simulate", "other.toml", "--no-plots", "--out", tmp_path / "o2"], user["folder"], env)
+    assert res.returncode == 2 and "pip install 'aerialmanip-cg[codegen]'" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_the_lane_units_build_as_the_core_does(root):
+    """pairs.LANE_ISAS: the pragmas and widths of aerialmanip_cg/_native/lanes_<isa>.c."""
+    for isa, (optimize, target, width) in pairs.LANE_ISAS.items():
+        text = (root / "aerialmanip_cg" / "_native" / f"lanes_{isa}.c").read_text()
+        assert optimize in text and target in text and f"#define AMCG_LANES {width}" in text
