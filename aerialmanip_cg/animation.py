@@ -19,6 +19,7 @@ from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from aerialmanip_cg import pairs
 from aerialmanip_cg.core import (
     ARMS,
     CLOSED_LOOP_PARAMS,
@@ -95,6 +96,10 @@ class Frames:
                 controller = str(data["controller"]) if "controller" in data.files else DEFAULT_CONTROLLER
         except (OSError, KeyError, ValueError, EOFError) as exc:
             raise ValueError(f"{path}: not the results of a run ({exc})") from None
+        try:  # a user's pair, named by its files' paths: served from the build cache
+            arm, controller = pairs.resolve(arm, controller, path.parent)
+        except pairs.PairError as exc:
+            raise ValueError(f"{path}: {exc}") from None
         sizes = {"x": len(LAYOUTS["state"]), "r": len(LAYOUTS["reference"]), "w": len(LAYOUTS["disturbance"])}
         t = arrays["t"]
         if t.ndim != 1 or t.size == 0 or not np.issubdtype(t.dtype, np.floating):

@@ -647,9 +647,14 @@ def _build(args) -> int:
 
     for name in args.scenario:
         s = load_scenario(name)
-        served = pairs.SERVED.get((s.arm, s.controller))
-        where = f"in the build cache: {served.entry}" if served else "compiled into the package"
-        print(f"{s.name}: arm '{s.arm}' x controller '{s.controller}', {where}")
+        served = pairs.SERVED.get((s.arm, s.controller, "core"))
+        if served is None:
+            print(f"{s.name}: arm '{s.arm}' x controller '{s.controller}', compiled into the package")
+            continue
+        if s.truth_plant:  # its truth plant's piece too, which a run would build on first use
+            pairs.serve(served.arm, served.controller, "truth")
+        entries = ", ".join(str(v.entry) for k, v in pairs.SERVED.items() if k[:2] == (s.arm, s.controller))
+        print(f"{s.name}: arm '{s.arm}' x controller '{s.controller}', in the build cache: {entries}")
     return EXIT_OK
 
 
@@ -662,7 +667,11 @@ def _cache(args) -> int:
         return EXIT_OK
     listed = pairs.entries()
     for entry, record, size in listed:
-        what = f"{record['arm_source']} x {record['controller_source']}" if record else "damaged: rebuilt on next use"
+        what = (
+            f"{record['arm_source']} x {record['controller_source']} ({record.get('piece', 'core')})"
+            if record
+            else "damaged: rebuilt on next use"
+        )
         print(f"{entry.name}  {size / 1e6:.1f} MB  {what}")
     print(f"{len(listed)} entries in {folder}")
     return EXIT_OK

@@ -31,6 +31,21 @@ LAYOUTS: dict[str, tuple[str, ...]] = _core.layouts()
 CLOSED_LOOP_PARAMS = tuple(tuple(name.split(".", 1)) for name in LAYOUTS["closed_loop_params"])
 
 
+# Called with (name, arm, controller) when a function of that pair is asked for and not served:
+# aerialmanip_cg/pairs.py serves a cached pair's truth plant there, on its first use.
+ON_MISSING: list = []
+
+
+def function(name: str, arm: str = DEFAULT_ARM, controller: str = DEFAULT_CONTROLLER) -> tuple[int, tuple, tuple]:
+    """FUNCTIONS' entry (index, input sizes, output sizes) of the pair's function `name`."""
+    key = qualified(name, arm, controller)
+    if key not in FUNCTIONS:
+        for hook in ON_MISSING:
+            hook(name, arm, controller)
+        key = qualified(name, arm, controller)
+    return FUNCTIONS[key]
+
+
 def register(arm: dict, controller: dict) -> None:
     """Serve a pair the core has just loaded (aerialmanip_cg/pairs.py): its functions join FUNCTIONS
     (the numbers given out stay valid), its arm and controller ARMS and CONTROLLERS."""
@@ -136,7 +151,7 @@ def call(
     Returns the outputs and the first row whose first n_checked inputs or whose outputs are
     not finite, or whose outputs fail one of the checks (output, entry, lower, upper); or -1.
     """
-    index, _, out_sizes = FUNCTIONS[qualified(name, arm, controller)]
+    index, _, out_sizes = function(name, arm, controller)
     outputs = [np.empty((n, size)) for size in out_sizes]
     bad = _core.call(index, n, tuple(inputs), tuple(outputs), checks, n_checked)
     return outputs, bad

@@ -25,13 +25,14 @@ UNITS = {
 def result_arrays(result: "Result") -> dict[str, np.ndarray]:
     """The arrays of results.npz; params is the closed-loop parameter vector of the run (its
     entries named by aerialmanip_cg.core.closed_loop_names of its controller), arm and controller
-    name its pair, so the run can be redrawn."""
+    name its pair (a shipped name, or the absolute path of a user's file), so the run can be redrawn."""
+    from aerialmanip_cg import pairs
     from aerialmanip_cg.simulation import closed_loop_params
 
     return {
         "params": closed_loop_params(result.scenario),
-        "arm": np.array(result.scenario.arm),
-        "controller": np.array(result.scenario.controller),
+        "arm": np.array(pairs.reference("arm", result.scenario.arm)),
+        "controller": np.array(pairs.reference("controller", result.scenario.controller)),
         "t": result.t,
         "x": result.x,
         "u": result.u,

@@ -91,9 +91,7 @@ def is_path(kind: str, value: str) -> bool:
 
 def source(kind: str, value, base: Path) -> Source:
     """The arm or controller a scenario names: a shipped name, or a file relative to base."""
-    if not isinstance(value, str) or not value:
-        raise PairError(f"'{kind}' must be a shipped {kind}'s name or a path, got {value!r}")
-    if not is_path(kind, value):
+    if not isinstance(value, str) or not is_path(kind, value):
         compiled = list(dict.fromkeys(pair[kind == "controller"] for pair in _compiled_pairs()))
         if value not in compiled:
             files = " or ".join(SUFFIXES[kind])
@@ -171,16 +169,16 @@ def compiler_identity() -> str:
     return out.splitlines()[0] if out else cc[0]
 
 
-def key(arm: Source, controller: Source) -> str:
-    """The cache key of a pair: SHA-256 of KEY_PARTS."""
+def key(arm: Source, controller: Source, piece: str = "core") -> str:
+    """The cache key of a piece of a pair: SHA-256 of key_parts."""
     digest = hashlib.sha256()
-    for part in key_parts(arm, controller).values():
+    for part in key_parts(arm, controller, piece).values():
         digest.update(part.encode() + b"\0")
     return digest.hexdigest()
 
 
-def key_parts(arm: Source, controller: Source) -> dict[str, str]:
-    """Everything a pair's library depends on, by name."""
+def key_parts(arm: Source, controller: Source, piece: str = "core") -> dict[str, str]:
+    """Everything a piece of a pair's library depends on, by name."""
     shipped_arm = json.dumps(core.ARMS.get(arm.name), sort_keys=True) if arm.shipped else ""
     return {
         "toolkit": importlib.metadata.version("aerialmanip-cg"),
@@ -191,6 +189,7 @@ def key_parts(arm: Source, controller: Source) -> dict[str, str]:
         "flags": " ".join(FLAGS) + (" lanes" if _core.lane_build() else ""),
         "arm": f"{arm.kind}:{arm.name}:{arm.path.suffix if arm.path else ''}:{arm.text}{shipped_arm}",
         "controller": f"{controller.name}:{controller.text}",
+        "piece": piece,
     }
 
 
@@ -207,8 +206,8 @@ def cache_dir() -> Path:
     return Path(platformdirs.user_cache_dir("aerialmanip-cg")) / "pairs"
 
 
-def entry_dir(arm: Source, controller: Source, digest: str) -> Path:
-    return cache_dir() / f"{arm.name}-{controller.name}-{digest[:16]}"
+def entry_dir(arm: Source, controller: Source, piece: str, digest: str) -> Path:
+    return cache_dir() / f"{arm.name}-{controller.name}-{piece}-{digest[:16]}"
 
 
 def _file_sha256(path: Path) -> str:
@@ -343,7 +342,7 @@ def _compile(src: Path, out: Path, jobs: int) -> None:
     """Every translation unit of src, one compiler per core (the largest first), linked into out."""
     cc = compiler()
     units = [(p, FLAGS) for p in sorted(src.glob("amcg_pair_model*.c"))]
-    lanes = _core.lane_build()
+    lanes = _core.lane_build() and (src / "amcg_pair_lanes.c").exists()  # the core piece's only
     units.append((src / "amcg_pair_export.c", FLAGS + (("-DAMCG_LANE_BUILD",) if lanes else ())))
     if lanes:
         for isa, (optimize, target, width) in LANE_ISAS.items():
@@ -379,9 +378,9 @@ def _jobs() -> int:
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
-def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
-    """Generate and compile the pair into a new entry; returns its record. The entry appears whole
-    (one rename of a finished folder) or not at all."""
+def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path) -> dict:
+    """Generate and compile a piece of the pair (derive/layout.py's PIECES) into a new entry;
+    returns its record. The entry appears whole (one rename of a finished folder) or not at all."""
     codegen = require_codegen()
     compiler_identity()
     start = time.perf_counter()
@@ -389,7 +388,8 @@ def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
     description, links = arm_description(arm)
     law = controller_of(controller)
     jobs = _jobs()
-    _say(f"building arm '{arm.name}' x controller '{controller.name}' (first use; cached in {entry})")
+    what = "the truth plant of " if piece == "truth" else ""
+    _say(f"building {what}arm '{arm.name}' x controller '{controller.name}' (first use; cached in {entry})")
     entry.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".build-{entry.name}-", dir=entry.parent))
     try:
@@ -397,7 +397,7 @@ def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
         src.mkdir()
         sources = (label_with_hash(arm), label_with_hash(controller))
         try:
-            codegen.write_standalone(description, law, src, jobs, sources)
+            codegen.write_standalone(description, law, src, jobs, sources, piece)
         except (ValueError, TypeError, RuntimeError) as exc:
             raise PairError(f"{controller.label}: generating the pair with arm '{arm.name}' failed: {exc}") from None
         generated = time.perf_counter() - start
@@ -408,10 +408,11 @@ def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
             "library_sha256": _file_sha256(tmp / LIBRARY),
             "arm": arm.name,
             "controller": controller.name,
+            "piece": piece,
             "arm_source": arm.label,
             "controller_source": controller.label,
             "links": links,
-            "parts": key_parts(arm, controller) | {"arm": arm.sha256(), "controller": controller.sha256()},
+            "parts": key_parts(arm, controller, piece) | {"arm": arm.sha256(), "controller": controller.sha256()},
             "seconds": {"generate": round(generated, 2), "total": round(time.perf_counter() - start, 2)},
         }
         (tmp / RECORD).write_text(json.dumps(record, indent=1) + "\n")
@@ -424,12 +425,12 @@ def build(arm: Source, controller: Source, digest: str, entry: Path) -> dict:
     return record
 
 
-def get(arm: Source, controller: Source) -> tuple[Path, dict]:
-    """The entry of the pair, built under the entry's lock when it is missing or damaged."""
+def get(arm: Source, controller: Source, piece: str = "core") -> tuple[Path, dict]:
+    """The entry of a piece of the pair, built under the entry's lock when it is missing or damaged."""
     from filelock import FileLock
 
-    digest = key(arm, controller)
-    entry = entry_dir(arm, controller, digest)
+    digest = key(arm, controller, piece)
+    entry = entry_dir(arm, controller, piece, digest)
     record = valid(entry, digest)
     if record is not None:
         return entry, record
@@ -439,7 +440,7 @@ def get(arm: Source, controller: Source) -> tuple[Path, dict]:
         if record is None:
             if entry.exists():
                 _say(f"rebuilding {entry}: its library does not match its key")
-            record = build(arm, controller, digest, entry)
+            record = build(arm, controller, piece, digest, entry)
     return entry, record
 
 
@@ -448,17 +449,19 @@ def get(arm: Source, controller: Source) -> tuple[Path, dict]:
 
 @dataclass(frozen=True)
 class Served:
-    """A loaded pair: its sources, key and cache record."""
+    """A loaded piece of a pair: its sources, key and cache record."""
 
     arm: Source
     controller: Source
+    piece: str
     key: str
     entry: Path
     record: dict
 
 
-# The pairs this process loaded, by (arm, controller); the sources of user arms and controllers by name.
-SERVED: dict[tuple[str, str], Served] = {}
+# The pieces this process loaded, by (arm, controller, piece); the sources of user arms and
+# controllers by name.
+SERVED: dict[tuple[str, str, str], Served] = {}
 _SOURCES: dict[tuple[str, str], Source] = {}
 
 
@@ -472,16 +475,19 @@ def _claim(s: Source) -> None:
         )
 
 
-def serve(arm: Source, controller: Source) -> tuple[str, str]:
-    """Make the pair servable by the core (built and loaded once per process); returns its names."""
+def serve(arm: Source, controller: Source, piece: str = "core") -> tuple[str, str]:
+    """Make a piece of the pair servable by the core (built and loaded once per process); returns
+    the pair's names. The truth piece is served on the first call of one of its functions
+    (core.ON_MISSING)."""
     pair = (arm.name, controller.name)
+    served = SERVED.get((*pair, piece))
     if (arm.shipped and controller.shipped and pair in _compiled_pairs()) or (
-        pair in SERVED and SERVED[pair].arm == arm and SERVED[pair].controller == controller
+        served is not None and served.arm == arm and served.controller == controller
     ):
         return pair
     _claim(arm)
     _claim(controller)
-    entry, record = get(arm, controller)
+    entry, record = get(arm, controller, piece)
     try:
         arm_info, controller_info = _core.load_pair(str(entry / LIBRARY))
     except (OSError, ValueError) as exc:
@@ -490,8 +496,20 @@ def serve(arm: Source, controller: Source) -> tuple[str, str]:
     for s in (arm, controller):
         if not s.shipped:
             _SOURCES[(s.kind, s.name)] = s
-    SERVED[pair] = Served(arm, controller, record["key"], entry, record)
+    SERVED[(*pair, piece)] = Served(arm, controller, piece, record["key"], entry, record)
     return pair
+
+
+def _serve_truth(name: str, arm: str, controller: str) -> None:
+    """core.ON_MISSING: a cached pair's truth plant function, not served yet, is served with its piece."""
+    from derive.layout import piece_of
+
+    served = (arm, controller, "core") in SERVED and (arm, controller, "truth") not in SERVED
+    if served and piece_of(name) == "truth":
+        serve(*sources_of(arm, controller), "truth")
+
+
+core.ON_MISSING.append(_serve_truth)
 
 
 def resolve(arm_value, controller_value, base: Path) -> tuple[str, str]:
@@ -521,20 +539,20 @@ def links(arm: str) -> dict | None:
     return None
 
 
-def check_served(specs: list[tuple[Source, Source, str]]) -> None:
-    """On a campaign worker: serve the pairs the client serves, from their sources, and refuse any
+def check_served(specs: list[tuple[Source, Source, str, str]]) -> None:
+    """On a campaign worker: serve the pieces the client serves, from their sources, and refuse any
     whose key differs here (another toolkit, compiler or CasADi), as workers check the core's hash."""
-    for arm, controller, digest in specs:
-        mine = key(arm, controller)
+    for arm, controller, piece, digest in specs:
+        mine = key(arm, controller, piece)
         if mine != digest:
             raise PairError(
                 f"this worker would build arm '{arm.name}' x controller '{controller.name}' from other inputs "
                 f"(key {mine[:12]}, the client's {digest[:12]}): install the same toolkit, extras and compiler "
                 "everywhere"
             )
-        serve(arm, controller)
+        serve(arm, controller, piece)
 
 
-def served_specs() -> list[tuple[Source, Source, str]]:
-    """The sources and keys of every pair this process loaded, for check_served on workers."""
-    return [(s.arm, s.controller, s.key) for s in SERVED.values()]
+def served_specs() -> list[tuple[Source, Source, str, str]]:
+    """The sources, pieces and keys of everything this process loaded, for check_served on workers."""
+    return [(s.arm, s.controller, s.piece, s.key) for s in SERVED.values()]

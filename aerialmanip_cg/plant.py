@@ -14,6 +14,7 @@ from aerialmanip_cg.core import (
     batch_size,
     cached_pack,
     call,
+    function,
     pack,
     pack_checks,
     qualified,
@@ -50,7 +51,8 @@ def plant_rhs(x: ArrayLike, u: ArrayLike, w: ArrayLike, plant: Plant, arm: str =
     if type(x) is np.ndarray and x.ndim == 1 and type(u) is np.ndarray and type(w) is np.ndarray:
         x_dot, health = np.empty(18), np.empty(2)
         try:
-            if _core.call(_PLANT_RHS[arm], 1, (x, u, w, params), (x_dot, health), _CHECKS, 3) < 0:
+            index = _PLANT_RHS[arm] if arm in _PLANT_RHS else function("plant_rhs", arm)[0]
+            if _core.call(index, 1, (x, u, w, params), (x_dot, health), _CHECKS, 3) < 0:
                 return x_dot
         except (TypeError, ValueError, BufferError):
             pass  # not float64, not contiguous or not the right size: the general path says which

@@ -19,11 +19,11 @@ import numpy as np
 from aerialmanip_cg import _core
 from aerialmanip_cg.core import (
     CLOSED_LOOP_PARAMS,
-    FUNCTIONS,
     LAYOUTS,
     cached_pack,
     call,
     controller_states,
+    function,
     index,
     qualified,
 )
@@ -319,8 +319,8 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
     step = qualified(f"{stepper}_{sat}", scenario.arm, scenario.controller)
     n_c = len(controller_states(scenario.controller))
     p = Plan(
-        FUNCTIONS[step][0],
-        FUNCTIONS[qualified(f"cl_rhs_{sat}", scenario.arm, scenario.controller)][0],
+        function(f"{stepper}_{sat}", scenario.arm, scenario.controller)[0],
+        function(f"cl_rhs_{sat}", scenario.arm, scenario.controller)[0],
         config,
         closed_loop_params(scenario),
         (len(LAYOUTS["truth_state"]) if scenario.truth_plant else 18) + n_c,

@@ -45,6 +45,7 @@ from derive.closed_loop import (
 from derive.controllers import Controller
 from derive.dynamics import LagrangianModel, derive_model
 from derive.firmware import UnitDefaults, file_defaults, write_firmware
+from derive.layout import piece_of
 from derive.links import link_frames
 from derive.plant import BoundModel, link_plant
 from derive.rotors import mix
@@ -112,12 +113,13 @@ def drawing(model: LagrangianModel) -> tuple[dict[str, ca.SX], dict[str, ca.SX]]
     return {"x": x, "plant": plant}, {"points": ca.vertcat(*points), "R": R}
 
 
-def plant_functions(model: LagrangianModel) -> list[Generated]:
-    """The arm's functions that no controller enters, in a fixed order."""
+def plant_functions(model: LagrangianModel, piece: str | None = None) -> list[Generated]:
+    """The arm's functions that no controller enters, in a fixed order (of one piece, when given)."""
     out: list[Generated] = []
 
     def add(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX], doc: str) -> None:
-        out.append(Generated(name, _fn(name, ins, outs), doc))
+        if piece in (None, piece_of(name)):
+            out.append(Generated(name, _fn(name, ins, outs), doc))
 
     x, u, w, plant = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9), ca.SX.sym("plant", len(layout.PLANT))
     bm = BoundModel(model, x, u, w, plant)
@@ -154,6 +156,21 @@ def plant_functions(model: LagrangianModel) -> list[Generated]:
         {"p": p, "v": v, "a": a, "jerk": j},
         "The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1).",
     )
+    if piece != "core":
+        _truth_plant_functions(model, add, x, u, w, plant)
+    for sat_name, sigma in SATURATIONS.items():
+        s = ca.SX.sym("s")
+        add(
+            f"saturation_{sat_name}",
+            {"s": s},
+            {"sigma": sigma(s), "slope": ca.jacobian(sigma(s), s)},
+            f"The {sat_name} saturation function and its derivative.",
+        )
+    return out
+
+
+def _truth_plant_functions(model: LagrangianModel, add, x: ca.SX, u: ca.SX, w: ca.SX, plant: ca.SX) -> None:
+    """The truth plant's functions of the arm (its links' derivation takes seconds)."""
     links_fn = link_plant(model)
     links = ca.SX.sym("links", len(layout.LINKS))
     rotors = ca.SX.sym("rotors", len(layout.ROTORS))
@@ -183,15 +200,6 @@ def plant_functions(model: LagrangianModel) -> list[Generated]:
         },
         "The whole simulated plant, links and rotors, on (state, rotor thrusts) for the command u.",
     )
-    for sat_name, sigma in SATURATIONS.items():
-        s = ca.SX.sym("s")
-        add(
-            f"saturation_{sat_name}",
-            {"s": s},
-            {"sigma": sigma(s), "slope": ca.jacobian(sigma(s), s)},
-            f"The {sat_name} saturation function and its derivative.",
-        )
-    return out
 
 
 def control_function(model: LagrangianModel, controller: Controller, sat_name: str, sigma) -> Generated:
@@ -216,11 +224,12 @@ def control_function(model: LagrangianModel, controller: Controller, sat_name: s
     )
 
 
-def controller_functions(model: LagrangianModel, controller: Controller) -> list[Generated]:
-    """The functions of one (arm, controller) pair, in a fixed order. A controller with states
-    takes them after the plant's: x holds the state (or the truth state), then c; the control
-    function takes c and also returns c_dot."""
+def controller_functions(model: LagrangianModel, controller: Controller, piece: str | None = None) -> list[Generated]:
+    """The functions of one (arm, controller) pair, in a fixed order (of one piece, when given). A
+    controller with states takes them after the plant's: x holds the state (or the truth state),
+    then c; the control function takes c and also returns c_dot."""
     out: list[Generated] = []
+    core, truth = piece in (None, "core"), piece in (None, "truth")
 
     def add(name: str, ins: dict[str, ca.SX], outs: dict[str, ca.SX], doc: str) -> None:
         out.append(Generated(name, _fn(name, ins, outs), doc))
@@ -231,12 +240,13 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     params = ca.SX.sym("params", n_closed_loop_params(controller))
     blocks = split_params(params, controller)
-    add(
-        "signals",
-        {"t": t, "params": params},
-        {"r": reference(t, blocks["reference_params"]), "w": wind(t, blocks["wind"])},
-        "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
-    )
+    if core:
+        add(
+            "signals",
+            {"t": t, "params": params},
+            {"r": reference(t, blocks["reference_params"]), "w": wind(t, blocks["wind"])},
+            "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
+        )
     steppers = (
         ("cl_rk4", rk4_step, "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step."),
         (
@@ -245,26 +255,27 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
             "One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h).",
         ),
     )
-    plants = {"paper": paper_plant(model), "links": link_plant(model)}
+    plants = {"paper": paper_plant(model), "links": link_plant(model)} if truth else {}
     x_truth = ca.SX.sym("x", len(layout.TRUTH_STATE) + n_c)
     y = ca.SX.sym("y", 18)
     for sat_name, sigma in SATURATIONS.items():
-        out.append(control_function(model, controller, sat_name, sigma))
-        cl = closed_loop(model, controller, t, x, params, sigma)
-        add(
-            f"cl_rhs_{sat_name}",
-            {"t": t, "x": x, "params": params},
-            {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics},
-            "Closed loop at (t, x) with reference and wind evaluated inside.",
-        )
-        for name, stepper, doc in steppers:
-            x_next, first = stepper(model, controller, t, h, x, params, sigma)
+        if core:
+            out.append(control_function(model, controller, sat_name, sigma))
+            cl = closed_loop(model, controller, t, x, params, sigma)
             add(
-                f"{name}_{sat_name}",
-                {"t": t, "h": h, "x": x, "params": params},
-                {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
-                doc,
+                f"cl_rhs_{sat_name}",
+                {"t": t, "x": x, "params": params},
+                {"x_dot": cl.x_dot, "u": cl.u, "w": cl.w, "r": cl.r, "diagnostics": cl.diagnostics},
+                "Closed loop at (t, x) with reference and wind evaluated inside.",
             )
+            for name, stepper, doc in steppers:
+                x_next, first = stepper(model, controller, t, h, x, params, sigma)
+                add(
+                    f"{name}_{sat_name}",
+                    {"t": t, "h": h, "x": x, "params": params},
+                    {"x_next": x_next, "u": first.u, "w": first.w, "r": first.r, "diagnostics": first.diagnostics},
+                    doc,
+                )
         for variant, plant_fn in plants.items():
             truth_outputs = ("u", "w", "r", "diagnostics", "rotor_command", "saturated")
             x_next, first = truth_rk4_step(model, controller, plant_fn, t, h, x_truth, params, sigma)
@@ -281,6 +292,8 @@ def controller_functions(model: LagrangianModel, controller: Controller) -> list
                 {"x_next": x_next, **{k: getattr(first, k) for k in truth_outputs}},
                 f"One RK4 step on the truth plant ({variant} arm, rotors), the control from the measurement y, held.",
             )
+        if not core:
+            continue
         # The closed loop with r and w given, on (x, c): what local stability linearizes.
         given = {"plant": plant, "model": plant, "gains": gains, "limits": limits}
         x_dot, law, _ = fused(model, controller, x, r, w, given, sigma)
@@ -718,9 +731,9 @@ def export_types() -> str:
     return f'{EXPORT_TYPES}\n#define AMCG_PAIR_ABI "{abi}"'
 
 
-def write_export(target: Target, out_dir: Path) -> None:
-    """amcg_pair_export.c: a standalone pair's arm, controller, function table and lane tables,
-    in the one symbol the library exports."""
+def write_export(target: Target, out_dir: Path, lanes: bool = True) -> None:
+    """amcg_pair_export.c: a standalone pair's arm, controller, function table and lane tables
+    (none without lanes), in the one symbol the library exports."""
     c = target.controller
     states = f"states_{c.name}" if c.states else "NULL"
     banner = _banner(target.title("pair export"), DOUBLE, [], target.sources, target.how)
@@ -738,7 +751,7 @@ static const amcg_controller_info controller = {{
   {_c_string(c.name)}, {_c_string(c.description)}, {len(c.gains)}, gains_{c.name}, {c.n_states}, {states}
 }};
 
-#ifdef AMCG_LANE_BUILD
+#if defined(AMCG_LANE_BUILD) && {int(lanes)}
 extern const amcg_lane_function {p}lane_functions_avx512[], {p}lane_functions_avx2[];
 extern const int {p}n_lane_functions_avx512, {p}n_lane_functions_avx2;
 #define LANES(isa) {p}lane_functions_##isa, &{p}n_lane_functions_##isa
@@ -888,17 +901,19 @@ def write_pair(target: Target, model: LagrangianModel, own: list[Generated], out
 
 
 def write_standalone(
-    arm: ArmDescription, controller: Controller, out_dir: Path, parts: int, sources: tuple[str, ...]
+    arm: ArmDescription, controller: Controller, out_dir: Path, parts: int, sources: tuple[str, ...], piece: str
 ) -> None:
-    """A pair built alone, for the build cache (aerialmanip_cg/pairs.py): its runtime functions, the
-    arm's included, in `parts` translation units that compile in parallel, its lane steps and its
-    export; sources name the user's files in the headers. The same writers as the shipped pairs'."""
+    """One piece (layout.PIECES) of a pair built alone, for the build cache (aerialmanip_cg/pairs.py): its
+    runtime functions, the arm's included, in `parts` translation units that compile in parallel,
+    the core piece's lane steps, and its export; sources name the user's files in the headers. The
+    same writers as the shipped pairs'."""
     model = derive_model(arm)
     target = Target(arm, controller, False, False, standalone=True, user_sources=sources)
-    functions = controller_functions(model, controller)
-    write_runtime(plant_functions(model) + functions, target, out_dir, parts)
-    write_lanes(functions, target, out_dir)
-    write_export(target, out_dir)
+    functions = controller_functions(model, controller, piece)  # first: a law's mistakes show before the arm's work
+    write_runtime(plant_functions(model, piece) + functions, target, out_dir, parts)
+    if piece == "core":
+        write_lanes(functions, target, out_dir)
+    write_export(target, out_dir, lanes=piece == "core")
 
 
 FIRMWARE_COMMAND = "Written by `aerialmanip-cg firmware SCENARIO --out DIR`: write it again after editing the scenario."

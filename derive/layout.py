@@ -128,3 +128,14 @@ def closed_loop_blocks(gains: tuple[str, ...]) -> tuple[tuple[str, tuple[str, ..
 # build cache): the drivers' buffers are sized by these, at least as large as any shipped pair's.
 MAX_CONTROLLER_STATES = 12
 MAX_GAINS = 64
+
+
+# A pair built alone (the build cache's) comes in two pieces: "core", everything the paper's plant
+# needs (simulate, the lane core, verdicts, figures), and "truth", the truth plant's links and
+# rotors, built only when a scenario first flies it. A shipped pair has both in one.
+PIECES = ("core", "truth")
+
+
+def piece_of(function: str) -> str:
+    """The piece a generated function belongs to."""
+    return "truth" if function.startswith("truth_") or function in ("link_plant_rhs", "rotor_mixer") else "core"

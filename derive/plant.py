@@ -179,7 +179,16 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
 
 
 def link_plant(model: LagrangianModel, check_points: int = 20) -> ca.Function:
-    """kane_plant, checked at random states, inputs and links against hamel_plant."""
+    """kane_plant, checked at random states, inputs and links against hamel_plant; derived once
+    per model (the two derivations take seconds, and every function of the truth plant uses it)."""
+    cached = model.__dict__.get("_link_plant")
+    if cached is None:
+        cached = _checked_link_plant(model, check_points)
+        object.__setattr__(model, "_link_plant", cached)
+    return cached
+
+
+def _checked_link_plant(model: LagrangianModel, check_points: int) -> ca.Function:
     energy = body_energy(model)
     kane = kane_plant(model, energy.links, arm_bodies(model, energy.links))
     hamel = hamel_plant(model, energy)

@@ -41,7 +41,7 @@ def test_the_documented_pose_command_prints_what_the_page_says(root, tmp_path, c
     text = (root / "docs" / "extending.md").read_text()
     block = re.search(r"```toml\n(.*?)```", text, re.S).group(1)
     (tmp_path / "wrist.toml").write_text(re.sub(r"^   ", "", block, flags=re.M))
-    command = re.search(r"python -m derive.arms arms/wrist.toml (.*)\n((?:   # .*\n)+)", text)
+    command = re.search(r"python -m derive.arms wrist.toml (.*)\n((?:   # .*\n)+)", text)
     args = [str(tmp_path / "wrist.toml"), *command.group(1).split()]
     assert arms.main(args) == 0
     printed = capsys.readouterr().out.splitlines()
@@ -127,3 +127,48 @@ def test_the_documented_controller_flies_its_closed_loop(root, default, derived_
         np.testing.assert_allclose(state[18:], expected, rtol=0, atol=1e-15)
     assert np.abs(expected).max() > 1e-4 and np.isfinite(state).all()
     assert np.linalg.norm(state[0:3] - default.reference.p) < 0.3
+
+
+def test_the_pages_steps_as_written(root, tmp_path):
+    """Steps 3 and 4 of both walk-throughs, from a folder outside the source tree with a fresh
+    cache, as an installed package runs them: the page's files, its scenario edits (on a copy of
+    the default scenario), simulate (which builds the pair) and firmware."""
+    import os
+    import subprocess
+    import sys
+
+    import tomlkit
+
+    text = (root / "docs" / "extending.md").read_text()
+    blocks = [re.sub(r"^   ", "", b, flags=re.M) for b in re.findall(r"```toml\n(.*?)```", text, re.S)]
+    folder = tmp_path / "work"
+    folder.mkdir()
+    (folder / "wrist.toml").write_text(blocks[0])
+    (folder / "ee_integral.py").write_text(re.search(r"```python\n(.*?)```", text, re.S).group(1))
+    scenario = tomlkit.parse((root / "scenarios" / "default.toml").read_text())
+    for edits in (tomllib.loads(b) for b in blocks[1:3]):
+        for key, value in edits.items():
+            if isinstance(value, dict):
+                scenario[key].update(value)
+            else:
+                scenario[key] = value
+    (folder / "my_wrist.toml").write_text(tomlkit.dumps(scenario))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"AERIALMANIP_CG_CACHE": str(tmp_path / "cache")}
+    exe = str(__import__("pathlib").Path(sys.executable).parent / "aerialmanip-cg")
+
+    def cli(*args):
+        return subprocess.run([exe, *args], cwd=folder, env=env, capture_output=True, text=True, timeout=900)
+
+    res = cli("simulate", "my_wrist.toml", "--duration", "2", "--no-plots")
+    assert res.returncode == 0, res.stderr
+    assert "building arm 'wrist' x controller 'ee_integral' (first use; cached in" in res.stderr
+    run = np.load(folder / "out" / "my_wrist" / "results.npz")
+    assert run["controller_states"].shape[1] == 3 and np.isfinite(run["x"]).all()
+    res = cli("firmware", "my_wrist.toml", "--out", "firmware")
+    assert res.returncode == 0, res.stderr
+    units = sorted(p.name for p in (folder / "firmware").iterdir())
+    assert units == [f"{p}_wrist_ee_integral_controller.{e}" for p in ("amcg32", "amcg") for e in ("c", "h")]
+    header = (folder / "firmware" / "amcg_wrist_ee_integral_controller.h").read_text()
+    assert "AMCG_WRIST_EE_INTEGRAL_SCENARIO_SHA256" in header
+    compile_line = next(line for line in res.stdout.splitlines() if "(double)" in line).split(": ", 1)[1]
+    assert subprocess.run(compile_line.split() + ["-o", str(tmp_path / "u.o")], cwd=folder).returncode == 0

@@ -104,7 +104,32 @@ def test_the_users_pair_flies_bitwise_as_the_compiled_pair(user):
     assert {"t", "x", "u"} <= set(numeric)
     for key in numeric:
         np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-    assert str(a["arm"]) == "wrist" and str(b["arm"]) == "paper"
+    assert str(a["arm"]) == str(folder / "wrist.toml") and str(b["arm"]) == "paper"
+    res = cli(["animate", "mine", "--out", "mine.gif", "--fps", "2"], folder, env)  # redrawn from the folder alone
+    assert res.returncode == 0 and (folder / "mine.gif").stat().st_size > 0, res.stderr
+
+
+def test_the_truth_plant_of_the_users_pair_is_built_on_first_use(user):
+    """A scenario with [plant.links] and [rotors] flies the truth plant: its piece of the pair is
+    built on that first use (once), and the run is the compiled pair's, bit for bit."""
+    folder, env = user["folder"], user["env"]
+    truth = (
+        "\n[plant.links]\nmass = [0.02, 0.03, 0.01]\n\n"
+        "[rotors]\narm_length = 0.17\ntorque_per_thrust = 0.016\nf_max = 8.0\ntime_constant = 0.03\n"
+    )
+    for name in ("mine", "compiled"):
+        (folder / f"{name}-truth.toml").write_text((folder / f"{name}.toml").read_text() + truth)
+    res = cli(["simulate", "mine-truth.toml", "--out", "mt", "--no-plots"], folder, env)
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.count("building the truth plant of arm 'wrist' x controller 'my_law'") == 1, res.stderr
+    res = cli(["simulate", "compiled-truth.toml", "--out", "ct", "--no-plots"], folder, env)
+    assert res.returncode == 0 and "building" not in res.stderr, res.stderr
+    a, b = np.load(folder / "mt" / "results.npz"), np.load(folder / "ct" / "results.npz")
+    assert "rotors" in a.files
+    for key in (k for k in a.files if a[k].dtype.kind == "f"):
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    res = cli(["simulate", "mine-truth.toml", "--out", "mt", "--no-plots"], folder, env)
+    assert res.returncode == 0 and "building" not in res.stderr, res.stderr
 
 
 def test_verify_gains_on_the_users_pair_is_the_compiled_pairs(user):
@@ -267,7 +292,7 @@ def test_an_interrupted_build_leaves_no_entry(root, tmp_path):
 def test_a_damaged_or_foreign_library_is_never_loaded(user, served, tmp_path, monkeypatch, capsys):
     """An entry whose library does not hash to its record is not valid (get() rebuilds it), a
     library under another key is not either, and the core refuses a file that is not a pair's."""
-    entry = pairs.SERVED[("wrist", "my_law")].entry
+    entry = pairs.SERVED[("wrist", "my_law", "core")].entry
     copy = tmp_path / entry.name
     shutil.copytree(entry, copy)
     record = pairs.read_record(copy)
@@ -280,7 +305,7 @@ def test_a_damaged_or_foreign_library_is_never_loaded(user, served, tmp_path, mo
         am._core.load_pair(str(next(Path(np.__file__).parent.rglob("_multiarray_umath*.so"))))
     monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path))
     rebuilt = []
-    monkeypatch.setattr(pairs, "build", lambda *a: rebuilt.append(a[3]) or pairs.read_record(entry))
+    monkeypatch.setattr(pairs, "build", lambda *a: rebuilt.append(a[4]) or pairs.read_record(entry))
     arm, controller = pairs.sources_of("wrist", "my_law")
     monkeypatch.setattr(pairs, "entry_dir", lambda *a: copy)
     pairs.get(arm, controller)
@@ -292,9 +317,10 @@ def test_cache_list_and_clear(user, capsys, monkeypatch, tmp_path):
     shutil.copytree(user["folder"] / "cache", cache)
     monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(cache))
     code, out, _ = run_cli(["cache", "list"], capsys)
-    assert code == 0 and "wrist.toml x " in out and out.strip().endswith(f"1 entries in {cache}")
+    n = len([p for p in cache.iterdir() if p.is_dir()])
+    assert code == 0 and "wrist.toml x " in out and out.strip().endswith(f"{n} entries in {cache}") and n >= 1
     code, out, _ = run_cli(["cache", "clear"], capsys)
-    assert code == 0 and out.startswith("removed 1 entries")
+    assert code == 0 and out.startswith(f"removed {n} entries")
     assert run_cli(["cache", "list"], capsys)[1].strip() == f"0 entries in {cache}"
 
 

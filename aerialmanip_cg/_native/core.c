@@ -214,14 +214,16 @@ static PyObject *py_load_pair(PyObject *self, PyObject *args) {
     return NULL;
   }
   pair = &export->pair;
-  for (a = 0; a < n_pairs(); ++a)
-    if (strcmp(pair_at(a)->arm->name, pair->arm->name) == 0 &&
-        strcmp(pair_at(a)->controller->name, pair->controller->name) == 0) {
-      PyErr_Format(PyExc_ValueError, "arm '%s' x controller '%s' is served already", pair->arm->name,
-                   pair->controller->name);
+  /* A pair may come in pieces (the truth plant's apart), but no function twice. */
+  for (a = 0; a < *pair->n_functions; ++a) {
+    char qualified[512];
+    snprintf(qualified, sizeof qualified, "%s/%s/%s", pair->arm->name, pair->controller->name, pair->functions[a].name);
+    if (function_named(qualified)) {
+      PyErr_Format(PyExc_ValueError, "%s: %s is served already", path, qualified);
       dlclose(handle);
       return NULL;
     }
+  }
   if (pair->controller->n_states > AMCG_MAX_CONTROLLER_STATE ||
       AMCG_CLOSED_LOOP_GAINS_OFFSET + pair->controller->n_gains > AMCG_MAX_CLOSED_LOOP_PARAMS) {
     PyErr_Format(PyExc_ValueError, "%s: controller '%s' has %d states and %d gains; the core takes at most %d and %d",
@@ -479,7 +481,8 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   rk4 = function_at(rk4_index, &pair);
   rhs = function_at(rhs_index, &rhs_pair);
   if (!rk4 || !rhs) return PyErr_Format(PyExc_IndexError, "no such function");
-  if (pair != rhs_pair)
+  /* Names, not tables: a pair from the build cache comes in pieces (its truth plant apart). */
+  if (strcmp(pair->arm->name, rhs_pair->arm->name) != 0 || strcmp(pair->controller->name, rhs_pair->controller->name) != 0)
     return PyErr_Format(PyExc_ValueError, "%s and %s are of different (arm, controller) pairs", rk4->name, rhs->name);
   n_state = rk4->n_in >= 4 ? rk4->in_sizes[2] : 0;
   n_c = n_state - (rk4->n_out == 7 ? AMCG_N_TRUTH_STATE : AMCG_N_STATE);
