@@ -52,6 +52,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_firmware.py
 	$(BIN)/python benchmarks/bench_certificate.py
 	$(BIN)/python benchmarks/bench_build.py
+	$(BIN)/python benchmarks/bench_cache.py
 
 ## The README's images, from the code (docs/readme_images.py).
 readme-images: setup-dev

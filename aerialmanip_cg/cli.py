@@ -831,6 +831,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("aerialmanip-cg: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except RuntimeError as exc:
+        # Python wraps what a class-creation hook raises (the Gains classes are made at import):
+        # a Ctrl-C there arrives as a RuntimeError caused by KeyboardInterrupt.
+        if isinstance(exc.__cause__, KeyboardInterrupt):
+            print("aerialmanip-cg: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
 
 
 def _main(argv: list[str] | None) -> int:

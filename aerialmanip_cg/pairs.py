@@ -372,6 +372,8 @@ def _compile(src: Path, out: Path, jobs: int) -> None:
     )
     if done.returncode:
         raise PairError(f"linking {out.name} failed: {done.stderr.strip()[-2000:]}")
+    for obj in objects:  # the entry keeps the C, to read, not the objects
+        obj.unlink()
 
 
 def _jobs() -> int:

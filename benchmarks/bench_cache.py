@@ -8,6 +8,8 @@ set against the compiled paper pair run for run. Measured, in one run:
 - baseline for the cold build: the package's path for one pair, `python -m derive.codegen --arm
   paper` into a scratch folder (it writes the arm's two pairs) and the pair's model and lane files
   compiled one after the other with setup.py's flags, as `make codegen && make build` did per pair;
+- the truth plant: a scenario of the same pair with [plant.links] and [rotors], its first run
+  (the pair's second piece is built);
 - warm: the same command again (a dlopen and a hash check), and in a fresh interpreter the time
   from `import aerialmanip_cg` to the first simulation's result;
 - speed: the closed-loop RHS per row (20,000-row batches) and a 20 s simulate() of the cached
@@ -27,6 +29,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
 EXE = str(Path(sys.executable).parent / "aerialmanip-cg")
 LAW = """from aerialmanip_cg.controllers import PAPER_GAINS, Controller, LawInputs, LawOutput, paper_law
 
@@ -57,26 +60,33 @@ def timed(cmd, **kw) -> float:
 
 def package_path(scratch: Path) -> tuple[float, float]:
     """(generation, serial compile) of one pair as the package builds its pairs."""
+    from aerialmanip_cg.pairs import LANE_ISAS
+
     gen = timed([sys.executable, "-m", "derive.codegen", "--arm", "paper", "--out", str(scratch)], cwd=ROOT)
     cc = sysconfig.get_config_var("CC").split()
     flags = ["-O1", "-std=c99", "-fno-math-errno", "-fPIC", f"-I{scratch}", f"-I{ROOT / 'aerialmanip_cg' / '_native'}"]
     start = time.perf_counter()
     subprocess.run([*cc, *flags, "-c", str(scratch / "amcg_model.c"), "-o", str(scratch / "m.o")], check=True)
-    for isa in ("avx512", "avx2"):
+    for isa, (optimize, target, width) in LANE_ISAS.items():  # what lanes_<isa>.c compiles, this pair's alone
         unit = scratch / f"lanes_{isa}.c"
         unit.write_text(
-            (ROOT / "aerialmanip_cg" / "_native" / f"lanes_{isa}.c")
-            .read_text()
-            .replace('#include "amcg_lane_registry.c"', '#include "amcg_registry.h"\n#include "amcg_lanes.c"')
-            .replace('#include "lane_driver.c"', "")
+            f"{optimize}\n{target}\n#define AMCG_LANES {width}\n#define AMCG_LANE_ISA(n) n##_{isa}\n"
+            '#include "amcg_lanes.c"\n'
         )
-        subprocess.run(
-            [*cc, *flags, "-DAMCG_LANE_BUILD", "-fopenmp-simd", "-c", str(unit), "-o", str(unit.with_suffix(".o"))],
-            check=True,
-        )
+        subprocess.run([*cc, *flags, "-fopenmp-simd", "-c", str(unit), "-o", str(unit.with_suffix(".o"))], check=True)
     return gen, time.perf_counter() - start
 
 
+TRUTH = """
+[plant.links]
+mass = [0.02, 0.03, 0.01]
+
+[rotors]
+arm_length = 0.17
+torque_per_thrust = 0.016
+f_max = 8.0
+time_constant = 0.03
+"""
 FIRST_RUN = """
 import time, sys
 start = time.perf_counter()
@@ -102,7 +112,7 @@ def speed(scenario: Path, rounds: int) -> dict[str, tuple[float, float]]:
     for _ in range(rounds):
         for name, s in cases.items():
             index, _, outs = FUNCTIONS[qualified("cl_rhs_quadratic", s.arm, s.controller)]
-            x = np.tile(initial_state(s), (rows, 1))
+            x = np.tile(initial_state(s, s.initial.nominal), (rows, 1))
             t, p = np.zeros(rows), np.tile(closed_loop_params(s), (rows, 1))
             out = tuple(np.empty((rows, n)) for n in outs)
             start = time.perf_counter()
@@ -125,6 +135,9 @@ def main() -> int:
         cmd = [EXE, "simulate", str(scenario), "--duration", "1", "--no-plots", "--out", str(tmp / "o")]
         cold = timed(cmd, env=env)
         warm = timed(cmd, env=env)
+        truth = tmp / "truth.toml"  # the same pair on the truth plant: its second piece is built
+        truth.write_text(scenario.read_text() + TRUTH)
+        truth_cold = timed([*cmd[:2], str(truth), *cmd[3:]], env=env)
         first = float(
             subprocess.run(
                 [sys.executable, "-c", FIRST_RUN, str(scenario)], env=env, check=True, capture_output=True, text=True
@@ -138,6 +151,7 @@ def main() -> int:
     print(f"{'new pair, cold cache: scenario to first result':58s} {cold:8.1f} s")
     print(f"{'  baseline: derive.codegen --arm paper (2 pairs)':58s} {gen:8.1f} s")
     print(f"{'  baseline: its model and lanes compiled serially':58s} {compile_serial:8.1f} s")
+    print(f"{'the same pair on the truth plant, first run':58s} {truth_cold:8.1f} s")
     print(f"{'cached pair: the same command':58s} {warm:8.2f} s")
     print(f"{'cached pair: import to first simulation result':58s} {first:8.2f} s")
     for name, (rhs, sim) in figures.items():
