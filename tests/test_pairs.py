@@ -174,7 +174,10 @@ def test_a_campaign_on_two_dask_workers_and_compare(user):
     )
     assert res.returncode in (0, 1), res.stderr
     summary = json.loads((folder / "k" / "summary.json").read_text())
-    assert summary["mcnemar"]["p_value"] == 1.0 and summary["mcnemar"]["a_only"] == summary["mcnemar"]["b_only"] == 0
+    assert (
+        summary["mcnemar_p"] == summary["mcnemar"]["p_value"] == 1.0
+        and summary["mcnemar"]["a_only"] == summary["mcnemar"]["b_only"] == 0
+    )
 
 
 def test_firmware_units_of_the_users_pair(root, user, served, tmp_path):
@@ -342,3 +345,26 @@ def test_the_lane_units_build_as_the_core_does(root):
     for isa, (optimize, target, width) in pairs.LANE_ISAS.items():
         text = (root / "aerialmanip_cg" / "_native" / f"lanes_{isa}.c").read_text()
         assert optimize in text and target in text and f"#define AMCG_LANES {width}" in text
+
+
+def test_a_urdf_arm_brings_its_link_inertials(tmp_path):
+    """What a URDF arm's build reads for [plant.links] (derive/urdf_import.link_inertials), on the
+    export of a scenario with massive links (aerialmanip_cg/urdf.py, another writer): the masses,
+    the centres as fractions of the links and the principal moments come back."""
+    from dataclasses import replace
+
+    from aerialmanip_cg.scenario import Links
+    from aerialmanip_cg.urdf import to_urdf
+    from derive.urdf_import import link_inertials
+
+    base = am.load_scenario("truth")
+    s = replace(base, links=Links(mass=np.array([0.02, 0.03, 0.01]), com=np.array([0.4, 0.5, 0.7])))
+    (tmp_path / "robot.urdf").write_text(to_urdf(s))
+    got = link_inertials(tmp_path / "robot.urdf")
+    np.testing.assert_allclose(got["mass"], s.links.mass, rtol=1e-12)
+    np.testing.assert_allclose(got["com"], s.links.com, rtol=1e-9)
+    np.testing.assert_allclose(
+        got["inertia"], s.links.moments(s.link_lengths, s.link_directions), rtol=1e-9, atol=1e-15
+    )
+    (tmp_path / "massless.urdf").write_text(to_urdf(replace(base, links=None)))
+    assert link_inertials(tmp_path / "massless.urdf") is None

@@ -77,13 +77,15 @@ def compare(a: Scenario, b: Scenario, campaign: Campaign, *, workers: int | None
         tables[label] = tables[label].rename(columns={c: f"{label}_{c}" for c in tables[label] if c not in shared})
     runs = tables["a"].merge(tables["b"], on=shared, validate="one_to_one")
     a_failed, b_failed = runs["a_failed"].to_numpy(bool), runs["b_failed"].to_numpy(bool)
+    test = mcnemar(a_failed, b_failed)
     summary = {
         "a": a.name,
         "b": b.name,
         "campaign": campaign.path,
         "runs": len(runs),
         "failures": {"a": int(a_failed.sum()), "b": int(b_failed.sum())},
-        "mcnemar": mcnemar(a_failed, b_failed),
+        "mcnemar_p": test["p_value"],  # the exact test's p-value (CONTRACT's key), with its counts below
+        "mcnemar": test,
         "paired_difference_b_minus_a": {
             m: paired_difference(runs[f"a_{m}"].to_numpy(float), runs[f"b_{m}"].to_numpy(float))
             for m in [*METRICS, "margin"]
