@@ -99,12 +99,12 @@ def source(kind: str, value, base: Path) -> Source:
         return Source(kind, value)
     path = (base / value).resolve()
     if path.suffix not in SUFFIXES[kind]:
-        raise PairError(f"{path}: an {kind} file ends with {' or '.join(SUFFIXES[kind])}")
+        raise PairError(f"{path}: {_a(kind)} file ends with {' or '.join(SUFFIXES[kind])}")
     try:
         if not path.is_file():
             raise PairError(f"{path}: no such {kind} file (paths are relative to the scenario file)")
         if path.stat().st_size > MAX_SOURCE_BYTES:
-            raise PairError(f"{path}: larger than {MAX_SOURCE_BYTES // 1024} KiB; an {kind} file is a few kB")
+            raise PairError(f"{path}: larger than {MAX_SOURCE_BYTES // 1024} KiB; {_a(kind)} file is a few kB")
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise PairError(f"{path}: not UTF-8 text") from None
@@ -116,6 +116,10 @@ def source(kind: str, value, base: Path) -> Source:
     if name in {pair[kind == "controller"] for pair in _compiled_pairs()}:
         raise PairError(f"{path}: '{name}' is a shipped {kind}'s name; give the file another name")
     return Source(kind, name, path, text)
+
+
+def _a(kind: str) -> str:
+    return "an arm" if kind == "arm" else "a controller"
 
 
 @cache
@@ -472,8 +476,8 @@ def _claim(s: Source) -> None:
     known = _SOURCES.get((s.kind, s.name))
     if known is not None and known != s:
         raise PairError(
-            f"{s.path}: {s.kind} '{s.name}' is already loaded from {known.path} with other contents in this process; "
-            "give the files different names"
+            f"{s.path}: {s.kind} '{s.name}' is already loaded from {known.path} in this process; "
+            "give different files different names"
         )
 
 

@@ -368,3 +368,12 @@ def test_a_urdf_arm_brings_its_link_inertials(tmp_path):
     )
     (tmp_path / "massless.urdf").write_text(to_urdf(replace(base, links=None)))
     assert link_inertials(tmp_path / "massless.urdf") is None
+
+
+def test_two_files_under_one_name_are_refused_in_one_process(root, served, tmp_path):
+    """This process serves the user's wrist.toml; another folder's wrist.toml (another arm) under
+    the same name is refused before anything is built, naming both files."""
+    (tmp_path / "wrist.toml").write_text(ARM_FILE)
+    (tmp_path / "s.toml").write_text(user_scenario(root, "wrist.toml", None, 1.0))
+    with pytest.raises(am.ScenarioError, match="is already loaded from .*user_folder.*wrist.toml in this process"):
+        am.load_scenario(tmp_path / "s.toml")
