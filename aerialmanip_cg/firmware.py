@@ -22,7 +22,8 @@ from aerialmanip_cg.scenario import Scenario
 
 
 def defaults(scenario: Scenario, path: Path):
-    """derive.firmware.UnitDefaults of the scenario read from path."""
+    """The scenario's controller (derive.controllers.Controller) and the units' defaults
+    (derive.firmware.UnitDefaults) of the scenario read from path."""
     from derive.firmware import UnitDefaults, params_fields
 
     model = scenario.controller_model if scenario.controller_model is not None else scenario.plant
