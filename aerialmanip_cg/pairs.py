@@ -31,6 +31,7 @@ import sys
 import sysconfig
 import tempfile
 import time
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
@@ -309,14 +310,29 @@ def arm_description(arm: Source):
             arm.name, a["description"], tuple(a["axes"]), tuple(a["directions"]), tuple(a["lengths"]), tuple(a["seed"])
         )
         return description, None
-    try:
-        if arm.path.suffix == ".urdf":
-            from derive import urdf_import
+    if arm.path.suffix == ".toml":
+        try:
+            return arms.parse(arm.name, tomllib.loads(arm.text), str(arm.path)), None
+        except tomllib.TOMLDecodeError as exc:
+            raise PairError(f"{arm.path}: not valid TOML ({exc})") from None
+        except arms.ArmError as exc:
+            raise PairError(str(exc)) from None
+    from derive import urdf_import
 
-            return urdf_import.import_arm(arm.path, arm.name)[0], urdf_import.link_inertials(arm.path)
-        return arms.load(arm.path), None
-    except arms.ArmError as exc:
-        raise PairError(str(exc)) from None
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = _copy(arm, Path(tmp))
+        try:
+            return urdf_import.import_arm(copy, arm.name)[0], urdf_import.link_inertials(copy)
+        except arms.ArmError as exc:
+            raise PairError(str(exc).replace(str(copy), str(arm.path))) from None
+
+
+def _copy(s: Source, folder: Path) -> Path:
+    """The source's text as a file of its name in folder: a build reads the text its key was made
+    of, not the file, which may have changed since or, on a cluster's worker, not exist."""
+    path = folder / s.path.name
+    path.write_text(s.text, encoding="utf-8")
+    return path
 
 
 def controller_of(controller: Source):
@@ -326,14 +342,16 @@ def controller_of(controller: Source):
     if controller.shipped:
         return controllers.load(controller.name)
     where = str(controller.path)
-    spec = importlib.util.spec_from_file_location(f"aerialmanip_cg_controller_{controller.name}", controller.path)
-    module = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(module)
-    except KeyboardInterrupt:
-        raise
-    except BaseException as exc:  # noqa: BLE001 - the user's module may raise anything; name it
-        raise PairError(f"{where}: importing the controller module raised {type(exc).__name__}: {exc}") from None
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = _copy(controller, Path(tmp))
+        spec = importlib.util.spec_from_file_location(f"aerialmanip_cg_controller_{controller.name}", copy)
+        module = importlib.util.module_from_spec(spec)
+        try:
+            spec.loader.exec_module(module)
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - the user's module may raise anything; name it
+            raise PairError(f"{where}: importing the controller module raised {type(exc).__name__}: {exc}") from None
     if not hasattr(module, "CONTROLLER"):
         raise PairError(f"{where}: defines no CONTROLLER (an aerialmanip_cg.controllers.Controller)")
     try:

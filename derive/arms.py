@@ -80,9 +80,10 @@ def _unit(where: str, key: str, value) -> tuple[float, float, float]:
     return tuple(float(c) for c in value)
 
 
-def parse(name: str, data: dict) -> ArmDescription:
-    """An ArmDescription from the parsed TOML of arms/<name>.toml; ArmError names what is wrong."""
-    where = f"arms/{name}.toml"
+def parse(name: str, data: dict, where: str = "") -> ArmDescription:
+    """An ArmDescription from the parsed TOML of the file `where` (arms/<name>.toml by default);
+    ArmError names what is wrong."""
+    where = where or f"arms/{name}.toml"
     unknown = set(data) - FILE_KEYS
     if unknown:
         raise ArmError(f"{where}: unknown keys {sorted(unknown)} (allowed: {sorted(FILE_KEYS)})")
@@ -117,7 +118,7 @@ def load(path: Path) -> ArmDescription:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ArmError(f"{path}: not valid TOML ({exc})") from None
-    return parse(path.stem, data)
+    return parse(path.stem, data, str(path))
 
 
 def shipped() -> list[ArmDescription]:

@@ -261,7 +261,7 @@ def test_bad_arm_and_controller_files_name_the_file(
     code, _, err = run_cli(["simulate", tmp_path / "s.toml", "--out", tmp_path / "o"], capsys)
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
     named = next(iter(files), arm or controller)
-    assert named in err
+    assert str(tmp_path / named) in err  # the user's file, by its path
     cache = tmp_path / "cache"
     assert not [p for p in cache.iterdir() if p.is_dir()] if cache.exists() else True
 
@@ -377,3 +377,17 @@ def test_two_files_under_one_name_are_refused_in_one_process(root, served, tmp_p
     (tmp_path / "s.toml").write_text(user_scenario(root, "wrist.toml", None, 1.0))
     with pytest.raises(am.ScenarioError, match="is already loaded from .*user_folder.*wrist.toml in this process"):
         am.load_scenario(tmp_path / "s.toml")
+
+
+def test_a_build_reads_the_text_its_key_was_made_of(root, tmp_path):
+    """What a worker without the user's files builds from: the sources' text, as the client sent
+    it, even where the files are gone (and the errors still name the user's paths)."""
+    arm = pairs.Source("arm", "gone", tmp_path / "gone.toml", (root / "arms" / "hanging.toml").read_text())
+    law = pairs.Source("controller", "my_law", tmp_path / "my_law.py", LAW)
+    assert not arm.path.exists() and not law.path.exists()
+    description, links = pairs.arm_description(arm)
+    assert description.axes[0] == (1.0, 0.0, 0.0) and links is None
+    assert pairs.controller_of(law).name == "my_law"
+    bent = pairs.Source("arm", "gone", arm.path, ARM_FILE.replace("[0, 0, 1]", "[0, 0, 2]", 1))
+    with pytest.raises(pairs.PairError, match=f"^{re.escape(str(arm.path))} joint 1: 'axis' must be a unit vector"):
+        pairs.arm_description(bent)
