@@ -13,12 +13,25 @@ from aerialmanip_cg import _core
 
 # Every (arm, controller) pair's functions by "arm/controller/name" (amcg_registry.h), numbered as
 # _core.call takes them. An arm's own functions (no controller in them) are its first pair's.
-FUNCTIONS = {name: (index, ins, outs) for index, (name, ins, outs) in enumerate(_core.functions())}
+FUNCTIONS: dict[str, tuple[int, tuple, tuple]] = {}
 # Each arm's own functions (plant_rhs, arm, drawing, ...) by (arm, name): the first pair of the arm
 # that holds them (a pair from the build cache holds its arm's).
-ARM_FUNCTIONS = {}
-for _name in FUNCTIONS:
-    ARM_FUNCTIONS.setdefault((_name.split("/")[0], _name.split("/")[2]), _name)
+ARM_FUNCTIONS: dict[tuple[str, str], str] = {}
+
+
+def _index_functions() -> None:
+    """FUNCTIONS and ARM_FUNCTIONS from the functions the core serves (numbers already given out
+    stay valid: a loaded pair's come after)."""
+    FUNCTIONS.update({name: (i, ins, outs) for i, (name, ins, outs) in enumerate(_core.functions())})
+    for name in FUNCTIONS:
+        arm, _, function_name = name.split("/")
+        ARM_FUNCTIONS.setdefault((arm, function_name), name)
+
+
+_index_functions()
+# The (arm, controller) pairs compiled into the package, in the core's order (the build cache's
+# pairs join FUNCTIONS later, not this).
+COMPILED_PAIRS: tuple[tuple[str, str], ...] = tuple(dict.fromkeys(tuple(n.split("/")[:2]) for n in FUNCTIONS))
 # The arms and controllers the core serves, by name: the arms' descriptions (derive/arms.py), the
 # controllers' gains and states (derive/controllers/). The first of each is every scenario's default.
 ARMS: dict[str, dict] = {a["name"]: a for a in _core.arms()}
@@ -49,9 +62,7 @@ def function(name: str, arm: str = DEFAULT_ARM, controller: str = DEFAULT_CONTRO
 def register(arm: dict, controller: dict) -> None:
     """Serve a pair the core has just loaded (aerialmanip_cg/pairs.py): its functions join FUNCTIONS
     (the numbers given out stay valid), its arm and controller ARMS and CONTROLLERS."""
-    FUNCTIONS.update({name: (i, ins, outs) for i, (name, ins, outs) in enumerate(_core.functions())})
-    for name in FUNCTIONS:
-        ARM_FUNCTIONS.setdefault((name.split("/")[0], name.split("/")[2]), name)
+    _index_functions()
     ARMS.setdefault(arm["name"], arm)
     CONTROLLERS.setdefault(controller["name"], controller)
 

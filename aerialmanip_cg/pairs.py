@@ -93,7 +93,7 @@ def is_path(kind: str, value: str) -> bool:
 def source(kind: str, value, base: Path) -> Source:
     """The arm or controller a scenario names: a shipped name, or a file relative to base."""
     if not isinstance(value, str) or not is_path(kind, value):
-        compiled = list(dict.fromkeys(pair[kind == "controller"] for pair in _compiled_pairs()))
+        compiled = list(dict.fromkeys(pair[kind == "controller"] for pair in core.COMPILED_PAIRS))
         if value not in compiled:
             files = " or ".join(SUFFIXES[kind])
             raise PairError(f"'{kind}' must be one of {compiled} or a path to a {files} file, got {value!r}")
@@ -114,19 +114,13 @@ def source(kind: str, value, base: Path) -> Source:
     name = path.stem
     if not NAME.fullmatch(name):
         raise PairError(f"{path}: the file's name '{name}' names the {kind}: a letter, then letters, digits or '_'")
-    if name in {pair[kind == "controller"] for pair in _compiled_pairs()}:
+    if name in {pair[kind == "controller"] for pair in core.COMPILED_PAIRS}:
         raise PairError(f"{path}: '{name}' is a shipped {kind}'s name; give the file another name")
     return Source(kind, name, path, text)
 
 
 def _a(kind: str) -> str:
     return "an arm" if kind == "arm" else "a controller"
-
-
-@cache
-def _compiled_pairs() -> tuple[tuple[str, str], ...]:
-    """The (arm, controller) pairs compiled into the core, in its order."""
-    return tuple(dict.fromkeys(tuple(name.split("/")[:2]) for name, _, _ in _core.functions()))
 
 
 # --- the key -----------------------------------------------------------------------------------
@@ -147,11 +141,14 @@ def _derive_digest() -> str:
 @cache
 def pins() -> dict[str, str]:
     """The versions of the codegen extra the package pins exactly (pyproject.toml): the C depends on them."""
+    from packaging.requirements import Requirement
+
     out = {}
-    for req in importlib.metadata.requires("aerialmanip-cg") or ():
-        m = re.match(r"^\s*([A-Za-z0-9_.-]+)\s*==\s*([^;\s]+)\s*;.*extra\s*==\s*['\"]codegen['\"]", req)
-        if m:
-            out[m.group(1).lower()] = m.group(2)
+    for text in importlib.metadata.requires("aerialmanip-cg") or ():
+        req = Requirement(text)
+        pinned = [s.version for s in req.specifier if s.operator == "=="]
+        if req.marker is not None and req.marker.evaluate({"extra": "codegen"}) and pinned:
+            out[req.name.lower()] = pinned[0]
     return out
 
 
@@ -505,7 +502,7 @@ def serve(arm: Source, controller: Source, piece: str = "core") -> tuple[str, st
     (core.ON_MISSING)."""
     pair = (arm.name, controller.name)
     served = SERVED.get((*pair, piece))
-    if (arm.shipped and controller.shipped and pair in _compiled_pairs()) or (
+    if (arm.shipped and controller.shipped and pair in core.COMPILED_PAIRS) or (
         served is not None and served.arm == arm and served.controller == controller
     ):
         return pair

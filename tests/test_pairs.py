@@ -391,3 +391,27 @@ def test_a_build_reads_the_text_its_key_was_made_of(root, tmp_path):
     bent = pairs.Source("arm", "gone", arm.path, ARM_FILE.replace("[0, 0, 1]", "[0, 0, 2]", 1))
     with pytest.raises(pairs.PairError, match=f"^{re.escape(str(arm.path))} joint 1: 'axis' must be a unit vector"):
         pairs.arm_description(bent)
+
+
+def test_build_firmware_and_compare_through_main(root, user, served, tmp_path, capsys):
+    """The commands as a user types them, in this process: build names where each pair lives;
+    firmware of the default scenario writes the units make codegen wrote into generated/ (the
+    same C after the banner, the header adding the scenario's hash); compare of the user's pair
+    and the compiled one finds them identical."""
+    import hashlib
+
+    folder = user["folder"]
+    code, out, _ = run_cli(["build", "default", folder / "mine.toml"], capsys)
+    assert code == 0 and "default: arm 'paper' x controller 'paper', compiled into the package" in out
+    assert "mine: arm 'wrist' x controller 'my_law', in the build cache: " in out
+    code, out, err = run_cli(["firmware", "default", "--out", tmp_path / "fw"], capsys)
+    assert code == 0, err
+    after_banner = lambda p: p.read_text().split(" */\n", 1)[1]  # noqa: E731
+    for unit in ("amcg_controller", "amcg32_controller"):
+        assert after_banner(tmp_path / "fw" / f"{unit}.c") == after_banner(root / "generated" / f"{unit}.c")
+    digest = hashlib.sha256((root / "scenarios" / "default.toml").read_bytes()).hexdigest()
+    assert f'#define AMCG_SCENARIO_SHA256 "{digest}"' in (tmp_path / "fw" / "amcg_controller.h").read_text()
+    args = ["compare", folder / "mine.toml", folder / "compiled.toml", "--campaign", folder / "mine-campaign.toml"]
+    code, out, err = run_cli([*args, "--runs", "64", "--out", tmp_path / "k"], capsys)
+    assert code in (0, 1), err
+    assert json.loads((tmp_path / "k" / "summary.json").read_text())["mcnemar_p"] == 1.0
