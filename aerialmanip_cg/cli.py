@@ -328,6 +328,7 @@ def _verify_gains(args) -> int:
         budget=args.budget,
         workers=args.workers,
         progress=progress,
+        first_failure=args.first_failure,
     )
     if progress is not None:
         progress(1.0)
@@ -753,6 +754,11 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--budget", type=_positive_int, default=BUDGET, help="runs of the falsifier")
     v.add_argument("--strict", action="store_true", help="also require the paper's sufficient conditions")
     v.add_argument("--theory-only", action="store_true", help="no runs: the conditions and local stability alone")
+    v.add_argument(
+        "--first-failure",
+        action="store_true",
+        help="the verdict alone: the certificate stops at its first failing run (and then the falsifier is not run)",
+    )
     v.add_argument("--out", help="folder for the falsifier's counterexamples (scenario files)")
     v.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     v.add_argument("--json", action="store_true", help="machine-readable output")

@@ -9,7 +9,7 @@ any other runs. NumPy only: certificates and searches run here without the campa
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from aerialmanip_cg.simulation import (
     PAUSED,
     STATUS_NAMES,
     Interrupted,
+    Plan,
     Stop,
     guard_margins,
     initial_state,
@@ -33,7 +34,16 @@ from aerialmanip_cg.uncertainty import failed, requirement_margins
 # Runs handed to the lane core per call, in lane widths: between calls a stopping search is seen.
 LANE_BATCH = 64
 
-__all__ = ["Interrupted", "Outcomes", "Stop", "lane_cores", "lane_eligible", "run_outcomes", "run_states"]
+__all__ = [
+    "Interrupted",
+    "Outcomes",
+    "PackedRuns",
+    "Stop",
+    "lane_cores",
+    "lane_eligible",
+    "run_outcomes",
+    "run_states",
+]
 
 
 def lane_cores() -> dict[int, str]:
@@ -54,26 +64,66 @@ def widest_lanes(scenario: Scenario) -> int:
     return next(iter(lane_cores()), 1) if lane_eligible(scenario) else 1
 
 
-def run_states(runs: Sequence[tuple[Scenario, np.ndarray]], lanes: int, stop: Stop | None = None) -> list[dict]:
-    """The driver's final state of each (scenario, x0) run, in order; with lanes > 1 the runs are
-    grouped by step function and configuration (a dispersed max_pitch changes it) per lane call.
-    Interrupted once stop is set (within 256 steps on the lane core)."""
+@dataclass(frozen=True)
+class PackedRuns:
+    """Runs as the cores take them, without a Scenario each (aerialmanip_cg.packing): one plan's
+    functions, and per run its configuration (an index into config), its closed-loop parameter
+    vector and its driver initial state (simulation.initial_state's)."""
+
+    plan: Plan
+    config: tuple[dict, ...]
+    group: np.ndarray
+    params: np.ndarray
+    x0: np.ndarray
+
+    def __len__(self) -> int:
+        return self.params.shape[0]
+
+    def __getitem__(self, rows: slice) -> "PackedRuns":
+        return replace(self, group=self.group[rows], params=self.params[rows], x0=self.x0[rows])
+
+    def plan_of(self, k: int) -> Plan:
+        """Run k's plan, as the scalar core takes it."""
+        return replace(self.plan, params=self.params[k], config=self.config[self.group[k]])
+
+
+Runs = Sequence[tuple[Scenario, np.ndarray]] | PackedRuns
+
+
+def _lane_call(lanes: int, step: str, config: dict, params: np.ndarray, x0: np.ndarray, stop: Stop | None) -> list:
+    done = _core.simulate_lanes(lanes, step, config, params, x0, np.empty_like(x0), getattr(stop, "flag", None))
+    if any(state["code"] == PAUSED for state in done):
+        raise Interrupted
+    return done
+
+
+def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
+    """The driver's final state of each run ((scenario, x0) pairs or PackedRuns), in order; with
+    lanes > 1 the runs are grouped by step function and configuration (a dispersed max_pitch
+    changes it) per lane call. Interrupted once stop is set (within 256 steps on the lane core)."""
+    packed = isinstance(runs, PackedRuns)
     if lanes == 1:
+        if packed:
+            return [run_metrics(runs.plan_of(k), runs.x0[k], stop) for k in range(len(runs))]
         return [run_metrics(plan(s), initial_state(s, x0), stop) for s, x0 in runs]
     if lanes not in lane_cores():
         raise ScenarioError(f"no {lanes}-lane core on this machine (it has: {lane_cores() or 'none'})")
+    states: list[dict | None] = [None] * len(runs)
+    if packed:
+        for g, config in enumerate(runs.config):
+            rows = np.flatnonzero(runs.group == g)
+            done = _lane_call(lanes, runs.plan.step, config, runs.params[rows], runs.x0[rows], stop)
+            for k, state in zip(rows, done, strict=True):
+                states[k] = state
+        return states
     groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     for k, (s, x0) in enumerate(runs):
         p = plan(s)
         groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((k, p.params, initial_state(s, x0)))
-    states: list[dict | None] = [None] * len(runs)
     for (step, config), members in groups.items():
         params = np.array([m[1] for m in members])
         x0 = np.array([m[2] for m in members], dtype=np.float64)
-        flag = getattr(stop, "flag", None)
-        done = _core.simulate_lanes(lanes, step, dict(config), params, x0, np.empty_like(x0), flag)
-        if any(state["code"] == PAUSED for state in done):
-            raise Interrupted
+        done = _lane_call(lanes, step, dict(config), params, x0, stop)
         for (k, _, _), state in zip(members, done, strict=True):
             states[k] = state
     return states
@@ -101,6 +151,21 @@ class Outcomes:
         return min(self.parts, key=lambda name: self.parts[name][k])
 
     @staticmethod
+    def concat(parts: Sequence["Outcomes"]) -> "Outcomes":
+        """The outcomes of consecutive blocks of runs as one, in order."""
+        if len(parts) == 1:
+            return parts[0]
+        join = np.concatenate
+        return Outcomes(
+            status=join([p.status for p in parts]),
+            t_stop=join([p.t_stop for p in parts]),
+            metrics={k: join([p.metrics[k] for p in parts]) for k in parts[0].metrics},
+            margin=join([p.margin for p in parts]),
+            failed=join([p.failed for p in parts]),
+            parts={k: join([p.parts[k] for p in parts]) for k in parts[0].parts},
+        )
+
+    @staticmethod
     def of(states: Sequence[dict], requirements: dict[str, float]) -> "Outcomes":
         rows = [metrics(s) for s in states]
         status = np.array([STATUS_NAMES[s["code"]] for s in states], dtype=object)
@@ -120,7 +185,7 @@ class Outcomes:
 
 
 def run_outcomes(
-    runs: Sequence[tuple[Scenario, np.ndarray]],
+    runs: Runs,
     requirements: dict[str, float],
     *,
     lanes: int = 1,
@@ -129,8 +194,9 @@ def run_outcomes(
     pool: ThreadPoolExecutor | None = None,
     progress=None,
 ) -> Outcomes:
-    """The outcomes of runs, in order, on `workers` threads (default: one per core), each batch
-    of LANE_BATCH lane widths on the lane core of `lanes` (1: the scalar core, a run at a time).
+    """The outcomes of runs ((scenario, x0) pairs or PackedRuns), in order, on `workers` threads
+    (default: one per core), each batch of LANE_BATCH lane widths on the lane core of `lanes` (1:
+    the scalar core, a run at a time).
     With stop set, Interrupted is raised at the next batch. pool, when given, runs the batches
     (a caller that calls many times keeps its threads). progress, when given, is called with the
     fraction of the batches done."""

@@ -110,7 +110,7 @@ _NORMAL = NormalDist()
 _std_normal_ppf = np.vectorize(_NORMAL.inv_cdf, otypes=[float])
 
 
-def _std_normal_cdf(x: float) -> float:
+def std_normal_cdf(x: float) -> float:
     """Phi(x) through erfc, which keeps its relative digits in the lower tail (erf does not)."""
     return 0.5 * math.erfc(-x / math.sqrt(2.0))
 
@@ -121,7 +121,7 @@ def _truncated_ppf(u: np.ndarray, a: float, b: float) -> np.ndarray:
     a > 0, where Phi(a) is close to 1)."""
     if a > 0:
         return -_truncated_ppf(1.0 - u, -b, -a)
-    low, high = _std_normal_cdf(a), _std_normal_cdf(b)
+    low, high = std_normal_cdf(a), std_normal_cdf(b)
     q = np.clip(low + u * (high - low), np.nextafter(0.0, 1.0), np.nextafter(1.0, 0.0))
     return np.clip(_std_normal_ppf(q), a, b)
 
@@ -357,11 +357,18 @@ def seeded(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, np.ndarra
     return scenario, scenario.initial.draw_with(run_rng(seed, run, INITIAL_STREAM))
 
 
+def value_matrix(dispersions: tuple["Dispersion", ...], unit: np.ndarray) -> np.ndarray:
+    """Dispersed values of points of the unit cube (n, d): each column through its inverse CDF."""
+    out = np.empty(unit.shape, dtype=float)
+    for j, d in enumerate(dispersions):
+        out[:, j] = d.distribution.ppf(unit[:, j])
+    return out
+
+
 def values_at(dispersions: tuple["Dispersion", ...], unit: np.ndarray) -> list[dict[str, float]]:
-    """Dispersed values of points of the unit cube (one row each, one column per dispersion);
-    the inverse CDFs are evaluated a column at a time."""
-    columns = {d.name: d.distribution.ppf(unit[:, j]) for j, d in enumerate(dispersions)}
-    return [{name: float(col[k]) for name, col in columns.items()} for k in range(unit.shape[0])]
+    """Dispersed values of points of the unit cube (one row each, one column per dispersion), by name."""
+    names = [d.name for d in dispersions]
+    return [dict(zip(names, map(float, row), strict=True)) for row in value_matrix(dispersions, unit)]
 
 
 def _canonical(d: Dispersion) -> tuple:
@@ -505,6 +512,16 @@ class Uncertainty:
 
     def scenario_for(self, values: dict[str, float]) -> Scenario:
         return apply(self.scenario, self.dispersions, values, f"{self.scenario.name}: [uncertainty] draw")
+
+    def random_numbers(self, seed: int, runs: range) -> tuple[np.ndarray, np.ndarray]:
+        """The random numbers draw() turns into runs `runs`: the dispersions' unit-cube points
+        (n, d) and the initial state's offsets from its nominal, U(-1, 1) x spread (n, 18)."""
+        d, spread = len(self.dispersions), self.scenario.initial.spread
+        unit, offsets = np.empty((len(runs), d)), np.empty((len(runs), spread.size))
+        for i, k in enumerate(runs):
+            unit[i] = run_rng(seed, k, DESIGN_STREAM).random(d)
+            offsets[i] = run_rng(seed, k, INITIAL_STREAM).uniform(-1.0, 1.0, spread.size) * spread
+        return unit, offsets
 
     def draw(self, seed: int, run: int) -> tuple[Scenario, np.ndarray, dict[str, float]]:
         """Run `run` of the random draws with `seed`, as a certificate and a campaign with

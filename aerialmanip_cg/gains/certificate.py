@@ -10,22 +10,31 @@ probability (1 - eps)^N <= beta for
 so "no run failed" certifies P(fail) <= eps at confidence 1 - beta: the zero-failure case of the
 one-sided Clopper-Pearson bound, which is also reported for any number of failures. The claim is
 about the declared distribution only: a draw the declaration cannot produce is not covered.
+
+The draws go to the cores as arrays (aerialmanip_cg.packing), the same numbers as a Scenario per
+draw gives. Asked for the verdict alone (first_failure), the certificate stops at the block of runs
+where the first one fails and names that run: the verdict is the same, the failure count is not
+known.
 """
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
+from aerialmanip_cg.packing import Packing, draws
+from aerialmanip_cg.runs import LANE_BATCH, Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import Scenario, ScenarioError
 from aerialmanip_cg.simulation import Stop
-from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of
+from aerialmanip_cg.uncertainty import uncertainty_of
 
 RISK, BETA = 0.01, 1e-6
 # The most runs a certificate may ask for (eps = 1e-4 at beta = 1e-9 needs 207,223).
 MAX_RUNS = 1_000_000
+# Runs drawn and packed at a time (about 10 MB of arrays).
+BLOCK = 16_384
 
 
 def sample_size(risk: float, beta: float) -> int:
@@ -100,12 +109,24 @@ class Certificate:
     wall_time: float
     failed: list[Failure] = field(default_factory=list)
     outcomes: Outcomes | None = field(default=None, repr=False)
+    # The runs flown when the certificate stopped at its first failure (first_failure), else runs.
+    flown: int = 0
 
     @property
     def holds(self) -> bool:
         return self.failures == 0
 
+    @property
+    def stopped(self) -> bool:
+        """Whether it stopped at its first failure, before all its runs."""
+        return 0 < self.flown < self.runs
+
     def claim(self) -> str:
+        if self.stopped:
+            return (
+                f"no certificate: run {self.failed[0].run} of the {self.runs:,} failed (stopped at the first "
+                f"failure, {self.flown:,} runs flown)"
+            )
         if self.holds:
             return (
                 f"P(fail) <= {self.risk:g} at confidence 1 - {self.beta:g} over the declared uncertainty "
@@ -117,9 +138,9 @@ class Certificate:
         )
 
 
-def draws(u: Uncertainty, seed: int, runs: range) -> list[tuple[Scenario, np.ndarray]]:
-    """The (scenario, initial state) of each run, drawn with `seed` (Uncertainty.draw)."""
-    return [u.draw(seed, k)[:2] for k in runs]
+def _block_progress(progress, first: int, size: int, n: int):
+    """progress of all n runs, from the fraction done of the block of size runs from first."""
+    return lambda f: progress((first + f * size) / n)
 
 
 def certify(
@@ -133,15 +154,29 @@ def certify(
     stop: Stop | None = None,
     runs: int | None = None,
     progress=None,
+    first_failure: bool = False,
 ) -> Certificate:
     """The certificate of the scenario's design over its declared uncertainty; runs overrides N
-    (for a quick look: the claim is then at the confidence N gives)."""
+    (for a quick look: the claim is then at the confidence N gives). first_failure stops at the
+    block of runs where one first fails (module docstring)."""
     u = uncertainty_of(scenario)
     n = sample_size(risk, beta) if runs is None else runs
     lanes = widest_lanes(scenario) if lanes is None else lanes
     start = time.perf_counter()
-    setups = draws(u, seed, range(n))
-    out = run_outcomes(setups, u.requirements, lanes=lanes, workers=workers, stop=stop, progress=progress)
+    packing = Packing(u)
+    # Runs are drawn a block at a time, which bounds the memory of a large certificate; asked for
+    # the verdict alone, a block fills every thread with a quarter of its lane batches.
+    block = BLOCK if not first_failure else (workers or os.cpu_count() or 1) * lanes * LANE_BATCH // 4
+    parts: list[Outcomes] = []
+    for first in range(0, n, block):
+        todo = range(first, min(n, first + block))
+        block_runs = draws(u, seed, todo, packing)
+        on_block = None if progress is None else _block_progress(progress, first, len(todo), n)
+        out = run_outcomes(block_runs, u.requirements, lanes=lanes, workers=workers, stop=stop, progress=on_block)
+        parts.append(out)
+        if first_failure and parts[-1].failed.any():
+            break
+    out = Outcomes.concat(parts)
     wall = time.perf_counter() - start
     bad = np.flatnonzero(out.failed)
     failed = [
@@ -156,10 +191,11 @@ def certify(
         risk=risk,
         beta=beta,
         seed=seed,
-        upper=upper_bound(int(bad.size), n, beta),
+        upper=upper_bound(int(bad.size), len(out), beta) if len(out) == n else 1.0,
         worst_margin=float(out.margin.min()),
         lanes=lanes,
         wall_time=wall,
         failed=failed,
         outcomes=out,
+        flown=len(out),
     )

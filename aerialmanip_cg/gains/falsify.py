@@ -36,10 +36,11 @@ import numpy as np
 
 from aerialmanip_cg.files import atomic_write
 from aerialmanip_cg.gains.certificate import MAX_RUNS
+from aerialmanip_cg.packing import UnitCube
 from aerialmanip_cg.runs import Outcomes, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import InitialState, Scenario, ScenarioError, scenario_toml
 from aerialmanip_cg.simulation import Stop
-from aerialmanip_cg.uncertainty import Uncertainty, uncertainty_of, values_at, with_noise_seed
+from aerialmanip_cg.uncertainty import uncertainty_of
 
 BUDGET = 2000
 # The smallest population of the search on the margin: CMA-ES's own default (4 + 3 ln n) is
@@ -90,24 +91,6 @@ class Falsification:
         return f"falsifier: {self.runs:,} runs, worst margin {self.worst_margin:+.3g}{nearest}"
 
 
-class _Space:
-    """Points of the unit cube -> runs of the uncertainty."""
-
-    def __init__(self, u: Uncertainty, seed: int):
-        self.u, self.seed = u, seed
-        self.axes = u.initial_axes
-        self.d = len(u.dispersions)
-        self.dim = self.d + self.axes.size
-
-    def run(self, z: np.ndarray, k: int) -> tuple[Scenario, np.ndarray, dict[str, float]]:
-        values = values_at(self.u.dispersions, z[None, : self.d])[0] if self.d else {}
-        scenario = with_noise_seed(self.u.scenario_for(values), self.seed, k)
-        initial = scenario.initial  # the drawn one: an initial.nominal dispersion moves its centre
-        x0 = initial.nominal.copy()
-        x0[self.axes] += (2.0 * z[self.d :] - 1.0) * initial.spread[self.axes]
-        return scenario, x0, values
-
-
 def pinned(scenario: Scenario, x0: np.ndarray) -> Scenario:
     """scenario from exactly x0, with no uncertainty left to draw: a counterexample file's scenario."""
     name = f"{scenario.name[:85]}-counterexample"
@@ -129,7 +112,7 @@ def falsify(
     if isinstance(budget, bool) or not isinstance(budget, int) or not 1 <= budget <= MAX_RUNS:
         raise ScenarioError(f"the falsifier's budget must be a number of runs from 1 to {MAX_RUNS:,}, got {budget!r}")
     u = uncertainty_of(scenario)
-    space = _Space(u, seed)
+    space = UnitCube(u, seed)
     lanes = widest_lanes(scenario) if lanes is None else lanes
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**32 - 2,)))
     start = time.perf_counter()
@@ -142,10 +125,11 @@ def falsify(
     def evaluate(points: np.ndarray) -> Outcomes:
         nonlocal evaluated, best, calls
         calls += 1
-        runs = [space.run(z, evaluated + i) for i, z in enumerate(points)]
-        out = run_outcomes([r[:2] for r in runs], u.requirements, lanes=lanes, workers=workers, stop=stop, pool=pool)
+        runs = space.runs(points, evaluated)
+        out = run_outcomes(runs, u.requirements, lanes=lanes, workers=workers, stop=stop, pool=pool)
         for i in range(len(points)):
-            entry = (float(out.margin[i]), (runs[i], str(out.status[i]), float(out.t_stop[i]), out.nearest(i)))
+            where = (points[i], evaluated + i)
+            entry = (float(out.margin[i]), (where, str(out.status[i]), float(out.t_stop[i]), out.nearest(i)))
             if best is None or entry[0] < best[0]:
                 best = entry
             if out.failed[i]:
@@ -165,7 +149,7 @@ def falsify(
     finally:
         pool.shutdown(wait=True)
     wall = time.perf_counter() - start
-    examples = [_example(entry) for entry in sorted(found, key=lambda e: e[0])[:KEEP]]
+    examples = [_example(space, entry) for entry in sorted(found, key=lambda e: e[0])[:KEEP]]
     return Falsification(
         runs=evaluated,
         budget=budget,
@@ -174,7 +158,7 @@ def falsify(
         restarts=restarts,
         wall_time=wall,
         counterexamples=examples,
-        worst=_example(best),
+        worst=_example(space, best),
     )
 
 
@@ -253,8 +237,9 @@ def _search(dim: int, budget: int, rng: np.random.Generator, evaluate, spent, fo
     return sum(search.restarts for search in [margin, *parts])
 
 
-def _example(entry: tuple[float, tuple]) -> Counterexample:
-    margin, ((scenario, x0, values), status, t_stop, nearest) = entry
+def _example(space: UnitCube, entry: tuple[float, tuple]) -> Counterexample:
+    margin, ((z, k), status, t_stop, nearest) = entry
+    scenario, x0, values = space.run(z, k)
     return Counterexample(margin, status, t_stop, values, x0, pinned(scenario, x0), nearest)
 
 

@@ -70,7 +70,7 @@ class Report:
         local = "locally stable at its step" if self.locally_stable else "NOT locally stable at its step"
         if self.theory_only:
             return f"{'PASS' if self.passed else 'FAIL'} (theory only, no runs): {paper}; {local}"
-        parts = [self.certificate.claim(), self.falsification.claim(), paper, local]
+        parts = [self.certificate.claim(), _falsifier_claim(self.falsification), paper, local]
         return f"{'PASS' if self.passed else 'FAIL'}: " + "; ".join(parts)
 
     @property
@@ -139,6 +139,10 @@ class Report:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False)
 
 
+def _falsifier_claim(f: Falsification | None) -> str:
+    return f.claim() if f is not None else "falsifier: not run (the certificate failed; --first-failure)"
+
+
 def _certificate(c: Certificate | None) -> dict | None:
     if c is None:
         return None
@@ -146,6 +150,8 @@ def _certificate(c: Certificate | None) -> dict | None:
         "holds": c.holds,
         "claim": c.claim(),
         "runs": c.runs,
+        "flown": c.flown,
+        "stopped_at_first_failure": c.stopped,
         "failures": c.failures,
         "risk": c.risk,
         "beta": c.beta,
@@ -276,7 +282,7 @@ def _runs_lines(report: Report) -> list[str]:
         return ["Runs: none (--theory-only): nothing is claimed about simulated runs"]
     lines = [
         f"Certificate (over the declared uncertainty, seed {c.seed}): {c.claim()}",
-        f"  {c.runs:,} runs on {'the scalar core' if c.lanes == 1 else f'the {c.lanes}-lane core'} in "
+        f"  {c.flown:,} runs on {'the scalar core' if c.lanes == 1 else f'the {c.lanes}-lane core'} in "
         f"{c.wall_time:.2f} s; smallest margin {c.worst_margin:+.3g}",
     ]
     for fail in c.failed[:5]:
@@ -286,7 +292,10 @@ def _runs_lines(report: Report) -> list[str]:
         )
     if len(c.failed) > 5:
         lines.append(f"  ... and {len(c.failed) - 5} more")
-    lines.append(f"Falsifier (CMA-ES over the uncertainty box, budget {f.budget:,} runs): {f.claim()}")
-    for ex in f.counterexamples:
-        lines.append(f"  counterexample: {ex.note}; " + ", ".join(f"{k} = {v:.5g}" for k, v in ex.values.items()))
+    if f is None:
+        lines.append(_falsifier_claim(f))
+    else:
+        lines.append(f"Falsifier (CMA-ES over the uncertainty box, budget {f.budget:,} runs): {f.claim()}")
+        for ex in f.counterexamples:
+            lines.append(f"  counterexample: {ex.note}; " + ", ".join(f"{k} = {v:.5g}" for k, v in ex.values.items()))
     return lines

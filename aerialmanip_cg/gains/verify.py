@@ -122,9 +122,12 @@ def verify_gains(
     lanes: int | None = None,
     progress: Callable[[float], None] | None = None,
     stop: Stop | None = None,
+    first_failure: bool = False,
 ) -> Report:
     """Every group for a scenario (module docstring). maps adds the admissible-gain grids; runs
-    False is --theory-only; progress is called with the fraction of the runs done."""
+    False is --theory-only; progress is called with the fraction of the runs done. first_failure
+    asks for the verdict alone: the certificate stops at its first failing run, and when one
+    fails the falsifier is not run."""
     paper = scenario.controller == PAPER_CONTROLLER
     if not paper and (strict or not runs):
         option = "--strict" if strict else "--theory-only"
@@ -169,9 +172,12 @@ def verify_gains(
         n = sample_size(risk, beta)
         shared = {"seed": seed, "workers": workers, "lanes": lanes, "stop": stop}
         on_runs = None if progress is None else lambda f: progress(f * n / (n + budget))
-        report.certificate = certify(scenario, risk=risk, beta=beta, progress=on_runs, **shared)
+        report.certificate = certify(
+            scenario, risk=risk, beta=beta, progress=on_runs, first_failure=first_failure, **shared
+        )
         on_search = None if progress is None else lambda f: progress((n + f * budget) / (n + budget))
-        report.falsification = falsify(scenario, budget=budget, progress=on_search, **shared)
+        if not (first_failure and not report.certificate.holds):
+            report.falsification = falsify(scenario, budget=budget, progress=on_search, **shared)
     if maps and paper and poses["reachable"]:
         from aerialmanip_cg.gains.maps import admissible_gains
 
