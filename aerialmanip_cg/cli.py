@@ -220,9 +220,14 @@ def _check_plot(path: Path, scenario) -> None:
             f"--plot: the admissible-gain maps are of the '{DEFAULT_CONTROLLER}' controller's gains, and "
             f"{scenario.name} uses '{scenario.controller}'"
         )
+    _check_png(path, "--plot")
+
+
+def _check_png(path: Path, option: str) -> None:
+    """option's PNG file name, checked before any run: a .png whose folder exists or can be made."""
     if path.suffix.lower() != ".png" or path.is_dir():
-        raise ValueError(f"--plot {path}: must name a .png file")
-    _check_writable(path, "--plot")
+        raise ValueError(f"{option} {path}: must name a .png file")
+    _check_writable(path, option)
 
 
 def _check_writable(path: Path, option: str) -> None:
@@ -329,6 +334,7 @@ def _verify_gains(args) -> int:
         workers=args.workers,
         progress=progress,
         first_failure=args.first_failure,
+        estimate=args.estimate,
     )
     if progress is not None:
         progress(1.0)
@@ -344,6 +350,44 @@ def _verify_gains(args) -> int:
             print(f"wrote {path}", file=sys.stderr)
     print(report.to_json() if args.json else format_report(report))
     return EXIT_OK if report.passed else EXIT_FAILED
+
+
+def _risk_estimate(args) -> int:
+    import json
+
+    from aerialmanip_cg.gains.risk import estimate, plot_levels
+
+    scenario = load_scenario(args.scenario)
+    if args.plot:
+        _check_png(Path(args.plot), "--plot")
+    progress = None if args.quiet else _ProgressLine(f"estimating P(fail) by {args.method}")
+    result = estimate(
+        scenario,
+        method=args.method,
+        target_cov=args.target_cov,
+        budget=args.budget,
+        seed=args.seed,
+        workers=args.workers,
+        progress=progress,
+    )
+    if progress is not None:
+        progress(1.0)
+    if args.plot:
+        plot_levels(result, Path(args.plot))
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
+        return EXIT_OK
+    print(f"{scenario.name}: {result.claim()}")
+    if result.reached and result.cov > result.target_cov:
+        print(f"  the target CoV {result.target_cov:g} was not reached within the budget of {args.budget:,} runs")
+    if result.repetitions > 1:
+        print(f"  {result.repetitions} independent repetitions, combined by their runs")
+    if result.design_point:
+        drawn = ", ".join(f"{k} = {v:.5g}" for k, v in result.design_point.items())
+        print(f"  most likely failure seen (margin {result.design_margin:+.3g}): {drawn}")
+    print(f"  {result.wall_time:.1f} s, seed {result.seed}")
+    return EXIT_OK
 
 
 def _falsify(args) -> int:
@@ -703,6 +747,9 @@ def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
     from aerialmanip_cg.gains.certificate import BETA, RISK
     from aerialmanip_cg.gains.falsify import BUDGET
+    from aerialmanip_cg.gains.risk import BUDGET as RISK_BUDGET
+    from aerialmanip_cg.gains.risk import METHODS as RISK_METHODS
+    from aerialmanip_cg.gains.risk import TARGET_COV
     from aerialmanip_cg.gains.tune import EVALUATIONS, N_DESIGN, ROUNDS
 
     p = _Parser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG)
@@ -759,6 +806,11 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="the verdict alone: the certificate stops at its first failing run (and then the falsifier is not run)",
     )
+    v.add_argument(
+        "--estimate",
+        choices=RISK_METHODS,
+        help="also estimate P(fail) with this method of `risk` (reported beside the verdict, not part of it)",
+    )
     v.add_argument("--out", help="folder for the falsifier's counterexamples (scenario files)")
     v.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     v.add_argument("--json", action="store_true", help="machine-readable output")
@@ -773,6 +825,19 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
     f.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     f.set_defaults(handler=_falsify)
+    r = sub.add_parser("risk", help="P(fail) over the declared uncertainty, down to 1e-7, with its CoV and interval")
+    r.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
+    r.add_argument(
+        "--method", choices=RISK_METHODS, default="subset", help="subset simulation, cross-entropy, Monte Carlo"
+    )
+    r.add_argument("--target-cov", type=_positive_float, default=TARGET_COV, help="repeat until the CoV is this small")
+    r.add_argument("--budget", type=_positive_int, default=RISK_BUDGET, help="the most runs to spend")
+    r.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the estimate")
+    r.add_argument("--workers", type=_workers, help="threads for the runs (default: one per core)")
+    r.add_argument("--json", action="store_true", help="machine-readable output")
+    r.add_argument("--plot", help="PNG file for the margin's levels")
+    r.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    r.set_defaults(handler=_risk_estimate)
     t = sub.add_parser("tune", help="robust gains: best tracking with no failing draw, then certified")
     t.add_argument("scenario", help="scenario TOML file")
     t.add_argument("--out", required=True, help="the scenario file to write (the input with new [gains])")

@@ -8,6 +8,7 @@ from aerialmanip_cg.gains.bounds import Bound
 from aerialmanip_cg.gains.certificate import Certificate
 from aerialmanip_cg.gains.conditions import CONDITION, EVIDENCE, Condition
 from aerialmanip_cg.gains.falsify import Falsification
+from aerialmanip_cg.gains.risk import Estimate
 from aerialmanip_cg.gains.stability import LocalStability
 
 PAPER_TITLE = (
@@ -36,6 +37,7 @@ class Report:
     theory_only: bool = False  # no runs: the verdict is the conditions' and local stability's
     certificate: Certificate | None = None
     falsification: Falsification | None = None
+    estimate: Estimate | None = None  # of P(fail), when asked for (gains/risk.py); not part of the verdict
     controller: str = PAPER_CONTROLLER  # the paper's conditions are proven for its controller only
 
     @property
@@ -71,7 +73,8 @@ class Report:
         if self.theory_only:
             return f"{'PASS' if self.passed else 'FAIL'} (theory only, no runs): {paper}; {local}"
         parts = [self.certificate.claim(), _falsifier_claim(self.falsification), paper, local]
-        return f"{'PASS' if self.passed else 'FAIL'}: " + "; ".join(parts)
+        estimate = [f"estimate (not part of the verdict): {self.estimate.claim()}"] if self.estimate else []
+        return f"{'PASS' if self.passed else 'FAIL'}: " + "; ".join(parts + estimate)
 
     @property
     def sufficient(self) -> list[Condition]:
@@ -109,6 +112,7 @@ class Report:
             "sup_gamma_eta_plus_d": _finite(self.sup_gamma_eta_d),
             "certificate": _certificate(self.certificate),
             "falsifier": _falsifier(self.falsification),
+            "estimate": self.estimate.to_dict() if self.estimate is not None else None,
             "conditions": [
                 {
                     "id": c.id,
@@ -298,4 +302,6 @@ def _runs_lines(report: Report) -> list[str]:
         lines.append(f"Falsifier (CMA-ES over the uncertainty box, budget {f.budget:,} runs): {f.claim()}")
         for ex in f.counterexamples:
             lines.append(f"  counterexample: {ex.note}; " + ", ".join(f"{k} = {v:.5g}" for k, v in ex.values.items()))
+    if report.estimate is not None:
+        lines.append(f"Estimate (aerialmanip-cg risk, not part of the verdict): {report.estimate.claim()}")
     return lines

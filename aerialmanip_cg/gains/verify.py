@@ -123,11 +123,13 @@ def verify_gains(
     progress: Callable[[float], None] | None = None,
     stop: Stop | None = None,
     first_failure: bool = False,
+    estimate: str | None = None,
 ) -> Report:
     """Every group for a scenario (module docstring). maps adds the admissible-gain grids; runs
     False is --theory-only; progress is called with the fraction of the runs done. first_failure
     asks for the verdict alone: the certificate stops at its first failing run, and when one
-    fails the falsifier is not run."""
+    fails the falsifier is not run. estimate names a method of gains/risk.py: the report then also
+    gives its estimate of P(fail), which does not change the verdict."""
     paper = scenario.controller == PAPER_CONTROLLER
     if not paper and (strict or not runs):
         option = "--strict" if strict else "--theory-only"
@@ -178,6 +180,10 @@ def verify_gains(
         on_search = None if progress is None else lambda f: progress((n + f * budget) / (n + budget))
         if not (first_failure and not report.certificate.holds):
             report.falsification = falsify(scenario, budget=budget, progress=on_search, **shared)
+        if estimate is not None:
+            from aerialmanip_cg.gains.risk import estimate as estimate_risk
+
+            report.estimate = estimate_risk(scenario, method=estimate, seed=seed, workers=workers, stop=stop)
     if maps and paper and poses["reachable"]:
         from aerialmanip_cg.gains.maps import admissible_gains
 
