@@ -12,6 +12,7 @@ from scipy import integrate, stats
 
 import aerialmanip_cg as am
 from aerialmanip_cg import cli
+from aerialmanip_cg.gains import provenance
 from aerialmanip_cg.gains.certificate import certify, sample_size, upper_bound
 from aerialmanip_cg.gains.falsify import falsify, write_counterexamples
 from aerialmanip_cg.gains.stability import sampled_factors, sampled_map
@@ -274,3 +275,47 @@ def test_inverse_cdfs_agree_with_scipy():
         assert np.all((d.ppf(u) >= low) & (d.ppf(u) <= high))
     for k, n, beta in ((0, 1375, 1e-6), (1, 44, 1e-2), (42, 500, 1e-3), (999, 1000, 0.01), (5, 10**6, 1e-6)):
         assert upper_bound(k, n, beta) == pytest.approx(stats.beta.ppf(1 - beta, k + 1, n - k), rel=1e-9)
+
+
+def test_a_certificate_on_the_designs_own_draws_is_fooled_and_a_fresh_one_is_not(default, tmp_path, capsys):
+    """The bias of item 2 of the verdict issue, built on purpose. A design search that is judged
+    on the draws it learned from can pass by fitting those draws. Here the search's only knob,
+    delta, shifts the wind direction's declared interval [-pi + delta, pi + delta]. The direction
+    stays uniform over a full turn, so P(fail) is the same for every delta, but each draw of a
+    seed gets another wind. The vehicle fails in one arc of wind directions, about 2.5 % of the
+    turn (the default with 1.48 times its wind force and no initial spread). A search over delta finds
+    one where none of the certificate seed's 100 draws falls in that arc. The reused certificate
+    then passes, and a certificate on fresh draws fails the same design, as P(fail) says it must.
+    A file whose header records the design's seed is refused that seed by verify-gains."""
+    base = replace(
+        default,
+        initial=replace(default.initial, spread=np.zeros(18)),
+        simulation=replace(default.simulation, duration=10.0),
+        wind=replace(default.wind, force_uav=1.48 * default.wind.force_uav),
+    )
+
+    def shifted(delta: float):
+        turn = {"distribution": "uniform", "low": -math.pi + delta, "high": math.pi + delta}
+        return replace(base, uncertainty={"wind.chi0": turn})
+
+    design_seed, fresh_seed = 11, 12
+    fitted = next(
+        d for d in np.linspace(0.0, 2 * math.pi, 64, endpoint=False)
+        if certify(shifted(d), runs=100, seed=design_seed, workers=2).holds
+    )  # fmt: skip
+    reused = certify(shifted(fitted), runs=100, seed=design_seed, workers=2)
+    full = certify(shifted(fitted), seed=fresh_seed, workers=2)  # 1,375 runs: P(fail) <= 1 % at 1 - 1e-6
+    unshifted = certify(shifted(0.0), seed=fresh_seed + 1, workers=2)
+    assert reused.holds and not full.holds, (full.failures, unshifted.failures)
+    # The fitted design is no better than any other delta: the same P(fail) on fresh draws.
+    rate, other = full.failures / full.runs, unshifted.failures / unshifted.runs
+    assert 0.015 < rate < 0.06 and abs(rate - other) < 4 * math.sqrt(rate * (1 - rate) / full.runs) + 0.01
+    # The toolkit's guard: a design that records its seed is not certified on it.
+    path = tmp_path / "fitted.toml"
+    path.write_text(
+        "\n".join(provenance.record_lines([design_seed], fresh_seed, 1e-6, 1))
+        + "\n"
+        + scenario_toml(shifted(fitted), "fitted to seed 11")
+    )
+    code, _, err = run_cli(["verify-gains", path, "--seed", design_seed, "--quiet"], capsys)
+    assert code == 2 and f"its design saw the draws of seed {design_seed}" in err
