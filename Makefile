@@ -52,6 +52,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_firmware.py
 	$(BIN)/python benchmarks/bench_certificate.py
 	$(BIN)/python benchmarks/bench_risk.py
+	$(BIN)/python benchmarks/bench_tune.py
 	$(BIN)/python benchmarks/bench_build.py
 	$(BIN)/python benchmarks/bench_cache.py
 

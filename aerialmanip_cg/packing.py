@@ -22,13 +22,15 @@ building its Scenario, which raises the error the Scenario path would.
 A run that is reported (a failure, a counterexample) gets its Scenario: Uncertainty.scenario_for.
 """
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from aerialmanip_cg.core import cached_pack
 from aerialmanip_cg.runs import PackedRuns, Runs
-from aerialmanip_cg.scenario import Scenario
-from aerialmanip_cg.simulation import plan
+from aerialmanip_cg.scenario import Gains, Scenario
+from aerialmanip_cg.simulation import initial_state, plan
 from aerialmanip_cg.uncertainty import (
     Dispersion,
     Uncertainty,
@@ -160,6 +162,33 @@ def draws(u: Uncertainty, seed: int, runs: range, packing: Packing | None = None
         return [u.draw(seed, k)[:2] for k in runs]
     unit, offsets = u.random_numbers(seed, runs)
     return packing.runs(value_matrix(u.dispersions, unit), offsets)
+
+
+def pack_runs(runs: Sequence[tuple[Scenario, np.ndarray]]) -> PackedRuns | None:
+    """(scenario, initial state) runs as PackedRuns, each planned once, for a caller that flies
+    them again and again (tune's design draws, a candidate's gains each time: with_gains); None
+    when they do not share one step function and state size, or have rotors (whose initial
+    thrusts are the mixer's commands for the gains' control, simulation.initial_state)."""
+    if any(s.rotors is not None for s, _ in runs):
+        return None
+    plans = [plan(s) for s, _ in runs]
+    if not plans or len({(p.step, p.n_state) for p in plans}) != 1:
+        return None
+    keys = [tuple(sorted(p.config.items())) for p in plans]
+    configs = list(dict.fromkeys(keys))
+    group = np.array([configs.index(k) for k in keys])
+    x0 = np.array([initial_state(s, x) for s, x in runs], dtype=np.float64)
+    params = np.array([p.params for p in plans])
+    return PackedRuns(plans[0], tuple(dict(c) for c in configs), group, params, x0)
+
+
+def with_gains(runs: PackedRuns, gains: Gains) -> PackedRuns:
+    """runs with their controller's gains replaced: the closed-loop parameter vector's last block
+    (simulation.closed_loop_params), as a Scenario with these gains packs it."""
+    packed = cached_pack(gains, "gains")
+    params = runs.params.copy()
+    params[:, params.shape[1] - packed.size :] = packed
+    return replace(runs, params=params)
 
 
 class UnitCube:

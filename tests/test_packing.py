@@ -12,7 +12,7 @@ from conftest import run_cli
 import aerialmanip_cg as am
 from aerialmanip_cg.gains import certificate as certificate_module
 from aerialmanip_cg.gains.certificate import certify
-from aerialmanip_cg.packing import Packing, draws
+from aerialmanip_cg.packing import Packing, draws, pack_runs, with_gains
 from aerialmanip_cg.runs import lane_cores, run_outcomes
 from aerialmanip_cg.simulation import initial_state, plan
 from aerialmanip_cg.uncertainty import UncertaintyError, uncertainty_of
@@ -137,3 +137,21 @@ def test_verify_gains_first_failure_through_main(capsys):
     assert "stopped at the first failure" in out
     assert "falsifier: not run (the certificate failed; --first-failure)" in out
     assert "replay: aerialmanip-cg simulate SCENARIO --draw" in out
+
+
+def test_design_draws_packed_once_take_each_candidates_gains(root):
+    """tune's design draws are planned once and each candidate writes only its gains: the arrays
+    are bitwise those of the draws' Scenarios with the candidate's gains; with rotors (whose
+    initial thrusts depend on the gains) the draws are not packed."""
+    s = am.load_scenario(root / "scenarios" / "model_error.toml")
+    u = uncertainty_of(s)
+    draws_ = [u.draw(5, k)[:2] for k in range(24)]
+    packed = pack_runs(draws_)
+    candidate = replace(s.gains, k_P=3.25, lambda2_star=7.5)
+    runs = with_gains(packed, candidate)
+    for i, (scenario, x0) in enumerate(draws_):
+        with_candidate = replace(scenario, gains=candidate)
+        assert np.array_equal(_bits(runs.params[i]), _bits(plan(with_candidate).params))
+        assert np.array_equal(_bits(runs.x0[i]), _bits(initial_state(with_candidate, x0)))
+    truth = am.load_scenario(root / "scenarios" / "truth.toml")
+    assert pack_runs([(truth, truth.initial.nominal)]) is None

@@ -21,8 +21,9 @@ scaled by its own threshold, so no guard is masked in it.
 
 The error. One run of a method gives an estimate and the method's own CoV, which assumes what
 does not quite hold: subset simulation treats its levels as independent, and cross-entropy its
-last step as plain importance sampling. Both understate the spread, by 10 to 20 % on the
-known-answer problems of tests/test_risk.py (100 repetitions each, measured). So the methods run
+last step as plain importance sampling. Both understate the spread: on the linear limit state of
+tests/test_risk.py at 1e-6, subset simulation's 0.355 against a spread of 0.397 (200 repetitions)
+and cross-entropy's 0.113 against 0.118 (100). So the methods run
 at least MIN_REPETITIONS times with independent seeds, each of LEVEL_RUNS runs a level. The
 estimate is the mean of the runs. Its CoV is the larger of two: the methods' own CoVs combined,
 and the spread of the runs' estimates, s / (sqrt(R) P). The runs repeat until that CoV reaches
@@ -63,7 +64,10 @@ MIN_REPETITIONS = 2
 MAX_CE_STEPS = 25
 MAX_STALLS = 2
 P0 = 0.1  # subset simulation's conditional probability per level
-CE_QUANTILE = 0.25  # the quantile each cross-entropy step moves its threshold to (OpenTURNS's default)
+# The quantile each cross-entropy step moves its threshold to: Rubinstein's 0.1. OpenTURNS's
+# default, 0.25, stalled 17 of 20 runs on the wind threshold of benchmarks/bench_risk.py (a margin
+# flat in the standard space), and 0.1 none: 7,000 runs an estimate.
+CE_QUANTILE = 0.1
 # Below this, subset simulation stops: the estimate says only that P(fail) is smaller.
 MIN_PROBABILITY = 1e-9
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile

@@ -39,6 +39,7 @@ from aerialmanip_cg.gains.falsify import BUDGET
 from aerialmanip_cg.gains.report import Report
 from aerialmanip_cg.gains.stability import local_stability, sample_indices
 from aerialmanip_cg.gains.verify import verify_gains
+from aerialmanip_cg.packing import pack_runs, with_gains
 from aerialmanip_cg.runs import run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import Gains, Scenario, ScenarioError
 from aerialmanip_cg.uncertainty import uncertainty_of
@@ -180,6 +181,8 @@ def tune(
     low, high = _box(x0, defaults, [declared[n] for n in free])
     x0 = np.clip(x0, low, high)
     draws = _design_draws(u, seed, 0, design_draws)
+    # The design draws planned once per round; each candidate writes only its gains (packing).
+    flown = {"packed": pack_runs(draws)}
     count = 0
     seen: dict[str, float] = {}
     total = rounds * evaluations
@@ -198,7 +201,8 @@ def tune(
             return 2.5 + min(local.spectral_abscissa, 1.0)
         if trial.simulation.integrator == "rk4" and trial.simulation.step > RK4_FRACTION * local.max_stable_rk4_step:
             return 2.0 + min(trial.simulation.step / local.max_stable_rk4_step, 1.0)
-        runs = [(replace(s, gains=g), x) for s, x in draws]
+        packed = flown["packed"]
+        runs = with_gains(packed, g) if packed is not None else [(replace(s, gains=g), x) for s, x in draws]
         score, where, p95 = _score(run_outcomes(runs, u.requirements, lanes=lanes, workers=workers))
         seen[where] = min(seen.get(where, math.inf), p95)
         return score
@@ -237,6 +241,7 @@ def tune(
         examples = [(ex.scenario, ex.x0) for ex in report.falsification.counterexamples]
         examples.append((report.falsification.worst.scenario, report.falsification.worst.x0))
         draws = draws + more + failed + examples
+        flown["packed"] = pack_runs(draws)
     final = run_outcomes([(replace(s, gains=tuned.gains), x) for s, x in draws], u.requirements, lanes=lanes)
     failures, p95 = int(final.failed.sum()), _score(final)[2]
     result = TuneResult(
