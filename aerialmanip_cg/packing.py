@@ -34,6 +34,7 @@ from aerialmanip_cg.simulation import initial_state, plan
 from aerialmanip_cg.uncertainty import (
     Dispersion,
     Uncertainty,
+    UncertaintyError,
     apply,
     nominal_values,
     value_matrix,
@@ -64,7 +65,7 @@ def _probes(d: Dispersion, nominal: float) -> list[float]:
 
 @dataclass(frozen=True)
 class _Slot:
-    """The entries of each array one dispersion writes, and the base values a factor multiplies."""
+    """The entries of each array one dispersion writes; relative: the value multiplies the base's."""
 
     entries: dict[str, np.ndarray]
     relative: bool
@@ -95,7 +96,10 @@ class Packing:
             if d.key == "sines" and {(d.index, "amplitude"), (d.index, "frequency")} <= set(sines):
                 return None
             probes = _probes(d, nominal[d.name])
-            seen = [_arrays(apply(u.scenario, (d,), {**nominal, d.name: v}, "a probe")) for v in probes]
+            try:
+                seen = [_arrays(apply(u.scenario, (d,), {**nominal, d.name: v}, "a probe")) for v in probes]
+            except UncertaintyError:  # a middle probe a choice cannot draw: left to the Scenarios
+                return None
             changed = {t: [_bits(s[t]) != _bits(self.base[t]) for s in seen] for t in _TARGETS}
             entries = {t: np.flatnonzero(np.any(changed[t], axis=0)) for t in _TARGETS}
             slot = _Slot(entries, d.relative)

@@ -108,8 +108,8 @@ class Estimate:
         if not self.reached and not math.isfinite(self.probability):
             return (
                 f"no failing run in {self.runs:,} runs of {NAMES[self.method]}, whose density stalled above the "
-                f"failure set (smallest margin seen {self.lowest:+.3g}): P(fail) is not estimated; subset simulation "
-                "estimates a bound below which it lies"
+                f"failure set (smallest margin seen {self.lowest:+.3g}): P(fail) is not estimated (--method subset "
+                "estimates how small it is)"
             )
         if not self.reached:
             deepest = f"; its deepest level, margin < {self.levels[-1][0]:+.3g}, " if self.levels else ""
