@@ -46,7 +46,7 @@ def main() -> None:
         f"(target <= 120 s), {result.rounds} round(s), {result.evaluations} candidates, {result.design_draws} design "
         f"draws at the end; fresh draws: {fresh.failures} of {fresh.runs:,} fail. The lane core alone: "
         f"{per_candidate:.2f} s a candidate on the final design draws, {per_candidate * result.evaluations:.0f} s "
-        "for as many candidates"
+        "for as many candidates (more than tune spent: its first round flies fewer draws)"
     )
 
 
