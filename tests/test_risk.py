@@ -201,3 +201,21 @@ def test_verify_gains_gives_the_estimate_beside_its_verdict(capsys, default, tmp
     estimate = record["estimate"]
     assert estimate["method"] == "mc" and estimate["runs"] >= 1000
     assert estimate["interval"][0] < estimate["probability"] < estimate["interval"][1]
+
+
+def test_ctrl_c_stops_an_estimate_cleanly(tmp_path):
+    """Ctrl-C in the middle of OpenTURNS's levels: exit 130 within a few seconds, no traceback."""
+    import signal
+    import subprocess
+    import time
+
+    cli = [sys.executable, "-m", "aerialmanip_cg.cli", "risk", "certified", "--quiet", "--plot", tmp_path / "x.png"]
+    proc = subprocess.Popen([str(a) for a in cli], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    started = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    assert time.monotonic() - started < 10.0
+    assert not (tmp_path / "x.png").exists()

@@ -33,9 +33,12 @@ intervals to the spread of 20 estimates on problems whose answer is known.
 """
 
 import math
+import signal
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -45,7 +48,7 @@ from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.files import save_figure
 from aerialmanip_cg.gains.certificate import MAX_RUNS, binomial_cdf, upper_bound
 from aerialmanip_cg.packing import UnitCube
-from aerialmanip_cg.runs import run_outcomes, widest_lanes
+from aerialmanip_cg.runs import Interrupted, run_outcomes, widest_lanes
 from aerialmanip_cg.scenario import Scenario, ScenarioError
 from aerialmanip_cg.simulation import Stop
 from aerialmanip_cg.uncertainty import std_normal_cdf, uncertainty_of, value_matrix
@@ -151,39 +154,63 @@ def _finite(x: float) -> float | None:
 
 
 class _BudgetSpent(Exception):
-    pass
+    """The next call would pass the budget."""
 
 
 class _Stalled(Exception):
-    pass
+    """A cross-entropy run reached MAX_CE_STEPS."""
 
 
 class LimitState:
     """g(z), the margin of the run at standard normal points z (n, dim), on the cores; it counts
     the runs, refuses to go past the budget and keeps the failing point nearest the origin (the
-    most likely failure seen: the density of z falls with |z|)."""
+    most likely failure seen: the density of z falls with |z|).
 
-    def __init__(self, g: Callable[[np.ndarray], np.ndarray], budget: int, progress=None):
-        self.g, self.budget, self.progress = g, budget, progress
+    It never raises into OpenTURNS: an exception unwinding through its C++ frames crashes the
+    process. What would be raised (the budget, a stall, Ctrl-C, an error) is kept in `error`, the
+    points still asked for get a harmless margin, OpenTURNS's stop callback (stopping) ends its
+    run, and _run raises it. Ctrl-C: OpenTURNS's bindings put a C handler of their own on SIGINT
+    at every call into them, which throws a C++ exception wherever the signal lands (their issue
+    3135) and so kills the process when it lands in Python or in the cores. Each call of the limit
+    state, and of the stop callback, puts back `sigint` (the handler of _ctrl_c_sets, which only
+    sets the stop) once OpenTURNS's sample is read."""
+
+    def __init__(self, g: Callable[[np.ndarray, int], np.ndarray], budget: int, stop: Stop, progress=None):
+        self.g, self.budget, self.stop, self.progress = g, budget, stop, progress
         self.runs = 0
         self.limit = budget  # the runs the current repetition may reach (MAX_CE_STEPS)
         self.lowest = math.inf
         self.nearest: tuple[float, np.ndarray, float] | None = None  # (|z|^2, z, margin)
         self.error: BaseException | None = None
+        self.sigint = None  # the SIGINT handler to put back (class docstring), in the main thread
+
+    def stopping(self) -> bool:
+        """OpenTURNS's stop callback: whether the run must end."""
+        self._own_sigint()
+        if self.stop.is_set() and self.error is None:
+            self.error = KeyboardInterrupt()
+        return self.error is not None
+
+    def _own_sigint(self) -> None:
+        if self.sigint is not None:
+            signal.signal(signal.SIGINT, self.sigint)
 
     def __call__(self, z) -> np.ndarray:
-        z = np.asarray(z, dtype=float)
-        if self.runs + z.shape[0] > self.budget:
-            self.error = _BudgetSpent()
-            raise self.error
-        if self.runs + z.shape[0] > self.limit:
-            self.error = _Stalled()
-            raise self.error
-        try:
-            margin = np.clip(self.g(z, self.runs), -MARGIN_CAP, MARGIN_CAP)
-        except BaseException as exc:  # kept: OpenTURNS wraps what a function raises
-            self.error = exc
-            raise
+        z = np.asarray(z, dtype=float)  # a call into OpenTURNS: it puts its SIGINT handler back
+        if not self.stopping():
+            if self.runs + z.shape[0] > self.budget:
+                self.error = _BudgetSpent()
+            elif self.runs + z.shape[0] > self.limit:
+                self.error = _Stalled()
+            else:
+                try:
+                    return self._evaluate(z)
+                except BaseException as exc:  # kept, never raised into OpenTURNS (class docstring)
+                    self.error = KeyboardInterrupt() if isinstance(exc, Interrupted) else exc
+        return np.full((z.shape[0], 1), MARGIN_CAP)
+
+    def _evaluate(self, z: np.ndarray) -> np.ndarray:
+        margin = np.clip(self.g(z, self.runs), -MARGIN_CAP, MARGIN_CAP)
         self.runs += z.shape[0]
         self.lowest = min(self.lowest, float(margin.min()))
         failing = np.flatnonzero(margin < 0)
@@ -195,6 +222,28 @@ class LimitState:
         if self.progress is not None:
             self.progress(min(1.0, self.runs / self.budget))
         return margin[:, None]
+
+    def check(self) -> None:
+        """Raise what the limit state kept, if anything."""
+        if self.error is not None:
+            raise self.error
+
+
+@contextmanager
+def _ctrl_c_sets(ls: "LimitState"):
+    """Ctrl-C sets the limit state's stop instead of raising where it lands, which may be inside
+    OpenTURNS (LimitState); in the main thread only, where Python runs signal handlers. Python's
+    handler is back at the end, whatever OpenTURNS put there."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    ls.sigint = lambda *_: ls.stop.set()
+    previous = signal.signal(signal.SIGINT, ls.sigint)
+    try:
+        yield
+    finally:
+        ls.sigint = None
+        signal.signal(signal.SIGINT, previous)
 
 
 def _openturns():
@@ -210,15 +259,17 @@ def _event(ot, ls: LimitState, dim: int):
     return ot.ThresholdEvent(ot.CompositeRandomVector(f, ot.RandomVector(ot.Normal(dim))), ot.Less(), 0.0)
 
 
-def _run(ot, ls: LimitState, run: Callable[[], None]) -> None:
-    """run(), with what the limit state raised (the budget, Ctrl-C, an error) raised as itself."""
+def _run(ot, ls: LimitState, algo) -> None:
+    """algo.run(), ended by the limit state's stop callback, with what the limit state kept (the
+    budget, a stall, Ctrl-C, an error) raised as itself."""
     ls.error = None
+    algo.setStopCallback(ls.stopping)
     try:
-        run()
+        algo.run()
     except BaseException:
-        if ls.error is not None:
-            raise ls.error from None
+        ls.check()
         raise
+    ls.check()
 
 
 def _subset(ot, event, ls: LimitState, n: int) -> tuple[float, float, list, bool]:
@@ -228,7 +279,7 @@ def _subset(ot, event, ls: LimitState, n: int) -> tuple[float, float, list, bool
     algo.setConditionalProbability(P0)
     algo.setMinimumProbability(MIN_PROBABILITY)
     try:
-        _run(ot, ls, algo.run)
+        _run(ot, ls, algo)
     except RuntimeError as exc:
         if "too small" not in str(exc):
             raise
@@ -244,7 +295,7 @@ def _ce(ot, event, ls: LimitState, n: int) -> tuple[float, float, list, bool]:
     algo = ot.StandardSpaceCrossEntropyImportanceSampling(event, CE_QUANTILE)
     algo.setMaximumOuterSampling(n // BLOCK_RUNS)
     algo.setBlockSize(BLOCK_RUNS)
-    _run(ot, ls, algo.run)
+    _run(ot, ls, algo)
     r = algo.getResult()
     # Each step's threshold is the CE_QUANTILE quantile of the margin under that step's density.
     levels = [(t, math.nan) for t in algo.getThresholdPerStep()]
@@ -301,6 +352,7 @@ def _monte_carlo(ls: LimitState, dim: int, target: float, seed: int) -> tuple[fl
     margins, failures = [], 0
     while ls.runs + LEVEL_RUNS <= ls.budget:
         margins.append(ls(rng.standard_normal((LEVEL_RUNS, dim)))[:, 0])
+        ls.check()
         failures += int((margins[-1] < 0).sum())
         n = ls.runs
         if failures and math.sqrt((1 - failures / n) / failures) <= target:
@@ -340,6 +392,7 @@ def estimate(
     if isinstance(budget, bool) or not isinstance(budget, int) or not LEVEL_RUNS <= budget <= MAX_RUNS:
         raise ScenarioError(f"the budget must be a number of runs from {LEVEL_RUNS:,} to {MAX_RUNS:,}, got {budget!r}")
     ot = _openturns() if method != "mc" else None
+    stop = stop or Stop()
     space = pool = None
     if limit_state is None:
         u = uncertainty_of(scenario)
@@ -357,24 +410,25 @@ def estimate(
         raise ScenarioError(
             f"{scenario.name}: nothing is uncertain (no [uncertainty] and no [initial.spread]): one run decides"
         )
-    ls = LimitState(limit_state, budget, progress)
+    ls = LimitState(limit_state, budget, stop, progress)
     start = time.perf_counter()
-    try:
-        if method == "mc":
-            p, cov, levels, reached, failures = _monte_carlo(ls, dim, target_cov, seed)
-            estimates, dropped = [(p, cov, ls.runs)], 0
-            interval = (lower_bound(failures, ls.runs, 0.025), upper_bound(failures, ls.runs, 0.025))
-        else:
-            p, cov, levels, reached, estimates, dropped = _repeat(ot, ls, dim, method, target_cov, seed)
-            interval = lognormal_interval(p, cov)
-    except _BudgetSpent:
-        raise ScenarioError(
-            f"the budget of {budget:,} runs was spent before a first estimate ({NAMES[method]} takes "
-            f"{LEVEL_RUNS:,} runs a level): raise --budget"
-        ) from None
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True)
+    with _ctrl_c_sets(ls):
+        try:
+            if method == "mc":
+                p, cov, levels, reached, failures = _monte_carlo(ls, dim, target_cov, seed)
+                estimates, dropped = [(p, cov, ls.runs)], 0
+                interval = (lower_bound(failures, ls.runs, 0.025), upper_bound(failures, ls.runs, 0.025))
+            else:
+                p, cov, levels, reached, estimates, dropped = _repeat(ot, ls, dim, method, target_cov, seed)
+                interval = lognormal_interval(p, cov)
+        except _BudgetSpent:
+            raise ScenarioError(
+                f"the budget of {budget:,} runs was spent before a first estimate ({NAMES[method]} takes "
+                f"{LEVEL_RUNS:,} runs a level): raise --budget"
+            ) from None
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True)
     point, margin = _design_point(ls, space)
     return Estimate(
         method=method,
