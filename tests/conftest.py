@@ -1,3 +1,4 @@
+import signal
 import sys
 from pathlib import Path
 
@@ -9,6 +10,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(ROOT))  # derive/ is not installed: it is the build-time source
 
 import aerialmanip_cg as am  # noqa: E402
+
+# The tests that press Ctrl-C on a child process need the child to take SIGINT. A suite started
+# with SIGINT ignored (a background job of a non-interactive shell, nohup) would pass SIG_IGN on
+# to every child, whose Python then ignores it too; a handled signal is reset to its default in a
+# child, so handling it here gives every child Python's own handler.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def run_cli(args, capsys) -> tuple[int, str, str]:
