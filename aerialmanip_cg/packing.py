@@ -81,6 +81,10 @@ class Packing:
         self.base = _arrays(u.scenario)
         self.config_keys = tuple(sorted(self.base_plan.config))
         self.slots = None if u.scenario.truth_plant else self._slots()
+        # The configuration keys a dispersion changes (a limit's, never a step count): only these
+        # are rewritten per run, so the others keep their type.
+        changed = {int(k) for slot in self.slots or () for k in slot.entries["config"]}
+        self.changed_config = tuple(self.config_keys[k] for k in sorted(changed))
         low, high = zip(*(_bounds(d) for d in u.dispersions), strict=True) if u.dispersions else ((), ())
         self.low, self.high = np.array(low, dtype=float), np.array(high, dtype=float)
 
@@ -131,9 +135,8 @@ class Packing:
             arrays = self._write(slot, arrays, values[:, j])
         configs, group = np.unique(arrays["config"], axis=0, return_inverse=True)
         p = self.base_plan
-        # Only a dispersion's keys change (a limit's, never a step count): the others keep their type.
-        changed = sorted({int(k) for slot in self.slots for k in slot.entries["config"]})
-        config = tuple({**p.config, **{self.config_keys[k]: float(c[k]) for k in changed}} for c in configs)
+        column = {key: self.config_keys.index(key) for key in self.changed_config}
+        config = tuple({**p.config, **{key: float(c[k]) for key, k in column.items()}} for c in configs)
         x0 = arrays["nominal"]
         if axes is None:
             x0 = x0 + offsets

@@ -369,7 +369,7 @@ def _monte_carlo(ls: LimitState, dim: int, target: float, seed: int) -> tuple[fl
 
 
 def estimate(
-    scenario: Scenario,
+    scenario: Scenario | None,
     *,
     method: str = "subset",
     target_cov: float = TARGET_COV,
@@ -408,7 +408,8 @@ def estimate(
 
     if dim == 0:
         raise ScenarioError(
-            f"{scenario.name}: nothing is uncertain (no [uncertainty] and no [initial.spread]): one run decides"
+            f"{scenario.name if scenario else 'the limit state'}: nothing is uncertain (no [uncertainty] and no "
+            "[initial.spread]): one run decides"
         )
     ls = LimitState(limit_state, budget, stop, progress)
     start = time.perf_counter()
