@@ -379,10 +379,10 @@ def _risk_estimate(args) -> int:
         print(json.dumps(result.to_dict(), indent=2, allow_nan=False))
         return EXIT_OK
     print(f"{scenario.name}: {result.claim()}")
-    if result.reached and result.cov > result.target_cov:
+    if result.estimated and result.cov > result.target_cov:
         print(f"  the target CoV {result.target_cov:g} was not reached within the budget of {args.budget:,} runs")
-    if result.repetitions > 1:
-        print(f"  {result.repetitions} independent repetitions, combined by their runs")
+    if len(result.repetitions) > 1:
+        print(f"  {len(result.repetitions)} independent repetitions, combined by their runs")
     if result.design_point:
         drawn = ", ".join(f"{k} = {v:.5g}" for k, v in result.design_point.items())
         print(f"  most likely failure seen (margin {result.design_margin:+.3g}): {drawn}")

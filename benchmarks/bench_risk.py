@@ -8,6 +8,11 @@
    1e-3. Each method is repeated with independent seeds: the spread of the estimates against
    their mean reported CoV, how many intervals hold the truth, and the runs. Monte Carlo is run
    at 1e-3; at 1e-6 its cost for the same CoV is computed from its measured time per run.
+   Then a cliff: the default vehicle flown 8 s, nothing uncertain but its wind force (normal, mean
+   0.2 N), whose margin is nearly flat over both tails and then falls where the arm is pushed out
+   of Q (a guard fires); the force past which it fails is found by bisection and the normal's
+   std set so that P(fail) = 1e-5. Estimates that are not estimates (below a level, not
+   estimated) are counted apart.
 2. The shipped designs over their declared uncertainty, 20 s flights: default.toml and
    certified.toml by subset simulation and cross-entropy, beside Monte Carlo on the same problem
    (as far as Monte Carlo reaches in its budget).
@@ -46,17 +51,52 @@ def known_problem(am, truth: float):
     return replace(base, uncertainty={"wind.s0": {"distribution": "uniform", "low": 0.0, "high": b}})
 
 
+def cliff_problem(am, truth: float):
+    from statistics import NormalDist
+
+    from aerialmanip_cg.runs import run_outcomes, widest_lanes
+
+    base = am.load_scenario("default")
+    base = replace(
+        base,
+        simulation=replace(base.simulation, duration=8.0),
+        initial=replace(base.initial, spread=np.zeros(18)),
+        uncertainty={},
+        requirements={},
+    )
+    lanes = widest_lanes(base)
+
+    def margin(v: float) -> float:
+        runs = [(replace(base, wind=replace(base.wind, force_uav=float(v))), base.initial.nominal)]
+        return float(run_outcomes(runs, {}, lanes=lanes).margin[0])
+
+    low, high, mean = 0.25, 0.5, 0.2
+    while high - low > 1e-12:
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if margin(mid) > 0 else (low, mid)
+    std = (high - mean) / -NormalDist().inv_cdf(truth)
+    return replace(base, uncertainty={"wind.force_uav": {"distribution": "normal", "mean": mean, "std": std}})
+
+
 def repeat(estimate, scenario, truth: float, method: str, repetitions: int, **kwargs) -> str:
     start = time.perf_counter()
     results = [estimate(scenario, method=method, seed=seed, workers=2, **kwargs) for seed in range(repetitions)]
     wall = time.perf_counter() - start
-    p = np.array([r.probability for r in results])
-    covered = sum(r.interval[0] <= truth <= r.interval[1] for r in results)
+    estimated = [r for r in results if r.estimated]
+    others = {}
+    for r in results:
+        if not r.estimated:
+            others[r.kind] = others.get(r.kind, 0) + 1
+    apart = "; " + ", ".join(f"{n} {kind.replace('_', ' ')}" for kind, n in others.items()) if others else ""
     runs = np.mean([r.runs for r in results])
+    if len(estimated) < 2:
+        return f"  {method:6s}: {len(estimated)} estimates of {repetitions}{apart}; {runs:,.0f} runs each"
+    p = np.array([r.probability for r in estimated])
+    covered = sum(r.interval[0] <= truth <= r.interval[1] for r in estimated)
     return (
         f"  {method:6s}: mean {p.mean():.3g} (truth {truth:.3g}); spread of the estimates {p.std(ddof=1) / truth:.3f} "
-        f"against the mean reported CoV {np.mean([r.cov for r in results]):.3f}; {covered} of {repetitions} "
-        f"intervals hold the truth; {runs:,.0f} runs an estimate ({wall / repetitions:.1f} s)"
+        f"against the mean reported CoV {np.mean([r.cov for r in estimated]):.3f}; {covered} of {len(estimated)} "
+        f"intervals hold the truth{apart}; {runs:,.0f} runs an estimate ({wall / repetitions:.1f} s)"
     )
 
 
@@ -64,6 +104,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--repetitions", type=int, default=20)
     parser.add_argument("--skip-known", action="store_true")
+    parser.add_argument("--cliff-repetitions", type=int, default=10, help="repetitions on the cliff (45 s each)")
     args = parser.parse_args()
     import aerialmanip_cg as am
     from aerialmanip_cg.gains.risk import estimate
@@ -85,6 +126,11 @@ def main() -> None:
                     f"  mc    : {mc.runs:,} runs, {mc.claim()}; a CoV of 0.3 at {truth:g} needs {needed:,.0f} runs, "
                     f"{needed * per_run / 3600:.1f} h at its {1e3 * per_run:.2f} ms a run"
                 )
+        truth = 1e-5
+        scenario = cliff_problem(am, truth)
+        print(f"known answer P(fail) = {truth:g} on a cliff (default vehicle, wind force normal, 8 s flights):")
+        for method in ("subset", "ce"):
+            print(repeat(estimate, scenario, truth, method, args.cliff_repetitions))
     for name in ("default", "certified"):
         scenario = am.load_scenario(name)
         print(f"{name}.toml over its declared uncertainty (20 s flights):")

@@ -1,8 +1,10 @@
 """Risk estimates against problems whose answer is known: is the reported CoV the real spread of
 the estimates, and do the intervals hold the true value? Each method is repeated 20 times with
-independent seeds on a linear limit state in the unit cube (P = Phi(-beta) exactly) and on a
-scenario whose failure set is known in closed form (one dispersed wind strength, failing above a
-threshold found by bisection on the margin). Then the command through main()."""
+independent seeds on a linear limit state in the unit cube (P = Phi(-beta) exactly), on a cliff
+(a margin nearly flat over both tails of a wind, then a guard that fires: the margins users have),
+where every run fails, and on a scenario whose failure set is known in closed form (one dispersed
+wind strength, failing above a threshold found by bisection on the margin). No result may say
+what its own runs deny. Then the command through main()."""
 
 import json
 import math
@@ -55,7 +57,7 @@ def _check_honest(stats: dict, truth: float) -> None:
     """The reported CoV is the spread within what 20 repetitions can tell (the sample CoV of 20
     has a relative error of about 16 %); the intervals hold the truth about 95 % of the time;
     the mean is within 3 standard errors of the truth."""
-    assert all(r.reached for r in stats["results"])
+    assert all(r.estimated for r in stats["results"])
     ratio = stats["spread"] / stats["reported"]
     assert 0.55 <= ratio <= 1.6, stats
     assert stats["covered"] >= 16, stats
@@ -69,7 +71,7 @@ def test_the_reported_cov_is_the_spread_on_a_linear_limit_state(method, beta):
     truth = NORMAL.cdf(-beta)
     stats = _repeat(truth, method=method, target_cov=10.0, limit_state=_linear(beta, 10), dim=10)
     _check_honest(stats, truth)
-    assert stats["runs"] <= 16_000  # thousands of runs, where Monte Carlo needs millions
+    assert stats["runs"] <= 40_000  # thousands of runs, where Monte Carlo needs millions
 
 
 def test_repetitions_reach_the_target_cov_and_keep_it_honest():
@@ -78,7 +80,7 @@ def test_repetitions_reach_the_target_cov_and_keep_it_honest():
     beta = 4.264891  # P = 1e-5
     truth = NORMAL.cdf(-beta)
     stats = _repeat(truth, method="subset", target_cov=0.15, limit_state=_linear(beta, 6), dim=6)
-    assert all(r.repetitions > MIN_REPETITIONS and r.cov <= 0.15 for r in stats["results"])
+    assert all(len(r.repetitions) > MIN_REPETITIONS and r.cov <= 0.15 for r in stats["results"])
     _check_honest(stats, truth)
 
 
@@ -87,6 +89,106 @@ def test_monte_carlo_intervals_hold_the_truth():
     truth = NORMAL.cdf(-beta)
     stats = _repeat(truth, method="mc", target_cov=0.15, limit_state=_linear(beta, 4), dim=4)
     _check_honest(stats, truth)
+
+
+def _cliff(p_fail: float):
+    """A margin shaped as a guard's, after the default vehicle flown 8 s with its wind force normal
+    (mean 0.2 N, std 0.04 N): nearly flat over both tails of z_0, highest at z_0 = 0.74 where the
+    vehicle holds best, falling steeply over the last 0.6 before z* = Phi^-1(1 - p_fail) where the
+    arm is pushed out of Q, and small, irregular and negative beyond it (the guard's margin at the
+    step it fired). Only z_0 > z* fails, so P(fail) = p_fail exactly. The left tail's margin falls
+    slowly and never fails: the low region that makes subset simulation's chains lose the other."""
+    z_star = -NORMAL.inv_cdf(p_fail)
+
+    def smooth(z):
+        return 0.1265 - 4e-4 * (z - 0.74) ** 2
+
+    drop = smooth(z_star) - 4e-4
+
+    def g(z: np.ndarray, first: int) -> np.ndarray:
+        z0 = z[:, 0]
+        ramp = np.clip((z0 - (z_star - 0.6)) / 0.6, 0.0, None) ** 2
+        fired = -(1e-4 + 4e-3 * (np.sin(12345.678 * z0) + 1.0))
+        return np.where(z0 >= z_star, fired, smooth(z0) - drop * ramp)
+
+    return g
+
+
+def _check_consistent(result) -> None:
+    """Nothing a result says is denied by its own runs: a failing run seen rules out "no failing
+    run"; its most likely failure fails; an interval lies in [0, 1] around a number; an undefined
+    CoV is no estimate; the JSON has no null beside a number it should go with."""
+    record = json.loads(json.dumps(result.to_dict(), allow_nan=False))
+    if result.failures:
+        assert result.kind not in ("upper_bound", "below_level") and "no failing run" not in result.claim()
+        assert result.design_margin < 0 and result.lowest < 0
+    else:
+        assert result.design_point == {} and result.lowest >= 0
+    if record["interval"] is None:
+        assert record["p_f"] is None and result.kind in ("below_level", "not_estimated")
+    else:
+        low, high = record["interval"]
+        assert record["p_f"] is not None and 0.0 <= low <= record["p_f"] <= high <= 1.0
+    if result.estimated:
+        assert record["cov"] is not None and record["cov"] >= 0 and "P(fail) = " in record["claim"]
+    else:
+        assert record["cov"] is None and "P(fail) = " not in record["claim"]
+
+
+CLIFFS = [1e-3, 1e-5, 1e-6]
+
+
+@pytest.mark.parametrize("truth", CLIFFS)
+def test_subset_simulation_on_a_cliff_brackets_the_truth(truth):
+    """At the default target CoV. The runs whose chains lose the failing tail count as 0 beside
+    those that reach it, so the mean is right and the spread is the CoV. At 1e-6 about one
+    estimate in six has all of its 8 or more repetitions lose the failing tail and no run fail: it
+    then says P(fail) is estimated below its deepest level (docs/gain_conditions.md)."""
+    results = [estimate(None, seed=seed, limit_state=_cliff(truth), dim=2) for seed in range(REPETITIONS)]
+    for r in results:
+        _check_consistent(r)
+    estimated = [r for r in results if r.estimated]
+    assert len(estimated) >= REPETITIONS - (4 if truth < 1e-5 else 0)
+    assert all(r.kind == "below_level" for r in results if not r.estimated)
+    p = np.array([r.probability for r in estimated])
+    spread = float(p.std(ddof=1) / truth)
+    assert 0.55 <= spread / np.mean([r.cov for r in estimated]) <= 1.6
+    assert sum(r.interval[0] <= truth <= r.interval[1] for r in estimated) >= 0.8 * len(estimated)
+    assert abs(p.mean() - truth) <= 3 * spread * truth / math.sqrt(len(estimated))
+
+
+@pytest.mark.parametrize("truth", CLIFFS)
+def test_cross_entropy_on_a_cliff_estimates_or_says_it_cannot(truth):
+    """One normal density cannot follow both tails: from 1e-5 down its density settles in the tail
+    that never fails, and it says P(fail) is not estimated; where it does estimate (1e-3), its
+    intervals hold the truth."""
+    results = [estimate(None, method="ce", seed=seed, limit_state=_cliff(truth), dim=2) for seed in range(8)]
+    for r in results:
+        _check_consistent(r)
+        assert r.kind in ("estimate", "not_estimated")
+    estimated = [r for r in results if r.estimated]
+    assert sum(r.interval[0] <= truth <= r.interval[1] for r in estimated) >= 0.7 * len(estimated)
+
+
+@pytest.mark.parametrize("truth", CLIFFS)
+def test_monte_carlo_on_a_cliff_holds_the_truth(truth):
+    """Exact intervals whatever the margin's shape; beyond its budget's reach, an upper bound."""
+    results = [estimate(None, method="mc", seed=seed, limit_state=_cliff(truth), dim=2) for seed in range(8)]
+    for r in results:
+        _check_consistent(r)
+        assert r.interval[0] <= truth <= r.interval[1]
+
+
+@pytest.mark.parametrize("method", ["subset", "ce", "mc"])
+def test_when_every_run_fails_the_estimate_is_one_with_its_exact_interval(method):
+    """No CoV of -1 taken as a value and no interval above 1: N of N runs failed, P(fail) = 1 with
+    the Clopper-Pearson interval of N of N."""
+    result = estimate(None, method=method, limit_state=lambda z, first: -1.0 - z[:, 0] ** 2, dim=3)
+    _check_consistent(result)
+    assert result.estimated and result.probability == 1.0 and result.cov == 0.0
+    low, high = result.interval
+    assert high == 1.0 and low == pytest.approx(0.025 ** (1 / result.runs), rel=1e-9)
+    assert f"every one of the {result.runs:,} runs failed" in result.claim()
 
 
 @pytest.fixture(scope="module")
@@ -148,9 +250,9 @@ def test_risk_through_main(capsys, default, tmp_path):
     assert (tmp_path / "levels.png").stat().st_size > 10_000
     code, out, _ = run_cli(["risk", path, "--method", "mc", "--target-cov", "0.3", "--json", "--quiet"], capsys)
     record = json.loads(out)
-    assert code == 0 and record["method"] == "mc" and record["reached"]
+    assert code == 0 and record["method"] == "mc" and record["kind"] == "estimate"
     low, high = record["interval"]
-    assert low < record["probability"] < high
+    assert low < record["p_f"] < high
 
 
 @pytest.mark.parametrize(
@@ -200,7 +302,7 @@ def test_verify_gains_gives_the_estimate_beside_its_verdict(capsys, default, tmp
     assert "by Monte Carlo in" in record["verdict"]
     estimate = record["estimate"]
     assert estimate["method"] == "mc" and estimate["runs"] >= 1000
-    assert estimate["interval"][0] < estimate["probability"] < estimate["interval"][1]
+    assert estimate["interval"][0] < estimate["p_f"] < estimate["interval"][1]
 
 
 def test_ctrl_c_stops_an_estimate_cleanly(tmp_path):

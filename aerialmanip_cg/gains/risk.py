@@ -60,7 +60,12 @@ TARGET_COV, BUDGET = 0.3, 100_000
 # subset simulation with one block of a whole level estimates its CoV wrongly (measured: 0.39
 # reported for a spread of 0.92 over 40 repetitions); with blocks of 100 it is its documented method.
 LEVEL_RUNS, BLOCK_RUNS = 1000, 100
-MIN_REPETITIONS = 2
+MIN_REPETITIONS = 4
+# Repetitions of subset simulation once one of them did not reach the failure set (_repeat): where
+# the others did, their spread is the only honest CoV, and two estimates of a spread that large say
+# little; where none did, a failure mode each one's chains lost is still likely after two (64 % of
+# runs lose it on tests/test_risk.py's cliff at 1e-5) and unlikely after eight (3 %).
+MIN_REPETITIONS_UNREACHED = 8
 # Cross-entropy steps a run may take: with a flat margin its density can shrink faster than it
 # moves (seen on a wind threshold: 30 steps at std 3e-4 short of the failure set); such a run is
 # dropped for one with the next seed.
@@ -81,64 +86,114 @@ RISK_EXTRA = "pip install 'aerialmanip-cg[risk]'"
 _cdf = np.vectorize(std_normal_cdf, otypes=[float])
 
 
+# Kinds of result (Estimate.kind): what the evidence allows the toolkit to say.
+ESTIMATE = "estimate"  # P(fail) with a defined CoV and a 95 % interval
+UPPER_BOUND = "upper_bound"  # Monte Carlo with no failing run: P(fail) <= the Clopper-Pearson bound
+BELOW_LEVEL = "below_level"  # subset simulation, no failing run seen: P(fail) below its deepest level
+NOT_ESTIMATED = "not_estimated"  # the method could not estimate it (the claim says why)
+
+
+@dataclass(frozen=True)
+class Repetition:
+    """One run of subset simulation or cross-entropy with its own seed."""
+
+    probability: float  # its estimate; 0 when its levels stopped short of the failure set
+    cov: float  # the method's own CoV, nan where undefined (OpenTURNS reports -1 there)
+    runs: int
+    reached: bool  # its levels reached the margin 0
+    first_level: bool  # it ended on its first level: plain Monte Carlo of LEVEL_RUNS runs
+    deepest: tuple[float, float]  # its deepest level (t, P(margin < t))
+
+    def to_list(self) -> list:
+        return [self.probability, _finite(self.cov), self.runs, self.reached]
+
+
 @dataclass(frozen=True)
 class Estimate:
-    """An estimate of P(fail) over the declared uncertainty, and what it took."""
+    """What the runs say of P(fail) over the declared uncertainty, and what they took. Nothing
+    here contradicts the runs: where a failing run was seen, `kind` is never BELOW_LEVEL or
+    UPPER_BOUND, and where the CoV is undefined, `kind` is not ESTIMATE."""
 
     method: str
-    probability: float
-    cov: float  # the combined coefficient of variation of the estimate
-    interval: tuple[float, float]  # 95 %
+    kind: str
+    probability: float  # nan unless ESTIMATE (or UPPER_BOUND: Monte Carlo's 0 of N)
+    cov: float  # the estimate's combined coefficient of variation, nan unless ESTIMATE
+    interval: tuple[float, float] | None  # 95 %, within [0, 1]; None unless ESTIMATE or UPPER_BOUND
+    bound: float  # UPPER_BOUND's bound, or BELOW_LEVEL's deepest level probability; else nan
     runs: int
-    repetitions: int
     target_cov: float
-    reached: bool  # the failure set was reached (a failing run was seen); else P is below `probability`
+    failures: int  # failing runs seen, in every repetition
     levels: list[tuple[float, float]]  # (margin level t, P(margin < t)), the first repetition's
     design_point: dict[str, float]  # the most likely failing run seen, in the uncertainty's units
     design_margin: float
     seed: int
     wall_time: float
-    estimates: list[tuple[float, float, int]] = field(default_factory=list)  # (P, CoV, runs) per repetition
+    repetitions: list[Repetition] = field(default_factory=list)
     dropped: int = 0  # repetitions OpenTURNS could not finish, replaced (_repeat)
     lowest: float = math.nan  # the smallest margin of any run
+    why: str = ""  # NOT_ESTIMATED: the reason
+
+    @property
+    def estimated(self) -> bool:
+        return self.kind == ESTIMATE
+
+    @property
+    def lost(self) -> int:
+        """Repetitions whose levels never reached the failure set."""
+        return sum(not r.reached for r in self.repetitions)
 
     def claim(self) -> str:
-        if not self.reached and self.method == "mc":
+        runs = f"{self.runs:,} runs of {NAMES[self.method]}"
+        if self.kind == UPPER_BOUND:
             return (
-                f"no failing run in {self.runs:,} runs of Monte Carlo: P(fail) <= {self.interval[1]:.2g} at "
-                "confidence 97.5 % over the declared uncertainty"
+                f"no failing run in {runs}: P(fail) <= {self.bound:.2g} at confidence 97.5 % over the declared "
+                "uncertainty"
             )
-        if not self.reached and not math.isfinite(self.probability):
+        if self.kind == BELOW_LEVEL:
+            deepest = f", margin < {self.levels[-1][0]:+.3g}," if self.levels else ""
             return (
-                f"no failing run in {self.runs:,} runs of {NAMES[self.method]}, whose density stalled above the "
-                f"failure set (smallest margin seen {self.lowest:+.3g}): P(fail) is not estimated (--method subset "
-                "estimates how small it is)"
+                f"no failing run in {runs}; its deepest level{deepest} has estimated probability {self.bound:.2g}: "
+                "P(fail) is estimated below it over the declared uncertainty"
             )
-        if not self.reached:
-            deepest = f"; its deepest level, margin < {self.levels[-1][0]:+.3g}, " if self.levels else ""
-            return (
-                f"no failing run in {self.runs:,} runs of {NAMES[self.method]}{deepest}has estimated probability "
-                f"{self.probability:.2g}: P(fail) is estimated below it over the declared uncertainty"
+        if self.kind == NOT_ESTIMATED:
+            seen = (
+                f"{self.failures:,} failing runs seen (the most likely at margin {self.design_margin:+.3g})"
+                if self.failures
+                else f"no failing run (smallest margin seen {self.lowest:+.3g})"
             )
+            return f"P(fail) is not estimated: {seen} in {runs}; {self.why}"
         low, high = self.interval
+        if self.probability == 1.0:
+            return (
+                f"every one of the {self.runs:,} runs failed: P(fail) = 1 (95 % interval [{low:.4g}, 1]) over the "
+                "declared uncertainty"
+            )
+        lost = (
+            f"; {self.lost} of {len(self.repetitions)} repetitions' levels never reached the failure set, each "
+            "counted as 0 (a failure mode its chains lost)"
+            if self.lost
+            else ""
+        )
         return (
             f"P(fail) = {self.probability:.3g} (CoV {self.cov:.2f}; 95 % interval [{low:.3g}, {high:.3g}]) over the "
-            f"declared uncertainty, by {NAMES[self.method]} in {self.runs:,} runs"
+            f"declared uncertainty, by {NAMES[self.method]} in {self.runs:,} runs{lost}"
         )
 
     def to_dict(self) -> dict:
         finite = _finite
         return {
             "method": self.method,
-            "probability": finite(self.probability),
+            "kind": self.kind,
+            "p_f": finite(self.probability),
             "cov": finite(self.cov),
-            "interval": [finite(v) for v in self.interval],
+            "interval": list(self.interval) if self.interval is not None else None,
+            "bound": finite(self.bound),
             "runs": self.runs,
-            "repetitions": self.repetitions,
-            "estimates": [[p, finite(c), n] for p, c, n in self.estimates],
+            "repetitions": len(self.repetitions),
+            "estimates": [r.to_list() for r in self.repetitions],
             "dropped_repetitions": self.dropped,
             "target_cov": self.target_cov,
-            "reached": self.reached,
+            "failures_seen": self.failures,
             "levels": [[finite(t), finite(p)] for t, p in self.levels],
             "design_point": self.design_point,
             "design_margin": finite(self.design_margin),
@@ -180,6 +235,7 @@ class LimitState:
         self.runs = 0
         self.limit = budget  # the runs the current repetition may reach (MAX_CE_STEPS)
         self.lowest = math.inf
+        self.failures = 0  # failing runs seen
         self.nearest: tuple[float, np.ndarray, float] | None = None  # (|z|^2, z, margin)
         self.error: BaseException | None = None
         self.sigint = None  # the SIGINT handler to put back (class docstring), in the main thread
@@ -214,6 +270,7 @@ class LimitState:
         self.runs += z.shape[0]
         self.lowest = min(self.lowest, float(margin.min()))
         failing = np.flatnonzero(margin < 0)
+        self.failures += failing.size
         if failing.size:
             r2 = np.einsum("ij,ij->i", z[failing], z[failing])
             k = int(np.argmin(r2))
@@ -272,55 +329,74 @@ def _run(ot, ls: LimitState, algo) -> None:
     ls.check()
 
 
-def _subset(ot, event, ls: LimitState, n: int) -> tuple[float, float, list, bool]:
+def _own_cov(cov: float) -> float:
+    """OpenTURNS's CoV, nan where it is undefined (it reports -1 there)."""
+    return float(cov) if cov >= 0 and math.isfinite(cov) else math.nan
+
+
+def _subset(ot, event, ls: LimitState, n: int) -> tuple[Repetition, list]:
     algo = ot.SubsetSampling(event)
     algo.setMaximumOuterSampling(n // BLOCK_RUNS)
     algo.setBlockSize(BLOCK_RUNS)
     algo.setConditionalProbability(P0)
     algo.setMinimumProbability(MIN_PROBABILITY)
+    before = ls.runs
     try:
         _run(ot, ls, algo)
     except RuntimeError as exc:
         if "too small" not in str(exc):
             raise
-        # The levels went below MIN_PROBABILITY without a failure: P(fail) is below the last level's.
-        p = list(algo.getProbabilityEstimatePerStep())
-        return p[-1], math.nan, list(zip(algo.getThresholdPerStep(), p, strict=True)), False
+        # The levels went below MIN_PROBABILITY without reaching the margin 0: this run found no
+        # failure set, and counts as 0 beside the runs that did (_repeat).
+        levels = list(zip(algo.getThresholdPerStep(), algo.getProbabilityEstimatePerStep(), strict=True))
+        return Repetition(0.0, math.nan, ls.runs - before, False, False, levels[-1]), levels
     r = algo.getResult()
     levels = list(zip(algo.getThresholdPerStep(), algo.getProbabilityEstimatePerStep(), strict=True))
-    return r.getProbabilityEstimate(), r.getCoefficientOfVariation(), levels, True
+    p = r.getProbabilityEstimate()
+    first = len(levels) == 1
+    # On its first level subset simulation is Monte Carlo: the binomial CoV, defined unless no run fails.
+    cov = math.sqrt((1.0 - p) / (n * p)) if first and p > 0 else _own_cov(r.getCoefficientOfVariation())
+    return Repetition(p, cov, ls.runs - before, True, first, levels[-1]), levels
 
 
-def _ce(ot, event, ls: LimitState, n: int) -> tuple[float, float, list, bool]:
+def _ce(ot, event, ls: LimitState, n: int) -> tuple[Repetition, list]:
     algo = ot.StandardSpaceCrossEntropyImportanceSampling(event, CE_QUANTILE)
     algo.setMaximumOuterSampling(n // BLOCK_RUNS)
     algo.setBlockSize(BLOCK_RUNS)
+    before = ls.runs
     _run(ot, ls, algo)
     r = algo.getResult()
     # Each step's threshold is the CE_QUANTILE quantile of the margin under that step's density.
     levels = [(t, math.nan) for t in algo.getThresholdPerStep()]
     p = r.getProbabilityEstimate()
-    return p, r.getCoefficientOfVariation(), levels, p > 0
+    first = len(levels) == 1  # the nominal density: Monte Carlo
+    cov = math.sqrt((1.0 - p) / (n * p)) if first and p > 0 else _own_cov(r.getCoefficientOfVariation())
+    return Repetition(p, cov, ls.runs - before, p > 0, first, levels[-1]), levels
 
 
-def combine(estimates: list[tuple[float, float, int]]) -> tuple[float, float]:
-    """Independent estimates (P, CoV, runs) of one method as one (module docstring): their mean,
-    and the larger of the CoV their own CoVs give it and the CoV their spread gives it."""
-    p = np.array([e[0] for e in estimates])
+def combine(repetitions: list[Repetition]) -> tuple[float, float]:
+    """Independent estimates of one method as one (module docstring): their mean, those that never
+    reached the failure set counted as 0, and the larger of the CoV their own CoVs give it and the
+    CoV their spread gives it (nan when the mean is 0)."""
+    p = np.array([r.probability for r in repetitions])
     mean = float(p.mean())
     if not mean > 0:
         return mean, math.nan
-    own = math.sqrt(float(np.sum((np.array([e[1] for e in estimates]) * p) ** 2))) / p.size / mean
+    own_cov = np.array([r.cov if r.probability > 0 else 0.0 for r in repetitions])
+    own = math.sqrt(float(np.nansum((own_cov * p) ** 2))) / p.size / mean
     spread = float(p.std(ddof=1)) / math.sqrt(p.size) / mean if p.size > 1 else 0.0
     return mean, max(own, spread)
 
 
 def lognormal_interval(p: float, cov: float) -> tuple[float, float]:
-    """The 95 % interval P exp(+-1.96 sqrt(ln(1 + CoV^2))) (module docstring)."""
-    if not (p > 0 and math.isfinite(cov)):
-        return (0.0, p) if p > 0 else (0.0, 0.0)
+    """The 95 % interval P exp(+-1.96 sqrt(ln(1 + CoV^2))) (module docstring), within [0, 1]."""
     s = Z95 * math.sqrt(math.log1p(cov * cov))
-    return p * math.exp(-s), p * math.exp(s)
+    return p * math.exp(-s), min(1.0, p * math.exp(s))
+
+
+def binomial_interval(failures: int, runs: int) -> tuple[float, float]:
+    """The exact (Clopper-Pearson) 95 % interval of P(fail) from failures of runs."""
+    return lower_bound(failures, runs, 0.025), upper_bound(failures, runs, 0.025)
 
 
 def lower_bound(failures: int, runs: int, beta: float) -> float:
@@ -345,9 +421,9 @@ def _seed(seed: int, repetition: int) -> int:
     return int(np.random.SeedSequence(seed, spawn_key=(2**32 - 3, repetition)).generate_state(1)[0])
 
 
-def _monte_carlo(ls: LimitState, dim: int, target: float, seed: int) -> tuple[float, float, list, bool, int]:
+def _monte_carlo(ls: LimitState, dim: int, target: float, seed: int) -> tuple[int, list]:
     """Plain Monte Carlo in blocks until the CoV sqrt((1 - P) / (N P)) reaches the target or the
-    budget is spent: (P, CoV, levels, reached, failures)."""
+    budget is spent: (failures, levels)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**32 - 3,)))
     margins, failures = [], 0
     while ls.runs + LEVEL_RUNS <= ls.budget:
@@ -363,9 +439,7 @@ def _monte_carlo(ls: LimitState, dim: int, target: float, seed: int) -> tuple[fl
     n = m.size
     # The margin's lower tail: the level below which a fraction 10^-k of the runs lie.
     levels = [(float(m[math.ceil(n * 10.0**-k) - 1]), 10.0**-k) for k in range(1, 10) if n * 10.0**-k >= 1]
-    p = failures / n
-    cov = math.sqrt((1 - p) / failures) if failures else math.nan
-    return p, cov, levels, failures > 0, failures
+    return failures, levels
 
 
 def estimate(
@@ -416,12 +490,10 @@ def estimate(
     with _ctrl_c_sets(ls):
         try:
             if method == "mc":
-                p, cov, levels, reached, failures = _monte_carlo(ls, dim, target_cov, seed)
-                estimates, dropped = [(p, cov, ls.runs)], 0
-                interval = (lower_bound(failures, ls.runs, 0.025), upper_bound(failures, ls.runs, 0.025))
+                failures, levels = _monte_carlo(ls, dim, target_cov, seed)
+                verdict, repetitions, dropped = _binomial(failures, ls.runs), [], 0
             else:
-                p, cov, levels, reached, estimates, dropped = _repeat(ot, ls, dim, method, target_cov, seed)
-                interval = lognormal_interval(p, cov)
+                verdict, levels, repetitions, dropped = _repeat(ot, ls, dim, method, target_cov, seed)
         except _BudgetSpent:
             raise ScenarioError(
                 f"the budget of {budget:,} runs was spent before a first estimate ({NAMES[method]} takes "
@@ -433,49 +505,68 @@ def estimate(
     point, margin = _design_point(ls, space)
     return Estimate(
         method=method,
-        probability=p,
-        cov=cov,
-        interval=interval,
+        **verdict,
         runs=ls.runs,
-        repetitions=len(estimates),
         target_cov=float(target_cov),
-        reached=reached,
+        failures=ls.failures,
         levels=[(float(t), float(q)) for t, q in levels],
         design_point=point,
         design_margin=margin,
         seed=seed,
         wall_time=time.perf_counter() - start,
-        estimates=estimates,
+        repetitions=repetitions,
         dropped=dropped,
         lowest=ls.lowest,
     )
 
 
+def _binomial(failures: int, runs: int) -> dict:
+    """The verdict of Monte Carlo's failures of runs: an estimate with the exact interval, or, with
+    no failure, the exact upper bound."""
+    interval = binomial_interval(failures, runs)
+    if not failures:
+        return {"kind": UPPER_BOUND, "probability": 0.0, "cov": math.nan, "interval": interval, "bound": interval[1]}
+    p = failures / runs
+    return {"kind": ESTIMATE, "probability": p, "cov": math.sqrt((1 - p) / failures), "interval": interval,
+            "bound": math.nan}  # fmt: skip
+
+
 def _repeat(ot, ls: LimitState, dim: int, method: str, target: float, seed: int):
-    """Independent runs of subset or ce, at least MIN_REPETITIONS, until the combined CoV reaches
-    the target, the failure set is out of reach, or the next run would pass the budget.
+    """Independent runs of subset or ce until the combined CoV reaches the target (at least
+    MIN_REPETITIONS, and MIN_REPETITIONS_UNREACHED once one did not reach the failure set) or the
+    next run would pass the budget; returns (verdict, the first run's levels, the runs, how many were dropped).
+
+    Every finished run counts. A subset run whose levels never reach the margin 0 counts as 0:
+    where the margin has more than one low region (both tails of a wind, a cliff where a guard
+    fires), a run's Markov chains can all land in a region that never fails and lose the one that
+    does. Each run's estimate is then 0 or a value that makes up for the runs that lost it, so
+    their mean is right and their spread, not OpenTURNS's CoV, says how far it is to be trusted
+    (measured on tests/test_risk.py's cliff at 1e-5: 36 % of runs reach it; the spread of one run's
+    estimate is 2.3 times P where OpenTURNS reports 0.42). Dropping those runs, as a first version
+    did, or letting one stand for all, both gave answers the other runs denied.
 
     A run OpenTURNS cannot finish (its variance estimate of a level came out negative: about 1 in
     100 at 1e-6) or a cross-entropy run past MAX_CE_STEPS is dropped for one with the next seed,
     and counted. Cross-entropy runs that stall MAX_STALLS times in a row before any estimate
-    never reached the failure set: the failure set is out of its reach (P is not estimated)."""
+    never reached the failure set: P is not estimated."""
     event = _event(ot, ls, dim)
     run = _subset if method == "subset" else _ce
-    estimates, first_levels, dropped, stalls = [], None, 0, 0
+    repetitions, first_levels, dropped, stalls = [], None, 0, 0
     while True:
-        ot.RandomGenerator.SetSeed(_seed(seed, len(estimates) + dropped))
+        ot.RandomGenerator.SetSeed(_seed(seed, len(repetitions) + dropped))
         before = ls.runs
         ls.limit = before + MAX_CE_STEPS * LEVEL_RUNS if method == "ce" else ls.budget
         try:
-            p, cov, levels, reached = run(ot, event, ls, LEVEL_RUNS)
+            repetition, levels = run(ot, event, ls, LEVEL_RUNS)
         except _BudgetSpent:
-            if not estimates:
+            if not repetitions:
                 raise
             break
         except _Stalled:
             dropped, stalls = dropped + 1, stalls + 1
-            if stalls >= MAX_STALLS and not estimates:
-                return math.nan, math.nan, [], False, [], dropped
+            if stalls >= MAX_STALLS and not repetitions:
+                why = f"its density stalled above the failure set in {stalls} runs in a row (--method subset)"
+                return _not_estimated(why), [], [], dropped
             continue
         except (RuntimeError, TypeError) as exc:  # OpenTURNS's InvalidArgumentException is a TypeError
             if "variance estimate must be" not in str(exc):
@@ -484,15 +575,40 @@ def _repeat(ot, ls: LimitState, dim: int, method: str, target: float, seed: int)
             continue
         stalls = 0
         first_levels = first_levels or levels
-        if not reached:
-            return p, math.nan, first_levels, False, [(p, cov, ls.runs - before)], dropped
-        estimates.append((p, cov, ls.runs - before))
-        if len(estimates) < MIN_REPETITIONS:
+        repetitions.append(repetition)
+        reached = [r.reached for r in repetitions]
+        if len(repetitions) < (MIN_REPETITIONS if all(reached) else MIN_REPETITIONS_UNREACHED):
             continue
-        if combine(estimates)[1] <= target or ls.runs + estimates[-1][2] > ls.budget:
+        if not any(reached) and not ls.failures:
+            break  # no run failed: subset simulation says how far its levels went
+        if combine(repetitions)[1] <= target or ls.runs + max(r.runs for r in repetitions) > ls.budget:
             break
-    p, cov = combine(estimates)
-    return p, cov, first_levels, True, estimates, dropped
+    return _verdict(repetitions, ls.failures), first_levels, repetitions, dropped
+
+
+def _not_estimated(why: str) -> dict:
+    return {"kind": NOT_ESTIMATED, "probability": math.nan, "cov": math.nan, "interval": None, "bound": math.nan,
+            "why": why}  # fmt: skip
+
+
+def _verdict(repetitions: list[Repetition], failures: int) -> dict:
+    """What the runs of subset or ce say together: an estimate when one of them reached the
+    failure set; below the deepest level when none did and no run failed; else not estimated."""
+    if not any(r.reached for r in repetitions):
+        if failures:
+            return _not_estimated(
+                f"none of the {len(repetitions)} repetitions' levels reached the failing runs (--method mc "
+                "counts them)"
+            )
+        bound = max(r.deepest[1] for r in repetitions)
+        return {"kind": BELOW_LEVEL, "probability": math.nan, "cov": math.nan, "interval": None, "bound": bound}
+    p, cov = combine(repetitions)
+    if all(r.first_level for r in repetitions):
+        # Every run ended on its first level: together, Monte Carlo of their runs.
+        return _binomial(round(sum(r.probability * r.runs for r in repetitions)), sum(r.runs for r in repetitions))
+    if not math.isfinite(cov):
+        return _not_estimated("the repetitions' CoV is undefined")
+    return {"kind": ESTIMATE, "probability": p, "cov": cov, "interval": lognormal_interval(p, cov), "bound": math.nan}
 
 
 def _design_point(ls: LimitState, space: UnitCube | None) -> tuple[dict[str, float], float]:
@@ -529,7 +645,7 @@ def plot_levels(e: Estimate, path: Path) -> None:
         for t, _ in e.levels:
             ax.axvline(t, color="0.7", lw=0.8)
         ax.plot([], [], color="0.7", lw=0.8, label="cross-entropy steps' thresholds")
-    if e.reached and e.probability > 0:
+    if e.estimated and e.probability > 0:
         low, high = e.interval
         ax.errorbar([0.0], [e.probability], yerr=[[e.probability - low], [high - e.probability]], fmt="s",
                     color="C3", capsize=4, label=f"P(fail) = {e.probability:.3g}, 95 % interval")  # fmt: skip
