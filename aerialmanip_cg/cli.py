@@ -5,6 +5,7 @@ acceptance fails), 2 on bad input (a message on stderr, no traceback), 130 when 
 """
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
@@ -103,7 +104,7 @@ def _simulate(args) -> int:
     scenario = load_scenario(args.scenario)
     if args.draw is not None:
         scenario = _drawn(scenario, args.draw, args.seed or 0)
-    out = _output_folder(Path(args.out) if args.out else Path("out") / scenario.name)
+    out = _output_folder(_named_folder(args.out) if args.out is not None else Path("out") / scenario.name)
     plan(scenario, args.duration, args.output_every)  # bad requests fail before any warning
     required = _requirements(scenario)
     if not args.quiet:
@@ -137,7 +138,7 @@ def _animate(args) -> int:
         frame_count(scenario.simulation.duration, args.fps, args.speed)  # before the run, not after
         frames = Frames.of(simulate(scenario))
     progress = _ProgressLine("animating")
-    print(f"wrote {animate(frames, Path(args.out), fps=args.fps, speed=args.speed, progress=progress)}")
+    print(f"wrote {animate(frames, _named_file(args.out, '--out'), fps=args.fps, speed=args.speed, progress=progress)}")
     return EXIT_OK
 
 
@@ -204,9 +205,16 @@ def _output_folder(out: Path) -> Path:
 
 
 def _named_folder(text: str) -> Path:
-    """--out as given; an empty one names no folder (Path('') would be the working folder)."""
+    """--out as given; an empty or blank one names no folder (Path('') would be the working folder)."""
     if not text.strip():
         raise ValueError(f"--out {text!r} names no folder")
+    return Path(text)
+
+
+def _named_file(text: str, option: str) -> Path:
+    """A file option as given; an empty or blank one names no file."""
+    if not text.strip():
+        raise ValueError(f"{option} {text!r} names no file")
     return Path(text)
 
 
@@ -317,14 +325,18 @@ def _verify_gains(args) -> int:
     from aerialmanip_cg.gains import format_report, verify_gains
     from aerialmanip_cg.gains.falsify import counterexample_folder
 
+    if args.theory_only:
+        for option, given in (("--estimate", args.estimate), ("--first-failure", args.first_failure)):
+            if given:
+                raise ValueError(f"{option} asks for runs, and --theory-only makes none: give one or the other")
     scenario = load_scenario(args.scenario)
     out = counterexample_folder(_output_folder(_named_folder(args.out))) if args.out is not None else None
-    if args.plot:
-        _check_plot(Path(args.plot), scenario)
+    if args.plot is not None:
+        _check_plot(_named_file(args.plot, "--plot"), scenario)
     progress = None if args.quiet else _ProgressLine("verifying gains")
     report = verify_gains(
         scenario,
-        maps=bool(args.plot),
+        maps=args.plot is not None,
         runs=not args.theory_only,
         strict=args.strict,
         risk=args.risk,
@@ -338,7 +350,7 @@ def _verify_gains(args) -> int:
     )
     if progress is not None:
         progress(1.0)
-    if args.plot:
+    if args.plot is not None:
         from aerialmanip_cg.gains.maps import write_gain_maps
 
         for path in write_gain_maps(report, Path(args.plot)):
@@ -358,8 +370,8 @@ def _risk_estimate(args) -> int:
     from aerialmanip_cg.gains.risk import estimate, plot_levels
 
     scenario = load_scenario(args.scenario)
-    if args.plot:
-        _check_png(Path(args.plot), "--plot")
+    if args.plot is not None:
+        _check_png(_named_file(args.plot, "--plot"), "--plot")
     progress = None if args.quiet else _ProgressLine(f"estimating P(fail) by {args.method}")
     result = estimate(
         scenario,
@@ -372,7 +384,7 @@ def _risk_estimate(args) -> int:
     )
     if progress is not None:
         progress(1.0)
-    if args.plot:
+    if args.plot is not None:
         plot_levels(result, Path(args.plot))
         print(f"wrote {args.plot}", file=sys.stderr)
     if args.json:
@@ -407,7 +419,7 @@ def _falsify(args) -> int:
         drawn = ", ".join(f"{k} = {v:.5g}" for k, v in result.worst.values.items())
         print(f"  smallest margin: {result.worst.note}" + (f"; {drawn}" if drawn else ""))
     for path in write_counterexamples(result, out, scenario):
-        print(f"  wrote {path} (aerialmanip-cg simulate {path})")
+        print(f"  wrote {path} (aerialmanip-cg simulate {shlex.quote(str(path))})")
     return EXIT_FAILED if result.found else EXIT_OK
 
 
@@ -415,7 +427,7 @@ def _tune(args) -> int:
     from aerialmanip_cg.gains.tune import OBJECTIVE, tune, write_tuned
 
     scenario = load_scenario(args.scenario)
-    out = Path(args.out)
+    out = _named_file(args.out, "--out")
     if out.exists() and out.is_dir():
         raise ValueError(f"{out}: --out must be a file, not a folder")
     _check_writable(out, "--out")
@@ -458,7 +470,7 @@ def _campaign(args) -> int:
     campaign = load_campaign(args.spec)
     if args.runs is not None:
         campaign = replace(campaign, runs=_runs(args.runs))
-    out = Path(args.out) if args.out else Path("out") / ("campaign-" + Path(args.spec).stem)
+    out = _named_folder(args.out) if args.out is not None else Path("out") / ("campaign-" + Path(args.spec).stem)
     client, cluster = _dask_client(args.dask) if args.dask is not None else (None, None)
     try:
         result = run_campaign(
@@ -540,7 +552,8 @@ def _compare(args) -> int:
     if args.runs is not None:
         campaign = replace(campaign, runs=_runs(args.runs))
     a, b = load_scenario(args.a), load_scenario(args.b)
-    out = _output_folder(Path(args.out) if args.out else Path("out") / f"compare-{a.name}-{b.name}")
+    default = Path("out") / f"compare-{a.name}-{b.name}"
+    out = _output_folder(_named_folder(args.out) if args.out is not None else default)
     result = compare(a, b, campaign, workers=args.workers, out=out)
     s = result.summary
     m = s["mcnemar"]
@@ -638,7 +651,8 @@ def _replay(args) -> int:
     from aerialmanip_cg.campaign import replay
 
     result = replay(args.campaign_out, args.run, output_every=args.output_every)
-    out = _output_folder(Path(args.out) if args.out else Path(args.campaign_out) / f"replay-{args.run}")
+    default = Path(args.campaign_out) / f"replay-{args.run}"
+    out = _output_folder(_named_folder(args.out) if args.out is not None else default)
     return _report_run(result, out, args.no_plots)
 
 
@@ -704,21 +718,27 @@ def _build(args) -> int:
 
 
 def _cache(args) -> int:
-    from aerialmanip_cg import pairs
+    from aerialmanip_cg import cache
 
-    folder = pairs.cache_dir()
+    folder = cache.folder()
     if args.action == "clear":
-        print(f"removed {pairs.clear()} entries from {folder}")
+        removed, skipped = cache.clear()
+        busy = f"; left {len(skipped)} being built ({', '.join(skipped)})" if skipped else ""
+        print(f"removed {len(removed)} entr{'y' if len(removed) == 1 else 'ies'} from {folder}{busy}")
         return EXIT_OK
-    listed = pairs.entries()
-    for entry, record, size in listed:
+    listed = cache.entries()
+    for entry, record, size, damage in listed:
         what = (
-            f"{record['arm_source']} x {record['controller_source']} ({record.get('piece', 'core')})"
-            if record
-            else "damaged: rebuilt on next use"
+            f"{record['arm_source']} x {record['controller_source']} ({record['piece']})"
+            if damage is None
+            else f"damaged: {damage}"
         )
         print(f"{entry.name}  {size / 1e6:.1f} MB  {what}")
-    print(f"{len(listed)} entries in {folder}")
+    whole = sum(damage is None for *_, damage in listed)
+    bad = len(listed) - whole
+    damaged = f" ({bad} damaged: rebuilt on next use, or removed by cache clear)" if bad else ""
+    there = "" if folder.exists() else " (no cache folder yet)"
+    print(f"{whole} entr{'y' if whole == 1 else 'ies'} in {folder}{there}{damaged}")
     return EXIT_OK
 
 
@@ -729,12 +749,12 @@ def _firmware(args) -> int:
 
     path = resolve(args.scenario, "scenarios")
     scenario = load_scenario(path)
-    out = Path(args.out)
+    out = _named_folder(args.out)
     _check_writable(out / "unit.c", "--out")
     written = firmware.write(scenario, path, out)
     for f in written:
         print(f"wrote {f}")
-    single, double = sorted(str(f) for f in written if f.suffix == ".c")  # amcg32_* sorts first
+    single, double = sorted(shlex.quote(str(f)) for f in written if f.suffix == ".c")  # amcg32_* sorts first
     print(f"compile on the host (double): cc -std=c99 -O2 -c {double}")
     print(
         "compile for a Cortex-M4F (float): arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "
@@ -895,10 +915,30 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, taken as a Ctrl-C is: what is half written is removed on the way out."""
+
+
+EXIT_TERMINATED = 143  # 128 + SIGTERM, as a shell reports a process it ended
+
+
+def _terminate(signum, frame):
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
-    """The command line; a Ctrl-C anywhere, the package's imports included, exits 130."""
+    """The command line; a Ctrl-C anywhere, the package's imports included, exits 130, and a
+    SIGTERM 143, both after removing what they left half written."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return _main(argv)
+    except Terminated:
+        print("aerialmanip-cg: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("aerialmanip-cg: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -909,6 +949,9 @@ def main(argv: list[str] | None = None) -> int:
             print("aerialmanip-cg: interrupted", file=sys.stderr)
             return EXIT_INTERRUPTED
         raise
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _main(argv: list[str] | None) -> int:
@@ -926,6 +969,8 @@ def _main(argv: list[str] | None) -> int:
     except (ValueError, OSError) as exc:
         print(f"aerialmanip-cg: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except Terminated:
+        raise
     except KeyboardInterrupt:
         print("aerialmanip-cg: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

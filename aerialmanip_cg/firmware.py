@@ -21,39 +21,44 @@ from aerialmanip_cg.core import DEFAULT_ARM, DEFAULT_CONTROLLER
 from aerialmanip_cg.scenario import Scenario
 
 
-def defaults(scenario: Scenario, path: Path):
-    """The scenario's controller (derive.controllers.Controller) and the units' defaults
-    (derive.firmware.UnitDefaults) of the scenario read from path."""
-    from derive.firmware import UnitDefaults, params_fields
-
+def defaults(scenario: Scenario, path: Path) -> dict:
+    """What the units' params_default holds, for the child that writes them (aerialmanip_cg/
+    generation.py): the values of the scenario read from path, by field name (its controller model,
+    the plant the controller is computed with; its gains; its limits), its saturation, and where
+    they come from."""
     model = scenario.controller_model if scenario.controller_model is not None else scenario.plant
     values = {**model.values(), **scenario.gains.values(), **scenario.limits.values()}
-    controller = pairs.controller_of(pairs.sources_of(scenario.arm, scenario.controller)[1])
-    return controller, UnitDefaults(
-        path.name,
-        hashlib.sha256(path.read_bytes()).hexdigest(),
-        scenario.gains.saturation,
-        {name: float(values[name]) for name in params_fields(controller)},
-    )
+    return {
+        "source": path.name,
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "saturation": scenario.gains.saturation,
+        "values": {name: float(v) for name, v in values.items()},
+    }
 
 
 def write(scenario: Scenario, path: Path, out: Path) -> list[Path]:
-    """Both units of the scenario's pair into out (complete files or none); returns their paths."""
-    codegen = pairs.require_codegen()
+    """Both units of the scenario's pair into out, complete files or none; returns their paths."""
+    from aerialmanip_cg import generation
+
+    pairs.require_codegen()
     arm_source, controller_source = pairs.sources_of(scenario.arm, scenario.controller)
-    description = pairs.arm_description(arm_source)[0]
-    controller, unit_defaults = defaults(scenario, path)
     sources = tuple(pairs.label_with_hash(s) for s in (arm_source, controller_source))
     first = (scenario.arm == DEFAULT_ARM, scenario.controller == DEFAULT_CONTROLLER)
-    target = codegen.Target(description, controller, *first, user_sources=sources)
     out.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".firmware-", dir=out))
     try:
-        codegen.write_pair_units(target, unit_defaults, staging)
-        written = []
-        for f in sorted(staging.iterdir()):
+        units = staging / "units"
+        generation.generate(
+            "firmware", arm_source, controller_source, units, first=first, sources=sources,
+            defaults=defaults(scenario, path),
+        )  # fmt: skip
+        written = sorted(units.iterdir())
+        for f in written:
+            target = out / f.name
+            if target.exists() and not target.is_file() or target.is_symlink():
+                raise ValueError(f"{target}: in the place of a unit's file, and not a file: nothing was written")
+        for f in written:
             os.replace(f, out / f.name)
-            written.append(out / f.name)
+        return [out / f.name for f in written]
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    return written

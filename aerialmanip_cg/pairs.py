@@ -18,6 +18,7 @@ A controller module is Python that this toolkit imports to build the pair: run o
 trust, as with any Python you import.
 """
 
+import functools
 import hashlib
 import importlib.metadata
 import importlib.util
@@ -34,22 +35,24 @@ import time
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
-from aerialmanip_cg import _core, core
+from aerialmanip_cg import _core, cache, core
 
-ENV_CACHE = "AERIALMANIP_CG_CACHE"
 SUFFIXES = {"arm": (".toml", ".urdf"), "controller": (".py",)}
 # Names become C strings and file names: what the shipped ones use.
 NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,47}$")
 MAX_SOURCE_BYTES = 1 << 20
-LIBRARY = "pair.so"
-RECORD = "pair.json"
 # Flags of every translation unit of a pair library: those setup.py compiles the core with (-O1:
 # the straight-line model compiles a third faster than at -O2 and runs as fast), position-
-# independent, every symbol hidden but the export.
-FLAGS = ("-O1", "-std=c99", "-fno-math-errno", "-fPIC", "-fvisibility=hidden")
+# independent, every symbol hidden but the export. C99 with GNU's dialect, which reads no
+# trigraphs: a user's text reaches the C escaped (derive.c_emitter.c_text), and a trigraph that ever
+# slipped through is an error, not a backslash. GNU's dialect would also fuse a * b + c into one
+# FMA where the lane units' target has it; -ffp-contract=off keeps ISO C's rounding, so a pair from
+# the cache computes bitwise what the compiled pairs do.
+FLAGS = (
+    "-O1", "-std=gnu99", "-Werror=trigraphs", "-ffp-contract=off", "-fno-math-errno", "-fPIC", "-fvisibility=hidden"
+)  # fmt: skip
 # The lane units: what aerialmanip_cg/_native/lanes_<isa>.c set (tests/test_pairs.py holds the two equal).
 LANE_ISAS = {
     "avx512": ('#pragma GCC optimize("O3", "no-trapping-math")', '#pragma GCC target("avx512f,avx512dq")', 8),
@@ -98,7 +101,10 @@ def source(kind: str, value, base: Path) -> Source:
             files = " or ".join(SUFFIXES[kind])
             raise PairError(f"'{kind}' must be one of {compiled} or a path to a {files} file, got {value!r}")
         return Source(kind, value)
-    path = (base / value).resolve()
+    try:
+        path = (base / value).resolve()
+    except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError on a loop of symbolic links
+        raise PairError(f"{base / value}: a loop of symbolic links, not {_a(kind)} file") from None
     if path.suffix not in SUFFIXES[kind]:
         raise PairError(f"{path}: {_a(kind)} file ends with {' or '.join(SUFFIXES[kind])}")
     try:
@@ -126,7 +132,7 @@ def _a(kind: str) -> str:
 # --- the key -----------------------------------------------------------------------------------
 
 
-@cache
+@functools.cache
 def _derive_digest() -> str:
     """SHA-256 of derive/'s sources, which write every pair's C."""
     import derive
@@ -138,7 +144,7 @@ def _derive_digest() -> str:
     return digest.hexdigest()
 
 
-@cache
+@functools.cache
 def pins() -> dict[str, str]:
     """The versions of the codegen extra the package pins exactly (pyproject.toml): the C depends on them."""
     from packaging.requirements import Requirement
@@ -152,13 +158,13 @@ def pins() -> dict[str, str]:
     return out
 
 
-@cache
+@functools.cache
 def compiler() -> tuple[str, ...]:
     """The C compiler the core was built with (sysconfig's CC), as argv."""
     return tuple(shlex.split(sysconfig.get_config_var("CC") or "cc"))
 
 
-@cache
+@functools.cache
 def compiler_identity() -> str:
     """The compiler's first line of --version; PairError when there is none."""
     cc = compiler()
@@ -195,75 +201,6 @@ def key_parts(arm: Source, controller: Source, piece: str = "core") -> dict[str,
     }
 
 
-# --- the cache folder -----------------------------------------------------------------------------
-
-
-def cache_dir() -> Path:
-    """AERIALMANIP_CG_CACHE, or the platform's user cache folder (platformdirs)."""
-    env = os.environ.get(ENV_CACHE)
-    if env:
-        return Path(env).expanduser().resolve()
-    import platformdirs
-
-    return Path(platformdirs.user_cache_dir("aerialmanip-cg")) / "pairs"
-
-
-def entry_dir(arm: Source, controller: Source, piece: str, digest: str) -> Path:
-    return cache_dir() / f"{arm.name}-{controller.name}-{piece}-{digest[:16]}"
-
-
-def _file_sha256(path: Path) -> str:
-    with open(path, "rb") as f:
-        return hashlib.file_digest(f, "sha256").hexdigest()
-
-
-def read_record(entry: Path) -> dict | None:
-    """An entry's record, or None when it is missing or unreadable."""
-    try:
-        record = json.loads((entry / RECORD).read_text())
-    except (OSError, ValueError):
-        return None
-    return record if isinstance(record, dict) else None
-
-
-def valid(entry: Path, digest: str) -> dict | None:
-    """The entry's record when its key is digest and the library's SHA-256 is the one recorded."""
-    record = read_record(entry)
-    if record is None or record.get("key") != digest:
-        return None
-    try:
-        return record if _file_sha256(entry / LIBRARY) == record.get("library_sha256") else None
-    except OSError:
-        return None
-
-
-def entries() -> list[tuple[Path, dict | None, int]]:
-    """Every entry of the cache folder: its path, its record (None when damaged) and its size in bytes."""
-    folder = cache_dir()
-    if not folder.is_dir():
-        return []
-    out = []
-    for entry in sorted(p for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        size = sum(f.stat().st_size for f in entry.rglob("*") if f.is_file())
-        out.append((entry, read_record(entry), size))
-    return out
-
-
-def clear() -> int:
-    """Remove every entry (and unfinished build) of the cache folder; returns how many entries."""
-    folder = cache_dir()
-    if not folder.is_dir():
-        return 0
-    n = 0
-    for path in sorted(folder.iterdir()):
-        if path.is_dir():
-            n += not path.name.startswith(".")
-            shutil.rmtree(path, ignore_errors=True)
-        elif path.suffix == ".lock":
-            path.unlink(missing_ok=True)
-    return n
-
-
 # --- building -----------------------------------------------------------------------------------
 
 
@@ -298,7 +235,8 @@ def require_codegen():
 
 
 def arm_description(arm: Source):
-    """The derive.arms.ArmDescription of the arm, and the URDF's link inertials (or None)."""
+    """The derive.arms.ArmDescription of the arm, and the URDF's link inertials (or None). A user's
+    file is read where the pair is generated (aerialmanip_cg/generation.py)."""
     from derive import arms
 
     if arm.shipped:
@@ -312,6 +250,8 @@ def arm_description(arm: Source):
             return arms.parse(arm.name, tomllib.loads(arm.text), str(arm.path)), None
         except tomllib.TOMLDecodeError as exc:
             raise PairError(f"{arm.path}: not valid TOML ({exc})") from None
+        except RecursionError:
+            raise PairError(f"{arm.path}: nested too deeply for an arm file") from None
         except arms.ArmError as exc:
             raise PairError(str(exc)) from None
     from derive import urdf_import
@@ -333,7 +273,8 @@ def _copy(s: Source, folder: Path) -> Path:
 
 
 def controller_of(controller: Source):
-    """The derive.controllers.Controller: a shipped one, or the CONTROLLER of the user's module."""
+    """The derive.controllers.Controller: a shipped one, or the CONTROLLER of the user's module,
+    imported where the pair is generated: in its child process (aerialmanip_cg/generation.py)."""
     from derive import controllers
 
     if controller.shipped:
@@ -400,44 +341,44 @@ def _jobs() -> int:
 
 
 def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path) -> dict:
-    """Generate and compile a piece of the pair (derive/layout.py's PIECES) into a new entry;
-    returns its record. The entry appears whole (one rename of a finished folder) or not at all."""
-    codegen = require_codegen()
+    """Generate (in a child process: aerialmanip_cg/generation.py) and compile a piece of the pair
+    (derive/layout.py's PIECES) into a new entry; returns its record. The entry appears whole (one
+    rename of a finished folder) or not at all."""
+    from aerialmanip_cg import generation
+
+    require_codegen()
     compiler_identity()
     start = time.perf_counter()
-    # The user's files are read and checked before anything is said or written.
-    description, links = arm_description(arm)
-    law = controller_of(controller)
     jobs = _jobs()
     what = "the truth plant of " if piece == "truth" else ""
-    _say(f"building {what}arm '{arm.name}' x controller '{controller.name}' (first use; cached in {entry})")
-    entry.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".build-{entry.name}-", dir=entry.parent))
+    announce = f"building {what}arm '{arm.name}' x controller '{controller.name}' (first use; cached in {entry})"
+    tmp = Path(tempfile.mkdtemp(prefix=f".build-{entry.name}-", dir=cache.made()))
     try:
-        src = tmp / "src"
-        src.mkdir()
+        src = tmp / cache.SOURCE_FOLDER
         sources = (label_with_hash(arm), label_with_hash(controller))
-        try:
-            codegen.write_standalone(description, law, src, jobs, sources, piece)
-        except (ValueError, TypeError, RuntimeError) as exc:
-            raise PairError(f"{controller.label}: generating the pair with arm '{arm.name}' failed: {exc}") from None
+        reply = generation.generate(
+            "pair", arm, controller, src, announce, piece=piece, jobs=jobs, sources=sources
+        )  # fmt: skip
         generated = time.perf_counter() - start
         _say(f"  generated in {generated:.1f} s; compiling on {jobs} core{'s' if jobs > 1 else ''}")
-        _compile(src, tmp / LIBRARY, jobs)
+        _compile(src, tmp / cache.LIBRARY, jobs)
         record = {
             "key": digest,
-            "library_sha256": _file_sha256(tmp / LIBRARY),
+            "library_sha256": cache.sha256(tmp / cache.LIBRARY),
             "arm": arm.name,
             "controller": controller.name,
             "piece": piece,
             "arm_source": arm.label,
             "controller_source": controller.label,
-            "links": links,
+            "links": reply["links"],
             "parts": key_parts(arm, controller, piece) | {"arm": arm.sha256(), "controller": controller.sha256()},
             "seconds": {"generate": round(generated, 2), "total": round(time.perf_counter() - start, 2)},
         }
-        (tmp / RECORD).write_text(json.dumps(record, indent=1) + "\n")
-        if entry.exists():
+        (tmp / cache.RECORD).write_text(json.dumps(record, indent=1) + "\n")
+        if entry.exists() or entry.is_symlink():
+            # A damaged entry of this key: removed only when the cache made it.
+            if not cache._made_by_cache(entry):
+                raise PairError(f"{entry}: in the place of this pair's entry, and not one the cache made: remove it")
             shutil.rmtree(entry)
         os.replace(tmp, entry)
     finally:
@@ -448,19 +389,17 @@ def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path)
 
 def get(arm: Source, controller: Source, piece: str = "core") -> tuple[Path, dict]:
     """The entry of a piece of the pair, built under the entry's lock when it is missing or damaged."""
-    from filelock import FileLock
-
     digest = key(arm, controller, piece)
-    entry = entry_dir(arm, controller, piece, digest)
-    record = valid(entry, digest)
+    entry = cache.entry_path(arm.name, controller.name, piece, digest)
+    record = cache.valid(entry, digest)
     if record is not None:
         return entry, record
-    entry.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(str(entry.with_name(entry.name + ".lock"))):
-        record = valid(entry, digest)  # another process may have built it while this one waited
+    cache.made()
+    with cache.locked(entry):
+        record = cache.valid(entry, digest)  # another process may have built it while this one waited
         if record is None:
             if entry.exists():
-                _say(f"rebuilding {entry}: its library does not match its key")
+                _say(f"rebuilding {entry}: {cache.damage(entry) or 'its key is not this build'}")
             record = build(arm, controller, piece, digest, entry)
     return entry, record
 
@@ -510,7 +449,7 @@ def serve(arm: Source, controller: Source, piece: str = "core") -> tuple[str, st
     _claim(controller)
     entry, record = get(arm, controller, piece)
     try:
-        arm_info, controller_info = _core.load_pair(str(entry / LIBRARY))
+        arm_info, controller_info = _core.load_pair(str(entry / cache.LIBRARY))
     except (OSError, ValueError) as exc:
         raise PairError(f"{entry}: {exc}") from None
     core.register(arm_info, controller_info)

@@ -51,13 +51,21 @@ class ScenarioError(ValueError):
 # --- field checks, shared by every table -------------------------------------------------------
 
 
+# The largest magnitude of a scenario's number: beyond it the model's products (m l^2, J^-1, ...)
+# overflow or lose every digit. No physical value of an aerial manipulator comes near it.
+MAX_MAGNITUDE = 1e12
+
+
 def _number(where: str, key: str, value: Any, *, positive=False, nonnegative=False, infinite=False) -> float:
-    """A real number; finite unless infinite (then +inf is allowed: no limit)."""
+    """A real number of magnitude at most MAX_MAGNITUDE; finite unless infinite (then +inf is
+    allowed: no limit)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ScenarioError(f"{where}: '{key}' must be a number, got {type(value).__name__} {value!r}")
     value = float(value)
     if math.isnan(value) or (math.isinf(value) and not (infinite and value > 0)):
         raise ScenarioError(f"{where}: '{key}' must be finite, got {value}")
+    if math.isfinite(value) and abs(value) > MAX_MAGNITUDE:
+        raise ScenarioError(f"{where}: '{key}' = {value:g} is beyond {MAX_MAGNITUDE:g} in magnitude")
     if positive and not value > 0:
         raise ScenarioError(f"{where}: '{key}' must be positive, got {value}")
     if nonnegative and value < 0:
@@ -86,6 +94,8 @@ def _array(where: str, key: str, value: Any, shape: tuple[int, ...], *, positive
         raise ScenarioError(f"{where}: '{key}' must be {what}, got {value!r}")
     if not np.isfinite(a).all():
         raise ScenarioError(f"{where}: '{key}' must be finite, got {a.tolist()}")
+    if (np.abs(a) > MAX_MAGNITUDE).any():
+        raise ScenarioError(f"{where}: an entry of '{key}' is beyond {MAX_MAGNITUDE:g} in magnitude, got {a.tolist()}")
     if positive and (a <= 0).any():
         raise ScenarioError(f"{where}: every entry of '{key}' must be positive, got {a.tolist()}")
     if nonnegative and (a < 0).any():

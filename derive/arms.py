@@ -67,17 +67,24 @@ def exact_unit(v: tuple[float, float, float]) -> sp.Matrix:
     return sp.simplify(m / sp.sqrt(m.dot(m)))
 
 
-def _unit(where: str, key: str, value) -> tuple[float, float, float]:
+def _numbers(where: str, key: str, value, what: str) -> tuple[float, float, float]:
+    """Three finite numbers, or ArmError naming the key."""
     if (
         not isinstance(value, list)
         or len(value) != 3
         or any(isinstance(c, bool) or not isinstance(c, (int, float)) for c in value)
+        or not all(math.isfinite(c) for c in value)
     ):
-        raise ArmError(f"{where}: '{key}' must be a list of 3 numbers, got {value!r}")
-    norm = math.sqrt(sum(float(c) ** 2 for c in value))
-    if not math.isfinite(norm) or abs(norm - 1) > 1e-9:
-        raise ArmError(f"{where}: '{key}' must be a unit vector, got {value!r} (norm {norm:.6g})")
+        raise ArmError(f"{where}: '{key}' must be a list of 3 finite {what}, got {value!r:.100}")
     return tuple(float(c) for c in value)
+
+
+def _unit(where: str, key: str, value) -> tuple[float, float, float]:
+    v = _numbers(where, key, value, "numbers")
+    norm = math.hypot(*v)
+    if not math.isfinite(norm) or abs(norm - 1) > 1e-9:
+        raise ArmError(f"{where}: '{key}' must be a unit vector, got {value!r:.100} (norm {norm:.6g})")
+    return v
 
 
 def parse(name: str, data: dict, where: str = "") -> ArmDescription:
@@ -96,16 +103,55 @@ def parse(name: str, data: dict, where: str = "") -> ArmDescription:
     lengths = tuple(j["length"] for j in joints)
     if sorted(map(str, lengths)) != list(LENGTHS):
         raise ArmError(f"{where}: the joints' lengths must be {list(LENGTHS)}, each once; got {list(lengths)}")
-    seed = data.get("seed", [0.0, 0.0, 0.0])
-    if not isinstance(seed, list) or len(seed) != 3 or any(not isinstance(c, (int, float)) for c in seed):
-        raise ArmError(f"{where}: 'seed' must be a list of 3 angles (rad), got {seed!r}")
-    return ArmDescription(
+    seed = _numbers(where, "seed", data.get("seed", [0.0, 0.0, 0.0]), "angles (rad)")
+    description = data.get("description", "")
+    if not isinstance(description, str) or "\0" in description or len(description) > 1000:
+        raise ArmError(f"{where}: 'description' must be text of at most 1,000 characters without NUL")
+    arm = ArmDescription(
         name=name,
-        description=str(data.get("description", "")),
+        description=description,
         axes=tuple(_unit(f"{where} joint {k}", "axis", j["axis"]) for k, j in enumerate(joints, 1)),
         directions=tuple(_unit(f"{where} joint {k}", "direction", j["direction"]) for k, j in enumerate(joints, 1)),
         lengths=lengths,
-        seed=tuple(float(c) for c in seed),
+        seed=seed,
+    )
+    check_rank(arm, where)
+    return arm
+
+
+def jacobian(arm: ArmDescription, q, lengths=(1.0, 1.0, 1.0)):
+    """J(q) of the chain (module docstring) in floating point, the arm's lengths by its length
+    symbols: column i is (F_(i-1) a_i) x (p_e - joint i)."""
+    import numpy as np
+
+    length = dict(zip(LENGTHS, lengths, strict=True))
+    F, joint, axes, joints = np.eye(3), np.zeros(3), [], []
+    for i in range(3):
+        a = np.array(arm.axes[i]) / np.linalg.norm(arm.axes[i])
+        axes.append(F @ a)
+        joints.append(joint)
+        K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        F = F @ (np.eye(3) + math.sin(q[i]) * K + (1 - math.cos(q[i])) * K @ K)
+        joint = joint + F @ np.array(arm.directions[i]) * length[arm.lengths[i]]
+    return np.column_stack([np.cross(w, joint - j) for w, j in zip(axes, joints, strict=True)])
+
+
+def check_rank(arm: ArmDescription, where: str) -> None:
+    """ArmError when J(q) is singular at every pose (three parallel axes, a link along its own
+    joint's axis, ...): no pose of such an arm lies in Q. Tried at poses drawn at random with
+    every length 1, where a chain of rank 3 anywhere has it almost everywhere."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    rank = 0
+    for _ in range(24):
+        s = np.linalg.svd(jacobian(arm, rng.uniform(-math.pi, math.pi, 3)), compute_uv=False)
+        rank = max(rank, int((s > 1e-9 * max(s[0], 1e-300)).sum()))
+        if rank == 3:
+            return
+    raise ArmError(
+        f"{where}: J(q) has rank {rank} at every pose (its joints cannot move the end-effector in 3 directions, "
+        "as with three parallel axes): no pose lies in Q"
     )
 
 

@@ -7,6 +7,7 @@ single precision (issue 5, item 2).
 """
 
 import heapq
+import string
 from dataclasses import dataclass
 
 import casadi as ca
@@ -34,6 +35,26 @@ class Precision:
 
     def call(self, name: str) -> str:
         return name + self.math_suffix
+
+
+# The characters text from a user's file keeps as they are in generated C: letters, digits, space
+# and the punctuation that starts no escape, trigraph ("??/" is a backslash under -std=c99), comment
+# end or printf conversion.
+_PLAIN = frozenset(string.ascii_letters + string.digits + " !#$&'()+,-.:;<=>@[]^_{|}~")
+
+
+def c_text(text: str) -> str:
+    """The one way text from outside derive/ (a user's arm file, URDF, controller module, scenario
+    file name) reaches generated C: every byte of its UTF-8 outside _PLAIN as a three-digit octal
+    escape, which is never longer. The result can only be the inside of a string literal (c_string)
+    or of a /* */ comment: no quote, backslash of its own, '?', '*', '/', newline or NUL is left in
+    it as itself. The C reads the bytes back exactly."""
+    return "".join(ch if ch in _PLAIN else "".join(f"\\{b:03o}" for b in ch.encode()) for ch in str(text))
+
+
+def c_string(text: str) -> str:
+    """text as one C string literal (c_text)."""
+    return f'"{c_text(text)}"'
 
 
 DOUBLE = Precision("double", "", np.float64)

@@ -6,6 +6,7 @@ on derive/ and the pinned CasADi and SymPy versions: no dates, no hashes, no set
 
 import argparse
 import hashlib
+import math
 import os
 import sys
 import tempfile
@@ -21,6 +22,8 @@ from derive.c_emitter import (
     DOUBLE,
     Precision,
     Signature,
+    c_string,
+    c_text,
     count_operations,
     emit_function,
     emit_lane_function,
@@ -334,7 +337,7 @@ def _banner(
         if functions
         else []
     )
-    sources = "\n".join(f" *   {s}" for s in SOURCES + list(extra_sources))
+    sources = "\n".join(f" *   {s}" for s in SOURCES + [c_text(s) for s in extra_sources])
     return f"""/*
  * {title}
  *
@@ -641,15 +644,15 @@ def write_lanes(functions: list[Generated], target: Target, out_dir: Path) -> No
 
 
 def _c_number(v: float) -> str:
-    return "INFINITY" if v == float("inf") else repr(float(v))
+    """A finite number or an infinity as a C constant (the declarations are checked: no NaN)."""
+    v = float(v)
+    if v != v:
+        raise ValueError("a NaN cannot be a declared constant")
+    return "INFINITY" if v == math.inf else "-INFINITY" if v == -math.inf else repr(v)
 
 
 def _c_numbers(values) -> str:
     return "{" + ", ".join(_c_number(v) for v in values) + "}"
-
-
-def _c_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 REGISTRY_TYPES = """\
@@ -748,7 +751,7 @@ static const amcg_arm_info arm =
 
 {_controller_tables(c)}
 static const amcg_controller_info controller = {{
-  {_c_string(c.name)}, {_c_string(c.description)}, {len(c.gains)}, gains_{c.name}, {c.n_states}, {states}
+  {c_string(c.name)}, {c_string(c.description)}, {len(c.gains)}, gains_{c.name}, {c.n_states}, {states}
 }};
 
 #if defined(AMCG_LANE_BUILD) && {int(lanes)}
@@ -769,7 +772,7 @@ __attribute__((visibility("default"))) const amcg_pair_export amcg_pair_export_t
 def _arm_row(a: ArmDescription) -> str:
     lengths = ", ".join(f'"{n}"' for n in a.lengths)
     return (
-        f"  {{{_c_string(a.name)}, {_c_string(a.description)},\n"
+        f"  {{{c_string(a.name)}, {c_string(a.description)},\n"
         f"   {{{', '.join(_c_numbers(v) for v in a.axes)}}},\n"
         f"   {{{', '.join(_c_numbers(v) for v in a.directions)}}},\n"
         f"   {_c_numbers(a.seed)},\n"
@@ -779,14 +782,14 @@ def _arm_row(a: ArmDescription) -> str:
 
 def _controller_tables(c: Controller) -> str:
     gains = ",\n".join(
-        f"  {{{_c_string(g.name)}, {_c_string(g.unit)}, {_c_string(g.doc)}, {_c_number(g.default)}, "
+        f"  {{{c_string(g.name)}, {c_string(g.unit)}, {c_string(g.doc)}, {_c_number(g.default)}, "
         f"{_c_number(g.low)}, {_c_number(g.high)}, {int(g.low_closed)}}}"
         for g in c.gains
     )
     out = f"static const amcg_gain_info gains_{c.name}[] = {{\n{gains}\n}};"
     if c.states:
         states = ",\n".join(
-            f"  {{{_c_string(st.name)}, {_c_string(st.unit)}, {_c_string(st.limit)}, {_c_string(st.doc)}}}"
+            f"  {{{c_string(st.name)}, {c_string(st.unit)}, {c_string(st.limit)}, {c_string(st.doc)}}}"
             for st in c.states
         )
         out += f"\nstatic const amcg_state_info states_{c.name}[] = {{\n{states}\n}};"
@@ -823,7 +826,7 @@ def write_registry(pairs: list[Target], out_dir: Path) -> None:
 #endif
 """
     ctrl_rows = ",\n".join(
-        f"  {{{_c_string(c.name)}, {_c_string(c.description)}, {len(c.gains)}, gains_{c.name}, "
+        f"  {{{c_string(c.name)}, {c_string(c.description)}, {len(c.gains)}, gains_{c.name}, "
         f"{c.n_states}, {f'states_{c.name}' if c.states else 'NULL'}}}"
         for c in ctrl_list
     )

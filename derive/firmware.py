@@ -15,7 +15,7 @@ from pathlib import Path
 import casadi as ca
 
 from derive import layout
-from derive.c_emitter import DOUBLE, FLOAT, Precision, count_operations, emit_function
+from derive.c_emitter import DOUBLE, FLOAT, Precision, c_text, count_operations, emit_function
 from derive.controllers import Controller
 
 
@@ -388,7 +388,7 @@ def write_unit(
         "GUARD": f"{prefix.upper()}_CONTROLLER_H",
         "real": precision.real,
         "ctrl": controller.name,
-        "ctrl_doc": controller.description,
+        "ctrl_doc": c_text(controller.description),
         "sat": saturation,
         "NX": len(layout.STATE),
         "NR": len(layout.REFERENCE),
@@ -406,7 +406,7 @@ def write_unit(
         "FIELDS": "\n".join(f"  {prefix}_real {n};" for n in fields),
         "XFIELDS": " ".join(f"X({n})" for n in fields),
         "ONE": lit(1.0),
-        "DEFAULTS_FROM": defaults_from,
+        "DEFAULTS_FROM": c_text(defaults_from),
         "SCENARIO_SHA256": defaults.sha256,
         "DEFAULTS": "\n".join(f"  p->{n} = {lit(values[n])};" for n in fields),
         "POSITIVE": _wrapped(positive + [f"p->v_c_min >= {lit(0.0)}"], " && ", 6),

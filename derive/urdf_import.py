@@ -14,15 +14,102 @@ link's direction are the URDF's, expressed in the base frame.
 """
 
 import argparse
+import io
+import logging
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 import yourdfpy
+from lxml import etree
 
-from derive.arms import LENGTHS, ArmDescription, ArmError
+from derive.arms import LENGTHS, ArmDescription, ArmError, check_rank
 
 REVOLUTE = ("revolute", "continuous")
+
+
+def _where(path, element) -> str:
+    return f"{path}: <{element.tag}> at line {element.sourceline}"
+
+
+def _numbers(path, element, attribute: str, count: int, default: str | None = None) -> list[float]:
+    """An attribute of `count` finite numbers (its default when it is absent and has one)."""
+    text = element.get(attribute, default)
+    if text is None:
+        raise ArmError(f"{_where(path, element)} needs the attribute {attribute}")
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise ArmError(f"{_where(path, element)}: {attribute}={text!r:.60} must be {count} finite numbers")
+    return values
+
+
+def read(path: Path) -> yourdfpy.URDF:
+    """The URDF at path, read strictly: well-formed XML (entities neither expanded nor fetched),
+    <robot> at its root, every joint between links it defines, every number finite, every
+    revolute axis non-zero and every <inertial> whole. Elements of other namespaces (a
+    simulator's <drake:...> or <gazebo> extensions), declared or not, are left out. ArmError
+    names the element and its line; the parsers' own log lines are not shown."""
+    parser = etree.XMLParser(
+        recover=True, resolve_entities=False, no_network=True, load_dtd=False, huge_tree=False, remove_comments=True
+    )
+    try:
+        root = etree.parse(str(path), parser).getroot()
+    except (etree.XMLSyntaxError, OSError) as exc:
+        raise ArmError(f"{path}: not well-formed XML ({exc})") from None
+    # recover=True only so that an undeclared namespace prefix is not fatal; any other error is.
+    errors = [e for e in parser.error_log if e.domain_name != "NAMESPACE"]
+    if errors:
+        raise ArmError(f"{path}: not well-formed XML: {errors[0].message} (line {errors[0].line})")
+    if root is None or root.tag != "robot":
+        raise ArmError(f"{path}: the root element must be <robot>, got <{getattr(root, 'tag', None)}>")
+    for element in list(root.iter()):
+        if not isinstance(element.tag, str) or ":" in element.tag or element.tag.startswith("{"):
+            element.getparent().remove(element)
+    _check(path, root)
+    logger = logging.getLogger("yourdfpy")
+    level, logger.level = logger.level, logging.CRITICAL
+    try:
+        return yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), load_meshes=False, build_scene_graph=False)
+    except Exception as exc:  # noqa: BLE001 - yourdfpy raises what its own checks raise
+        raise ArmError(f"{path}: not a URDF yourdfpy can read ({type(exc).__name__}: {exc})") from None
+    finally:
+        logger.level = level
+
+
+def _check(path, root) -> None:
+    """What read() promises of the tree, element by element."""
+    links = {}
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not name or name in links:
+            raise ArmError(f"{_where(path, link)}: a link needs a name of its own, got {name!r}")
+        links[name] = link
+        for inertial in link.findall("inertial"):
+            mass, inertia = inertial.find("mass"), inertial.find("inertia")
+            if mass is None or inertia is None:
+                raise ArmError(f"{_where(path, inertial)} of link '{name}' needs both <mass> and <inertia>")
+            _numbers(path, mass, "value", 1)
+            for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                _numbers(path, inertia, key, 1)
+            for origin in inertial.findall("origin"):
+                _numbers(path, origin, "xyz", 3, "0 0 0"), _numbers(path, origin, "rpy", 3, "0 0 0")
+    if not links:
+        raise ArmError(f"{path}: defines no <link>")
+    for joint in root.findall("joint"):
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            if element is None or element.get("link") not in links:
+                named = None if element is None else element.get("link")
+                raise ArmError(f"{_where(path, joint)} '{joint.get('name')}': its {end} link {named!r} is not defined")
+        for origin in joint.findall("origin"):
+            _numbers(path, origin, "xyz", 3, "0 0 0"), _numbers(path, origin, "rpy", 3, "0 0 0")
+        for axis in joint.findall("axis"):
+            if not any(_numbers(path, axis, "xyz", 3, "1 0 0")):
+                raise ArmError(f"{_where(path, axis)} of joint '{joint.get('name')}': the axis is zero")
 
 
 def _chain(urdf: yourdfpy.URDF, base: str, tip: str | None) -> list:
@@ -58,10 +145,7 @@ def _clean(v: np.ndarray) -> list[float]:
 
 def import_arm(path: Path, name: str, base: str | None = None, tip: str | None = None):
     """(ArmDescription, p_b, lengths) of the URDF's 3-revolute chain; ArmError says what does not fit."""
-    try:
-        urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
-    except Exception as exc:  # yourdfpy raises what lxml and its own checks raise
-        raise ArmError(f"{path}: not a URDF yourdfpy can read ({exc})") from None
+    urdf = read(path)
     if not urdf.robot.joints:
         raise ArmError(f"{path}: has no joints; an arm is a chain of three revolute joints")
     if base is None:
@@ -98,6 +182,7 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
         lengths=LENGTHS,
         seed=(0.0, 0.0, 0.0),
     )
+    check_rank(description, str(path))
     return description, positions[0], lengths
 
 
@@ -106,7 +191,7 @@ def link_inertials(path: Path, base: str | None = None, tip: str | None = None) 
     fraction of the link's length along its direction) and principal moments in the arm's link
     frame at q = 0; None when the chain's links carry no mass. ArmError when an inertia is not
     diagonal in that frame (a scenario must then give [plant.links] itself)."""
-    urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
+    urdf = read(path)
     links = {link.name: link for link in urdf.robot.links}
     description, p_b, lengths = import_arm(path, Path(path).stem, base, tip)
     if base is None:

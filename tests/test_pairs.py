@@ -21,7 +21,7 @@ import pytest
 from conftest import run_cli
 
 import aerialmanip_cg as am
-from aerialmanip_cg import pairs
+from aerialmanip_cg import cache, pairs
 
 EXE = str(Path(sys.executable).parent / "aerialmanip-cg")
 BUILDING = "building arm 'wrist' x controller 'my_law'"
@@ -289,7 +289,7 @@ def test_an_interrupted_build_leaves_no_entry(root, tmp_path):
     time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
     assert proc.wait(timeout=60) == 130, proc.stderr.read()
-    assert sorted(p.name for p in (tmp_path / "cache").iterdir() if not p.name.endswith(".lock")) == []
+    assert sorted(p.name for p in (tmp_path / "cache").iterdir()) == ["CACHEDIR.TAG"]  # no lock either
 
 
 def test_a_damaged_or_foreign_library_is_never_loaded(user, served, tmp_path, monkeypatch, capsys):
@@ -298,33 +298,33 @@ def test_a_damaged_or_foreign_library_is_never_loaded(user, served, tmp_path, mo
     entry = pairs.SERVED[("wrist", "my_law", "core")].entry
     copy = tmp_path / entry.name
     shutil.copytree(entry, copy)
-    record = pairs.read_record(copy)
-    assert pairs.valid(copy, record["key"]) is not None
-    assert pairs.valid(copy, "0" * 64) is None
-    library = copy / pairs.LIBRARY
+    record = cache.read_record(copy)
+    assert cache.valid(copy, record["key"]) is not None
+    assert cache.valid(copy, "0" * 64) is None
+    library = copy / cache.LIBRARY
     library.write_bytes(library.read_bytes()[: library.stat().st_size // 2])
-    assert pairs.valid(copy, record["key"]) is None
+    assert cache.valid(copy, record["key"]) is None
     with pytest.raises(ValueError, match="is not a pair library"):
         am._core.load_pair(str(next(Path(np.__file__).parent.rglob("_multiarray_umath*.so"))))
     monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path))
     rebuilt = []
-    monkeypatch.setattr(pairs, "build", lambda *a: rebuilt.append(a[4]) or pairs.read_record(entry))
+    monkeypatch.setattr(pairs, "build", lambda *a: rebuilt.append(a[4]) or cache.read_record(entry))
     arm, controller = pairs.sources_of("wrist", "my_law")
-    monkeypatch.setattr(pairs, "entry_dir", lambda *a: copy)
+    monkeypatch.setattr(cache, "entry_path", lambda *a: copy)
     pairs.get(arm, controller)
     assert rebuilt == [copy] and "rebuilding" in capsys.readouterr().err
 
 
 def test_cache_list_and_clear(user, capsys, monkeypatch, tmp_path):
-    cache = tmp_path / "c"
-    shutil.copytree(user["folder"] / "cache", cache)
-    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(cache))
+    folder = tmp_path / "c"
+    shutil.copytree(user["folder"] / "cache", folder)
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(folder))
     code, out, _ = run_cli(["cache", "list"], capsys)
-    n = len([p for p in cache.iterdir() if p.is_dir()])
-    assert code == 0 and "wrist.toml x " in out and out.strip().endswith(f"{n} entries in {cache}") and n >= 1
+    n = len([p for p in folder.iterdir() if p.is_dir()])
+    assert code == 0 and "wrist.toml x " in out and out.strip().endswith(f"{n} entries in {folder}") and n >= 2
     code, out, _ = run_cli(["cache", "clear"], capsys)
     assert code == 0 and out.startswith(f"removed {n} entries")
-    assert run_cli(["cache", "list"], capsys)[1].strip() == f"0 entries in {cache}"
+    assert run_cli(["cache", "list"], capsys)[1].strip() == f"0 entries in {folder}"
 
 
 def test_without_the_codegen_extra_a_cached_pair_runs_and_a_new_one_names_the_pip_command(root, user, tmp_path):

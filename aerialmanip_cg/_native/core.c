@@ -4,10 +4,12 @@
  * checks shapes and values and turns error codes into messages. The GIL is released while
  * C runs, so threads can run scenarios in parallel. */
 #define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include <Python.h> /* first: its _GNU_SOURCE gives link.h's dl_iterate_phdr */
 #include <dlfcn.h>
+#include <link.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "amcg_registry.h"
@@ -185,6 +187,115 @@ static PyObject *py_controllers(PyObject *self, PyObject *unused) {
   return out;
 }
 
+/* The loaded image of one library: its PT_LOAD segments, to hold every pointer of its export to. */
+#define AMCG_MAX_SEGMENTS 16
+typedef struct {
+  uintptr_t start[AMCG_MAX_SEGMENTS], end[AMCG_MAX_SEGMENTS];
+  int n;
+  const void *probe; /* an address in the library: its export */
+} image;
+
+static int collect_segments(struct dl_phdr_info *info, size_t size, void *data) {
+  image *im = data;
+  int k, n = 0, mine = 0;
+  uintptr_t start[AMCG_MAX_SEGMENTS], end[AMCG_MAX_SEGMENTS];
+  (void)size;
+  for (k = 0; k < info->dlpi_phnum && n < AMCG_MAX_SEGMENTS; ++k) {
+    const ElfW(Phdr) *ph = &info->dlpi_phdr[k];
+    if (ph->p_type != PT_LOAD) continue;
+    start[n] = info->dlpi_addr + ph->p_vaddr;
+    end[n] = start[n] + ph->p_memsz;
+    mine |= (uintptr_t)im->probe >= start[n] && (uintptr_t)im->probe < end[n];
+    ++n;
+  }
+  if (!mine) return 0;
+  memcpy(im->start, start, sizeof start);
+  memcpy(im->end, end, sizeof end);
+  im->n = n;
+  return 1;
+}
+
+/* Whether [p, p + n) lies in one segment of the image. */
+static int in_image(const image *im, const void *p, size_t n) {
+  int k;
+  uintptr_t a = (uintptr_t)p;
+  for (k = 0; k < im->n; ++k)
+    if (a >= im->start[k] && a < im->end[k] && n <= im->end[k] - a) return 1;
+  return 0;
+}
+
+/* Whether s is a NUL-terminated string in the image. */
+static int string_in_image(const image *im, const char *s) {
+  int k;
+  uintptr_t a = (uintptr_t)s;
+  for (k = 0; k < im->n; ++k)
+    if (a >= im->start[k] && a < im->end[k]) return memchr(s, 0, im->end[k] - a) != NULL;
+  return 0;
+}
+
+#define AMCG_MAX_FUNCTION_ARGS 64
+#define AMCG_MAX_TABLE 4096
+
+/* NULL when every pointer of the export (whose abi is this core's), every string and every table it reaches lies in the
+ * library's own image, with counts in range; else the first field that does not. The library's
+ * bytes match their recorded SHA-256, but the record is a file too: nothing it points to is read
+ * before it is checked here. */
+static const char *check_export(const image *im, const amcg_pair_export *e) {
+  const amcg_pair_info *p = &e->pair;
+  const amcg_controller_info *c;
+  int i, k;
+  if (!in_image(im, p->arm, sizeof *p->arm)) return "pair.arm";
+  if (!string_in_image(im, p->arm->name) || !string_in_image(im, p->arm->description)) return "the arm's name";
+  for (i = 0; i < 3; ++i)
+    if (!string_in_image(im, p->arm->lengths[i])) return "the arm's lengths";
+  c = p->controller;
+  if (!in_image(im, c, sizeof *c)) return "pair.controller";
+  if (!string_in_image(im, c->name) || !string_in_image(im, c->description)) return "the controller's name";
+  if (c->n_gains < 0 || c->n_gains > AMCG_MAX_TABLE || c->n_states < 0 || c->n_states > AMCG_MAX_TABLE)
+    return "the controller's counts";
+  if (c->n_gains && !in_image(im, c->gains, (size_t)c->n_gains * sizeof *c->gains)) return "the controller's gains";
+  for (i = 0; i < c->n_gains; ++i)
+    if (!string_in_image(im, c->gains[i].name) || !string_in_image(im, c->gains[i].unit) ||
+        !string_in_image(im, c->gains[i].doc))
+      return "a gain's text";
+  if (c->n_states && !in_image(im, c->states, (size_t)c->n_states * sizeof *c->states)) return "the controller's states";
+  for (i = 0; i < c->n_states; ++i)
+    if (!string_in_image(im, c->states[i].name) || !string_in_image(im, c->states[i].unit) ||
+        !string_in_image(im, c->states[i].limit) || !string_in_image(im, c->states[i].doc))
+      return "a state's text";
+  if (!in_image(im, p->n_functions, sizeof *p->n_functions) || *p->n_functions < 0 ||
+      *p->n_functions > AMCG_MAX_TABLE)
+    return "n_functions";
+  if (*p->n_functions && !in_image(im, p->functions, (size_t)*p->n_functions * sizeof *p->functions))
+    return "functions";
+  for (i = 0; i < *p->n_functions; ++i) {
+    const amcg_function *f = &p->functions[i];
+    if (!string_in_image(im, f->name) || !in_image(im, (const void *)(uintptr_t)f->entry, 1)) return "a function";
+    if (f->n_in < 0 || f->n_in > AMCG_MAX_FUNCTION_ARGS || f->n_out < 0 || f->n_out > AMCG_MAX_FUNCTION_ARGS)
+      return "a function's argument counts";
+    if ((f->n_in && !in_image(im, f->in_sizes, (size_t)f->n_in * sizeof(int))) ||
+        (f->n_out && !in_image(im, f->out_sizes, (size_t)f->n_out * sizeof(int))))
+      return "a function's argument sizes";
+    for (k = 0; k < f->n_in; ++k)
+      if (f->in_sizes[k] < 0) return "a function's argument sizes";
+    for (k = 0; k < f->n_out; ++k)
+      if (f->out_sizes[k] < 0) return "a function's argument sizes";
+  }
+  {
+    const amcg_lane_function *tables[2] = {e->lanes_avx512, e->lanes_avx2};
+    const int *counts[2] = {e->n_lanes_avx512, e->n_lanes_avx2};
+    for (k = 0; k < 2; ++k) {
+      if (!tables[k] && !counts[k]) continue;
+      if (!in_image(im, counts[k], sizeof(int)) || *counts[k] < 0 || *counts[k] > AMCG_MAX_TABLE) return "a lane table";
+      if (*counts[k] && !in_image(im, tables[k], (size_t)*counts[k] * sizeof *tables[k])) return "a lane table";
+      for (i = 0; i < *counts[k]; ++i)
+        if (!string_in_image(im, tables[k][i].name) || !in_image(im, (const void *)(uintptr_t)tables[k][i].entry, 1))
+          return "a lane function";
+    }
+  }
+  return NULL;
+}
+
 /* load_pair(path) -> (arm dict, controller dict): dlopen a pair library of the build cache and
  * serve its functions and lane steps with the compiled pairs'. The caller checks the file's hash
  * first (aerialmanip_cg/pairs.py); here the library must export AMCG_PAIR_EXPORT_SYMBOL with this
@@ -194,6 +305,8 @@ static PyObject *py_load_pair(PyObject *self, PyObject *args) {
   void *handle;
   const amcg_pair_export *export;
   const amcg_pair_info *pair;
+  image im = {{0}, {0}, 0, NULL};
+  const char *bad;
   int a;
   (void)self;
   if (!PyArg_ParseTuple(args, "s", &path)) return NULL;
@@ -207,9 +320,23 @@ static PyObject *py_load_pair(PyObject *self, PyObject *args) {
     dlclose(handle);
     return PyErr_Format(PyExc_ValueError, "%s is not a pair library (no %s)", path, AMCG_PAIR_EXPORT_SYMBOL);
   }
-  if (!export->abi || strcmp(export->abi, AMCG_PAIR_ABI) != 0) {
-    PyErr_Format(PyExc_ValueError, "%s was built for another core (types %s; this core's %s)", path,
-                 export->abi ? export->abi : "none", AMCG_PAIR_ABI);
+  im.probe = export;
+  dl_iterate_phdr(collect_segments, &im);
+  if (!in_image(&im, export, sizeof *export) || !string_in_image(&im, export->abi)) {
+    PyErr_Format(PyExc_ValueError, "%s is not a pair library this core can trust: its export's abi is not a string in it",
+                 path);
+    dlclose(handle);
+    return NULL;
+  }
+  if (strcmp(export->abi, AMCG_PAIR_ABI) != 0) {
+    PyErr_Format(PyExc_ValueError, "%s was built for another core (types %.40s; this core's %s)", path, export->abi,
+                 AMCG_PAIR_ABI);
+    dlclose(handle);
+    return NULL;
+  }
+  bad = check_export(&im, export);
+  if (bad) {
+    PyErr_Format(PyExc_ValueError, "%s is not a pair library this core can trust: %s points outside it", path, bad);
     dlclose(handle);
     return NULL;
   }

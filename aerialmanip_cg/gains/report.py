@@ -2,6 +2,7 @@
 
 import json
 import math
+import shlex
 from dataclasses import asdict, dataclass, field
 
 from aerialmanip_cg.gains.bounds import Bound
@@ -39,6 +40,7 @@ class Report:
     falsification: Falsification | None = None
     estimate: Estimate | None = None  # of P(fail), when asked for (gains/risk.py); not part of the verdict
     controller: str = PAPER_CONTROLLER  # the paper's conditions are proven for its controller only
+    source: str = ""  # the scenario as the command line took it (a file or a shipped name), for replays
 
     @property
     def paper_conditions_apply(self) -> bool:
@@ -292,7 +294,7 @@ def _runs_lines(report: Report) -> list[str]:
     for fail in c.failed[:5]:
         lines.append(
             f"  run {fail.run}: {fail.status} at t = {fail.t_stop:.4g} s (margin {fail.margin:+.3g}); replay: "
-            f"aerialmanip-cg simulate SCENARIO --draw {fail.run} --seed {c.seed}"
+            f"aerialmanip-cg simulate {shlex.quote(report.source or report.scenario)} --draw {fail.run} --seed {c.seed}"
         )
     if len(c.failed) > 5:
         lines.append(f"  ... and {len(c.failed) - 5} more")

@@ -151,6 +151,7 @@ def verify_gains(
     rows += local_rows(scenario, local, poses["reason"])
     report = Report(
         scenario=scenario.name,
+        source=scenario.source if scenario.source and not scenario.source.startswith("<") else scenario.name,
         controller=scenario.controller,
         derived_gains=derived_gains(scenario) if paper else {},
         bounds=bounds,

@@ -11,9 +11,12 @@ SHIPPED, and the runtime reads these declarations from the compiled core, not fr
 """
 
 import importlib
+import keyword
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from numbers import Real
 
 import casadi as ca
 
@@ -22,6 +25,16 @@ from derive.plant import BoundModel
 
 # Every controller make codegen generates, in order; the first is every scenario's default.
 SHIPPED = ("paper", "integral")
+# Gain and state names are fields of the firmware units' params struct and of the Python Gains
+# class: identifiers of both languages, none of the struct's other fields, of C's keywords or of
+# the Gains class's own names.
+IDENTIFIER = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,47}$")
+C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
+    "_Bool _Complex _Imaginary".split()
+)
+RESERVED = frozenset(layout.PLANT + layout.LIMITS + ("saturation", "controller", "declared", "names", "values"))
 
 
 @dataclass(frozen=True)
@@ -91,7 +104,13 @@ class Controller:
         with c clamped to its anti-windup bounds first."""
         named = {name: gains[i] for i, name in enumerate(self.gain_names)}
         bounded = clamp(c, self.state_limits(gains))
-        out = self.law(LawInputs(bm, bounded, r, named, {n: limits[i] for i, n in enumerate(layout.LIMITS)}, sigma))
+        inputs = LawInputs(bm, bounded, r, named, {n: limits[i] for i, n in enumerate(layout.LIMITS)}, sigma)
+        try:
+            out = self.law(inputs)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # noqa: BLE001 - the law is the user's code: name what it raised
+            raise ValueError(f"controller '{self.name}': its law raised {type(exc).__name__}: {exc}") from None
         return self._checked(out)
 
     def _checked(self, out) -> LawOutput:
@@ -126,9 +145,10 @@ def clamp(c: ca.SX, limits: ca.SX) -> ca.SX:
 
 def check(controller: Controller, name: str, where: str = "") -> Controller:
     """The controller, if it is a valid declaration for the module `where` (by default
-    derive/controllers/<name>.py): named so, distinct gains whose defaults lie in their ranges,
-    each state bounded by one of its gains, within what the core can load (layout.MAX_GAINS and
-    MAX_CONTROLLER_STATES)."""
+    derive/controllers/<name>.py): named so, a text description and a callable law, distinct gains
+    with identifiers for names (IDENTIFIER, RESERVED), text units and docs, real bounds and a
+    finite default inside them, each state bounded by one of its gains, within what the core can
+    load (layout.MAX_GAINS and MAX_CONTROLLER_STATES). ValueError names the first thing wrong."""
     where = where or f"derive/controllers/{name}.py"
     if not isinstance(controller, Controller):
         raise ValueError(
@@ -138,26 +158,64 @@ def check(controller: Controller, name: str, where: str = "") -> Controller:
         raise ValueError(f"{where}: CONTROLLER must be named {name!r} after its file, got {controller.name!r}")
     if not isinstance(controller.description, str) or not callable(controller.law):
         raise ValueError(f"{where}: CONTROLLER needs a description (text) and a law (a function of LawInputs)")
-    if not all(isinstance(g, Gain) for g in controller.gains) or not all(
-        isinstance(s, State) for s in controller.states
-    ):
-        raise ValueError(f"{where}: CONTROLLER's gains must be Gain and its states State")
+    _text(where, "the description", controller.description)
+    for what, items, kind in (("gains", controller.gains, Gain), ("states", controller.states, State)):
+        if not isinstance(items, tuple | list) or not all(isinstance(x, kind) for x in items):
+            raise ValueError(f"{where}: CONTROLLER's {what} must be a tuple of {kind.__name__}, got {items!r:.80}")
     if len(controller.gains) > layout.MAX_GAINS or controller.n_states > layout.MAX_CONTROLLER_STATES:
         raise ValueError(
             f"{where}: {len(controller.gains)} gains and {controller.n_states} states; the core takes at most "
             f"{layout.MAX_GAINS} and {layout.MAX_CONTROLLER_STATES}"
         )
+    for g in controller.gains:
+        _gain(where, g)
     names = controller.gain_names
     if len(set(names)) != len(names):
         raise ValueError(f"{where}: the gains must have distinct names, got {list(names)}")
-    for g in controller.gains:
-        above = g.default >= g.low if g.low_closed else g.default > g.low
-        if not (above and g.default <= g.high):
-            raise ValueError(f"{where}: gain {g.name}'s default {g.default} lies outside its range")
-    for s in controller.states:
-        if s.limit not in names:
-            raise ValueError(f"{where}: state {s.name}'s limit {s.limit!r} is not one of its gains")
+    for st in controller.states:
+        _identifier(where, "a state", st.name)
+        _text(where, f"state {st.name}'s unit", st.unit)
+        _text(where, f"state {st.name}'s doc", st.doc)
+        if not isinstance(st.limit, str) or st.limit not in names:
+            raise ValueError(f"{where}: state {st.name}'s limit {st.limit!r} is not one of its gains")
+    if len({st.name for st in controller.states}) != controller.n_states:
+        raise ValueError(f"{where}: the states must have distinct names")
     return controller
+
+
+def _identifier(where: str, what: str, name) -> None:
+    if not isinstance(name, str) or not IDENTIFIER.fullmatch(name) or keyword.iskeyword(name) or name in C_KEYWORDS:
+        raise ValueError(
+            f"{where}: {what} is named {name!r}: a name is a letter, then up to 47 letters, digits or '_', and not a "
+            "keyword of C or Python"
+        )
+    if name in RESERVED:
+        raise ValueError(f"{where}: {what} is named {name!r}, a name the toolkit uses (a plant parameter or limit)")
+
+
+def _text(where: str, what: str, text) -> None:
+    if not isinstance(text, str) or "\0" in text or len(text) > 1000:
+        raise ValueError(f"{where}: {what} must be text of at most 1,000 characters without NUL, got {text!r:.80}")
+
+
+def _gain(where: str, g: Gain) -> None:
+    """One gain's declaration: an identifier, text, real bounds low < high (either may be
+    infinite) and a finite default inside them."""
+    _identifier(where, "a gain", g.name)
+    _text(where, f"gain {g.name}'s unit", g.unit)
+    _text(where, f"gain {g.name}'s doc", g.doc)
+    for what, v in (("default", g.default), ("low", g.low), ("high", g.high)):
+        if isinstance(v, bool) or not isinstance(v, Real) or math.isnan(v):
+            raise ValueError(f"{where}: gain {g.name}'s {what} must be a number, got {v!r:.80}")
+    if not math.isfinite(g.default) or not g.low < g.high:
+        raise ValueError(
+            f"{where}: gain {g.name} needs a finite default and low < high, got {g.default}, {g.low}, {g.high}"
+        )
+    if not isinstance(g.low_closed, bool):
+        raise ValueError(f"{where}: gain {g.name}'s low_closed must be True or False, got {g.low_closed!r:.80}")
+    above = g.default >= g.low if g.low_closed else g.default > g.low
+    if not (above and g.default <= g.high):
+        raise ValueError(f"{where}: gain {g.name}'s default {g.default} lies outside its range")
 
 
 def load(name: str) -> Controller:
