@@ -40,8 +40,8 @@ class CacheError(ValueError):
 def folder() -> Path:
     """AERIALMANIP_CG_CACHE, or the platform's user cache folder; CacheError when it is not a folder."""
     env = os.environ.get(ENV_CACHE)
-    if env is not None and not env.strip():
-        raise CacheError(f"{ENV_CACHE} is set but empty: name a folder, or unset it for the platform's cache folder")
+    if env and not env.strip():
+        raise CacheError(f"{ENV_CACHE} is blank: name a folder, or unset it for the platform's cache folder")
     if env:
         path = Path(env).expanduser().absolute()
     else:

@@ -12,10 +12,12 @@ from pathlib import Path
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
-def load_scenario(source: str):
+def load_scenario(source: str | Path):
+    """The scenario a command line names: a file or a shipped name, never TOML text (which
+    load_scenario takes a string with a newline for; a file's name may hold one)."""
     from aerialmanip_cg.scenario import load_scenario as load
 
-    return load(source)
+    return load(Path(source) if "\n" in str(source) else source)
 
 
 def _positive_float(text: str) -> float:
@@ -702,7 +704,6 @@ def _with_defaults(add_parser):
 
 def _build(args) -> int:
     from aerialmanip_cg import pairs
-    from aerialmanip_cg.scenario import load_scenario
 
     for name in args.scenario:
         s = load_scenario(name)
@@ -745,7 +746,6 @@ def _cache(args) -> int:
 def _firmware(args) -> int:
     from aerialmanip_cg import firmware
     from aerialmanip_cg.builtin import resolve
-    from aerialmanip_cg.scenario import load_scenario
 
     path = resolve(args.scenario, "scenarios")
     scenario = load_scenario(path)

@@ -38,17 +38,17 @@ class Precision:
 
 
 # The characters text from a user's file keeps as they are in generated C: letters, digits, space
-# and the punctuation that starts no escape, trigraph ("??/" is a backslash under -std=c99), comment
-# end or printf conversion.
-_PLAIN = frozenset(string.ascii_letters + string.digits + " !#$&'()+,-.:;<=>@[]^_{|}~")
+# and the punctuation that starts no escape or trigraph ("??/" is a backslash under -std=c99) and,
+# with '*' left out, can end no comment.
+_PLAIN = frozenset(string.ascii_letters + string.digits + " !#$%&'()+,-./:;<=>@[]^_{|}~")
 
 
 def c_text(text: str) -> str:
     """The one way text from outside derive/ (a user's arm file, URDF, controller module, scenario
     file name) reaches generated C: every byte of its UTF-8 outside _PLAIN as a three-digit octal
     escape, which is never longer. The result can only be the inside of a string literal (c_string)
-    or of a /* */ comment: no quote, backslash of its own, '?', '*', '/', newline or NUL is left in
-    it as itself. The C reads the bytes back exactly."""
+    or of a /* */ comment: no quote, backslash of its own, '?', '*', newline or NUL is left in it as
+    itself. The C reads the bytes back exactly."""
     return "".join(ch if ch in _PLAIN else "".join(f"\\{b:03o}" for b in ch.encode()) for ch in str(text))
 
 

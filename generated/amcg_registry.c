@@ -66,9 +66,9 @@ static const amcg_gain_info gains_integral[] = {
   {"xi_max", "m s", "anti-windup bound of each integrator, |xi| <= xi_max", 2.0, 0.0, INFINITY, 0}
 };
 static const amcg_state_info states_integral[] = {
-  {"xi_x", "m s", "xi_max", "integral of p_x - p*_x"},
-  {"xi_y", "m s", "xi_max", "integral of p_y - p*_y"},
-  {"xi_z", "m s", "xi_max", "integral of p_z - p*_z"}
+  {"xi_x", "m s", "xi_max", "integral of p_x - p\052_x"},
+  {"xi_y", "m s", "xi_max", "integral of p_y - p\052_y"},
+  {"xi_z", "m s", "xi_max", "integral of p_z - p\052_z"}
 };
 const amcg_controller_info amcg_controllers[] = {
   {"paper", "Mimmo et al. (2020), (6)-(25): nested saturations, no integral action", 8, gains_paper, 0, NULL},

@@ -13,6 +13,7 @@ from conftest import run_cli
 import aerialmanip_cg as am
 from aerialmanip_cg.kinematics import Unreachable, arm, inverse_kinematics
 from aerialmanip_cg.scenario import ScenarioError
+from aerialmanip_cg.urdf import _number as urdf_number
 from aerialmanip_cg.urdf import to_urdf
 from derive.arms import ARMS_DIR, SHIPPED, ArmError, load, parse
 from derive.kinematics import _general_inverse, _planar_inverse, chain_position, rotation
@@ -56,7 +57,7 @@ def test_every_shipped_arm_is_compiled_in_order():
     [
         (lambda d: d["joints"].pop(), "exactly three"),
         (lambda d: d["joints"][1].update(axis=[0, 2, 0]), "unit vector"),
-        (lambda d: d["joints"][1].update(axis=[0, True, 0]), "list of 3 numbers"),
+        (lambda d: d["joints"][1].update(axis=[0, True, 0]), "list of 3 finite numbers"),
         (lambda d: d["joints"][2].update(length="l2"), "each once"),
         (lambda d: d["joints"][0].pop("direction"), "needs the keys"),
         (lambda d: d.update(colour="red"), "unknown keys"),
@@ -348,15 +349,18 @@ def test_massless_links_have_no_inertia_in_any_direction():
 
 
 def test_urdf_export_refuses_values_that_overflow(default):
-    """l3 = 1e160 is a valid scenario. With massless links the URDF is finite (the paper's model);
-    with link masses their inertias overflow, and the export says so instead of writing nan."""
+    """l3 = 1e160 was a valid scenario whose link inertias overflowed in the export; a scenario now
+    refuses it, and at the largest length it takes the export is finite. The export still refuses
+    what overflows rather than writing nan."""
     from aerialmanip_cg.scenario import Links
 
-    far = replace(default, plant=replace(default.plant, l=np.array([0.1, 0.2, 1e160])))
-    text = to_urdf(far)
-    assert "nan" not in text and "inf" not in text and 'ixx="0.0"' in text
+    with pytest.raises(ScenarioError, match="beyond 1e"):
+        replace(default, plant=replace(default.plant, l=np.array([0.1, 0.2, 1e160])))
+    far = replace(default, plant=replace(default.plant, l=np.array([0.1, 0.2, 1e12])))
+    text = to_urdf(replace(far, links=Links(mass=np.array([0.01, 0.01, 0.01]))))
+    assert "nan" not in text and "inf" not in text
     with pytest.raises(ScenarioError, match="overflows"):
-        to_urdf(replace(far, links=Links(mass=np.array([0.01, 0.01, 0.01]))))
+        urdf_number(1e160 * 1e160)
 
 
 def test_pose_of_an_arm_file_before_any_build(tmp_path, capsys):

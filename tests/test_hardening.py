@@ -107,15 +107,16 @@ def test_ctrl_c_stops_a_long_run_within_a_second_and_leaves_no_files(root, tmp_p
 
 
 def test_summary_is_strict_json_after_a_divergence(root, tmp_path, capsys):
-    # A finite but absurd attitude gain: the first torque overflows to inf (status not_finite).
-    path = _scenario(root, tmp_path, r"^k_P = .*$", "k_P = 1e300")
+    # An absurd attitude gain (as large as a scenario takes): the first step throws the pitch to
+    # 1e39 rad, and the guard stops the run there. (A run whose state overflows, by a law whose
+    # output is NaN: tests/test_user_files.py.)
+    path = _scenario(root, tmp_path, r"^k_P = .*$", "k_P = 1e12")
     code, _, _ = run_cli(["simulate", path, "--out", tmp_path / "o", "--no-plots", "--duration", "5"], capsys)
     assert code == 1
     text = (tmp_path / "o" / "summary.json").read_text()
     data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
-    assert data["status"]["ok"] is False and "stopped being finite" in data["status"]["reason"]
+    assert data["status"]["ok"] is False and "beyond max_pitch" in data["status"]["reason"]
     assert "NaN" not in text and "Infinity" not in text
-    assert '_note": "not finite' in text
 
 
 def test_output_folder_keeps_only_the_latest_run(root, tmp_path, capsys):

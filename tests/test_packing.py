@@ -3,6 +3,7 @@ per draw, the path every verdict took before: the same parameters, configuration
 states bit for bit, so the same outcomes; the cases that must not be packed fall back; a
 certificate asked for its verdict alone stops at its first failure."""
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -136,7 +137,7 @@ def test_verify_gains_first_failure_through_main(capsys):
     assert code == 1
     assert "stopped at the first failure" in out
     assert "falsifier: not run (the certificate failed; --first-failure)" in out
-    assert "replay: aerialmanip-cg simulate SCENARIO --draw" in out
+    assert re.search(r"replay: aerialmanip-cg simulate \S*default\.toml --draw \d+ --seed 0", out), out
 
 
 def test_design_draws_packed_once_take_each_candidates_gains(root):

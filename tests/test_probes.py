@@ -309,7 +309,7 @@ def test_a_huge_frequency(root, tmp_path, capsys):
     path = tmp_path / "s.toml"
     text = (root / "scenarios" / "default.toml").read_text().replace("frequency = 0.8", "frequency = 1e308", 1)
     path.write_text(text)
-    _refused(["verify-gains", path], capsys, "is too large")
+    _refused(["verify-gains", path], capsys, "'frequency' = 1e+308 is beyond 1e+12 in magnitude")
 
 
 def test_ctrl_c_while_the_package_imports(tmp_path):

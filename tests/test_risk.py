@@ -159,9 +159,8 @@ def test_subset_simulation_on_a_cliff_brackets_the_truth(truth):
 
 @pytest.mark.parametrize("truth", CLIFFS)
 def test_cross_entropy_on_a_cliff_estimates_or_says_it_cannot(truth):
-    """One normal density cannot follow both tails: from 1e-5 down its density settles in the tail
-    that never fails, and it says P(fail) is not estimated; where it does estimate (1e-3), its
-    intervals hold the truth."""
+    """One shifted normal density cannot follow both tails: its mean settles in the tail that never
+    fails, and it says P(fail) is not estimated (where it estimates, its intervals hold the truth)."""
     results = [estimate(None, method="ce", seed=seed, limit_state=_cliff(truth), dim=2) for seed in range(8)]
     for r in results:
         _check_consistent(r)

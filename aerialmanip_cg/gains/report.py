@@ -72,6 +72,8 @@ class Report:
         if not self.paper_conditions_apply:
             paper = f"the paper's sufficient conditions: not applicable to controller '{self.controller}'"
         local = "locally stable at its step" if self.locally_stable else "NOT locally stable at its step"
+        if self.local is not None and self.local.reason:
+            local += f" ({self.local.reason})"
         if self.theory_only:
             return f"{'PASS' if self.passed else 'FAIL'} (theory only, no runs): {paper}; {local}"
         parts = [self.certificate.claim(), _falsifier_claim(self.falsification), paper, local]
@@ -99,7 +101,7 @@ class Report:
         if self.local is not None:
             local = asdict(self.local)
             for key in ("slowest_mode", "fastest_mode"):
-                local[key] = {"re": local[key].real, "im": local[key].imag}
+                local[key] = {"re": _finite(local[key].real), "im": _finite(local[key].imag)}
             local = {k: _finite(v) if isinstance(v, float) else v for k, v in local.items()}
         return {
             "scenario": self.scenario,
@@ -268,7 +270,9 @@ def format_report(report: Report) -> str:
     )
     if report.paper_conditions_apply:
         lines.append(f"Largest admissible v (left side of (21)): {report.v_bar:.4g} N")
-    if report.local:
+    if report.local and report.local.reason:
+        lines.append(f"Local stability: none: {report.local.reason}")
+    elif report.local:
         loc = report.local
         lines.append(
             f"Local stability: spectral abscissa {loc.spectral_abscissa:.4g} 1/s, slowest mode "

@@ -8,9 +8,13 @@ rare-event methods of OpenTURNS (the `risk` extra) need thousands:
   probabilities P0 of nested events {margin < t_k}; each level's threshold t_k is a quantile of
   Markov chains started from the previous level's failures, until t_k reaches 0. Its CoV counts
   the chains' correlation (the gamma factors).
-- ce: cross-entropy importance sampling (ot.StandardSpaceCrossEntropyImportanceSampling). A
-  normal density is moved, step by step, towards the failure set; P is the importance-weighted
-  mean of the failures on the last step.
+- ce: cross-entropy importance sampling (ot.PhysicalSpaceCrossEntropyImportanceSampling). The
+  standard normal density is shifted, step by step, towards the failure set; P is the
+  importance-weighted mean of the failures on the last step. Only its mean moves: a density whose
+  spread also shrinks (OpenTURNS's standard-space variant) gives importance weights that grow
+  without bound into a failure set that reaches to infinity, so estimates with no finite variance
+  (measured on benchmarks/bench_risk.py's wind threshold at 1e-6: a mean 0.43 times the truth,
+  and 2 of 7 intervals holding it; shifted only, the estimates are unbiased).
 - mc: plain Monte Carlo with the exact (Clopper-Pearson) interval, the baseline.
 
 The space is the falsifier's unit cube (packing.UnitCube), reached from the standard normal
@@ -66,9 +70,9 @@ MIN_REPETITIONS = 4
 # little; where none did, a failure mode each one's chains lost is still likely after two (64 % of
 # runs lose it on tests/test_risk.py's cliff at 1e-5) and unlikely after eight (3 %).
 MIN_REPETITIONS_UNREACHED = 8
-# Cross-entropy steps a run may take: with a flat margin its density can shrink faster than it
-# moves (seen on a wind threshold: 30 steps at std 3e-4 short of the failure set); such a run is
-# dropped for one with the next seed.
+# Cross-entropy steps a run may take: where the margin's low region does not lead to the failure
+# set (the tail of a wind that never fails, beside one that does), its density settles there;
+# such a run is dropped for one with the next seed.
 MAX_CE_STEPS = 25
 MAX_STALLS = 2
 P0 = 0.1  # subset simulation's conditional probability per level
@@ -76,6 +80,8 @@ P0 = 0.1  # subset simulation's conditional probability per level
 # default, 0.25, stalled 17 of 20 runs on the wind threshold of benchmarks/bench_risk.py (a margin
 # flat in the standard space), and 0.1 none: 7,000 runs an estimate.
 CE_QUANTILE = 0.1
+# How far from the origin of the standard space a cross-entropy density's mean may move: P = 1e-33.
+CE_REACH = 12.0
 # Below this, subset simulation stops: the estimate says only that P(fail) is smaller.
 MIN_PROBABILITY = 1e-9
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
@@ -157,7 +163,8 @@ class Estimate:
             )
         if self.kind == NOT_ESTIMATED:
             seen = (
-                f"{self.failures:,} failing runs seen (the most likely at margin {self.design_margin:+.3g})"
+                f"{self.failures:,} failing run{'s' if self.failures > 1 else ''} seen (the most likely at margin "
+                f"{self.design_margin:+.3g})"
                 if self.failures
                 else f"no failing run (smallest margin seen {self.lowest:+.3g})"
             )
@@ -360,7 +367,11 @@ def _subset(ot, event, ls: LimitState, n: int) -> tuple[Repetition, list]:
 
 
 def _ce(ot, event, ls: LimitState, n: int) -> tuple[Repetition, list]:
-    algo = ot.StandardSpaceCrossEntropyImportanceSampling(event, CE_QUANTILE)
+    dim = event.getAntecedent().getDimension()
+    means = [2 * i for i in range(dim)]  # ot.Normal's parameters are (mu_i, sigma_i)..., then R
+    bounds = ot.Interval([-CE_REACH] * dim, [CE_REACH] * dim)
+    start = [0.0] * dim
+    algo = ot.PhysicalSpaceCrossEntropyImportanceSampling(event, ot.Normal(dim), means, start, bounds, CE_QUANTILE)
     algo.setMaximumOuterSampling(n // BLOCK_RUNS)
     algo.setBlockSize(BLOCK_RUNS)
     before = ls.runs
@@ -565,7 +576,10 @@ def _repeat(ot, ls: LimitState, dim: int, method: str, target: float, seed: int)
         except _Stalled:
             dropped, stalls = dropped + 1, stalls + 1
             if stalls >= MAX_STALLS and not repetitions:
-                why = f"its density stalled above the failure set in {stalls} runs in a row (--method subset)"
+                why = (
+                    f"its density settled where the margin is low but no run fails, in {stalls} runs in a row "
+                    "(--method subset follows more than one low region)"
+                )
                 return _not_estimated(why), [], [], dropped
             continue
         except (RuntimeError, TypeError) as exc:  # OpenTURNS's InvalidArgumentException is a TypeError

@@ -37,6 +37,7 @@ class LocalStability:
     scenario_step: float
     sample_times: list[float]
     stable: bool
+    reason: str = ""  # why it is not, when the Jacobian itself says nothing (not finite)
 
 
 def rk4_max_step(eigs: np.ndarray) -> float:
@@ -173,7 +174,14 @@ def local_stability(s: Scenario, poses: dict, pos: np.ndarray, idx: np.ndarray |
     if not poses["reachable"]:
         return None
     idx = sample_indices(s, poses, 12) if idx is None else idx
-    eigs = np.concatenate([np.linalg.eigvals(A) for A in hover_jacobians(s, poses["q"][idx], pos[idx])])
+    jacobians = hover_jacobians(s, poses["q"][idx], pos[idx])
+    if not all(np.isfinite(A).all() for A in jacobians):
+        return LocalStability(
+            math.nan, complex(math.nan), complex(math.nan), math.nan, s.simulation.step,
+            [float(poses["t"][i]) for i in idx], False,
+            "the closed loop's Jacobian is not finite at hover: the law's output is NaN or infinite there",
+        )  # fmt: skip
+    eigs = np.concatenate([np.linalg.eigvals(A) for A in jacobians])
     slowest = eigs[np.argmax(eigs.real)]
     fastest = eigs[np.argmax(np.abs(eigs))]
     abscissa = float(eigs.real.max())

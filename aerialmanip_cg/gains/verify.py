@@ -66,7 +66,7 @@ def local_rows(s: Scenario, local: LocalStability | None, reason: str) -> list[C
             "spectral abscissa of the closed-loop Jacobian < 0",
             local.spectral_abscissa,
             0.0,
-            note=f"{len(local.sample_times)} frozen reference points at hover",
+            note=local.reason or f"{len(local.sample_times)} frozen reference points at hover",
             group=EVIDENCE,
         )
     ]
