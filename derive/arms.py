@@ -61,10 +61,16 @@ class ArmDescription:
 
 
 def exact_unit(v: tuple[float, float, float]) -> sp.Matrix:
-    """v as an exact SymPy unit vector (its entries read as rationals): a coordinate axis stays
-    e_k exactly, so rot() can use the elementary rotations."""
-    m = sp.Matrix([sp.nsimplify(c, rational=True) for c in v])
-    return sp.simplify(m / sp.sqrt(m.dot(m)))
+    """v as a SymPy unit vector: a coordinate axis (to 1e-12) exactly +-e_k, so that rot() uses the
+    elementary rotations and the derivation keeps the paper's expressions; any other direction in
+    floating point, normalized. (Read as exact rationals, a URDF's rotated axis became ratios of
+    17-digit integers whose square roots the derivation could not evaluate.)"""
+    x = [float(c) for c in v]
+    norm = math.hypot(*x)
+    k = max(range(3), key=lambda i: abs(x[i]))
+    if all(abs(x[i]) <= 1e-12 * norm for i in range(3) if i != k):
+        return sp.Matrix([sp.Integer(int(math.copysign(1, x[k]))) if i == k else sp.Integer(0) for i in range(3)])
+    return sp.Matrix([sp.Float(c / norm, 17) for c in x])
 
 
 def _numbers(where: str, key: str, value, what: str) -> tuple[float, float, float]:

@@ -184,10 +184,6 @@ def _time_derivative(expr: sp.Matrix, coords: sp.Matrix, rates: sp.Matrix) -> sp
     return sum((expr.diff(c) * r for c, r in zip(coords, rates, strict=True)), sp.zeros(*expr.shape))
 
 
-def _sympy_vec(*entries) -> sp.Matrix:
-    return sp.Matrix(entries)
-
-
 def derive_model(description: ArmDescription | None = None, check_points: int = 40) -> LagrangianModel:
     """Lagrange's equations for (p, theta, q) of the arm description (the paper's by default); see
     the module docstring."""
@@ -264,18 +260,19 @@ def derive_model(description: ArmDescription | None = None, check_points: int = 
 
 
 def _check_structured_form(model: LagrangianModel, n_points: int) -> None:
-    """The structured accelerations solve the generic 9x9 Lagrange equations at random points."""
-    s = model.symbols
-    args = [s.x, s.u, s.w, s.plant]
-    P = s.param
-    structured = sp.Matrix.vstack(
-        *structured_accelerations(
-            model.kinematics, s.x, s.u, s.w, P("M"), P("m"), P("g"), _sympy_vec, lambda A, y: A.LUsolve(y)
-        )
-    )
-    T, D = model.mass_factor, model.inertia
-    generic = sp.lambdify(args, [T.T * D * T, model.b - T.T * D * model.T_dot_xdot], "numpy", cse=True)
-    fast = sp.lambdify(args, structured, "numpy", cse=True)
+    """The structured accelerations solve the generic 9x9 Lagrange equations at random points.
+    Both sides are evaluated through CasADi, as the generated code is: SymPy's lambdify of the
+    generic system took minutes for an arm whose axes are not coordinate axes."""
+    import casadi as ca
+
+    from derive.plant import BoundModel
+
+    x_, u_, w_ = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9)
+    plant_ = ca.SX.sym("plant", model.symbols.plant.rows)
+    bm = BoundModel(model, x_, u_, w_, plant_)
+    T, D = bm.sx(model.mass_factor), bm.sx(model.inertia)
+    mass_, rhs_ = ca.mtimes([T.T, D, T]), bm.sx(model.b) - ca.mtimes([T.T, D, bm.sx(model.T_dot_xdot)])
+    check = ca.Function("check", [x_, u_, w_, plant_], [mass_, rhs_, bm.rhs()[9:18]])
     rng = np.random.default_rng(20200430)
     for _ in range(n_points):
         x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.6, 0.6, 3), rng.uniform(-1, 1, 3) + [0, 0.4, 1.2]])
@@ -298,8 +295,8 @@ def _check_structured_form(model: LagrangianModel, n_points: int) -> None:
                 9.81,
             ]
         )
-        mass, rhs = generic(x, u, w, plant)
-        expected = np.linalg.solve(mass, np.asarray(rhs, dtype=float).ravel())
-        got = np.asarray(fast(x, u, w, plant), dtype=float).ravel()
+        mass, rhs, got = (np.asarray(v, dtype=float) for v in check(x, u, w, plant))
+        expected = np.linalg.solve(mass, rhs.ravel())
+        got = got.ravel()
         if not np.allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max()):
             raise AssertionError(f"structured accelerations disagree with Lagrange's equations at x = {x}")

@@ -10,6 +10,7 @@ import functools
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import sympy as sp
 
 from derive.arms import ArmDescription
@@ -109,8 +110,18 @@ def _planar_inverse(J: sp.Matrix, frame: sp.Matrix):
     """J^-1 and the singular values of J in closed form where J = frame J_l with
     J_l = [[0, a, b], [rho, 0, 0], [0, c, d]]: joint 1 turns the plane of the other two, so the
     singular values of J are |rho| (the reach from joint 1's axis) and those of the 2x2 block, whose
-    determinant is -l2 l3 sin(q3) for the paper's arm; None where J has not this structure."""
-    J_l = sp.simplify(frame.T * J)
+    determinant is -l2 l3 sin(q3) for the paper's arm; None where J has not this structure.
+    The structure is looked for numerically first, at random values of every symbol: simplifying
+    a general arm's J_l (axes in floating point) takes minutes, and it has not the structure."""
+    J_l = frame.T * J
+    symbols = sorted(J_l.free_symbols, key=str)
+    rng = np.random.default_rng(0)
+    for _ in range(2):
+        values = dict(zip(symbols, rng.uniform(0.3, 1.3, len(symbols)), strict=True))
+        at = np.array(J_l.subs(values).evalf(), dtype=float)
+        if np.abs(at[[0, 1, 1, 2], [0, 1, 2, 0]]).max() > 1e-9 * np.abs(at).max():
+            return None
+    J_l = sp.simplify(J_l)
     if any(sp.simplify(J_l[i, j]) != 0 for i, j in ((0, 0), (1, 1), (1, 2), (2, 0))):
         return None
     rho, a, b, c, d = J_l[1, 0], J_l[0, 1], J_l[0, 2], J_l[2, 1], J_l[2, 2]

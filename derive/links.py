@@ -11,7 +11,8 @@ own frame. The frames are the arm description's (derive/arms.py, link_frames); f
 
 all in the UAV's body frame. A link's kinetic energy is (1/2) m_i |v_ci|^2 + (1/2) w_i^T I_i w_i,
 with v_ci = v + omega x r_ci + r_ci_dot its centre's velocity in the body frame and
-w_i = R_i^T omega + vee(R_i^T R_i_dot) its angular velocity in its own frame. In these body-frame
+w_i = R_i^T (omega + G_i q_dot) its angular velocity in its own frame, G_i q_dot its rotation
+relative to the UAV (relative_rates). In these body-frame
 quasi-velocities the kinetic energy depends on q alone; plant.py forms the equations of motion
 from it.
 """
@@ -23,7 +24,7 @@ import sympy as sp
 from derive import layout
 from derive.arms import LENGTHS, ArmDescription
 from derive.dynamics import LagrangianModel
-from derive.kinematics import rotation, vee
+from derive.kinematics import rotation
 
 E1, E3 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 0, 1])
 
@@ -68,6 +69,19 @@ def link_frames(
     return frames
 
 
+def relative_rates(arm: ArmDescription, q: sp.Matrix) -> list[sp.Matrix]:
+    """G_i, the Jacobian of link i's angular velocity relative to the UAV (body frame) in q_dot:
+    column k <= i is joint k's axis in the body frame, F_(k-1) a_k, the others zero. It is
+    vee(R_i_dot R_i^T) in closed form: simplifying that product instead takes SymPy minutes for
+    an arm whose axes are not coordinate axes."""
+    out, F, columns = [], sp.eye(3), []
+    for i in range(3):
+        columns.append(F * arm.axis(i))
+        F = F * rotation(arm.axis(i), q[i])
+        out.append(sp.Matrix.hstack(*columns, *([sp.zeros(3, 1)] * (2 - i))))
+    return out
+
+
 def link_symbols() -> sp.Matrix:
     return sp.Matrix([sp.Symbol(n, real=True) for n in layout.LINKS])
 
@@ -99,10 +113,10 @@ def body_energy(model: LagrangianModel) -> BodyEnergy:
     )
     lengths = {n: P(n) for n in LENGTHS}
     arm = model.description
-    for i, (R_i, joint, axis) in enumerate(link_frames(arm, q, lengths, s.p_b), start=1):
+    frames = link_frames(arm, q, lengths, s.p_b)
+    for i, ((R_i, joint, axis), G_i) in enumerate(zip(frames, relative_rates(arm, q), strict=True), start=1):
         v_i = point_velocity(joint + R_i * axis * L(f"c_{i}") * lengths[arm.lengths[i - 1]])
-        R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
-        w_i = R_i.T * omega + vee(sp.simplify(R_i.T * R_i_dot))
+        w_i = R_i.T * (omega + G_i * q_dot)
         inertia = sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")))
         kinetic += L(f"m_{i}") * v_i.dot(v_i) / 2 + (w_i.T * inertia * w_i)[0] / 2
         power += (L(f"m_{i}") * gravity).dot(v_i)
@@ -132,8 +146,11 @@ def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
     """The three links, symbolic in q, q_dot, plant and links, with the end-effector's point mass
     fused into link 3, at whose end it sits: mass m_3 + m, centre at the fraction
     (m_3 c_3 + m) / (m_3 + m) of the link, and the parallel-axis term
-    mu = m_3 m (1 - c_3)^2 l_3^2 / (m_3 + m) added to the two moments across the link (yy, zz).
-    One body fewer to differentiate; with massless links it is the paper's point mass."""
+    mu (I - d d^T), mu = m_3 m (1 - c_3)^2 l_3^2 / (m_3 + m), added to its inertia in its own frame,
+    d the link's direction there: mu about every axis across the link, none along it. (The first
+    version added mu to the yy and zz moments, which is right only for a link along x: Kane's
+    plant then differed from Hamel's by up to 1.6 on arms whose last link points elsewhere.) One
+    body fewer to differentiate; with massless links it is the paper's point mass."""
     s = model.symbols
     P = s.param
     L = lambda name: links[layout.LINKS.index(name)]  # noqa: E731
@@ -141,17 +158,16 @@ def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
     lengths = {n: P(n) for n in LENGTHS}
     arm = model.description
     bodies = []
-    for i, (R_i, joint, axis) in enumerate(link_frames(arm, q, lengths, s.p_b), start=1):
+    frames = link_frames(arm, q, lengths, s.p_b)
+    for i, ((R_i, joint, axis), G) in enumerate(zip(frames, relative_rates(arm, q), strict=True), start=1):
         mass, c = L(f"m_{i}"), L(f"c_{i}")
-        moments = [L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")]
+        own = sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")))
         if i == 3:
             total = mass + P("m")
             mu = mass * P("m") * (1 - c) ** 2 * lengths[arm.lengths[2]] ** 2 / total
-            mass, c, moments = total, (mass * c + P("m")) / total, [moments[0], moments[1] + mu, moments[2] + mu]
+            mass, c, own = total, (mass * c + P("m")) / total, own + mu * (sp.eye(3) - axis * axis.T)
         r = joint + R_i * axis * c * lengths[arm.lengths[i - 1]]
         J = r.jacobian(q)
-        R_i_dot = sum((R_i.diff(q[k]) * q_dot[k] for k in range(3)), sp.zeros(3, 3))
-        G = vee(sp.simplify(R_i_dot * R_i.T)).jacobian(q_dot)
-        inertia = R_i * sp.diag(*moments) * R_i.T
+        inertia = R_i * own * R_i.T
         bodies.append(Body(r, J, _rates_product(J, q, q_dot), G, _rates_product(G, q, q_dot), mass, inertia))
     return bodies

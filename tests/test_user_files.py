@@ -77,16 +77,17 @@ def hostile(root, tmp_path_factory):
     arm = (root / "arms" / "paper.toml").read_text()
     line = f"description = {json.dumps(HOSTILE, ensure_ascii=False)}"  # a TOML basic string
     arm = re.sub(r"(?m)^description = .*$", lambda _: line, arm, count=1)
-    (folder / "wrist.toml").write_text(arm)
-    law = LAW.replace('description="the paper\'s law, as a user module"', f"description={HOSTILE!r}")
+    (folder / "evil_arm.toml").write_text(arm)
+    law = LAW.replace("my_law", "evil_law")
+    law = law.replace('description="the paper\'s law, as a user module"', f"description={HOSTILE!r}")
     # every gain's unit and doc, and a bound of -inf (it ended in gcc's errors, written as a bare inf)
     law = law.replace(
         "gains=PAPER_GAINS", "gains=tuple(replace(g, unit=HOSTILE, doc=HOSTILE, low=-math.inf) for g in PAPER_GAINS)"
     )
     law = f"import math\nfrom dataclasses import replace\nHOSTILE = {HOSTILE!r}\n" + law
-    (folder / "my_law.py").write_text(law)
+    (folder / "evil_law.py").write_text(law)
     scenario = folder / 'run ??= * \\ "q" \n é.toml'
-    scenario.write_text(user_scenario(root, "wrist.toml", "my_law.py", 1.0))
+    scenario.write_text(user_scenario(root, "evil_arm.toml", "evil_law.py", 1.0))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"AERIALMANIP_CG_CACHE": str(folder / "cache")}
     done = cli(["build", scenario.name], folder, env)
     assert done.returncode == 0, done.stderr
@@ -99,15 +100,17 @@ def hostile(root, tmp_path_factory):
 def test_text_from_a_users_files_reaches_the_c_only_as_literals_and_comments(hostile, monkeypatch):
     """The pair compiled (with -Werror=trigraphs), every HOSTILE field of its C is one string
     literal, nothing was injected, and the core reads back the texts as written."""
-    (entry,) = (p for p in (hostile["folder"] / "cache").iterdir() if p.is_dir() and p.name.startswith("wrist-my_law-"))
+    folder = hostile["folder"] / "cache"
+    (entry,) = (p for p in folder.iterdir() if p.is_dir() and p.name.startswith("evil_arm-evil_law-"))
     export = (entry / "src" / "amcg_pair_export.c").read_text()
-    assert "injected" not in LITERAL.sub("", export) and "evil" not in LITERAL.sub("", export)
+    code = LITERAL.sub("", export)
+    assert "injected" not in code and "constructor" not in code and "evil(void)" not in code
     assert export.count(c_string(HOSTILE)) == 2 + 2 * len(PAPER_GAINS)  # descriptions, units, docs
     monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(hostile["folder"] / "cache"))
     am.load_scenario(hostile["scenario"])
-    assert core.ARMS["wrist"]["description"] == HOSTILE
-    assert core.CONTROLLERS["my_law"]["description"] == HOSTILE
-    assert {g["unit"] for g in core.CONTROLLERS["my_law"]["gains"]} == {HOSTILE}
+    assert core.ARMS["evil_arm"]["description"] == HOSTILE
+    assert core.CONTROLLERS["evil_law"]["description"] == HOSTILE
+    assert {g["unit"] for g in core.CONTROLLERS["evil_law"]["gains"]} == {HOSTILE}
 
 
 def test_firmware_units_of_hostile_files_compile_strictly_and_their_commands_run_as_printed(hostile, tmp_path):
