@@ -191,8 +191,9 @@ def test_the_link_plant_of_an_arm_drawn_at_random_is_pinocchios(seed, general):
 
 
 # The tracker's table of arms whose joints 2 and 3 do not turn about y (axes / directions): Kane's
-# plant was off by 0.10 to 0.12 from Pinocchio on the first two, and from Hamel's by up to 1.59.
-NAMED = [("zxx", "zyy"), ("zxx", "zzz"), ("zyy", "zzz"), ("zxx", "zyz")]
+# plant was off by 0.10 to 0.12 from Pinocchio on these two (benchmarks/bench_random_arms.py flies
+# the table's other two, z y y / z z z and z x x / z y z, off from Hamel's by up to 1.59).
+NAMED = [("zxx", "zyy"), ("zxx", "zzz")]
 
 
 @pytest.mark.parametrize(("axes", "directions"), NAMED)

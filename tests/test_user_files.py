@@ -68,33 +68,51 @@ def test_every_byte_becomes_one_literal_and_one_comment_and_reads_back(tmp_path)
     assert LITERAL.sub("S", tokens).split() == "int before; const char *s = S; int after;".split()
 
 
+EVIL_LAW = f'''"""The paper's law with NaN thrust, a print at import, and HOSTILE in every text field."""
+import math
+from dataclasses import replace
+
+import casadi as ca
+
+from aerialmanip_cg.controllers import PAPER_GAINS, Controller, LawOutput, paper_law
+
+HOSTILE = {HOSTILE!r}
+print("hello from the module")
+
+
+def law(inputs):
+    out = paper_law(inputs)
+    return LawOutput(out.u * ca.SX(float("nan")), out.diagnostics, out.c_dot)
+
+
+# every gain's unit and doc, and a bound of -inf (it ended in gcc's errors, written as a bare inf)
+GAINS = tuple(replace(g, unit=HOSTILE, doc=HOSTILE, low=-math.inf) for g in PAPER_GAINS)
+CONTROLLER = Controller(name="evil_law", description=HOSTILE, gains=GAINS, states=(), law=law)
+'''
+
+
 @pytest.fixture(scope="module")
 def hostile(root, tmp_path_factory):
-    """An arm file and a controller module whose every text field is HOSTILE, built into a fresh
-    cache through the command line, and firmware units written from a scenario whose file name
-    has a trigraph, a star, a backslash, quotes and a newline (a file name has no '/')."""
+    """An arm file and a controller module whose every text field is HOSTILE, whose law's output is
+    NaN and which prints at import; the pair built into a fresh cache by its first use, a
+    verify-gains with --json; a run; and firmware units written from a scenario whose file name has
+    a trigraph, a star, a backslash, quotes and a newline (a file name has no '/')."""
     folder = tmp_path_factory.mktemp("hostile")
     arm = (root / "arms" / "paper.toml").read_text()
     line = f"description = {json.dumps(HOSTILE, ensure_ascii=False)}"  # a TOML basic string
     arm = re.sub(r"(?m)^description = .*$", lambda _: line, arm, count=1)
     (folder / "evil_arm.toml").write_text(arm)
-    law = LAW.replace("my_law", "evil_law")
-    law = law.replace('description="the paper\'s law, as a user module"', f"description={HOSTILE!r}")
-    # every gain's unit and doc, and a bound of -inf (it ended in gcc's errors, written as a bare inf)
-    law = law.replace(
-        "gains=PAPER_GAINS", "gains=tuple(replace(g, unit=HOSTILE, doc=HOSTILE, low=-math.inf) for g in PAPER_GAINS)"
-    )
-    law = f"import math\nfrom dataclasses import replace\nHOSTILE = {HOSTILE!r}\n" + law
-    (folder / "evil_law.py").write_text(law)
+    (folder / "evil_law.py").write_text(EVIL_LAW)
     scenario = folder / 'run ??= * \\ "q" \n é.toml'
     scenario.write_text(user_scenario(root, "evil_arm.toml", "evil_law.py", 1.0))
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"} | {"AERIALMANIP_CG_CACHE": str(folder / "cache")}
-    done = cli(["build", scenario.name], folder, env)
-    assert done.returncode == 0, done.stderr
+    verdict = cli(["verify-gains", scenario.name, "--budget", "16", "--json", "--quiet"], folder, env)
+    run = cli(["simulate", scenario.name, "--out", "run", "--no-plots", "--quiet"], folder, env)
     units = folder / "units $(touch pwned) 'q'"
     done = cli(["firmware", scenario.name, "--out", units], folder, env)
     assert done.returncode == 0, done.stderr
-    return {"folder": folder, "env": env, "units": units, "firmware": done.stdout, "scenario": scenario}
+    return {"folder": folder, "env": env, "units": units, "firmware": done.stdout, "scenario": scenario,
+            "verdict": verdict, "run": run}  # fmt: skip
 
 
 def test_text_from_a_users_files_reaches_the_c_only_as_literals_and_comments(hostile, monkeypatch):
@@ -416,49 +434,39 @@ def test_a_module_that_ends_the_process_is_named_and_leaves_nothing(tmp_path, ca
     assert "exited with status 0" in err
 
 
-NAN_LAW = '''"""The paper's law with NaN thrust, and a print at import."""
-import casadi as ca
-
-from aerialmanip_cg.controllers import PAPER_GAINS, Controller, LawOutput, paper_law
-
-print("hello from the module")
-
-
-def law(inputs):
-    out = paper_law(inputs)
-    return LawOutput(out.u * ca.SX(float("nan")), out.diagnostics, out.c_dot)
+def test_a_modules_prints_go_to_stderr_never_into_json(hostile):
+    """The module printed at import, on the pair's first use: into --json's stdout, before."""
+    verdict = hostile["verdict"]
+    json.loads(verdict.stdout)
+    assert "hello from the module" in verdict.stderr and "hello" not in verdict.stdout
 
 
-CONTROLLER = Controller(name="nan_law", description="NaN out", gains=PAPER_GAINS, states=(), law=law)
-'''
+def test_a_law_whose_output_is_nan_fails_the_verdict_and_says_so(hostile):
+    """It exited 2 with NumPy's "Array must not contain infs or NaNs". The run's state stops being
+    finite, and its summary is still strict JSON."""
+    verdict = hostile["verdict"]
+    assert verdict.returncode == 1, verdict.stderr
+    record = json.loads(verdict.stdout)
+    assert record["verdict"].startswith("FAIL") and "NaN" in record["verdict"]
+    run = hostile["run"]
+    text = (hostile["folder"] / "run" / "summary.json").read_text()
+    data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert run.returncode == 1 and data["status"]["ok"] is False, run.stderr
+    assert "NaN" not in text and "Infinity" not in text
 
 
-def test_a_namespaced_urdf_a_printing_module_and_a_nan_law(tmp_path, capsys, monkeypatch, root):
-    """Three probes on one pair. A URDF with <drake:...> and <gazebo> tags, their namespace not
-    declared, is read with nothing printed. A module's print at import goes to stderr, never into
-    --json output. A law whose output is NaN fails the verdict and says so (it exited 2 with
-    NumPy's "Array must not contain infs or NaNs")."""
+def test_a_urdf_with_another_tools_namespaced_tags_is_read_without_a_word(tmp_path, capsys):
+    """<drake:...> and <gazebo> tags, their namespace not declared: the parser's complaint was
+    printed first, and such a file was read only by the parser's recovery mode."""
+    from derive import urdf_import
+
     urdf = GOOD_URDF.replace(
         '<link name="tip"/>', '<link name="tip"/><drake:collision_filter_group name="g"/><gazebo reference="l1"/>'
     )
-    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
     (tmp_path / "robot.urdf").write_text(urdf)
-    (tmp_path / "nan_law.py").write_text(NAN_LAW)
-    (tmp_path / "s.toml").write_text(user_scenario(root, "robot.urdf", "nan_law.py", 1.0))
-    code, out, err = run_cli(["verify-gains", tmp_path / "s.toml", "--budget", "16", "--json", "--quiet"], capsys)
-    assert code == 1, err
-    record = json.loads(out)
-    assert "hello from the module" in err and "drake" not in err and "Namespace" not in err, err
-    assert "NaN" in record["verdict"]
-    code, out, err = run_cli(["verify-gains", tmp_path / "s.toml", "--budget", "16", "--quiet"], capsys)
-    assert code == 1 and "Traceback" not in err, err
-    assert "Verdict: FAIL" in out and "NaN" in out
-    # The run's state stops being finite: its summary is still strict JSON, the values noted.
-    code, _, err = run_cli(["simulate", tmp_path / "s.toml", "--out", tmp_path / "o", "--no-plots", "--quiet"], capsys)
-    text = (tmp_path / "o" / "summary.json").read_text()
-    data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
-    assert code == 1 and data["status"]["ok"] is False, err
-    assert "NaN" not in text and "Infinity" not in text
+    assert urdf_import.main([str(tmp_path / "robot.urdf"), "robot"]) == 0
+    out, err = capsys.readouterr()
+    assert err == "" and "axis = [0.0, 1.0, 0.0]" in out
 
 
 # --- the command line -----------------------------------------------------------------------------
