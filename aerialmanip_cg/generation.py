@@ -83,7 +83,7 @@ def _run(request: dict) -> dict:
 
     codegen = pairs.require_codegen()
     arm, controller = _unsource(request["arm"]), _unsource(request["controller"])
-    description, links = pairs.arm_description(arm)
+    description, described = pairs.arm_description(arm)
     law = pairs.controller_of(controller)
     if request["announce"]:
         print(request["announce"], file=sys.stderr, flush=True)
@@ -92,7 +92,7 @@ def _run(request: dict) -> dict:
     try:
         if request["what"] == "pair":
             codegen.write_standalone(description, law, out, request["jobs"], sources, request["piece"])
-            return {"links": links}
+            return {"described": described}
         from derive.firmware import UnitDefaults, params_fields
 
         d = request["defaults"]

@@ -235,8 +235,9 @@ def require_codegen():
 
 
 def arm_description(arm: Source):
-    """The derive.arms.ArmDescription of the arm, and the URDF's link inertials (or None). A user's
-    file is read where the pair is generated (aerialmanip_cg/generation.py)."""
+    """The derive.arms.ArmDescription of the arm, and what a URDF describes of the plant (None for
+    an arm file): p_b and l (m), and the links' inertials or None (derive.urdf_import.described).
+    A user's file is read where the pair is generated (aerialmanip_cg/generation.py)."""
     from derive import arms
 
     if arm.shipped:
@@ -259,7 +260,7 @@ def arm_description(arm: Source):
     with tempfile.TemporaryDirectory() as tmp:
         copy = _copy(arm, Path(tmp))
         try:
-            return urdf_import.import_arm(copy, arm.name)[0], urdf_import.link_inertials(copy)
+            return urdf_import.described(copy, arm.name)
         except arms.ArmError as exc:
             raise PairError(str(exc).replace(str(copy), str(arm.path))) from None
 
@@ -370,7 +371,7 @@ def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path)
             "piece": piece,
             "arm_source": arm.label,
             "controller_source": controller.label,
-            "links": reply["links"],
+            "described": reply["described"],
             "parts": key_parts(arm, controller, piece) | {"arm": arm.sha256(), "controller": controller.sha256()},
             "seconds": {"generate": round(generated, 2), "total": round(time.perf_counter() - start, 2)},
         }
@@ -491,11 +492,12 @@ def reference(kind: str, name: str) -> str:
     return str(s.path) if s is not None else name
 
 
-def links(arm: str) -> dict | None:
-    """The link inertials a URDF arm's build read ([plant.links] when a scenario gives none)."""
+def described(arm: str) -> tuple[dict, str] | None:
+    """What a URDF arm's file describes of the plant, as its build read it (p_b, l, links), and the
+    file; None for any other arm. A scenario takes these values from it (scenario.py)."""
     for served in SERVED.values():
-        if served.arm.name == arm and served.record.get("links"):
-            return served.record["links"]
+        if served.arm.name == arm and served.record.get("described"):
+            return served.record["described"], served.arm.label
     return None
 
 

@@ -730,14 +730,73 @@ def _built(t: _Table, make):
         raise ScenarioError(msg) from None
 
 
-def _plant(t: _Table, base: Plant | None = None) -> Plant:
+def _plant(t: _Table, base: Plant | None = None, described: tuple[dict, str] | None = None) -> Plant:
     """[plant], or with base the [controller_model] table: any subset of the [plant] keys, the
-    others taken from base."""
+    others taken from base. described: what the arm's URDF describes of the plant, and the file
+    (pairs.described): those values come from it (_described)."""
     keys = [f.name for f in fields(Plant)]
     defaults = {k: getattr(base, k) for k in keys} if base is not None else {"g": G_DEFAULT}
-    plant = _built(t, lambda: Plant(**{k: t.get(k, defaults.get(k, _REQUIRED)) for k in keys}))
+    file, where = described if described is not None else ({}, "")
+
+    def value(k: str):
+        return _described(t, k, file[k], where) if k in file else t.get(k, defaults.get(k, _REQUIRED))
+
+    plant = _built(t, lambda: Plant(**{k: value(k) for k in keys}))
     t.done()
     return plant
+
+
+def _links(t: _Table, described: tuple[dict, str] | None) -> "_Table | None":
+    """[plant.links], or the inertials of the arm's URDF: a table that gives the same is taken,
+    one that gives others is refused unless it is [plant.links_override] (_described)."""
+    file = described[0].get("links") if described is not None else None
+    if "links_override" in t.data:
+        if file is None or "links" in t.data:
+            raise ScenarioError(
+                f"{t.where[:-1]}.links_override] overrides a URDF's link inertials, and "
+                + ("this arm's file gives none: write [plant.links]" if file is None else "[plant.links] is given too")
+            )
+        return t.table("links_override")
+    if file is None:
+        refused = described[0].get("links_refused") if described is not None else None
+        if refused and "links" not in t.data:
+            raise ScenarioError(refused)
+        return t.table("links", None) if "links" in t.data else None
+    from_file = _Table(file, f"{described[1]} (its links' inertials)")
+    if "links" in t.data:
+        given = t.table("links")
+        if set(given.data) != set(file) or not all(_same(given.data[k], file[k]) for k in file):
+            raise ScenarioError(
+                f"{given.where}: {given.data} but {described[1]} gives {file} (the URDF describes the links): leave "
+                "the table out to take the file's, or name it [plant.links_override] to fly others"
+            )
+    return from_file
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Whether two values of a table are equal numbers to rounding (of the same shape)."""
+    try:
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-9, atol=1e-12))
+
+
+def _described(t: _Table, key: str, value: Any, where: str) -> Any:
+    """A value the arm's URDF (where) describes: taken from it where the table leaves it out or
+    gives the same; the table's '<key>_override' where it has one; refused, with both values,
+    where it gives another. A URDF's geometry is never replaced without a word."""
+    override = f"{key}_override"
+    if override in t.data:
+        if key in t.data:
+            raise ScenarioError(f"{t.where}: give '{key}' or '{override}', not both")
+        return t.get(override)
+    if key in t.data and not _same(t.get(key), value):
+        raise ScenarioError(
+            f"{t.where}: '{key}' = {t.get(key)!r} but {where} gives {value} (the URDF describes the arm): leave "
+            f"'{key}' out to take the file's, or write '{override}' to fly another value"
+        )
+    return value
 
 
 def _fields(t: _Table, cls, required: tuple[str, ...] = ()) -> dict:
@@ -812,9 +871,8 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     sections = {
         key: top.table(key, {} if key == "gains" else _REQUIRED) for key in ("plant", "gains", "limits", "reference")
     }
-    links = sections["plant"].table("links", None) if "links" in sections["plant"].data else None
-    if links is None and pairs.links(arm) is not None:  # a URDF arm's inertials
-        links = _Table(pairs.links(arm), f"{source} [plant.links] (from the URDF)")
+    described = pairs.described(arm)
+    links = _links(sections["plant"], described)
     rotors = top.table("rotors", None) if "rotors" in data else None
     sensing = top.table("sensing", None) if "sensing" in data else None
     model = top.table("controller_model", {})
@@ -823,7 +881,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     simulation = top.table("simulation", {"duration": 20.0})
     declared = {key: top.table(key, {}).data for key in ("uncertainty", "requirements")}
     top.done()
-    plant = _plant(sections["plant"])
+    plant = _plant(sections["plant"], described=described)
     return Scenario(
         name=check_name(name),
         plant=plant,

@@ -214,8 +214,8 @@ def link_inertials(path: Path, base: str | None = None, tip: str | None = None) 
             I_base = R @ np.asarray(inertial.inertia, dtype=float) @ R.T
             if np.abs(I_base - np.diag(np.diag(I_base))).max() > 1e-9 * max(np.abs(I_base).max(), 1e-300):
                 raise ArmError(
-                    f"{path}: link '{joint.child}''s inertia is not diagonal in the arm's link frame: "
-                    "give [plant.links] in the scenario"
+                    f"{path}: link '{joint.child}''s inertia is not diagonal in the arm's link frame, which the truth "
+                    "plant takes: give [plant.links] in the scenario"
                 )
             centre = T[:3, 3] + T[:3, :3] @ origin[:3, 3]
             mass.append(float(inertial.mass))
@@ -225,6 +225,17 @@ def link_inertials(path: Path, base: str | None = None, tip: str | None = None) 
     if not any(mass):
         return None
     return {"mass": mass, "com": com, "inertia": inertia}
+
+
+def described(path: Path, name: str, base: str | None = None, tip: str | None = None):
+    """(ArmDescription, what the file describes of the plant): p_b and l (m) as lists, and
+    "links", the links' inertials as [plant.links] takes them (link_inertials), or None."""
+    description, p_b, lengths = import_arm(path, name, base, tip)
+    plant = {"p_b": [float(v) for v in p_b], "l": [float(v) for v in lengths]}
+    try:
+        return description, plant | {"links": link_inertials(path, base, tip)}
+    except ArmError as exc:  # inertials the truth plant cannot take yet: a scenario gives its own
+        return description, plant | {"links": None, "links_refused": str(exc)}
 
 
 def arm_toml(description: ArmDescription, p_b: np.ndarray, lengths: np.ndarray) -> str:

@@ -1,0 +1,96 @@
+"""A URDF as its author wrote it: the file is the source of truth for what it describes.
+
+The arm here is the tracker's hand-written one: a yaw joint at (0, 0, 0.625) m, then two joints
+about y, links of 0.2, 0.75 and 0.75 m. A scenario that names it flew the scenario's own [plant]
+p_b and l (the default's 0.1/0.2/0.2 m at (0.1, 0.1, 0)) without a word."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import run_cli
+from test_pairs import user_scenario
+
+import aerialmanip_cg as am
+
+pytest.importorskip("casadi", reason="the codegen extra (the suite installs it)")
+
+TUTORIAL = """<?xml version="1.0"?>
+<robot name="tutorial_arm">
+  <link name="base"/>
+  <link name="shoulder"><inertial><origin xyz="0 0 0.1"/><mass value="0.05"/>
+    <inertia ixx="2e-4" ixy="0" ixz="0" iyy="2e-4" iyz="0" izz="1e-5"/></inertial></link>
+  <link name="upper"><inertial><origin xyz="0.375 0 0"/><mass value="0.08"/>
+    <inertia ixx="1e-5" ixy="0" ixz="0" iyy="3.75e-3" iyz="0" izz="3.75e-3"/></inertial></link>
+  <link name="fore"><inertial><origin xyz="0.375 0 0"/><mass value="0.06"/>
+    <inertia ixx="1e-5" ixy="0" ixz="0" iyy="2.8e-3" iyz="0" izz="2.8e-3"/></inertial></link>
+  <link name="hand"/>
+  <joint name="yaw" type="revolute"><parent link="base"/><child link="shoulder"/>
+    <origin xyz="0 0 0.625"/><axis xyz="0 0 1"/><limit effort="5" velocity="3" lower="-3.1" upper="3.1"/></joint>
+  <joint name="shoulder_pitch" type="revolute"><parent link="shoulder"/><child link="upper"/>
+    <origin xyz="0 0 0.2"/><axis xyz="0 1 0"/><limit effort="5" velocity="3" lower="-3.1" upper="3.1"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/>
+    <origin xyz="0.75 0 0"/><axis xyz="0 1 0"/><limit effort="5" velocity="3" lower="-3.1" upper="3.1"/></joint>
+  <joint name="wrist" type="fixed"><parent link="fore"/><child link="hand"/><origin xyz="0.75 0 0"/></joint>
+</robot>
+"""
+P_B, L = [0.0, 0.0, 0.625], [0.2, 0.75, 0.75]
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory, root):
+    folder = tmp_path_factory.mktemp("tutorial")
+    (folder / "tutorial_arm.urdf").write_text(TUTORIAL)
+    text = user_scenario(root, "tutorial_arm.urdf", None, 1.0)
+    (folder / "given.toml").write_text(text)  # the default's [plant] p_b and l, as the tracker's user had it
+    (folder / "taken.toml").write_text(re.sub(r"(?m)^(p_b|l) = .*\n", "", text))
+    override = text.replace("p_b = [", "p_b_override = [", 1)
+    (folder / "override.toml").write_text(re.sub(r"(?m)^l = .*\n", "", override))
+    return folder
+
+
+def test_a_scenario_that_gives_other_geometry_is_refused_with_both_values(folder, capsys, monkeypatch):
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(folder / "cache"))
+    code, _, err = run_cli(["build", folder / "given.toml"], capsys)
+    assert code == 2, err
+    line = err.strip().splitlines()[-1]
+    assert "'p_b' = [0.1, 0.1, 0.0] but" in line and "tutorial_arm.urdf gives [0.0, 0.0, 0.625]" in line
+    assert "p_b_override" in line
+
+
+def test_left_out_the_files_geometry_and_inertials_are_taken(folder, monkeypatch):
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(folder / "cache"))
+    s = am.load_scenario(folder / "taken.toml")
+    np.testing.assert_allclose(s.plant.p_b, P_B, atol=1e-12)
+    np.testing.assert_allclose(s.plant.l, L, atol=1e-12)
+    np.testing.assert_allclose(s.links.mass, [0.05, 0.08, 0.06])
+    np.testing.assert_allclose(s.links.com, [0.5, 0.5, 0.5])
+    o = am.load_scenario(folder / "override.toml")
+    np.testing.assert_allclose(o.plant.p_b, [0.1, 0.1, 0.0])  # the override flies
+    np.testing.assert_allclose(o.plant.l, L, atol=1e-12)
+
+
+def test_links_that_differ_from_the_files_need_the_override_table(folder, capsys, monkeypatch):
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(folder / "cache"))
+    text = (folder / "taken.toml").read_text()
+    (folder / "links.toml").write_text(text + "\n[plant.links]\nmass = [0.1, 0.1, 0.1]\n")
+    code, _, err = run_cli(["simulate", folder / "links.toml", "--out", folder / "o", "--quiet"], capsys)
+    assert code == 2 and "[plant.links_override]" in err and "tutorial_arm.urdf gives" in err, err
+    (folder / "links.toml").write_text(text + "\n[plant.links_override]\nmass = [0.1, 0.1, 0.1]\n")
+    s = am.load_scenario(folder / "links.toml")
+    np.testing.assert_allclose(s.links.mass, [0.1, 0.1, 0.1])
+
+
+def test_a_scenario_written_back_reads_back(folder, monkeypatch, tmp_path):
+    """What the toolkit writes for such a scenario (a counterexample, a tuned design) gives the
+    file's own values, which are taken."""
+    from aerialmanip_cg.scenario import scenario_toml
+
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(folder / "cache"))
+    s = am.load_scenario(folder / "taken.toml")
+    path = Path(folder / "again.toml")
+    path.write_text(scenario_toml(s, "written back"))
+    again = am.load_scenario(path)
+    np.testing.assert_array_equal(again.plant.p_b, s.plant.p_b)
+    np.testing.assert_array_equal(again.links.mass, s.links.mass)
