@@ -186,55 +186,136 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
     return description, positions[0], lengths
 
 
-def link_inertials(path: Path, base: str | None = None, tip: str | None = None) -> dict | None:
-    """[plant.links] from the URDF: each revolute joint's child link's mass, centre of mass (the
-    fraction of the link's length along its direction) and principal moments in the arm's link
-    frame at q = 0; None when the chain's links carry no mass. ArmError when an inertia is not
-    diagonal in that frame (a scenario must then give [plant.links] itself)."""
-    urdf = read(path)
-    links = {link.name: link for link in urdf.robot.links}
-    description, p_b, lengths = import_arm(path, Path(path).stem, base, tip)
-    if base is None:
-        base = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})[0]
-    T = np.eye(4)
-    mass, com, inertia = [], [], []
-    k = 0
-    for joint in _chain(urdf, base, tip):
-        T = T @ _origin(joint)
-        if joint.type not in REVOLUTE:
+def _root(urdf: yourdfpy.URDF, path) -> str:
+    roots = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})
+    if len(roots) != 1:
+        raise ArmError(f"{path}: the joints have {len(roots)} root links {roots}: name the base with --base")
+    return roots[0]
+
+
+def _poses(urdf: yourdfpy.URDF, base: str) -> dict[str, np.ndarray]:
+    """Every link's frame below base, in base's frame, with every joint at its zero."""
+    below: dict[str, list] = {}
+    for joint in urdf.robot.joints:
+        below.setdefault(joint.parent, []).append(joint)
+    poses, todo = {base: np.eye(4)}, [base]
+    while todo:
+        link = todo.pop()
+        for joint in below.get(link, []):
+            poses[joint.child] = poses[link] @ _origin(joint)
+            todo.append(joint.child)
+    return poses
+
+
+def _descendants(urdf: yourdfpy.URDF, link: str) -> set[str]:
+    """link and every link below it."""
+    below: dict[str, list[str]] = {}
+    for joint in urdf.robot.joints:
+        below.setdefault(joint.parent, []).append(joint.child)
+    out, todo = set(), [link]
+    while todo:
+        name = todo.pop()
+        out.add(name)
+        todo += below.get(name, [])
+    return out
+
+
+def _lumped(urdf: yourdfpy.URDF, poses: dict, names: set[str]) -> tuple[float, np.ndarray, np.ndarray]:
+    """Mass, centre (base frame) and inertia about that centre (base frame) of these links as one
+    rigid body at the joints' zeros."""
+    masses, centres, inertias = [], [], []
+    for link in urdf.robot.links:
+        if link.name not in names or link.inertial is None or not link.inertial.mass:
             continue
-        inertial = links[joint.child].inertial
+        origin = link.inertial.origin if link.inertial.origin is not None else np.eye(4)
+        T = poses[link.name] @ origin
+        masses.append(float(link.inertial.mass))
+        centres.append(T[:3, 3])
+        inertias.append(T[:3, :3] @ np.asarray(link.inertial.inertia, dtype=float) @ T[:3, :3].T)
+    total = sum(masses)
+    if not total:
+        return 0.0, np.zeros(3), np.zeros((3, 3))
+    centre = sum(m * c for m, c in zip(masses, centres, strict=True)) / total
+    inertia = sum(
+        own + m * (np.dot(c - centre, c - centre) * np.eye(3) - np.outer(c - centre, c - centre))
+        for m, c, own in zip(masses, centres, inertias, strict=True)
+    )
+    return total, centre, inertia
+
+
+def _link_inertials(path, urdf, poses, groups, description, joints_at, lengths) -> dict | None:
+    """[plant.links] of the three links' rigid groups, or None when they carry no mass. ArmError
+    where the truth plant cannot take a group yet: a centre off its link's line or beyond its
+    ends, or an inertia that is not diagonal in the link's frame (the scenario then gives
+    [plant.links], and the message says so)."""
+    mass, com, inertia = [], [], []
+    for k, names in enumerate(groups):
+        m, centre, tensor = _lumped(urdf, poses, names)
         d, length = np.array(description.directions[k]), lengths[k]
-        joint_at = T[:3, 3]
-        if inertial is None or not inertial.mass:
+        if not m:
             mass.append(0.0), com.append(0.5), inertia.append([0.0, 0.0, 0.0])
-        else:
-            origin = inertial.origin if inertial.origin is not None else np.eye(4)
-            R = T[:3, :3] @ origin[:3, :3]
-            I_base = R @ np.asarray(inertial.inertia, dtype=float) @ R.T
-            if np.abs(I_base - np.diag(np.diag(I_base))).max() > 1e-9 * max(np.abs(I_base).max(), 1e-300):
-                raise ArmError(
-                    f"{path}: link '{joint.child}''s inertia is not diagonal in the arm's link frame, which the truth "
-                    "plant takes: give [plant.links] in the scenario"
-                )
-            centre = T[:3, 3] + T[:3, :3] @ origin[:3, 3]
-            mass.append(float(inertial.mass))
-            com.append(float(np.clip(np.dot(centre - joint_at, d) / length, 0.0, 1.0)))
-            inertia.append([float(v) for v in np.diag(I_base)])
-        k += 1
-    if not any(mass):
-        return None
-    return {"mass": mass, "com": com, "inertia": inertia}
+            continue
+        along = float(np.dot(centre - joints_at[k], d))
+        off = float(np.linalg.norm(centre - joints_at[k] - along * d))
+        what = f"{path}: link {k + 1} ({', '.join(sorted(names))})"
+        if off > 1e-9 * length or not -1e-9 <= along / length <= 1 + 1e-9:
+            raise ArmError(
+                f"{what} has its centre of mass {off:.3g} m off its line, at {along / length:.3g} of its length, "
+                "which the truth plant does not take yet: give [plant.links] in the scenario"
+            )
+        if np.abs(tensor - np.diag(np.diag(tensor))).max() > 1e-9 * max(np.abs(tensor).max(), 1e-300):
+            raise ArmError(
+                f"{what} has an inertia that is not diagonal in the arm's link frame, which the truth plant does not "
+                "take yet: give [plant.links] in the scenario"
+            )
+        mass.append(m), com.append(float(np.clip(along / length, 0.0, 1.0)))
+        inertia.append(np.diag(tensor).tolist())
+    return {"mass": mass, "com": com, "inertia": inertia} if any(mass) else None
+
+
+def link_inertials(path: Path, base: str | None = None, tip: str | None = None) -> dict | None:
+    """[plant.links] from the URDF (described)."""
+    return described(path, Path(path).stem, base, tip)[1]["links"]
 
 
 def described(path: Path, name: str, base: str | None = None, tip: str | None = None):
-    """(ArmDescription, what the file describes of the plant): p_b and l (m) as lists, and
-    "links", the links' inertials as [plant.links] takes them (link_inertials), or None."""
+    """(ArmDescription, what the file describes of the plant): p_b and l (m), "links", the three
+    links' inertials as [plant.links] takes them, or None, and, where the vehicle body carries mass,
+    its M and J_uav (kg, kg m^2), and, where the end-effector's links do, m. The vehicle body is
+    the base link and every link outside the
+    arm, rigid at their joints' zeros (rotors, legs, sensors); p is its centre of mass, so p_b is
+    measured from it. Link i is its joint's child with the links fixed to it. What the truth plant
+    cannot take yet is refused in "links_refused" (a scenario then gives [plant.links])."""
     description, p_b, lengths = import_arm(path, name, base, tip)
-    plant = {"p_b": [float(v) for v in p_b], "l": [float(v) for v in lengths]}
+    urdf = read(path)
+    base = base or _root(urdf, path)
+    joints = _chain(urdf, base, tip)
+    poses = _poses(urdf, base)
+    revolute = [j for j in joints if j.type in REVOLUTE]
+    tip_links = _descendants(urdf, joints[-1].child)
+    later = [_descendants(urdf, j.child) for j in revolute[1:]] + [tip_links]
+    groups = [_descendants(urdf, j.child) - rest for j, rest in zip(revolute, later, strict=True)]
+    joints_at = [(poses[j.parent] @ _origin(j))[:3, 3] for j in revolute]
+    M, centre, J = _lumped(urdf, poses, set(poses) - _descendants(urdf, revolute[0].child))
+    plant = {"p_b": [float(v) for v in np.asarray(p_b) - centre], "l": [float(v) for v in lengths]}
+    if M:
+        plant |= {"M": M, "J_uav": J.tolist()}
     try:
-        return description, plant | {"links": link_inertials(path, base, tip)}
-    except ArmError as exc:  # inertials the truth plant cannot take yet: a scenario gives its own
+        m_tip, centre_tip, inertia_tip = _lumped(urdf, poses, tip_links)
+        if m_tip:
+            # The end-effector is the point mass m at the tip: so it is when its links' centre is
+            # there and their inertia about it nil (the toolkit's own export).
+            at = poses[joints[-1].child][:3, 3]
+            if np.linalg.norm(centre_tip - at) > 1e-9 * lengths[2] or np.abs(inertia_tip).max() > 1e-12:
+                raise ArmError(
+                    f"{path}: the end-effector's links ({', '.join(sorted(tip_links))}) carry {m_tip:.4g} kg off the "
+                    "tip or with an inertia of their own, which the truth plant does not take yet (its end-effector "
+                    "is the point mass m at the tip): give [plant.links] in the scenario"
+                )
+            plant["m"] = m_tip
+        links = _link_inertials(path, urdf, poses, groups, description, joints_at, lengths)
+        return description, plant | {"links": links}
+    except ArmError as exc:
         return description, plant | {"links": None, "links_refused": str(exc)}
 
 

@@ -94,3 +94,27 @@ def test_a_scenario_written_back_reads_back(folder, monkeypatch, tmp_path):
     again = am.load_scenario(path)
     np.testing.assert_array_equal(again.plant.p_b, s.plant.p_b)
     np.testing.assert_array_equal(again.links.mass, s.links.mass)
+
+
+@pytest.mark.parametrize("name", ["default", "truth", "hanging"])
+def test_the_export_reads_back_as_the_same_vehicle(name, tmp_path):
+    """to_urdf of a scenario, read as a URDF arm is: the same p_b and l, M, J_uav and m (the body
+    link's and the end-effector's inertials), the same links (another writer, aerialmanip_cg/urdf.py)."""
+    from dataclasses import replace
+
+    from aerialmanip_cg.urdf import to_urdf
+    from derive.urdf_import import described
+
+    s = am.load_scenario(name)
+    if s.links is None:
+        s = replace(s, links=am.load_scenario("truth").links)
+    (tmp_path / "vehicle.urdf").write_text(to_urdf(s))
+    _, got = described(tmp_path / "vehicle.urdf", "vehicle")
+    np.testing.assert_allclose(got["p_b"], s.plant.p_b, atol=1e-12)
+    np.testing.assert_allclose(got["l"], s.plant.l, rtol=1e-12)
+    np.testing.assert_allclose(got["J_uav"], s.plant.J_uav, rtol=1e-12)
+    assert got["M"] == pytest.approx(s.plant.M, rel=1e-12) and got["m"] == pytest.approx(s.plant.m, rel=1e-12)
+    np.testing.assert_allclose(got["links"]["mass"], s.links.mass, rtol=1e-12)
+    np.testing.assert_allclose(got["links"]["com"], s.links.com, rtol=1e-9)
+    moments = s.links.moments(s.link_lengths, s.link_directions)
+    np.testing.assert_allclose(got["links"]["inertia"], moments, rtol=1e-9, atol=1e-15)
