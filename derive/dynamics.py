@@ -274,7 +274,10 @@ def _check_structured_form(model: LagrangianModel, n_points: int) -> None:
     mass_, rhs_ = ca.mtimes([T.T, D, T]), bm.sx(model.b) - ca.mtimes([T.T, D, bm.sx(model.T_dot_xdot)])
     check = ca.Function("check", [x_, u_, w_, plant_], [mass_, rhs_, bm.rhs()[9:18]])
     rng = np.random.default_rng(20200430)
-    for _ in range(n_points):
+    checked = 0
+    for _ in range(20 * n_points):
+        if checked == n_points:
+            break
         x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.6, 0.6, 3), rng.uniform(-1, 1, 3) + [0, 0.4, 1.2]])
         x = np.concatenate([x, rng.uniform(-1, 1, 9)])
         u, w = rng.uniform(-2, 2, 7), rng.uniform(-1, 1, 9)
@@ -296,7 +299,12 @@ def _check_structured_form(model: LagrangianModel, n_points: int) -> None:
             ]
         )
         mass, rhs, got = (np.asarray(v, dtype=float) for v in check(x, u, w, plant))
+        if np.linalg.cond(mass) > 1e6:
+            continue  # near a singular J both sides lose digits to it: the point tells nothing
+        checked += 1
         expected = np.linalg.solve(mass, rhs.ravel())
         got = got.ravel()
         if not np.allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max()):
             raise AssertionError(f"structured accelerations disagree with Lagrange's equations at x = {x}")
+    if checked < n_points:
+        raise AssertionError(f"only {checked} of {n_points} random states were away from a singular J")
