@@ -763,6 +763,29 @@ def _firmware(args) -> int:
     return EXIT_OK
 
 
+def _arm(args) -> int:
+    import json
+
+    from aerialmanip_cg import arms
+
+    path = Path(args.file)
+    if path.suffix not in arms.SUFFIXES:
+        raise ValueError(f"{path}: an arm is an arm file (.toml) or a URDF (.urdf)")
+    arm = arms.report(path, args.base, args.tip, args.tip_offset, args.lengths, args.p_b)
+    print(json.dumps(arm, indent=2, allow_nan=False) if args.json else arms.text(arm))
+    return EXIT_OK
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if value != value or abs(value) == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return value
+
+
 def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg import __version__
     from aerialmanip_cg.gains.certificate import BETA, RISK
@@ -912,6 +935,18 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     w.add_argument("--out", required=True, help="folder for the units (<prefix>_controller.{h,c}, double and float)")
     w.set_defaults(handler=_firmware)
+    m = sub.add_parser("arm", help="what the toolkit makes of an arm file or a URDF: chain, plant values, a pose in Q")
+    m.add_argument("file", help="an arm file (.toml) or a URDF (.urdf)")
+    m.add_argument("--base", metavar="LINK", help="the URDF link the arm is mounted on (default: the root)")
+    m.add_argument("--tip", metavar="LINK", help="the URDF link of the end-effector (default: the chain's leaf)")
+    m.add_argument(
+        "--tip-offset", type=_finite_float, nargs=3, metavar=("X", "Y", "Z"),
+        help="the end-effector in the tip link's frame (m), for a tip link with no fixed joint after it",
+    )  # fmt: skip
+    m.add_argument("--lengths", type=_finite_float, nargs=3, metavar="L", help="an arm file's l1 l2 l3 (m)")
+    m.add_argument("--p-b", type=_finite_float, nargs=3, metavar="P", help="an arm file's joint 1, body frame (m)")
+    m.add_argument("--json", action="store_true", help="machine-readable output")
+    m.set_defaults(handler=_arm)
     return p
 
 

@@ -125,13 +125,13 @@ def parse(name: str, data: dict, where: str = "") -> ArmDescription:
     return arm
 
 
-def jacobian(arm: ArmDescription, q, lengths=(1.0, 1.0, 1.0)):
-    """J(q) of the chain (module docstring) in floating point, the arm's lengths by its length
-    symbols: column i is (F_(i-1) a_i) x (p_e - joint i)."""
+def forward(arm: ArmDescription, q, lengths=(1.0, 1.0, 1.0), p_b=(0.0, 0.0, 0.0)):
+    """(f_kin(q), J(q)) of the chain (module docstring) in floating point, l1, l2, l3 given in
+    that order: column i of J is (F_(i-1) a_i) x (p_e - joint i)."""
     import numpy as np
 
     length = dict(zip(LENGTHS, lengths, strict=True))
-    F, joint, axes, joints = np.eye(3), np.zeros(3), [], []
+    F, joint, axes, joints = np.eye(3), np.asarray(p_b, dtype=float), [], []
     for i in range(3):
         a = np.array(arm.axes[i]) / np.linalg.norm(arm.axes[i])
         axes.append(F @ a)
@@ -139,7 +139,28 @@ def jacobian(arm: ArmDescription, q, lengths=(1.0, 1.0, 1.0)):
         K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
         F = F @ (np.eye(3) + math.sin(q[i]) * K + (1 - math.cos(q[i])) * K @ K)
         joint = joint + F @ np.array(arm.directions[i]) * length[arm.lengths[i]]
-    return np.column_stack([np.cross(w, joint - j) for w, j in zip(axes, joints, strict=True)])
+    return joint, np.column_stack([np.cross(w, joint - j) for w, j in zip(axes, joints, strict=True)])
+
+
+def jacobian(arm: ArmDescription, q, lengths=(1.0, 1.0, 1.0)):
+    """J(q) of the chain (forward)."""
+    return forward(arm, q, lengths)[1]
+
+
+def best_pose(arm: ArmDescription, lengths, p_b, steps: int = 24) -> tuple[list[float], list[float], float]:
+    """The pose of the smallest cond J on a grid of `steps` angles per joint over (-pi, pi]
+    (q, its f_kin and cond J): a pose in Q to start a scenario from."""
+    import numpy as np
+
+    best = (math.inf, None)
+    for q in np.stack(np.meshgrid(*[np.linspace(-math.pi, math.pi, steps, endpoint=False) + math.pi / steps] * 3),
+                      -1).reshape(-1, 3):  # fmt: skip
+        s = np.linalg.svd(forward(arm, q, lengths, p_b)[1], compute_uv=False)
+        cond = s[0] / s[-1] if s[-1] > 0 else math.inf
+        if cond < best[0]:
+            best = (cond, q)
+    cond, q = best
+    return [float(v) for v in q], [float(v) for v in forward(arm, q, lengths, p_b)[0]], float(cond)
 
 
 def check_rank(arm: ArmDescription, where: str) -> None:

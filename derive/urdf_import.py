@@ -143,8 +143,9 @@ def _clean(v: np.ndarray) -> list[float]:
     return [float(round(c, 12)) + 0.0 for c in v]
 
 
-def import_arm(path: Path, name: str, base: str | None = None, tip: str | None = None):
-    """(ArmDescription, p_b, lengths) of the URDF's 3-revolute chain; ArmError says what does not fit."""
+def import_arm(path: Path, name: str, base: str | None = None, tip: str | None = None, tip_offset=None):
+    """(ArmDescription, p_b, lengths) of the URDF's 3-revolute chain; ArmError says what does not
+    fit. The end-effector is the tip link's origin, or the point tip_offset (m) in its frame."""
     urdf = read(path)
     if not urdf.robot.joints:
         raise ArmError(f"{path}: has no joints; an arm is a chain of three revolute joints")
@@ -159,8 +160,11 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
     if others or len(revolute) != 3:
         kinds = [f"{j.name} ({j.type})" for j in joints]
         raise ArmError(f"{path}: needs three revolute joints and fixed ones from '{base}', got {kinds}")
-    if joints[-1].type in REVOLUTE:
-        raise ArmError(f"{path}: the tip must sit after a fixed joint, to give link 3 its length")
+    if joints[-1].type in REVOLUTE and tip_offset is None:
+        raise ArmError(
+            f"{path}: the tip link '{joints[-1].child}' is joint 3's own, so link 3 has no length: put the "
+            "end-effector in its frame with a tip offset, or end the chain at a link after a fixed joint"
+        )
     T = np.eye(4)
     positions, axes = [], []
     for joint in joints:
@@ -169,7 +173,10 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
             axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
             axes.append(T[:3, :3] @ (axis / np.linalg.norm(axis)))
             positions.append(T[:3, 3].copy())
-    positions.append(T[:3, 3].copy())
+    offset = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, dtype=float)
+    if offset.shape != (3,) or not np.isfinite(offset).all():
+        raise ArmError(f"{path}: the tip offset must be 3 finite numbers (m), got {tip_offset!r}")
+    positions.append(T[:3, 3] + T[:3, :3] @ offset)
     links = np.diff(np.array(positions), axis=0)
     lengths = np.linalg.norm(links, axis=1)
     if np.any(lengths < 1e-9):
@@ -278,7 +285,7 @@ def link_inertials(path: Path, base: str | None = None, tip: str | None = None) 
     return described(path, Path(path).stem, base, tip)[1]["links"]
 
 
-def described(path: Path, name: str, base: str | None = None, tip: str | None = None):
+def described(path: Path, name: str, base: str | None = None, tip: str | None = None, tip_offset=None):
     """(ArmDescription, what the file describes of the plant): p_b and l (m), "links", the three
     links' inertials as [plant.links] takes them, or None, and, where the vehicle body carries mass,
     its M and J_uav (kg, kg m^2), and, where the end-effector's links do, m. The vehicle body is
@@ -286,13 +293,14 @@ def described(path: Path, name: str, base: str | None = None, tip: str | None = 
     arm, rigid at their joints' zeros (rotors, legs, sensors); p is its centre of mass, so p_b is
     measured from it. Link i is its joint's child with the links fixed to it. What the truth plant
     cannot take yet is refused in "links_refused" (a scenario then gives [plant.links])."""
-    description, p_b, lengths = import_arm(path, name, base, tip)
+    description, p_b, lengths = import_arm(path, name, base, tip, tip_offset)
     urdf = read(path)
     base = base or _root(urdf, path)
     joints = _chain(urdf, base, tip)
     poses = _poses(urdf, base)
     revolute = [j for j in joints if j.type in REVOLUTE]
-    tip_links = _descendants(urdf, joints[-1].child)
+    # The end-effector's links: the tip and below it, or only below it where the tip is link 3.
+    tip_links = _descendants(urdf, joints[-1].child) - ({joints[-1].child} if tip_offset is not None else set())
     later = [_descendants(urdf, j.child) for j in revolute[1:]] + [tip_links]
     groups = [_descendants(urdf, j.child) - rest for j, rest in zip(revolute, later, strict=True)]
     joints_at = [(poses[j.parent] @ _origin(j))[:3, 3] for j in revolute]
@@ -305,7 +313,7 @@ def described(path: Path, name: str, base: str | None = None, tip: str | None = 
         if m_tip:
             # The end-effector is the point mass m at the tip: so it is when its links' centre is
             # there and their inertia about it nil (the toolkit's own export).
-            at = poses[joints[-1].child][:3, 3]
+            at = (poses[joints[-1].child] @ np.append(tip_offset if tip_offset is not None else np.zeros(3), 1))[:3]
             if np.linalg.norm(centre_tip - at) > 1e-9 * lengths[2] or np.abs(inertia_tip).max() > 1e-12:
                 raise ArmError(
                     f"{path}: the end-effector's links ({', '.join(sorted(tip_links))}) carry {m_tip:.4g} kg off the "

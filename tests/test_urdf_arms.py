@@ -118,3 +118,99 @@ def test_the_export_reads_back_as_the_same_vehicle(name, tmp_path):
     np.testing.assert_allclose(got["links"]["com"], s.links.com, rtol=1e-9)
     moments = s.links.moments(s.link_lengths, s.link_directions)
     np.testing.assert_allclose(got["links"]["inertia"], moments, rtol=1e-9, atol=1e-15)
+
+
+def _pinocchio_tip(urdf_text: str, q, frame: str, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """The end-effector's position at q, by Pinocchio from the URDF (fixed base)."""
+    import pinocchio as pin
+
+    model = pin.buildModelFromXML(urdf_text)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q, dtype=float))
+    placement = data.oMf[model.getFrameId(frame)]
+    return placement.translation + placement.rotation @ np.asarray(offset)
+
+
+def test_the_arm_command_reads_a_urdf_as_a_scenario_would(tmp_path, capsys):
+    """aerialmanip-cg arm FILE --json: the chain's p_b and l, and a pose in Q whose f_kin is where
+    Pinocchio puts the hand at that pose; the scenario lines it prints fly that pose."""
+    import json
+
+    (tmp_path / "tutorial_arm.urdf").write_text(TUTORIAL)
+    code, out, err = run_cli(["arm", tmp_path / "tutorial_arm.urdf", "--json"], capsys)
+    assert code == 0, err
+    arm = json.loads(out)
+    np.testing.assert_allclose(arm["p_b"], P_B, atol=1e-12)
+    np.testing.assert_allclose(arm["l"], L, atol=1e-12)
+    assert arm["M"] is None and 1.0 <= arm["cond_J"] < 2.5
+    np.testing.assert_allclose(arm["p_e0"], _pinocchio_tip(TUTORIAL, arm["q"], "hand"), atol=1e-12)
+    assert 'arm = "tutorial_arm.urdf"' in arm["scenario"]
+    code, out, _ = run_cli(["arm", tmp_path / "tutorial_arm.urdf"], capsys)
+    assert code == 0 and "best pose on a grid" in out and "leave p_b, l out" in out
+
+
+def test_a_last_link_that_carries_the_end_effector_takes_a_tip_offset(tmp_path, capsys):
+    """A CAD export ends its chain at the link the end-effector is part of: refused, saying what
+    to give; with --tip-offset, the end-effector is that point of the link's frame."""
+    import json
+
+    export = TUTORIAL.replace('<link name="hand"/>', "").replace(
+        '<joint name="wrist" type="fixed"><parent link="fore"/><child link="hand"/><origin xyz="0.75 0 0"/></joint>', ""
+    )
+    (tmp_path / "export.urdf").write_text(export)
+    code, _, err = run_cli(["arm", tmp_path / "export.urdf"], capsys)
+    assert code == 2 and "put the end-effector in its frame with a tip offset" in err, err
+    code, out, err = run_cli(["arm", tmp_path / "export.urdf", "--tip-offset", "0.75", "0", "0", "--json"], capsys)
+    assert code == 0, err
+    arm = json.loads(out)
+    np.testing.assert_allclose(arm["l"], L, atol=1e-12)
+    np.testing.assert_allclose(arm["p_e0"], _pinocchio_tip(export, arm["q"], "fore", (0.75, 0, 0)), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--lengths", "1", "1", "1"], "a URDF gives its own p_b and lengths"),
+        (["--tip", "nowhere"], "no chain from 'base' to 'nowhere'"),
+        (["--tip-offset", "0", "nan", "0"], "must be finite"),
+    ],
+)
+def test_bad_arm_command_options_are_one_line(tmp_path, capsys, args, message):
+    (tmp_path / "tutorial_arm.urdf").write_text(TUTORIAL)
+    code, _, err = run_cli(["arm", tmp_path / "tutorial_arm.urdf", *args], capsys)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_arm_command_on_an_arm_file_and_a_planar_urdf(tmp_path, capsys, root):
+    import json
+
+    code, out, err = run_cli(
+        ["arm", root / "arms" / "paper.toml", "--lengths", "0.1", "0.2", "0.2", "--p-b", "0.1", "0.1", "0", "--json"],
+        capsys,
+    )
+    assert code == 0, err
+    arm = json.loads(out)
+
+    def f_kin(q):
+        """The paper's arm, written here: R3(q1) [R2(q2) (R2(q3) e1 l3 + e1 l2) + e3 l1] + p_b."""
+        def R2(a):
+            return np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+
+        def R3(a):
+            return np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+
+        e1, e3 = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
+        return R3(q[0]) @ (R2(q[1]) @ (R2(q[2]) @ e1 * 0.2 + e1 * 0.2) + e3 * 0.1) + np.array([0.1, 0.1, 0])
+
+    q = np.array(arm["q"])
+    np.testing.assert_allclose(arm["p_e0"], f_kin(q), atol=1e-15)
+    h = 1e-6
+    J = np.column_stack([(f_kin(q + h * e) - f_kin(q - h * e)) / (2 * h) for e in np.eye(3)])
+    s = np.linalg.svd(J, compute_uv=False)
+    assert arm["cond_J"] == pytest.approx(s[0] / s[-1], rel=1e-6)
+    code, _, err = run_cli(["arm", root / "arms" / "paper.toml"], capsys)
+    assert code == 2 and "give --lengths L1 L2 L3 and --p-b X Y Z" in err
+    planar = TUTORIAL.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 1 0"/>')
+    (tmp_path / "planar.urdf").write_text(planar)
+    code, _, err = run_cli(["arm", tmp_path / "planar.urdf"], capsys)
+    assert code == 2 and "rank 2 at every pose" in err, err

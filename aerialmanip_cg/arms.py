@@ -1,0 +1,119 @@
+"""What the toolkit makes of an arm, before anything is built: `aerialmanip-cg arm FILE`.
+
+FILE is an arm file (.toml, derive/arms.py; its geometry, p_b and l, comes from --p-b and
+--lengths, as a scenario's [plant] gives it) or a URDF, read as a scenario reads it
+(derive/urdf_import.py): the chain from the base link to the tip, what the file describes of the
+plant (p_b, l, M, J_uav, m, the links' inertials, or why the truth plant cannot take them yet), a
+pose in Q (the smallest cond J on a grid, with its f_kin: a scenario's p_e0), and the scenario
+lines that fly it. It reads the file with derive/ (the codegen extra), never runs it.
+"""
+
+import math
+from pathlib import Path
+
+from aerialmanip_cg import pairs
+
+SUFFIXES = (".toml", ".urdf")
+
+
+def report(
+    path: Path,
+    base: str | None = None,
+    tip: str | None = None,
+    tip_offset=None,
+    lengths=None,
+    p_b=None,
+) -> dict:
+    """The arm at path as a dict (module docstring); ValueError names what is wrong."""
+    pairs.require_codegen()
+    from derive import arms, urdf_import
+
+    try:
+        path = Path(path).resolve()
+    except (RuntimeError, OSError):  # Python 3.11 raises RuntimeError on a loop of symbolic links
+        raise ValueError(f"{path}: a loop of symbolic links, not an arm") from None
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file")
+    if path.stat().st_size > pairs.MAX_SOURCE_BYTES:
+        raise ValueError(f"{path}: larger than {pairs.MAX_SOURCE_BYTES // 1024} KiB; an arm's file is a few kB")
+    try:
+        if path.suffix == ".urdf":
+            if lengths is not None or p_b is not None:
+                raise ValueError(f"{path}: a URDF gives its own p_b and lengths: drop --p-b and --lengths")
+            description, described = urdf_import.described(path, path.stem, base, tip, tip_offset)
+        else:
+            if base is not None or tip is not None or tip_offset is not None:
+                raise ValueError(f"{path}: --base, --tip and --tip-offset name a URDF's links; this is an arm file")
+            if lengths is None or p_b is None:
+                raise ValueError(f"{path}: an arm file has no geometry: give --lengths L1 L2 L3 and --p-b X Y Z (m)")
+            description = arms.load(path)
+            described = {"p_b": [float(v) for v in p_b], "l": [float(v) for v in lengths]}
+    except arms.ArmError as exc:
+        raise ValueError(str(exc)) from None
+    q, p_e0, cond = arms.best_pose(description, described["l"], described["p_b"])
+    chain = [
+        {"joint": i + 1, "axis": list(description.axes[i]), "direction": list(description.directions[i]),
+         "length": described["l"][i]}
+        for i in range(3)
+    ]  # fmt: skip
+    out = {
+        "file": str(path),
+        "name": path.stem,
+        "chain": chain,
+        **{k: described.get(k) for k in ("p_b", "l", "M", "J_uav", "m", "links", "links_refused")},
+        "q": q,
+        "p_e0": p_e0,
+        "cond_J": cond,
+    }
+    out["scenario"] = scenario_lines(out, path)
+    return out
+
+
+def scenario_lines(arm: dict, path: Path) -> list[str]:
+    """The lines a scenario takes to fly the arm from this pose."""
+    urdf = path.suffix == ".urdf"
+    taken = [k for k in ("p_b", "l", "M", "J_uav", "m") if arm.get(k) is not None] if urdf else []
+    lines = [f'arm = "{path.name}"']
+    if urdf:
+        lines.append(f"# [plant]: leave {', '.join(taken)} out (the file's are taken)")
+    else:
+        lines += ["[plant]", f"p_b = {_v(arm['p_b'])}", f"l = {_v(arm['l'])}"]
+    lines += [
+        "[reference]",
+        f"p_e0 = {_v(arm['p_e0'])}  # m, f_kin(q) at the initial pose",
+        "[initial]",
+        f"q = {_v(arm['q'])}  # rad, cond J = {arm['cond_J']:.3g}: K_Q must lie above it",
+    ]
+    return lines
+
+
+def _v(values) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+
+def text(arm: dict) -> str:
+    """The report for a terminal."""
+    lines = [f"{arm['name']} ({arm['file']}): joint 1 at p_b = {_v(arm['p_b'])} m in the body frame"]
+    for j in arm["chain"]:
+        lines.append(
+            f"  joint {j['joint']} about {_v(j['axis'])}, then link {j['joint']} along {_v(j['direction'])}, "
+            f"{j['length']:.6g} m"
+        )
+    if arm.get("M") is not None:
+        lines.append(f"  vehicle body (base link and the links outside the arm): M = {arm['M']:.6g} kg, J_uav = "
+                     f"[{', '.join(_v(r) for r in arm['J_uav'])}] kg m^2")  # fmt: skip
+    if arm.get("m") is not None:
+        lines.append(f"  end-effector: m = {arm['m']:.6g} kg")
+    links = arm.get("links")
+    if links:
+        lines.append(
+            f"  links: mass {_v(links['mass'])} kg, centres at {_v(links['com'])} of their lengths, "
+            f"moments [{', '.join(_v(r) for r in links['inertia'])}] kg m^2"
+        )
+    elif arm.get("links_refused"):
+        lines.append(f"  links: {arm['links_refused']}")
+    cond = arm["cond_J"]
+    best = f"{cond:.4g}" if math.isfinite(cond) else "inf"
+    lines.append(f"  best pose on a grid: q = {_v(arm['q'])} rad, cond J = {best}, f_kin = {_v(arm['p_e0'])} m")
+    lines += ["", "scenario lines:"] + [f"  {line}" for line in arm["scenario"]]
+    return "\n".join(lines)
