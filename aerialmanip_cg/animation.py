@@ -9,6 +9,7 @@ GIF through Pillow (which matplotlib needs anyway); MP4
 when ffmpeg is on the PATH.
 """
 
+import json
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,6 +94,7 @@ class Frames:
                 arrays = {k: data[k] for k in ("t", "x", "r", "w", "params")}
                 # Runs written before arms and controllers were data name neither: theirs were the first.
                 arm = str(data["arm"]) if "arm" in data.files else DEFAULT_ARM
+                arm = json.loads(arm) if arm.startswith("{") else arm  # an arm table (export.py)
                 controller = str(data["controller"]) if "controller" in data.files else DEFAULT_CONTROLLER
         except (OSError, KeyError, ValueError, EOFError) as exc:
             raise ValueError(f"{path}: not the results of a run ({exc})") from None

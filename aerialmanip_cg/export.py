@@ -22,6 +22,13 @@ UNITS = {
 }
 
 
+def _named(reference: str | dict) -> str:
+    """An arm as results.npz names it: a name or path, or an arm table as JSON (animation.py)."""
+    import json
+
+    return json.dumps(reference) if isinstance(reference, dict) else reference
+
+
 def result_arrays(result: "Result") -> dict[str, np.ndarray]:
     """The arrays of results.npz; params is the closed-loop parameter vector of the run (its
     entries named by aerialmanip_cg.core.closed_loop_names of its controller), arm and controller
@@ -31,7 +38,7 @@ def result_arrays(result: "Result") -> dict[str, np.ndarray]:
 
     return {
         "params": closed_loop_params(result.scenario),
-        "arm": np.array(pairs.reference("arm", result.scenario.arm)),
+        "arm": np.array(_named(pairs.reference("arm", result.scenario.arm))),
         "controller": np.array(pairs.reference("controller", result.scenario.controller)),
         "t": result.t,
         "x": result.x,

@@ -22,11 +22,13 @@ from aerialmanip_cg.pairs import PairError, Source
 
 
 def _source(s: Source) -> dict:
-    return {"kind": s.kind, "name": s.name, "path": None if s.path is None else str(s.path), "text": s.text}
+    return {"kind": s.kind, "name": s.name, "path": None if s.path is None else str(s.path), "text": s.text,
+            "options": [[k, list(v) if isinstance(v, tuple) else v] for k, v in s.options]}  # fmt: skip
 
 
 def _unsource(d: dict) -> Source:
-    return Source(d["kind"], d["name"], None if d["path"] is None else Path(d["path"]), d["text"])
+    options = tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in d["options"])
+    return Source(d["kind"], d["name"], None if d["path"] is None else Path(d["path"]), d["text"], options)
 
 
 def generate(what: str, arm: Source, controller: Source, out: Path, announce: str = "", **options) -> dict:

@@ -23,6 +23,7 @@ import hashlib
 import importlib.metadata
 import importlib.util
 import json
+import math
 import os
 import re
 import shlex
@@ -64,14 +65,21 @@ class PairError(ValueError):
     """An arm or controller that cannot be built or loaded, with the file and the reason."""
 
 
+# The keys of a scenario's arm table: the URDF and how its chain is read (derive/urdf_import.py).
+ARM_TABLE = {"urdf": "the URDF file", "base": "the link the arm is mounted on", "tip": "the end-effector's link",
+             "tip_offset": "the end-effector in the tip link's frame (m)"}  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Source:
-    """One side of a pair: a shipped arm or controller (path None), or a user's file and its text."""
+    """One side of a pair: a shipped arm or controller (path None), or a user's file and its text;
+    for a URDF arm given as a table, how its chain is read (options: ARM_TABLE's keys but urdf)."""
 
     kind: str
     name: str
     path: Path | None = None
     text: str = ""
+    options: tuple[tuple[str, object], ...] = ()
 
     @property
     def shipped(self) -> bool:
@@ -94,7 +102,10 @@ def is_path(kind: str, value: str) -> bool:
 
 
 def source(kind: str, value, base: Path) -> Source:
-    """The arm or controller a scenario names: a shipped name, or a file relative to base."""
+    """The arm or controller a scenario names: a shipped name, a file relative to base, or for an
+    arm a table (ARM_TABLE) that names a URDF and how to read its chain."""
+    if kind == "arm" and isinstance(value, dict):
+        return _arm_table(value, base)
     if not isinstance(value, str) or not is_path(kind, value):
         compiled = list(dict.fromkeys(pair[kind == "controller"] for pair in core.COMPILED_PAIRS))
         if value not in compiled:
@@ -123,6 +134,38 @@ def source(kind: str, value, base: Path) -> Source:
     if name in {pair[kind == "controller"] for pair in core.COMPILED_PAIRS}:
         raise PairError(f"{path}: '{name}' is a shipped {kind}'s name; give the file another name")
     return Source(kind, name, path, text)
+
+
+def _arm_table(table: dict, base: Path) -> Source:
+    """arm = { urdf = "robot.urdf", base = "LINK", tip = "LINK", tip_offset = [x, y, z] }."""
+    if "active" in table or "hold" in table:
+        raise PairError(
+            "the arm table's 'active' and 'hold' (arms of more than three joints) are not taken yet: give a URDF "
+            "whose chain from base to tip has three revolute joints"
+        )
+    unknown = sorted(set(table) - set(ARM_TABLE))
+    if unknown or "urdf" not in table:
+        keys = ", ".join(f"{k} ({v})" for k, v in ARM_TABLE.items())
+        raise PairError(f"the arm table needs 'urdf' and takes {keys}; got {sorted(table)}")
+    if not isinstance(table["urdf"], str) or not table["urdf"].endswith(".urdf"):
+        raise PairError(f"the arm table's 'urdf' must be the path of a .urdf file, got {table['urdf']!r}")
+    options = []
+    for key in ("base", "tip"):
+        if key in table:
+            if not isinstance(table[key], str) or not table[key]:
+                raise PairError(f"the arm table's '{key}' must name a link of the URDF, got {table[key]!r}")
+            options.append((key, table[key]))
+    if "tip_offset" in table:
+        offset = table["tip_offset"]
+        if (
+            not isinstance(offset, list)
+            or len(offset) != 3
+            or any(isinstance(c, bool) or not isinstance(c, int | float) or not math.isfinite(c) for c in offset)
+        ):
+            raise PairError(f"the arm table's 'tip_offset' must be 3 finite numbers (m), got {offset!r}")
+        options.append(("tip_offset", tuple(float(c) for c in offset)))
+    file = source("arm", table["urdf"], base)
+    return Source(file.kind, file.name, file.path, file.text, tuple(options))
 
 
 def _a(kind: str) -> str:
@@ -195,7 +238,8 @@ def key_parts(arm: Source, controller: Source, piece: str = "core") -> dict[str,
         "pins": json.dumps(pins(), sort_keys=True),
         "compiler": compiler_identity(),
         "flags": " ".join(FLAGS) + (" lanes" if _core.lane_build() else ""),
-        "arm": f"{arm.kind}:{arm.name}:{arm.path.suffix if arm.path else ''}:{arm.text}{shipped_arm}",
+        "arm": f"{arm.kind}:{arm.name}:{arm.path.suffix if arm.path else ''}:{arm.text}{shipped_arm}"
+        + (json.dumps(arm.options) if arm.options else ""),
         "controller": f"{controller.name}:{controller.text}",
         "piece": piece,
     }
@@ -260,7 +304,7 @@ def arm_description(arm: Source):
     with tempfile.TemporaryDirectory() as tmp:
         copy = _copy(arm, Path(tmp))
         try:
-            return urdf_import.described(copy, arm.name)
+            return urdf_import.described(copy, arm.name, **dict(arm.options))
         except arms.ArmError as exc:
             raise PairError(str(exc).replace(str(copy), str(arm.path))) from None
 
@@ -486,10 +530,15 @@ def sources_of(arm: str, controller: str) -> tuple[Source, Source]:
     )
 
 
-def reference(kind: str, name: str) -> str:
-    """What a scenario file says for this arm or controller: its name, or its file's absolute path."""
+def reference(kind: str, name: str) -> str | dict:
+    """What a scenario file says for this arm or controller: its name, its file's absolute path,
+    or for a URDF arm read with options, the table (ARM_TABLE)."""
     s = _SOURCES.get((kind, name))
-    return str(s.path) if s is not None else name
+    if s is None:
+        return name
+    if s.options:
+        return {"urdf": str(s.path), **{k: list(v) if isinstance(v, tuple) else v for k, v in s.options}}
+    return str(s.path)
 
 
 def described(arm: str) -> tuple[dict, str] | None:

@@ -173,6 +173,7 @@ def test_a_last_link_that_carries_the_end_effector_takes_a_tip_offset(tmp_path, 
         (["--lengths", "1", "1", "1"], "a URDF gives its own p_b and lengths"),
         (["--tip", "nowhere"], "no chain from 'base' to 'nowhere'"),
         (["--tip-offset", "0", "nan", "0"], "must be finite"),
+        (["--hold", "elbow=0.1"], "--active and --hold (arms of more than three joints) are not taken yet"),
     ],
 )
 def test_bad_arm_command_options_are_one_line(tmp_path, capsys, args, message):
@@ -214,3 +215,35 @@ def test_the_arm_command_on_an_arm_file_and_a_planar_urdf(tmp_path, capsys, root
     (tmp_path / "planar.urdf").write_text(planar)
     code, _, err = run_cli(["arm", tmp_path / "planar.urdf"], capsys)
     assert code == 2 and "rank 2 at every pose" in err, err
+
+
+def test_a_scenario_reads_the_chain_as_its_arm_table_says(tmp_path, capsys, monkeypatch, root):
+    """arm = { urdf = ..., tip = ..., tip_offset = [...] }: the CAD export whose last link carries
+    the end-effector flies, with the file's geometry; the table is part of the pair's key, written
+    back into the results, and a scenario written back reads back."""
+    from aerialmanip_cg.scenario import scenario_toml
+
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
+    export = TUTORIAL.replace('<link name="hand"/>', "").replace(
+        '<joint name="wrist" type="fixed"><parent link="fore"/><child link="hand"/><origin xyz="0.75 0 0"/></joint>', ""
+    )
+    (tmp_path / "cad_arm.urdf").write_text(export)
+    text = user_scenario(root, None, None, 1.0)
+    table = 'arm = { urdf = "cad_arm.urdf", tip = "fore", tip_offset = [0.75, 0.0, 0.0] }\n'
+    text = text.replace("[plant]\n", table + "\n[plant]\n", 1)
+    text = re.sub(r"(?m)^(p_b|l) = .*\n", "", text)
+    (tmp_path / "cad.toml").write_text(text)
+    s = am.load_scenario(tmp_path / "cad.toml")
+    np.testing.assert_allclose(s.plant.l, L, atol=1e-12)
+    np.testing.assert_allclose(s.links.mass, [0.05, 0.08, 0.06])
+    again = tmp_path / "again.toml"
+    again.write_text(scenario_toml(s, "written back"))
+    assert am.load_scenario(again).arm == s.arm
+    args = ["simulate", tmp_path / "cad.toml", "--out", tmp_path / "o", "--no-plots", "--quiet"]
+    code, _, err = run_cli(args, capsys)
+    assert code in (0, 1), err  # it flies (its pose may leave Q: the default's p_e0 is not this arm's)
+    assert "cad_arm.urdf" in str(np.load(tmp_path / "o" / "results.npz")["arm"])
+    bad = text.replace('tip = "fore"', 'tip = "fore", hold = { elbow = 0.0 }')
+    (tmp_path / "bad.toml").write_text(bad)
+    code, _, err = run_cli(["simulate", tmp_path / "bad.toml", "--quiet"], capsys)
+    assert code == 2 and "'active' and 'hold'" in err and "not taken yet" in err
