@@ -106,10 +106,12 @@ def text(arm: dict) -> str:
         lines.append(f"  end-effector: m = {arm['m']:.6g} kg")
     links = arm.get("links")
     if links:
-        lines.append(
-            f"  links: mass {_v(links['mass'])} kg, centres at {_v(links['com'])} of their lengths, "
-            f"moments [{', '.join(_v(r) for r in links['inertia'])}] kg m^2"
-        )
+        lines.append(f"  links: mass {_v(links['mass'])} kg")
+        for i in range(3):
+            tensor = ", ".join(_v(r) for r in links["inertia"][i])
+            lines.append(
+                f"    link {i + 1}: centre {_v(links['com'][i])} m from its joint, inertia [{tensor}] kg m^2 about it"
+            )
     elif arm.get("links_refused"):
         lines.append(f"  links: {arm['links_refused']}")
     cond = arm["cond_J"]

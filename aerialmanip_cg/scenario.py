@@ -184,10 +184,12 @@ class Plant:
 
 @dataclass(frozen=True)
 class Links:
-    """[plant.links]: the arm's link masses (kg), centres of mass (fraction of each link's length
-    from its proximal joint) and principal inertias about the centres, in each link's frame (kg m^2);
-    inertia None means uniform thin rods, m l^2 / 12 about the two axes across each link.
-    The simulated plant only: the controller keeps the paper's massless links (docs/truth_plant.md)."""
+    """[plant.links]: the arm's links as rigid bodies, in the simulated plant only (the controller
+    keeps the paper's massless links, docs/truth_plant.md). mass (kg) per link; com, each link's
+    centre of mass: the fraction of its length from its proximal joint along it (3 numbers), or
+    anywhere, a 3-vector in its frame (m, from that joint; 3x3); inertia about the centre in the
+    link's frame (kg m^2): None for uniform thin rods (m l^2 / 12 about the axes across each link),
+    principal moments (xx, yy, zz; 3x3, a row per link) or full tensors (3x3x3)."""
 
     mass: np.ndarray
     com: np.ndarray = field(default_factory=lambda: np.full(3, 0.5))
@@ -198,27 +200,67 @@ class Links:
     def __post_init__(self):
         w = self.TABLE
         _set(self, "mass", _array(w, "mass", self.mass, (3,), nonnegative=True))
-        com = _array(w, "com", self.com, (3,), nonnegative=True)
-        if (com > 1).any():
-            raise ScenarioError(f"{w}: 'com' holds fractions of each link's length, in [0, 1], got {com.tolist()}")
-        _set(self, "com", com)
+        shape = np.shape(self.com)
+        if shape == (3, 3):
+            _set(self, "com", _array(w, "com", self.com, (3, 3)))
+        else:
+            com = _array(w, "com", self.com, (3,), nonnegative=True)
+            if (com > 1).any():
+                raise ScenarioError(
+                    f"{w}: 'com' holds fractions of each link's length, in [0, 1] (or a 3-vector per link, m, in "
+                    f"its frame), got {com.tolist()}"
+                )
+            _set(self, "com", com)
         if self.inertia is None:
             return
+        if np.shape(self.inertia) == (3, 3, 3):
+            tensors = _array(w, "inertia", self.inertia, (3, 3, 3))
+            for i, t in enumerate(tensors):
+                if not np.allclose(t, t.T, rtol=0, atol=1e-12 * max(np.abs(t).max(), 1e-300)):
+                    raise ScenarioError(f"{w}: 'inertia' of link {i + 1} is not symmetric, got {t.tolist()}")
+                _rigid(w, i, np.linalg.eigvalsh(t), t.tolist())
+            _set(self, "inertia", tensors)
+            return
         inertia = _array(w, "inertia", self.inertia, (3, 3), nonnegative=True)
-        for i, (a, b, c) in enumerate(inertia):
-            # Principal moments of a rigid body satisfy the triangle inequalities.
-            if a + b < c or b + c < a or c + a < b:
-                raise ScenarioError(
-                    f"{w}: 'inertia' of link {i + 1} is not a rigid body's (each principal moment must be at most "
-                    f"the sum of the other two), got {[a, b, c]}"
-                )
+        for i, moments in enumerate(inertia):
+            _rigid(w, i, moments, moments.tolist())
         _set(self, "inertia", inertia)
+
+    @property
+    def vectors(self) -> bool:
+        """Whether the centres are 3-vectors (else fractions of the links' lengths)."""
+        return self.com.ndim == 2
+
+    def centres(self, lengths: np.ndarray, directions=None) -> np.ndarray:
+        """Each link's centre of mass in its frame (m, from its proximal joint), rows per link: as
+        given, or the fractions along the links' directions (the arm's; by default the default
+        arm's). ScenarioError for a centre farther from its link than the link is long."""
+        d = np.asarray(DEFAULT_DIRECTIONS if directions is None else directions, dtype=float)
+        lengths = np.asarray(lengths, dtype=float)
+        if not self.vectors:
+            return self.com[:, None] * lengths[:, None] * d
+        for i in range(3):
+            along = np.clip(self.com[i] @ d[i], 0.0, lengths[i])
+            if np.linalg.norm(self.com[i] - along * d[i]) > lengths[i] and self.mass[i] > 0:
+                raise ScenarioError(
+                    f"{self.TABLE}: link {i + 1}'s centre of mass {self.com[i].tolist()} m lies farther from the link "
+                    f"than its length, {lengths[i]:g} m: a centre outside its link"
+                )
+        return self.com
+
+    def tensors(self, lengths: np.ndarray, directions=None) -> np.ndarray:
+        """Each link's inertia tensor about its centre, in its frame (3, 3, 3)."""
+        if self.inertia is not None and self.inertia.ndim == 3:
+            return self.inertia
+        return np.array([np.diag(row) for row in self.moments(lengths, directions)])
 
     def moments(self, lengths: np.ndarray, directions=DEFAULT_DIRECTIONS) -> np.ndarray:
         """The principal moments in each link's frame, rows per link: as given, or those of uniform
         rods of these lengths along the links' directions (the arm's; by default the default
         arm's). A rod's moments are principal in the link's frame only along a coordinate axis:
-        another direction needs 'inertia' given."""
+        another direction needs 'inertia' given. Full tensors have no such rows: tensors()."""
+        if self.inertia is not None and self.inertia.ndim == 3:
+            raise ScenarioError(f"{self.TABLE}: 'inertia' holds full tensors, not principal moments")
         if self.inertia is not None:
             return self.inertia
         d = np.asarray(directions, dtype=float)
@@ -226,7 +268,7 @@ class Links:
         if np.any((np.count_nonzero(d, axis=1) != 1) & massive):
             raise ScenarioError(
                 "[plant.links]: the arm has a link off its frame's axes, where a uniform rod's inertia is not "
-                "diagonal: give 'inertia' (principal moments in each link's frame)"
+                "diagonal: give 'inertia' (principal moments or tensors in each link's frame)"
             )
         # A massless link has no inertia, whatever its direction and length (0 * inf is not 0).
         with np.errstate(over="ignore", invalid="ignore"):
@@ -234,12 +276,32 @@ class Links:
             return np.where(massive[:, None], across[:, None] * (1.0 - d**2), 0.0)
 
     def values(self, lengths: np.ndarray, directions=DEFAULT_DIRECTIONS) -> dict[str, float]:
-        out = {f"m_{i + 1}": self.mass[i] for i in range(3)}
-        out.update({f"c_{i + 1}": self.com[i] for i in range(3)})
-        inertia = self.moments(lengths, directions)
-        for i in range(3):
-            out.update({f"I_{i + 1}_{a}": inertia[i, k] for k, a in enumerate(("xx", "yy", "zz"))})
+        """The entries of the core's links layout by name: m_i, c_i_a (the centre's a component)
+        and I_i_ab (the tensor's entry ab), i the link."""
+        centres, tensors = self.centres(lengths, directions), self.tensors(lengths, directions)
+        out = {}
+        for name in LAYOUTS["links"]:
+            kind, link, *entry = name.split("_")
+            i, axes = int(link) - 1, [_AXIS[a] for a in "".join(entry)]
+            if kind == "m":
+                out[name] = self.mass[i]
+            else:
+                out[name] = centres[i, axes[0]] if kind == "c" else tensors[i, axes[0], axes[1]]
         return out
+
+
+_AXIS = {"x": 0, "y": 1, "z": 2}
+
+
+def _rigid(where: str, i: int, moments, given) -> None:
+    """Principal moments of a rigid body: non-negative, each at most the sum of the other two."""
+    a, b, c = (float(v) for v in moments)
+    tol = 1e-12 * max(abs(a), abs(b), abs(c), 1e-300)
+    if min(a, b, c) < -tol or a + b < c - tol or b + c < a - tol or c + a < b - tol:
+        raise ScenarioError(
+            f"{where}: 'inertia' of link {i + 1} is not a rigid body's (its principal moments must be non-negative, "
+            f"each at most the sum of the other two), got {given}"
+        )
 
 
 # Rotor layouts: the azimuth of rotor 1 from the body's x axis.
@@ -648,7 +710,7 @@ class Scenario:
             if not isinstance(getattr(self, f), (kind, type(None))):
                 raise ScenarioError(f"{f} must be a {kind.__name__} or None, got {type(getattr(self, f)).__name__}")
         if self.links is not None:
-            self.links.moments(self.link_lengths, self.link_directions)  # rods need axis-aligned links
+            self.links.values(self.link_lengths, self.link_directions)  # rods need axis-aligned links
         sim = self.simulation
         if self.truth_plant and sim.integrator != "rk4":
             raise ScenarioError('[plant.links], [rotors] and [sensing] need [simulation] integrator = "rk4"')

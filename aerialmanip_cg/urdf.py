@@ -4,8 +4,8 @@ The chain is the arm's description (arms/<arm>.toml, read from the compiled core
 writes the same frames): joint i turns about its axis a_i at the tip of link i-1 (p_b for joint 1),
 link i reaches l_i along its direction d_i, and the end-effector is a point mass fixed at the tip of
 link 3. Every joint's origin has no rotation, so each link's frame is its joint's. Each link's
-centre of mass sits at the fraction com of its length and its principal inertias are taken in its
-own frame (Links.moments: uniform rods unless [plant.links] gives them). The UAV body has mass M
+centre of mass and inertia tensor are its own frame's (Links.centres and Links.tensors: uniform
+rods on the link's line unless [plant.links] gives them). The UAV body has mass M
 and inertia J_uav about its origin. URDF leaves the floating base to the reader (a free-flyer joint
 in Pinocchio).
 """
@@ -62,14 +62,13 @@ def to_urdf(scenario: Scenario) -> str:
     p = scenario.plant
     lengths, directions = scenario.link_lengths, np.array(scenario.link_directions)
     links = scenario.links or Links(mass=np.zeros(3))
-    moments = links.moments(lengths, directions)
+    centres, tensors = links.centres(lengths, directions), links.tensors(lengths, directions)
     parts = [
         f"<robot name={quoteattr(scenario.name)}>",
         '<link name="uav">' + _inertial(p.M, (0, 0, 0), p.J_uav) + "</link>",
     ]
     for k, name in enumerate(ARM):
-        com = directions[k] * links.com[k] * lengths[k]
-        parts.append(f'<link name="{name}">' + _inertial(links.mass[k], com, np.diag(moments[k])) + "</link>")
+        parts.append(f'<link name="{name}">' + _inertial(links.mass[k], centres[k], tensors[k]) + "</link>")
     parts.append('<link name="end_effector">' + _inertial(p.m, (0, 0, 0), np.zeros((3, 3))) + "</link>")
     parents, origin = ("uav",) + ARM, p.p_b
     for k, name in enumerate(ARM):

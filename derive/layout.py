@@ -84,12 +84,14 @@ DIAGNOSTICS = (
 )
 
 # The simulated plant's effects that the controller does not model (docs/truth_plant.md).
-# Links: mass m_i (kg), centre of mass c_i (fraction of the link's length from its proximal joint)
-# and principal inertia about the centre of mass in the link's frame (kg m^2), links 1 to 3.
+# Links: mass m_i (kg), centre of mass c_i (m, from the link's proximal joint, in the link's frame)
+# and inertia tensor about the centre of mass in the link's frame (kg m^2), links 1 to 3.
+AXES = ("x", "y", "z")
+INERTIA = ("xx", "yy", "zz", "xy", "xz", "yz")
 LINKS = (
     tuple(f"m_{i}" for i in (1, 2, 3))
-    + tuple(f"c_{i}" for i in (1, 2, 3))
-    + tuple(f"I_{i}_{axis}" for i in (1, 2, 3) for axis in ("xx", "yy", "zz"))
+    + tuple(f"c_{i}_{a}" for i in (1, 2, 3) for a in AXES)
+    + tuple(f"I_{i}_{e}" for i in (1, 2, 3) for e in INERTIA)
 )
 # Rotors: enabled (1) or not (0, the plant takes (T, tau) as commanded), the azimuth of rotor 1
 # (0 for the "+" layout, pi/4 for "x"), arm length (m), yaw torque per newton of thrust (m), the

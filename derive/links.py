@@ -86,6 +86,22 @@ def link_symbols() -> sp.Matrix:
     return sp.Matrix([sp.Symbol(n, real=True) for n in layout.LINKS])
 
 
+def centre(links: sp.Matrix, i: int) -> sp.Matrix:
+    """Link i's centre of mass in its own frame (m, from its proximal joint)."""
+    return sp.Matrix([links[layout.LINKS.index(f"c_{i}_{a}")] for a in layout.AXES])
+
+
+def tensor(links: sp.Matrix, i: int) -> sp.Matrix:
+    """Link i's inertia tensor about its centre of mass, in its own frame (kg m^2)."""
+    e = {k: links[layout.LINKS.index(f"I_{i}_{k}")] for k in layout.INERTIA}
+    return sp.Matrix([[e["xx"], e["xy"], e["xz"]], [e["xy"], e["yy"], e["yz"]], [e["xz"], e["yz"], e["zz"]]])
+
+
+def parallel_axis(offset: sp.Matrix) -> sp.Matrix:
+    """The inertia of a unit point mass at offset about the origin: |r|^2 I - r r^T."""
+    return offset.dot(offset) * sp.eye(3) - offset * offset.T
+
+
 def body_energy(model: LagrangianModel) -> BodyEnergy:
     """K and the power of the UAV, the end-effector point mass and the three links (module docstring)."""
     s = model.symbols
@@ -114,11 +130,10 @@ def body_energy(model: LagrangianModel) -> BodyEnergy:
     lengths = {n: P(n) for n in LENGTHS}
     arm = model.description
     frames = link_frames(arm, q, lengths, s.p_b)
-    for i, ((R_i, joint, axis), G_i) in enumerate(zip(frames, relative_rates(arm, q), strict=True), start=1):
-        v_i = point_velocity(joint + R_i * axis * L(f"c_{i}") * lengths[arm.lengths[i - 1]])
+    for i, ((R_i, joint, _), G_i) in enumerate(zip(frames, relative_rates(arm, q), strict=True), start=1):
+        v_i = point_velocity(joint + R_i * centre(links, i))
         w_i = R_i.T * (omega + G_i * q_dot)
-        inertia = sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")))
-        kinetic += L(f"m_{i}") * v_i.dot(v_i) / 2 + (w_i.T * inertia * w_i)[0] / 2
+        kinetic += L(f"m_{i}") * v_i.dot(v_i) / 2 + (w_i.T * tensor(links, i) * w_i)[0] / 2
         power += (L(f"m_{i}") * gravity).dot(v_i)
     return BodyEnergy(nu=nu, links=links, kinetic=kinetic, power=power)
 
@@ -144,13 +159,12 @@ def _rates_product(jacobian: sp.Matrix, q: sp.Matrix, q_dot: sp.Matrix) -> sp.Ma
 
 def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
     """The three links, symbolic in q, q_dot, plant and links, with the end-effector's point mass
-    fused into link 3, at whose end it sits: mass m_3 + m, centre at the fraction
-    (m_3 c_3 + m) / (m_3 + m) of the link, and the parallel-axis term
-    mu (I - d d^T), mu = m_3 m (1 - c_3)^2 l_3^2 / (m_3 + m), added to its inertia in its own frame,
-    d the link's direction there: mu about every axis across the link, none along it. (The first
-    version added mu to the yy and zz moments, which is right only for a link along x: Kane's
-    plant then differed from Hamel's by up to 1.6 on arms whose last link points elsewhere.) One
-    body fewer to differentiate; with massless links it is the paper's point mass."""
+    fused into link 3, at whose end t = d_3 l_3 (its frame) it sits: mass m_3 + m, centre
+    c' = (m_3 c_3 + m t) / (m_3 + m), and inertia about c' by the parallel-axis theorem,
+    I_3 + m_3 P(c_3 - c') + m P(t - c'), P(r) = |r|^2 I - r r^T. (The first version added the
+    parallel-axis term to link 3's yy and zz moments, right only for a link along x: Kane's plant
+    then differed from Hamel's by up to 1.6 on arms whose last link points elsewhere.) One body
+    fewer to differentiate; with massless links it is the paper's point mass."""
     s = model.symbols
     P = s.param
     L = lambda name: links[layout.LINKS.index(name)]  # noqa: E731
@@ -160,13 +174,13 @@ def arm_bodies(model: LagrangianModel, links: sp.Matrix) -> list[Body]:
     bodies = []
     frames = link_frames(arm, q, lengths, s.p_b)
     for i, ((R_i, joint, axis), G) in enumerate(zip(frames, relative_rates(arm, q), strict=True), start=1):
-        mass, c = L(f"m_{i}"), L(f"c_{i}")
-        own = sp.diag(*(L(f"I_{i}_{a}") for a in ("xx", "yy", "zz")))
+        mass, c, own = L(f"m_{i}"), centre(links, i), tensor(links, i)
         if i == 3:
-            total = mass + P("m")
-            mu = mass * P("m") * (1 - c) ** 2 * lengths[arm.lengths[2]] ** 2 / total
-            mass, c, own = total, (mass * c + P("m")) / total, own + mu * (sp.eye(3) - axis * axis.T)
-        r = joint + R_i * axis * c * lengths[arm.lengths[i - 1]]
+            total, tip = mass + P("m"), axis * lengths[arm.lengths[2]]
+            fused = (mass * c + P("m") * tip) / total
+            own = own + mass * parallel_axis(c - fused) + P("m") * parallel_axis(tip - fused)
+            mass, c = total, fused
+        r = joint + R_i * c
         J = r.jacobian(q)
         inertia = R_i * own * R_i.T
         bodies.append(Body(r, J, _rates_product(J, q, q_dot), G, _rates_product(G, q, q_dot), mass, inertia))

@@ -188,6 +188,18 @@ def link_plant(model: LagrangianModel, check_points: int = 20) -> ca.Function:
     return cached
 
 
+def _inertias(rng: np.random.Generator) -> np.ndarray:
+    """Three inertia tensors of rigid bodies (layout.INERTIA's entries, link by link): principal
+    moments that meet the triangle inequality, turned by a random rotation."""
+    out = []
+    for _ in range(3):
+        a, b = rng.uniform(1e-6, 1e-3, 2)
+        Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+        I = Q @ np.diag([a, b, rng.uniform(abs(a - b), a + b)]) @ Q.T  # noqa: E741
+        out += [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+    return np.array(out)
+
+
 def _checked_link_plant(model: LagrangianModel, check_points: int) -> ca.Function:
     energy = body_energy(model)
     kane = kane_plant(model, energy.links, arm_bodies(model, energy.links))
@@ -198,7 +210,7 @@ def _checked_link_plant(model: LagrangianModel, check_points: int) -> ca.Functio
         u, w = rng.uniform(-2, 2, 7), rng.uniform(-1, 1, 9)
         J = rng.uniform(0.005, 0.05, 3)
         plant = np.array([1.0, J[0], 0, 0, J[1], 0, J[2], 0.1, 0.1, 0.05, -0.02, 0.1, 0.2, 0.2, 9.81])
-        links = np.concatenate([rng.uniform(0.01, 0.1, 3), rng.uniform(0, 1, 3), rng.uniform(1e-6, 1e-3, 9)])
+        links = np.concatenate([rng.uniform(0.01, 0.1, 3), rng.uniform(-0.1, 0.2, 9), _inertias(rng)])
         a = np.asarray(kane(x, u, w, plant, links)).ravel()
         b = np.asarray(hamel(x, u, w, plant, links)).ravel()
         if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max()):

@@ -250,33 +250,16 @@ def _lumped(urdf: yourdfpy.URDF, poses: dict, names: set[str]) -> tuple[float, n
     return total, centre, inertia
 
 
-def _link_inertials(path, urdf, poses, groups, description, joints_at, lengths) -> dict | None:
-    """[plant.links] of the three links' rigid groups, or None when they carry no mass. ArmError
-    where the truth plant cannot take a group yet: a centre off its link's line or beyond its
-    ends, or an inertia that is not diagonal in the link's frame (the scenario then gives
-    [plant.links], and the message says so)."""
+def _link_inertials(urdf, poses, groups, joints_at) -> dict | None:
+    """[plant.links] of the three links' rigid groups, each link with what is fixed to it: its
+    mass, its centre from its proximal joint and its inertia tensor about that centre, both in the
+    link's frame (the base's orientation at the joints' zeros); None when they carry no mass."""
     mass, com, inertia = [], [], []
-    for k, names in enumerate(groups):
+    for names, joint_at in zip(groups, joints_at, strict=True):
         m, centre, tensor = _lumped(urdf, poses, names)
-        d, length = np.array(description.directions[k]), lengths[k]
-        if not m:
-            mass.append(0.0), com.append(0.5), inertia.append([0.0, 0.0, 0.0])
-            continue
-        along = float(np.dot(centre - joints_at[k], d))
-        off = float(np.linalg.norm(centre - joints_at[k] - along * d))
-        what = f"{path}: link {k + 1} ({', '.join(sorted(names))})"
-        if off > 1e-9 * length or not -1e-9 <= along / length <= 1 + 1e-9:
-            raise ArmError(
-                f"{what} has its centre of mass {off:.3g} m off its line, at {along / length:.3g} of its length, "
-                "which the truth plant does not take yet: give [plant.links] in the scenario"
-            )
-        if np.abs(tensor - np.diag(np.diag(tensor))).max() > 1e-9 * max(np.abs(tensor).max(), 1e-300):
-            raise ArmError(
-                f"{what} has an inertia that is not diagonal in the arm's link frame, which the truth plant does not "
-                "take yet: give [plant.links] in the scenario"
-            )
-        mass.append(m), com.append(float(np.clip(along / length, 0.0, 1.0)))
-        inertia.append(np.diag(tensor).tolist())
+        mass.append(m)
+        com.append((centre - joint_at).tolist() if m else [0.0, 0.0, 0.0])
+        inertia.append(tensor.tolist())
     return {"mass": mass, "com": com, "inertia": inertia} if any(mass) else None
 
 
@@ -292,7 +275,8 @@ def described(path: Path, name: str, base: str | None = None, tip: str | None = 
     the base link and every link outside the
     arm, rigid at their joints' zeros (rotors, legs, sensors); p is its centre of mass, so p_b is
     measured from it. Link i is its joint's child with the links fixed to it. What the truth plant
-    cannot take yet is refused in "links_refused" (a scenario then gives [plant.links])."""
+    cannot take yet (an end-effector that is not a point mass at the tip) is refused in
+    "links_refused" (a scenario then gives [plant.links])."""
     description, p_b, lengths = import_arm(path, name, base, tip, tip_offset)
     urdf = read(path)
     base = base or _root(urdf, path)
@@ -321,8 +305,7 @@ def described(path: Path, name: str, base: str | None = None, tip: str | None = 
                     "is the point mass m at the tip): give [plant.links] in the scenario"
                 )
             plant["m"] = m_tip
-        links = _link_inertials(path, urdf, poses, groups, description, joints_at, lengths)
-        return description, plant | {"links": links}
+        return description, plant | {"links": _link_inertials(urdf, poses, groups, joints_at)}
     except ArmError as exc:
         return description, plant | {"links": None, "links_refused": str(exc)}
 

@@ -27,9 +27,9 @@
  *   drawing: 116
  *   arm: 88
  *   reference_derivatives: 105
- *   link_plant_rhs: 1404
+ *   link_plant_rhs: 1686
  *   rotor_mixer: 181
- *   truth_plant_rhs: 1649
+ *   truth_plant_rhs: 1931
  *   saturation_quadratic: 19
  *   saturation_quintic: 28
  *   signals: 103
@@ -39,8 +39,8 @@
  *   cl_rk4_sampled_quadratic: 2291
  *   truth_paper_rk4_quadratic: 4206
  *   truth_paper_rk4_sampled_quadratic: 2761
- *   truth_links_rk4_quadratic: 8125
- *   truth_links_rk4_sampled_quadratic: 6680
+ *   truth_links_rk4_quadratic: 9146
+ *   truth_links_rk4_sampled_quadratic: 7701
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
  *   control_quintic: 422
@@ -49,8 +49,8 @@
  *   cl_rk4_sampled_quintic: 2339
  *   truth_paper_rk4_quintic: 4398
  *   truth_paper_rk4_sampled_quintic: 2809
- *   truth_links_rk4_quintic: 8317
- *   truth_links_rk4_sampled_quintic: 6728
+ *   truth_links_rk4_quintic: 9338
+ *   truth_links_rk4_sampled_quintic: 7749
  *   closed_loop_quintic: 756
  *   cl_jacobian_quintic: 6381
  */
@@ -170,22 +170,37 @@ extern "C" {
 #define AMCG_WIND_force_uav 6
 #define AMCG_WIND_force_ee 7
 #define AMCG_WIND_torque 8
-#define AMCG_N_LINKS 15
+#define AMCG_N_LINKS 30
 #define AMCG_LINKS_m_1 0
 #define AMCG_LINKS_m_2 1
 #define AMCG_LINKS_m_3 2
-#define AMCG_LINKS_c_1 3
-#define AMCG_LINKS_c_2 4
-#define AMCG_LINKS_c_3 5
-#define AMCG_LINKS_I_1_xx 6
-#define AMCG_LINKS_I_1_yy 7
-#define AMCG_LINKS_I_1_zz 8
-#define AMCG_LINKS_I_2_xx 9
-#define AMCG_LINKS_I_2_yy 10
-#define AMCG_LINKS_I_2_zz 11
-#define AMCG_LINKS_I_3_xx 12
-#define AMCG_LINKS_I_3_yy 13
-#define AMCG_LINKS_I_3_zz 14
+#define AMCG_LINKS_c_1_x 3
+#define AMCG_LINKS_c_1_y 4
+#define AMCG_LINKS_c_1_z 5
+#define AMCG_LINKS_c_2_x 6
+#define AMCG_LINKS_c_2_y 7
+#define AMCG_LINKS_c_2_z 8
+#define AMCG_LINKS_c_3_x 9
+#define AMCG_LINKS_c_3_y 10
+#define AMCG_LINKS_c_3_z 11
+#define AMCG_LINKS_I_1_xx 12
+#define AMCG_LINKS_I_1_yy 13
+#define AMCG_LINKS_I_1_zz 14
+#define AMCG_LINKS_I_1_xy 15
+#define AMCG_LINKS_I_1_xz 16
+#define AMCG_LINKS_I_1_yz 17
+#define AMCG_LINKS_I_2_xx 18
+#define AMCG_LINKS_I_2_yy 19
+#define AMCG_LINKS_I_2_zz 20
+#define AMCG_LINKS_I_2_xy 21
+#define AMCG_LINKS_I_2_xz 22
+#define AMCG_LINKS_I_2_yz 23
+#define AMCG_LINKS_I_3_xx 24
+#define AMCG_LINKS_I_3_yy 25
+#define AMCG_LINKS_I_3_zz 26
+#define AMCG_LINKS_I_3_xy 27
+#define AMCG_LINKS_I_3_xz 28
+#define AMCG_LINKS_I_3_yz 29
 #define AMCG_N_ROTORS 7
 #define AMCG_ROTORS_enabled 0
 #define AMCG_ROTORS_azimuth 1
@@ -240,9 +255,9 @@ extern "C" {
 #define AMCG_CLOSED_LOOP_REFERENCE_PARAMS_OFFSET 33
 #define AMCG_CLOSED_LOOP_WIND_OFFSET 58
 #define AMCG_CLOSED_LOOP_LINKS_OFFSET 67
-#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 82
+#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 97
 /* The gains, each controller's, follow the blocks above. */
-#define AMCG_CLOSED_LOOP_GAINS_OFFSET 89
+#define AMCG_CLOSED_LOOP_GAINS_OFFSET 104
 
 /* Controller 'paper' (derive/controllers/paper.py): its gains and states, by name. */
 #define AMCG_N_GAINS 8
@@ -254,7 +269,7 @@ extern "C" {
 #define AMCG_GAINS_eps 5
 #define AMCG_GAINS_k_P 6
 #define AMCG_GAINS_k_D 7
-#define AMCG_N_CLOSED_LOOP_PARAMS 97
+#define AMCG_N_CLOSED_LOOP_PARAMS 112
 #define AMCG_N_CONTROLLER_STATE 0
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
@@ -268,33 +283,33 @@ void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
 /* The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links). */
-void amcg_link_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], const double links[15], double x_dot[18]);
+void amcg_link_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], const double links[30], double x_dot[18]);
 /* The mixer: rotor thrust commands for (T, tau) = u[3:7], and 1 where it saturated. */
 void amcg_rotor_mixer(const double u[7], const double rotors[7], double command[4], double saturated[1]);
 /* The whole simulated plant, links and rotors, on (state, rotor thrusts) for the command u. */
-void amcg_truth_plant_rhs(const double x[22], const double u[7], const double w[9], const double plant[15], const double links[15], const double rotors[7], double x_dot[22], double command[4], double saturated[1]);
+void amcg_truth_plant_rhs(const double x[22], const double u[7], const double w[9], const double plant[15], const double links[30], const double rotors[7], double x_dot[22], double command[4], double saturated[1]);
 /* The quadratic saturation function and its derivative. */
 void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
 /* The quintic saturation function and its derivative. */
 void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
 /* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_signals(const double t[1], const double params[97], double r[13], double w[9]);
+void amcg_signals(const double t[1], const double params[112], double r[13], double w[9]);
 /* Controller 'paper' with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[112], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -302,19 +317,19 @@ void amcg_cl_jacobian_quadratic(const double x[18], const double r[13], const do
 /* Controller 'paper' with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[97], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[112], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[97], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[97], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

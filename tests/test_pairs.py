@@ -350,7 +350,7 @@ def test_the_lane_units_build_as_the_core_does(root):
 def test_a_urdf_arm_brings_its_link_inertials(tmp_path):
     """What a URDF arm's build reads for [plant.links] (derive/urdf_import.link_inertials), on the
     export of a scenario with massive links (aerialmanip_cg/urdf.py, another writer): the masses,
-    the centres as fractions of the links and the principal moments come back."""
+    each link's centre in its frame and its inertia tensor come back."""
     from dataclasses import replace
 
     from aerialmanip_cg.scenario import Links
@@ -362,9 +362,9 @@ def test_a_urdf_arm_brings_its_link_inertials(tmp_path):
     (tmp_path / "robot.urdf").write_text(to_urdf(s))
     got = link_inertials(tmp_path / "robot.urdf")
     np.testing.assert_allclose(got["mass"], s.links.mass, rtol=1e-12)
-    np.testing.assert_allclose(got["com"], s.links.com, rtol=1e-9)
+    np.testing.assert_allclose(got["com"], s.links.centres(s.link_lengths, s.link_directions), atol=1e-12)
     np.testing.assert_allclose(
-        got["inertia"], s.links.moments(s.link_lengths, s.link_directions), rtol=1e-9, atol=1e-15
+        got["inertia"], s.links.tensors(s.link_lengths, s.link_directions), rtol=1e-9, atol=1e-15
     )
     (tmp_path / "massless.urdf").write_text(to_urdf(replace(base, links=None)))
     assert link_inertials(tmp_path / "massless.urdf") is None

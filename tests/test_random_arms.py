@@ -2,13 +2,14 @@
 
 An arm is drawn whole: joint axes and link directions in any orientation (and, apart, signed
 coordinate axes, which the derivation keeps exact), lengths, the base p_b, link masses, centres
-and principal inertias (each meeting the triangle inequality), the vehicle's M and a full J_uav.
-benchmarks/bench_random_arms.py draws 1,000. Its URDF is written here from the arm's definition (docs/reference.md:
-frame i is frame i-1 turned about a_i by q_i, joint i+1 sits at d_i l_i in frame i, each link's
-centre at c_i l_i d_i), and Pinocchio's articulated-body algorithm (its own parser, kinematics and
-dynamics) gives the accelerations at random states, inputs and wind. Both of the toolkit's
-derivations, Kane's equations (the plant it runs) and Hamel's (its check at build), must agree
-with it to 1e-9. Drawn with hypothesis: a failing arm is printed, and shrunk.
+anywhere near their links and full inertia tensors (principal moments meeting the triangle
+inequality, in frames turned at random), the vehicle's M and a full J_uav.
+benchmarks/bench_random_arms.py draws 1,000. Its URDF is written here from the arm's definition
+(docs/reference.md: frame i is frame i-1 turned about a_i by q_i, joint i+1 sits at d_i l_i in
+frame i, each link's centre and tensor in its frame), and Pinocchio's articulated-body algorithm
+(its own parser, kinematics and dynamics) gives the accelerations at random states, inputs and
+wind. Both of the toolkit's derivations, Kane's equations (the plant it runs) and Hamel's (its
+check at build), must agree with it to 1e-9. Drawn with hypothesis: a failing arm is printed.
 
 The first version fused the end-effector into link 3 with its parallel-axis term on the yy and zz
 moments, right only for a link along x: Kane's plant then missed Pinocchio by 0.10 to 0.12 on the
@@ -38,11 +39,12 @@ def _urdf(arm: ArmDescription, plant: dict, links: dict) -> str:
     def v(a) -> str:
         return " ".join(repr(float(c)) for c in a)
 
-    def inertial(mass, com, moments) -> str:
-        i = moments
+    def inertial(mass, com, tensor) -> str:
+        i = np.asarray(tensor, dtype=float).tolist()  # plain floats: a NumPy scalar's repr is not a number
         return (
-            f'<inertial><origin xyz="{v(com)}" rpy="0 0 0"/><mass value="{mass!r}"/>'
-            f'<inertia ixx="{i[0]!r}" ixy="0" ixz="0" iyy="{i[1]!r}" iyz="0" izz="{i[2]!r}"/></inertial>'
+            f'<inertial><origin xyz="{v(com)}" rpy="0 0 0"/><mass value="{float(mass)!r}"/>'
+            f'<inertia ixx="{i[0][0]!r}" ixy="{i[0][1]!r}" ixz="{i[0][2]!r}" iyy="{i[1][1]!r}" iyz="{i[1][2]!r}" '
+            f'izz="{i[2][2]!r}"/></inertial>'
         )
 
     J = plant["J_uav"]
@@ -56,15 +58,14 @@ def _urdf(arm: ArmDescription, plant: dict, links: dict) -> str:
     for i in range(3):
         length = plant["l"][i]
         d = np.array(arm.directions[i])
-        com = d * links["c"][i] * length
-        parts.append(f'<link name="link{i + 1}">{inertial(links["m"][i], com, links["I"][i])}</link>')
+        parts.append(f'<link name="link{i + 1}">{inertial(links["m"][i], links["c"][i], links["I"][i])}</link>')
         parts.append(
             f'<joint name="joint{i + 1}" type="revolute"><parent link="{parent}"/><child link="link{i + 1}"/>'
             f'<origin xyz="{v(origin)}" rpy="0 0 0"/><axis xyz="{v(arm.axes[i])}"/>'
             '<limit effort="1e9" velocity="1e9" lower="-1e9" upper="1e9"/></joint>'
         )
         parent, origin = f"link{i + 1}", d * length
-    parts.append(f'<link name="end_effector">{inertial(plant["m"], (0, 0, 0), (0, 0, 0))}</link>')
+    parts.append(f'<link name="end_effector">{inertial(plant["m"], (0, 0, 0), np.zeros((3, 3)))}</link>')
     parts.append(
         f'<joint name="end_effector_mount" type="fixed"><parent link="link3"/><child link="end_effector"/>'
         f'<origin xyz="{v(origin)}" rpy="0 0 0"/></joint>'
@@ -105,9 +106,11 @@ def _vectors(plant: dict, links: dict) -> tuple[np.ndarray, np.ndarray]:
         "p_b_z": plant["p_b"][2], "l1": plant["l"][0], "l2": plant["l"][1], "l3": plant["l"][2], "g": plant["g"],
     }  # fmt: skip
     for i in range(3):
-        values[f"m_{i + 1}"], values[f"c_{i + 1}"] = links["m"][i], links["c"][i]
-        for k, a in enumerate(("xx", "yy", "zz")):
-            values[f"I_{i + 1}_{a}"] = links["I"][i][k]
+        values[f"m_{i + 1}"] = links["m"][i]
+        for k, a in enumerate("xyz"):
+            values[f"c_{i + 1}_{a}"] = links["c"][i][k]
+        for e in layout.INERTIA:
+            values[f"I_{i + 1}_{e}"] = links["I"][i]["xyz".index(e[0])]["xyz".index(e[1])]
     return np.array([values[n] for n in layout.PLANT]), np.array([values[n] for n in layout.LINKS])
 
 
@@ -123,6 +126,9 @@ def check_arm(arm: ArmDescription, plant: dict, links: dict, rng: np.random.Gene
     hamel = hamel_plant(model, energy)
     urdf = pin.buildModelFromXML(_urdf(arm, plant, links), pin.JointModelFreeFlyer())
     urdf.gravity.linear = np.array([0.0, 0.0, -plant["g"]])
+    # Pinocchio drops an inertial it cannot parse with a printed line only: it must hold every mass.
+    total = plant["M"] + plant["m"] + sum(links["m"])
+    assert sum(urdf.inertias[k].mass for k in range(urdf.njoints)) == pytest.approx(total, rel=1e-12)
     tip = np.array(arm.directions[2]) * plant["l"][2]
     p, k = _vectors(plant, links)
     worst = 0.0
@@ -154,6 +160,12 @@ def _moments(rng: np.random.Generator) -> list[float]:
     return [float(a), float(b), float(rng.uniform(abs(a - b), a + b))]
 
 
+def _tensor(rng: np.random.Generator) -> list[list[float]]:
+    """A rigid body's inertia tensor: principal moments (_moments) in a frame turned at random."""
+    Q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+    return (Q @ np.diag(_moments(rng)) @ Q.T).tolist()
+
+
 def draw(seed: int, general: bool = True) -> tuple[ArmDescription, dict, dict]:
     """An arm of full rank, a vehicle and its links, all drawn from the seed: the axes and
     directions in any orientation, or signed coordinate axes."""
@@ -174,11 +186,12 @@ def draw(seed: int, general: bool = True) -> tuple[ArmDescription, dict, dict]:
         "M": float(rng.uniform(0.5, 3.0)), "J_uav": (Q @ J @ Q.T * 10).tolist(), "m": float(rng.uniform(0.02, 0.3)),
         "p_b": rng.uniform(-0.2, 0.2, 3).tolist(), "l": rng.uniform(0.05, 0.5, 3).tolist(), "g": 9.81,
     }  # fmt: skip
-    links = {
-        "m": rng.uniform(0.005, 0.2, 3).tolist(),
-        "c": rng.uniform(0.0, 1.0, 3).tolist(),
-        "I": [_moments(rng) for _ in range(3)],
-    }
+    # Each centre anywhere near its link (in its frame, from its proximal joint), each inertia a
+    # full tensor.
+    lengths = np.array(plant["l"])
+    directions = np.array(arm.directions)
+    centres = directions * rng.uniform(0.0, 1.0, (3, 1)) * lengths[:, None] + rng.uniform(-0.05, 0.05, (3, 3))
+    links = {"m": rng.uniform(0.005, 0.2, 3).tolist(), "c": centres.tolist(), "I": [_tensor(rng) for _ in range(3)]}
     return arm, plant, links
 
 

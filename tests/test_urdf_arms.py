@@ -65,7 +65,8 @@ def test_left_out_the_files_geometry_and_inertials_are_taken(folder, monkeypatch
     np.testing.assert_allclose(s.plant.p_b, P_B, atol=1e-12)
     np.testing.assert_allclose(s.plant.l, L, atol=1e-12)
     np.testing.assert_allclose(s.links.mass, [0.05, 0.08, 0.06])
-    np.testing.assert_allclose(s.links.com, [0.5, 0.5, 0.5])
+    centres = [[0, 0, 0.1], [0.375, 0, 0], [0.375, 0, 0]]  # each link's inertial origin, from its joint
+    np.testing.assert_allclose(s.links.centres(s.link_lengths, s.link_directions), centres, atol=1e-12)
     o = am.load_scenario(folder / "override.toml")
     np.testing.assert_allclose(o.plant.p_b, [0.1, 0.1, 0.0])  # the override flies
     np.testing.assert_allclose(o.plant.l, L, atol=1e-12)
@@ -115,9 +116,9 @@ def test_the_export_reads_back_as_the_same_vehicle(name, tmp_path):
     np.testing.assert_allclose(got["J_uav"], s.plant.J_uav, rtol=1e-12)
     assert got["M"] == pytest.approx(s.plant.M, rel=1e-12) and got["m"] == pytest.approx(s.plant.m, rel=1e-12)
     np.testing.assert_allclose(got["links"]["mass"], s.links.mass, rtol=1e-12)
-    np.testing.assert_allclose(got["links"]["com"], s.links.com, rtol=1e-9)
-    moments = s.links.moments(s.link_lengths, s.link_directions)
-    np.testing.assert_allclose(got["links"]["inertia"], moments, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(got["links"]["com"], s.links.centres(s.link_lengths, s.link_directions), atol=1e-12)
+    tensors = s.links.tensors(s.link_lengths, s.link_directions)
+    np.testing.assert_allclose(got["links"]["inertia"], tensors, rtol=1e-9, atol=1e-15)
 
 
 def _pinocchio_tip(urdf_text: str, q, frame: str, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
