@@ -3,7 +3,7 @@
 FILE is an arm file (.toml, derive/arms.py; its geometry, p_b and l, comes from --p-b and
 --lengths, as a scenario's [plant] gives it) or a URDF, read as a scenario reads it
 (derive/urdf_import.py): the chain from the base link to the tip, what the file describes of the
-plant (p_b, l, M, J_uav, m, the links' inertials, or why the truth plant cannot take them yet), a
+plant (p_b, l, M, J_uav, m, the links' inertials), a
 pose in Q (the smallest cond J on a grid, with its f_kin: a scenario's p_e0), and the scenario
 lines that fly it. It reads the file with derive/ (the codegen extra), never runs it.
 """
@@ -23,6 +23,8 @@ def report(
     tip_offset=None,
     lengths=None,
     p_b=None,
+    active=None,
+    hold=None,
 ) -> dict:
     """The arm at path as a dict (module docstring); ValueError names what is wrong."""
     pairs.require_codegen()
@@ -40,10 +42,10 @@ def report(
         if path.suffix == ".urdf":
             if lengths is not None or p_b is not None:
                 raise ValueError(f"{path}: a URDF gives its own p_b and lengths: drop --p-b and --lengths")
-            description, described = urdf_import.described(path, path.stem, base, tip, tip_offset)
+            description, described = urdf_import.described(path, path.stem, base, tip, tip_offset, active, hold)
         else:
-            if base is not None or tip is not None or tip_offset is not None:
-                raise ValueError(f"{path}: --base, --tip and --tip-offset name a URDF's links; this is an arm file")
+            if any(v is not None for v in (base, tip, tip_offset, active, hold)):
+                raise ValueError(f"{path}: --base, --tip, --tip-offset, --active and --hold are a URDF's options")
             if lengths is None or p_b is None:
                 raise ValueError(f"{path}: an arm file has no geometry: give --lengths L1 L2 L3 and --p-b X Y Z (m)")
             description = arms.load(path)
@@ -60,10 +62,15 @@ def report(
         "file": str(path),
         "name": path.stem,
         "chain": chain,
-        **{k: described.get(k) for k in ("p_b", "l", "M", "J_uav", "m", "links", "links_refused")},
+        **{k: described.get(k) for k in ("p_b", "l", "M", "J_uav", "m", "links")},
         "q": q,
         "p_e0": p_e0,
         "cond_J": cond,
+        "base": base,
+        "tip": tip,
+        "tip_offset": list(tip_offset) if tip_offset is not None else None,
+        "active": list(active) if active is not None else None,
+        "hold": dict(hold) if hold else None,
     }
     out["scenario"] = scenario_lines(out, path)
     return out
@@ -73,7 +80,12 @@ def scenario_lines(arm: dict, path: Path) -> list[str]:
     """The lines a scenario takes to fly the arm from this pose."""
     urdf = path.suffix == ".urdf"
     taken = [k for k in ("p_b", "l", "M", "J_uav", "m") if arm.get(k) is not None] if urdf else []
-    lines = [f'arm = "{path.name}"']
+    chain = {k: arm[k] for k in ("base", "tip", "tip_offset", "active", "hold") if arm.get(k) is not None}
+    if chain:
+        fields = [f'urdf = "{path.name}"'] + [f"{k} = {_toml(v)}" for k, v in chain.items()]
+        lines = [f"arm = {{ {', '.join(fields)} }}"]
+    else:
+        lines = [f'arm = "{path.name}"']
     if urdf:
         lines.append(f"# [plant]: leave {', '.join(taken)} out (the file's are taken)")
     else:
@@ -85,6 +97,14 @@ def scenario_lines(arm: dict, path: Path) -> list[str]:
         f"q = {_v(arm['q'])}  # rad, cond J = {arm['cond_J']:.3g}: K_Q must lie above it",
     ]
     return lines
+
+
+def _toml(value) -> str:
+    if isinstance(value, str):
+        return f'"{value}"'
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {v!r}" for k, v in value.items()) + " }"
+    return "[" + ", ".join(_toml(v) if isinstance(v, str) else repr(v) for v in value) + "]"
 
 
 def _v(values) -> str:
@@ -112,8 +132,6 @@ def text(arm: dict) -> str:
             lines.append(
                 f"    link {i + 1}: centre {_v(links['com'][i])} m from its joint, inertia [{tensor}] kg m^2 about it"
             )
-    elif arm.get("links_refused"):
-        lines.append(f"  links: {arm['links_refused']}")
     cond = arm["cond_J"]
     best = f"{cond:.4g}" if math.isfinite(cond) else "inf"
     lines.append(f"  best pose on a grid: q = {_v(arm['q'])} rad, cond J = {best}, f_kin = {_v(arm['p_e0'])} m")

@@ -5,6 +5,7 @@ acceptance fails), 2 on bad input (a message on stderr, no traceback), 130 when 
 """
 
 import argparse
+import math
 import shlex
 import sys
 from pathlib import Path
@@ -771,14 +772,22 @@ def _arm(args) -> int:
     path = Path(args.file)
     if path.suffix not in arms.SUFFIXES:
         raise ValueError(f"{path}: an arm is an arm file (.toml) or a URDF (.urdf)")
-    if args.active or args.hold:
-        raise ValueError(
-            "--active and --hold (arms of more than three joints) are not taken yet: give a URDF whose chain from "
-            "base to tip has three revolute joints"
-        )
-    arm = arms.report(path, args.base, args.tip, args.tip_offset, args.lengths, args.p_b)
+    hold = dict(_held(item) for item in args.hold) if args.hold else None
+    arm = arms.report(path, args.base, args.tip, args.tip_offset, args.lengths, args.p_b, args.active, hold)
     print(json.dumps(arm, indent=2, allow_nan=False) if args.json else arms.text(arm))
     return EXIT_OK
+
+
+def _held(text: str) -> tuple[str, float]:
+    """--hold J=ANGLE (rad)."""
+    name, sep, angle = text.partition("=")
+    try:
+        value = float(angle)
+    except ValueError:
+        value = math.nan
+    if not sep or not name or not math.isfinite(value):
+        raise ValueError(f"--hold {text!r}: give a joint and its finite angle (rad) as J=ANGLE")
+    return name, value
 
 
 def _finite_float(text: str) -> float:
@@ -950,8 +959,8 @@ def parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     m.add_argument("--lengths", type=_finite_float, nargs=3, metavar="L", help="an arm file's l1 l2 l3 (m)")
     m.add_argument("--p-b", type=_finite_float, nargs=3, metavar="P", help="an arm file's joint 1, body frame (m)")
-    m.add_argument("--active", nargs=3, metavar="J", help="the three joints the controller drives (not taken yet)")
-    m.add_argument("--hold", nargs="+", metavar="J=ANGLE", help="joints locked at an angle, rad (not taken yet)")
+    m.add_argument("--active", nargs=3, metavar="J", help="the three joints the controller drives, in chain order")
+    m.add_argument("--hold", nargs="+", metavar="J=ANGLE", help="every other joint, locked at an angle (rad)")
     m.add_argument("--json", action="store_true", help="machine-readable output")
     m.set_defaults(handler=_arm)
     return p

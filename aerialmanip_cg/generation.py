@@ -23,11 +23,16 @@ from aerialmanip_cg.pairs import PairError, Source
 
 def _source(s: Source) -> dict:
     return {"kind": s.kind, "name": s.name, "path": None if s.path is None else str(s.path), "text": s.text,
-            "options": [[k, list(v) if isinstance(v, tuple) else v] for k, v in s.options]}  # fmt: skip
+            "options": s.options}  # fmt: skip
+
+
+def _tuples(v):
+    """JSON's lists back into the tuples a Source's options hold."""
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
 
 
 def _unsource(d: dict) -> Source:
-    options = tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in d["options"])
+    options = tuple((k, _tuples(v)) for k, v in d["options"])
     return Source(d["kind"], d["name"], None if d["path"] is None else Path(d["path"]), d["text"], options)
 
 

@@ -67,7 +67,8 @@ class PairError(ValueError):
 
 # The keys of a scenario's arm table: the URDF and how its chain is read (derive/urdf_import.py).
 ARM_TABLE = {"urdf": "the URDF file", "base": "the link the arm is mounted on", "tip": "the end-effector's link",
-             "tip_offset": "the end-effector in the tip link's frame (m)"}  # fmt: skip
+             "tip_offset": "the end-effector in the tip link's frame (m)",
+             "active": "the three joints the controller drives", "hold": "every other joint's angle (rad)"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -137,12 +138,9 @@ def source(kind: str, value, base: Path) -> Source:
 
 
 def _arm_table(table: dict, base: Path) -> Source:
-    """arm = { urdf = "robot.urdf", base = "LINK", tip = "LINK", tip_offset = [x, y, z] }."""
-    if "active" in table or "hold" in table:
-        raise PairError(
-            "the arm table's 'active' and 'hold' (arms of more than three joints) are not taken yet: give a URDF "
-            "whose chain from base to tip has three revolute joints"
-        )
+    """arm = { urdf = "robot.urdf", base = "LINK", tip = "LINK", tip_offset = [x, y, z],
+    active = ["J1", "J2", "J3"], hold = { J4 = 0.0 } }, checked as far as the table alone tells
+    (the URDF's chain checks the rest when the pair is built)."""
     unknown = sorted(set(table) - set(ARM_TABLE))
     if unknown or "urdf" not in table:
         keys = ", ".join(f"{k} ({v})" for k, v in ARM_TABLE.items())
@@ -164,6 +162,18 @@ def _arm_table(table: dict, base: Path) -> Source:
         ):
             raise PairError(f"the arm table's 'tip_offset' must be 3 finite numbers (m), got {offset!r}")
         options.append(("tip_offset", tuple(float(c) for c in offset)))
+    if "active" in table:
+        active = table["active"]
+        if not isinstance(active, list) or len(active) != 3 or not all(isinstance(j, str) and j for j in active):
+            raise PairError(f"the arm table's 'active' must name three joints of the URDF, got {active!r}")
+        options.append(("active", tuple(active)))
+    if "hold" in table:
+        hold = table["hold"]
+        if not isinstance(hold, dict) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in hold.values()
+        ):
+            raise PairError(f"the arm table's 'hold' must give joints finite angles (rad), got {hold!r}")
+        options.append(("hold", tuple(sorted((str(k), float(v)) for k, v in hold.items()))))
     file = source("arm", table["urdf"], base)
     return Source(file.kind, file.name, file.path, file.text, tuple(options))
 
@@ -304,9 +314,17 @@ def arm_description(arm: Source):
     with tempfile.TemporaryDirectory() as tmp:
         copy = _copy(arm, Path(tmp))
         try:
-            return urdf_import.described(copy, arm.name, **dict(arm.options))
+            return urdf_import.described(copy, arm.name, **chain_options(arm))
         except arms.ArmError as exc:
             raise PairError(str(exc).replace(str(copy), str(arm.path))) from None
+
+
+def chain_options(arm: Source) -> dict:
+    """The keyword arguments of derive.urdf_import.described that the arm's table gives."""
+    options = dict(arm.options)
+    if "hold" in options:
+        options["hold"] = dict(options["hold"])
+    return options
 
 
 def _copy(s: Source, folder: Path) -> Path:
@@ -537,7 +555,10 @@ def reference(kind: str, name: str) -> str | dict:
     if s is None:
         return name
     if s.options:
-        return {"urdf": str(s.path), **{k: list(v) if isinstance(v, tuple) else v for k, v in s.options}}
+        table = {"urdf": str(s.path)}
+        for k, v in chain_options(s).items():
+            table[k] = list(v) if isinstance(v, tuple) else v
+        return table
     return str(s.path)
 
 

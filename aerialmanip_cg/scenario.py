@@ -820,9 +820,6 @@ def _links(t: _Table, described: tuple[dict, str] | None) -> "_Table | None":
             )
         return t.table("links_override")
     if file is None:
-        refused = described[0].get("links_refused") if described is not None else None
-        if refused and "links" not in t.data:
-            raise ScenarioError(refused)
         return t.table("links", None) if "links" in t.data else None
     from_file = _Table(file, f"{described[1]} (its links' inertials)")
     if "links" in t.data:

@@ -112,28 +112,6 @@ def _check(path, root) -> None:
                 raise ArmError(f"{_where(path, axis)} of joint '{joint.get('name')}': the axis is zero")
 
 
-def _chain(urdf: yourdfpy.URDF, base: str, tip: str | None) -> list:
-    """The joints from base down to tip, in order."""
-    children: dict[str, list] = {}
-    for joint in urdf.robot.joints:
-        children.setdefault(joint.parent, []).append(joint)
-    path, link = [], base
-    while True:
-        below = children.get(link, [])
-        if tip is not None and link == tip:
-            break
-        if not below:
-            break
-        if len(below) > 1:
-            names = sorted(j.child for j in below)
-            raise ArmError(f"link '{link}' has several children {names}: name the tip with --tip")
-        path.append(below[0])
-        link = below[0].child
-    if tip is not None and link != tip:
-        raise ArmError(f"no chain from '{base}' to '{tip}'")
-    return path
-
-
 def _origin(joint) -> np.ndarray:
     return np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
 
@@ -143,39 +121,148 @@ def _clean(v: np.ndarray) -> list[float]:
     return [float(round(c, 12)) + 0.0 for c in v]
 
 
-def import_arm(path: Path, name: str, base: str | None = None, tip: str | None = None, tip_offset=None):
-    """(ArmDescription, p_b, lengths) of the URDF's 3-revolute chain; ArmError says what does not
-    fit. The end-effector is the tip link's origin, or the point tip_offset (m) in its frame."""
+def _root(urdf: yourdfpy.URDF, path) -> str:
+    roots = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})
+    if len(roots) != 1:
+        raise ArmError(f"{path}: the joints have {len(roots)} root links {roots}: name the base with --base")
+    return roots[0]
+
+
+def _chain(urdf: yourdfpy.URDF, path, base: str, tip: str | None) -> list:
+    """The joints from base down to tip, in order. Without a tip: the only leaf below base whose
+    path holds at least three revolute joints (a rotor's holds one)."""
+    links = {link.name for link in urdf.robot.links}
+    for role, name in (("base", base), ("tip", tip)):
+        if name is not None and name not in links:
+            raise ArmError(f"{path}: no link '{name}' to be the {role} (its links: {', '.join(sorted(links))})")
+    above = {j.child: j for j in urdf.robot.joints}
+
+    def joints_to(link: str) -> list | None:
+        out = []
+        while link != base:
+            if link not in above:
+                return None
+            out.append(above[link])
+            link = above[link].parent
+        return out[::-1]
+
+    if tip is None:
+        parents = {j.parent for j in urdf.robot.joints}
+        leaves = [name for name in links - parents if name != base]
+        found = {}
+        for leaf in sorted(leaves):
+            joints = joints_to(leaf)
+            if joints is not None and sum(j.type in REVOLUTE for j in joints) >= 3:
+                found[leaf] = joints
+        if len(found) != 1:
+            which = f"leaves {sorted(found)} each end" if found else "no leaf ends"
+            raise ArmError(f"{path}: {which} a chain of three revolute joints from '{base}': name the tip")
+        return next(iter(found.values()))
+    joints = joints_to(tip)
+    if joints is None:
+        raise ArmError(f"{path}: no chain from '{base}' to '{tip}'")
+    return joints
+
+
+def _roles(path, joints: list, active, hold) -> tuple[list, dict[str, float]]:
+    """The three joints the controller drives, in chain order, and the angle (rad) of each other
+    revolute joint, held: every revolute joint between base and tip is one or the other."""
+    revolute = [j for j in joints if j.type in REVOLUTE]
+    moving = [j for j in joints if j.type not in REVOLUTE + ("fixed",)]
+    if moving:
+        kinds = ", ".join(f"'{j.name}' ({j.type})" for j in moving)
+        raise ArmError(
+            f"{path}: the chain holds {kinds}: the arm's joints are revolute (the model's coordinates are angles); "
+            "end the chain before it"
+        )
+    hold = {str(k): float(v) for k, v in (hold or {}).items()}
+    names = [j.name for j in revolute]
+    for name, angle in hold.items():
+        if name not in names:
+            raise ArmError(f"{path}: held joint '{name}' is not a revolute joint of the chain {names}")
+        if not math.isfinite(angle):
+            raise ArmError(f"{path}: held joint '{name}' needs a finite angle (rad), got {angle}")
+    if active is None:
+        active = [n for n in names if n not in hold]
+    active = list(active)
+    unknown = [n for n in active if n not in names]
+    if unknown:
+        raise ArmError(f"{path}: active joint '{unknown[0]}' is not a revolute joint of the chain {names}")
+    if len(active) != 3 or len(set(active)) != 3:
+        raise ArmError(
+            f"{path}: the chain from base to tip has {len(names)} revolute joints {names}: name the three the "
+            "controller drives (active) and hold every other one at an angle (hold)"
+        )
+    if active != [n for n in names if n in active]:
+        raise ArmError(f"{path}: the active joints must be in chain order, {[n for n in names if n in active]}")
+    both = [n for n in active if n in hold]
+    left = [n for n in names if n not in active and n not in hold]
+    if both or left:
+        what = f"'{both[0]}' is both active and held" if both else f"joint '{left[0]}' is neither active nor held"
+        raise ArmError(f"{path}: {what}: each revolute joint between base and tip is one or the other")
+    by_name = {j.name: j for j in revolute}
+    return [by_name[n] for n in active], hold
+
+
+def _axis(joint) -> np.ndarray:
+    axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+    return axis / np.linalg.norm(axis)
+
+
+def _motion(joint, angles: dict[str, float]) -> np.ndarray:
+    """The joint's transform, parent to child, at its angle (0 unless angles gives it)."""
+    T = _origin(joint)
+    angle = angles.get(joint.name, 0.0)
+    if angle:
+        a = _axis(joint)
+        K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        R = np.eye(4)
+        R[:3, :3] = np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+        T = T @ R
+    return T
+
+
+def _poses(urdf: yourdfpy.URDF, base: str, angles: dict[str, float]) -> dict[str, np.ndarray]:
+    """Every link's frame below base, in base's frame, each joint at its angle (held) or zero."""
+    below: dict[str, list] = {}
+    for joint in urdf.robot.joints:
+        below.setdefault(joint.parent, []).append(joint)
+    poses, todo = {base: np.eye(4)}, [base]
+    while todo:
+        link = todo.pop()
+        for joint in below.get(link, []):
+            poses[joint.child] = poses[link] @ _motion(joint, angles)
+            todo.append(joint.child)
+    return poses
+
+
+def import_arm(
+    path: Path, name: str, base: str | None = None, tip: str | None = None, tip_offset=None, active=None, hold=None
+):
+    """(ArmDescription, p_b, lengths) of the URDF's chain from base to tip, its three active
+    joints at their zeros and every other one at its held angle; ArmError says what does not fit.
+    The end-effector is the tip link's origin, or the point tip_offset (m) in its frame."""
     urdf = read(path)
     if not urdf.robot.joints:
         raise ArmError(f"{path}: has no joints; an arm is a chain of three revolute joints")
-    if base is None:
-        roots = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})
-        if len(roots) != 1:
-            raise ArmError(f"{path}: the joints have {len(roots)} root links {roots}: name the base with --base")
-        base = roots[0]
-    joints = _chain(urdf, base, tip)
-    revolute = [j for j in joints if j.type in REVOLUTE]
-    others = [j for j in joints if j.type not in REVOLUTE + ("fixed",)]
-    if others or len(revolute) != 3:
-        kinds = [f"{j.name} ({j.type})" for j in joints]
-        raise ArmError(f"{path}: needs three revolute joints and fixed ones from '{base}', got {kinds}")
-    if joints[-1].type in REVOLUTE and tip_offset is None:
+    base = base or _root(urdf, path)
+    joints = _chain(urdf, path, base, tip)
+    moving, held = _roles(path, joints, active, hold)
+    if joints[-1] is moving[-1] and tip_offset is None:
         raise ArmError(
             f"{path}: the tip link '{joints[-1].child}' is joint 3's own, so link 3 has no length: put the "
             "end-effector in its frame with a tip offset, or end the chain at a link after a fixed joint"
         )
-    T = np.eye(4)
+    poses = _poses(urdf, base, held)
     positions, axes = [], []
-    for joint in joints:
-        T = T @ _origin(joint)
-        if joint.type in REVOLUTE:
-            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-            axes.append(T[:3, :3] @ (axis / np.linalg.norm(axis)))
-            positions.append(T[:3, 3].copy())
+    for joint in moving:
+        T = poses[joint.parent] @ _origin(joint)
+        axes.append(T[:3, :3] @ _axis(joint))
+        positions.append(T[:3, 3].copy())
     offset = np.zeros(3) if tip_offset is None else np.asarray(tip_offset, dtype=float)
     if offset.shape != (3,) or not np.isfinite(offset).all():
         raise ArmError(f"{path}: the tip offset must be 3 finite numbers (m), got {tip_offset!r}")
+    T = poses[joints[-1].child]
     positions.append(T[:3, 3] + T[:3, :3] @ offset)
     links = np.diff(np.array(positions), axis=0)
     lengths = np.linalg.norm(links, axis=1)
@@ -191,27 +278,6 @@ def import_arm(path: Path, name: str, base: str | None = None, tip: str | None =
     )
     check_rank(description, str(path))
     return description, positions[0], lengths
-
-
-def _root(urdf: yourdfpy.URDF, path) -> str:
-    roots = sorted({j.parent for j in urdf.robot.joints} - {j.child for j in urdf.robot.joints})
-    if len(roots) != 1:
-        raise ArmError(f"{path}: the joints have {len(roots)} root links {roots}: name the base with --base")
-    return roots[0]
-
-
-def _poses(urdf: yourdfpy.URDF, base: str) -> dict[str, np.ndarray]:
-    """Every link's frame below base, in base's frame, with every joint at its zero."""
-    below: dict[str, list] = {}
-    for joint in urdf.robot.joints:
-        below.setdefault(joint.parent, []).append(joint)
-    poses, todo = {base: np.eye(4)}, [base]
-    while todo:
-        link = todo.pop()
-        for joint in below.get(link, []):
-            poses[joint.child] = poses[link] @ _origin(joint)
-            todo.append(joint.child)
-    return poses
 
 
 def _descendants(urdf: yourdfpy.URDF, link: str) -> set[str]:
@@ -263,51 +329,45 @@ def _link_inertials(urdf, poses, groups, joints_at) -> dict | None:
     return {"mass": mass, "com": com, "inertia": inertia} if any(mass) else None
 
 
-def link_inertials(path: Path, base: str | None = None, tip: str | None = None) -> dict | None:
+def link_inertials(path: Path, **chain) -> dict | None:
     """[plant.links] from the URDF (described)."""
-    return described(path, Path(path).stem, base, tip)[1]["links"]
+    return described(path, Path(path).stem, **chain)[1]["links"]
 
 
-def described(path: Path, name: str, base: str | None = None, tip: str | None = None, tip_offset=None):
+def described(path: Path, name: str, base=None, tip=None, tip_offset=None, active=None, hold=None):
     """(ArmDescription, what the file describes of the plant): p_b and l (m), "links", the three
-    links' inertials as [plant.links] takes them, or None, and, where the vehicle body carries mass,
-    its M and J_uav (kg, kg m^2), and, where the end-effector's links do, m. The vehicle body is
-    the base link and every link outside the
-    arm, rigid at their joints' zeros (rotors, legs, sensors); p is its centre of mass, so p_b is
-    measured from it. Link i is its joint's child with the links fixed to it. What the truth plant
-    cannot take yet (an end-effector that is not a point mass at the tip) is refused in
-    "links_refused" (a scenario then gives [plant.links])."""
-    description, p_b, lengths = import_arm(path, name, base, tip, tip_offset)
+    links' inertials as [plant.links] takes them (or None), and where they carry mass, the vehicle
+    body's M and J_uav (kg, kg m^2) and the end-effector's m. The chain runs from base to tip
+    (import_arm), the held joints at their angles and every joint off the chain at its zero.
+
+    The vehicle body is the base link and every link outside the arm, lumped rigidly (rotors,
+    legs, sensors): p is its centre of mass, so p_b is measured from it, and the body frame has
+    the base link's orientation. Link i is active joint i's child with everything that rides on it
+    up to the next active joint (held joints and links fixed to it, side branches); link 3 carries
+    everything below joint 3 (a gripper, its fingers at their zeros). The end-effector's own link,
+    where it is a point mass at the tip (the toolkit's export writes it so), is m instead."""
+    description, p_b, lengths = import_arm(path, name, base, tip, tip_offset, active, hold)
     urdf = read(path)
     base = base or _root(urdf, path)
-    joints = _chain(urdf, base, tip)
-    poses = _poses(urdf, base)
-    revolute = [j for j in joints if j.type in REVOLUTE]
-    # The end-effector's links: the tip and below it, or only below it where the tip is link 3.
-    tip_links = _descendants(urdf, joints[-1].child) - ({joints[-1].child} if tip_offset is not None else set())
-    later = [_descendants(urdf, j.child) for j in revolute[1:]] + [tip_links]
-    groups = [_descendants(urdf, j.child) - rest for j, rest in zip(revolute, later, strict=True)]
-    joints_at = [(poses[j.parent] @ _origin(j))[:3, 3] for j in revolute]
-    M, centre, J = _lumped(urdf, poses, set(poses) - _descendants(urdf, revolute[0].child))
+    joints = _chain(urdf, path, base, tip)
+    moving, held = _roles(path, joints, active, hold)
+    poses = _poses(urdf, base, held)
+    below = [_descendants(urdf, j.child) for j in moving]
+    groups = [below[0] - below[1], below[1] - below[2], below[2]]
+    joints_at = [(poses[j.parent] @ _origin(j))[:3, 3] for j in moving]
+    M, centre, J = _lumped(urdf, poses, set(poses) - below[0])
     plant = {"p_b": [float(v) for v in np.asarray(p_b) - centre], "l": [float(v) for v in lengths]}
     if M:
         plant |= {"M": M, "J_uav": J.tolist()}
-    try:
-        m_tip, centre_tip, inertia_tip = _lumped(urdf, poses, tip_links)
-        if m_tip:
-            # The end-effector is the point mass m at the tip: so it is when its links' centre is
-            # there and their inertia about it nil (the toolkit's own export).
-            at = (poses[joints[-1].child] @ np.append(tip_offset if tip_offset is not None else np.zeros(3), 1))[:3]
-            if np.linalg.norm(centre_tip - at) > 1e-9 * lengths[2] or np.abs(inertia_tip).max() > 1e-12:
-                raise ArmError(
-                    f"{path}: the end-effector's links ({', '.join(sorted(tip_links))}) carry {m_tip:.4g} kg off the "
-                    "tip or with an inertia of their own, which the truth plant does not take yet (its end-effector "
-                    "is the point mass m at the tip): give [plant.links] in the scenario"
-                )
+    tip_link = joints[-1].child
+    if tip_link != moving[-1].child:
+        m_tip, centre_tip, inertia_tip = _lumped(urdf, poses, _descendants(urdf, tip_link))
+        at = (poses[tip_link] @ np.append(tip_offset if tip_offset is not None else np.zeros(3), 1))[:3]
+        point = np.linalg.norm(centre_tip - at) <= 1e-9 * lengths[2] and np.abs(inertia_tip).max() <= 1e-12
+        if m_tip and point:
             plant["m"] = m_tip
-        return description, plant | {"links": _link_inertials(urdf, poses, groups, joints_at)}
-    except ArmError as exc:
-        return description, plant | {"links": None, "links_refused": str(exc)}
+            groups[2] = groups[2] - _descendants(urdf, tip_link)
+    return description, plant | {"links": _link_inertials(urdf, poses, groups, joints_at)}
 
 
 def arm_toml(description: ArmDescription, p_b: np.ndarray, lengths: np.ndarray) -> str:

@@ -330,12 +330,15 @@ def test_ctrl_c_while_the_package_imports(tmp_path):
         assert proc.returncode == 130 and "Traceback" not in err, (delay, err)
 
 
-@pytest.mark.parametrize("value", ['["paper"]', '{ name = "paper" }', "3"])
-def test_an_arm_that_is_not_a_name_is_refused(root, tmp_path, capsys, value):
-    """arm = a list, an inline table or a number: one line naming 'arm', not an unhashable type."""
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [('["paper"]', "'arm' must be one of"), ('{ name = "paper" }', "the arm table needs 'urdf'"), ("3", "'arm' must be")],
+)
+def test_an_arm_that_is_not_a_name_is_refused(root, tmp_path, capsys, value, message):
+    """arm = a list, a table without a URDF or a number: one line naming 'arm', not an unhashable type."""
     text = (root / "scenarios" / "default.toml").read_text()
     (tmp_path / "d.toml").write_text(text.replace('name = "default"', f'name = "d"\narm = {value}', 1))
-    _refused(["simulate", tmp_path / "d.toml", "--duration", "0.1", "--no-plots"], capsys, "'arm' must be one of")
+    _refused(["simulate", tmp_path / "d.toml", "--duration", "0.1", "--no-plots"], capsys, message)
 
 
 @pytest.mark.parametrize(

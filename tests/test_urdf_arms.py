@@ -172,9 +172,12 @@ def test_a_last_link_that_carries_the_end_effector_takes_a_tip_offset(tmp_path, 
     ("args", "message"),
     [
         (["--lengths", "1", "1", "1"], "a URDF gives its own p_b and lengths"),
-        (["--tip", "nowhere"], "no chain from 'base' to 'nowhere'"),
+        (["--tip", "nowhere"], "no link 'nowhere' to be the tip"),
         (["--tip-offset", "0", "nan", "0"], "must be finite"),
-        (["--hold", "elbow=0.1"], "--active and --hold (arms of more than three joints) are not taken yet"),
+        (["--hold", "elbow=0.1"], "name the three the controller drives (active)"),
+        (["--active", "yaw", "shoulder_pitch", "elbow", "--hold", "elbow=0.1"], "'elbow' is both active and held"),
+        (["--hold", "elbow"], "give a joint and its finite angle (rad) as J=ANGLE"),
+        (["--active", "yaw", "elbow", "shoulder_pitch"], "the active joints must be in chain order"),
     ],
 )
 def test_bad_arm_command_options_are_one_line(tmp_path, capsys, args, message):
@@ -245,6 +248,159 @@ def test_a_scenario_reads_the_chain_as_its_arm_table_says(tmp_path, capsys, monk
     assert code in (0, 1), err  # it flies (its pose may leave Q: the default's p_e0 is not this arm's)
     assert "cad_arm.urdf" in str(np.load(tmp_path / "o" / "results.npz")["arm"])
     bad = text.replace('tip = "fore"', 'tip = "fore", hold = { elbow = 0.0 }')
-    (tmp_path / "bad.toml").write_text(bad)
-    code, _, err = run_cli(["simulate", tmp_path / "bad.toml", "--quiet"], capsys)
-    assert code == 2 and "'active' and 'hold'" in err and "not taken yet" in err
+    (tmp_path / "bad_arm.toml").write_text(bad.replace("cad_arm.urdf", "cad_arm2.urdf"))
+    (tmp_path / "cad_arm2.urdf").write_text(export)
+    code, _, err = run_cli(["simulate", tmp_path / "bad_arm.toml", "--quiet"], capsys)
+    assert code == 2 and "is both active and held" not in err and "neither active nor held" not in err
+    assert "the chain from base to tip has 3 revolute joints" in err or "name the three" in err, err
+
+
+AERIAL = """<?xml version="1.0"?>
+<robot name="aerial_manipulator">
+  <link name="base_link"><inertial><origin xyz="0 0 0.02"/><mass value="1.2"/>
+    <inertia ixx="0.011" ixy="0.0002" ixz="0" iyy="0.012" iyz="0" izz="0.021"/></inertial></link>
+""" + "".join(
+    f"""  <link name="rotor_{k}"><inertial><origin xyz="0 0 0"/><mass value="0.02"/>
+    <inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="2e-6"/></inertial></link>
+  <joint name="rotor_{k}_joint" type="continuous"><parent link="base_link"/><child link="rotor_{k}"/>
+    <origin xyz="{x} {y} 0.05"/><axis xyz="0 0 1"/></joint>
+"""
+    for k, (x, y) in enumerate([(0.2, 0.0), (0.0, 0.2), (-0.2, 0.0), (0.0, -0.2)])
+) + """  <link name="mount"/>
+  <joint name="mount_joint" type="fixed"><parent link="base_link"/><child link="mount"/>
+    <origin xyz="0.05 0 -0.08" rpy="3.141592653589793 0 0"/></joint>
+  <link name="a1"><inertial><origin xyz="0 0 0.03"/><mass value="0.06"/>
+    <inertia ixx="2e-5" ixy="1e-6" ixz="0" iyy="2e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <link name="a2"><inertial><origin xyz="0.08 0.01 0"/><mass value="0.05"/>
+    <inertia ixx="1e-5" ixy="0" ixz="2e-6" iyy="6e-5" iyz="0" izz="6e-5"/></inertial></link>
+  <link name="a3"><inertial><origin xyz="0.06 0 0.005"/><mass value="0.04"/>
+    <inertia ixx="8e-6" ixy="0" ixz="0" iyy="4e-5" iyz="1e-6" izz="4e-5"/></inertial></link>
+  <link name="a4"><inertial><origin xyz="0.03 0 0"/><mass value="0.03"/>
+    <inertia ixx="5e-6" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <link name="gripper"><inertial><origin xyz="0.02 0 0"/><mass value="0.05"/>
+    <inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/></inertial></link>
+  <link name="finger_l"><inertial><origin xyz="0.02 0 0"/><mass value="0.01"/>
+    <inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial></link>
+  <link name="finger_r"><inertial><origin xyz="0.02 0 0"/><mass value="0.01"/>
+    <inertia ixx="1e-7" ixy="0" ixz="0" iyy="1e-7" iyz="0" izz="1e-7"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="mount"/><child link="a1"/><origin xyz="0 0 0"/>
+    <axis xyz="0 0 1"/><limit effort="2" velocity="3" lower="-3" upper="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="a1"/><child link="a2"/><origin xyz="0 0 0.06"/>
+    <axis xyz="0 1 0"/><limit effort="2" velocity="3" lower="-3" upper="3"/></joint>
+  <joint name="j3" type="revolute"><parent link="a2"/><child link="a3"/><origin xyz="0.16 0 0"/>
+    <axis xyz="0 1 0"/><limit effort="2" velocity="3" lower="-3" upper="3"/></joint>
+  <joint name="j4" type="revolute"><parent link="a3"/><child link="a4"/><origin xyz="0.12 0 0"/>
+    <axis xyz="1 0 0"/><limit effort="2" velocity="3" lower="-3" upper="3"/></joint>
+  <joint name="wrist" type="fixed"><parent link="a4"/><child link="gripper"/><origin xyz="0.06 0 0"/></joint>
+  <joint name="finger_l_joint" type="prismatic"><parent link="gripper"/><child link="finger_l"/>
+    <origin xyz="0.04 0.01 0"/><axis xyz="0 1 0"/><limit effort="5" velocity="0.1" lower="0" upper="0.02"/></joint>
+  <joint name="finger_r_joint" type="prismatic"><parent link="gripper"/><child link="finger_r"/>
+    <origin xyz="0.04 -0.01 0"/><axis xyz="0 -1 0"/><limit effort="5" velocity="0.1" lower="0" upper="0.02"/></joint>
+</robot>
+"""
+
+
+def test_an_aerial_manipulator_with_rotors_four_joints_and_a_gripper(tmp_path, capsys):
+    """A base link with four rotor links and a 4-joint arm with a two-finger gripper: the tip is
+    named (two leaves), one joint held; the vehicle body is the base with its rotors, every gram of
+    the file is flown (nothing dropped), and the pose the command gives is where Pinocchio puts the
+    gripper at that pose, measured from the vehicle body's centre of mass."""
+    import json
+
+    import pinocchio as pin
+
+    path = tmp_path / "aerial.urdf"
+    path.write_text(AERIAL)
+    code, _, err = run_cli(["arm", path], capsys)
+    assert code == 2 and "finger_l" in err and "name the tip" in err, err
+    code, _, err = run_cli(["arm", path, "--tip", "gripper"], capsys)
+    assert code == 2 and "4 revolute joints ['j1', 'j2', 'j3', 'j4']" in err and "(active)" in err, err
+    args = ["arm", path, "--tip", "gripper", "--active", "j1", "j2", "j3", "--hold", "j4=0.3", "--json"]
+    code, out, err = run_cli(args, capsys)
+    assert code == 0, err
+    arm = json.loads(out)
+    total = 1.2 + 4 * 0.02 + 0.06 + 0.05 + 0.04 + 0.03 + 0.05 + 2 * 0.01
+    assert arm["M"] == pytest.approx(1.2 + 4 * 0.02, rel=1e-12)
+    assert arm["M"] + sum(arm["links"]["mass"]) == pytest.approx(total, rel=1e-12)  # nothing dropped
+    model = pin.buildModelFromXML(AERIAL)
+    data = model.createData()
+    q = pin.neutral(model)
+    for name, value in zip(["j1", "j2", "j3"], arm["q"], strict=True):
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    q[model.joints[model.getJointId("j4")].idx_q] = 0.3
+    pin.centerOfMass(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    gripper = data.oMf[model.getFrameId("gripper")].translation
+    # The vehicle body's centre: the base link and its rotors, from the file's numbers here.
+    rotors = np.array([[0.2, 0, 0.05], [0, 0.2, 0.05], [-0.2, 0, 0.05], [0, -0.2, 0.05]])
+    centre = (1.2 * np.array([0, 0, 0.02]) + 0.02 * rotors.sum(axis=0)) / (1.2 + 4 * 0.02)
+    np.testing.assert_allclose(arm["p_e0"], gripper - centre, atol=1e-12)
+
+
+def test_the_aerial_manipulators_truth_plant_is_pinocchios(tmp_path, capsys, monkeypatch, root):
+    """The pair built from the file, its held joint locked, flown on the truth plant: its
+    accelerations at random states are those of Pinocchio's model of the same file with the same
+    joints locked (rotors and fingers at their zeros, j4 at 0.3), the scenario's end-effector
+    point mass added at the gripper, converted from the base link's origin to the vehicle body's
+    centre of mass."""
+    import json
+
+    import pinocchio as pin
+    from test_pinocchio import _omega, _R
+
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
+    (tmp_path / "aerial.urdf").write_text(AERIAL)
+    table = '{ urdf = "aerial.urdf", tip = "gripper", active = ["j1", "j2", "j3"], hold = { j4 = 0.3 } }'
+    code, out, err = run_cli(
+        ["arm", tmp_path / "aerial.urdf", "--tip", "gripper", "--active", "j1", "j2", "j3", "--hold", "j4=0.3",
+         "--json"], capsys)  # fmt: skip
+    arm = json.loads(out)
+    text = user_scenario(root, None, None, 1.0).replace("[plant]\n", f"arm = {table}\n\n[plant]\n", 1)
+    text = re.sub(r"(?m)^(M|J_uav|p_b|l) = .*\n", "", text)
+    text = re.sub(r"(?m)^p_e0 = .*$", f"p_e0 = {arm['p_e0']}", text, count=1)
+    text = re.sub(r"(?m)^q = .*$", f"q = {arm['q']}", text, count=1)
+    (tmp_path / "aerial.toml").write_text(text)
+    s = am.load_scenario(tmp_path / "aerial.toml")
+    assert s.plant.M == pytest.approx(arm["M"]) and s.links is not None
+
+    model = pin.buildModelFromXML(AERIAL, pin.JointModelFreeFlyer())
+    locked = [f"rotor_{k}_joint" for k in range(4)] + ["finger_l_joint", "finger_r_joint", "j4"]
+    q_ref = pin.neutral(model)
+    q_ref[model.joints[model.getJointId("j4")].idx_q] = 0.3
+    reduced = pin.buildReducedModel(model, [model.getJointId(n) for n in locked], q_ref)
+    reduced.gravity.linear = np.array([0.0, 0.0, -s.plant.g])
+    j3 = reduced.getJointId("j3")
+    tip = reduced.frames[reduced.getFrameId("gripper")].placement.translation  # in j3's frame
+    reduced.inertias[j3] = reduced.inertias[j3] + pin.Inertia(s.plant.m, tip, np.zeros((3, 3)))
+    data = reduced.createData()
+    rotors = np.array([[0.2, 0, 0.05], [0, 0.2, 0.05], [-0.2, 0, 0.05], [0, -0.2, 0.05]])
+    c = (1.2 * np.array([0, 0, 0.02]) + 0.02 * rotors.sum(axis=0)) / 1.28  # the vehicle's centre, base frame
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(8):
+        q = np.array(arm["q"]) + rng.uniform(-0.4, 0.4, 3)
+        x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3), q, rng.uniform(-1, 1, 9)])
+        u = np.concatenate([rng.uniform(-0.3, 0.3, 3), [rng.uniform(8, 16)], rng.uniform(-0.1, 0.1, 3)])
+        w = rng.uniform(-0.5, 0.5, 9)
+        x_dot = am.truth_plant_rhs(np.concatenate([x, np.zeros(4)]), u, w, s)[0][9:18]
+        R, omega = _R(x[3:6]), _omega(x[3:6]) @ x[12:15]
+        origin, v_origin = x[0:3] - R @ c, R.T @ x[9:12] - np.cross(omega, c)
+        q_pin = np.concatenate([origin, pin.Quaternion(R).coeffs(), x[6:9]])
+        v_pin = np.concatenate([v_origin, omega, x[15:18]])
+        force = np.array([0, 0, u[3]]) + R.T @ w[0:3]  # thrust and wind through the vehicle's centre
+        tau = np.concatenate([force, u[4:7] + w[6:9] + np.cross(c, force), u[0:3]])
+        pin.forwardKinematics(reduced, data, q_pin, v_pin)
+        f_local = data.oMi[j3].rotation.T @ w[3:6]
+        fext = pin.StdVec_Force()
+        for k in range(reduced.njoints):
+            fext.append(pin.Force(f_local, np.cross(tip, f_local)) if k == j3 else pin.Force.Zero())
+        a = pin.aba(reduced, data, q_pin, v_pin, tau, fext)
+        v_dot, omega_dot = a[0:3], a[3:6]
+        origin_ddot = R @ (v_dot + np.cross(omega, v_origin))
+        p_ddot = origin_ddot + R @ (np.cross(omega_dot, c) + np.cross(omega, np.cross(omega, c)))
+        h = 1e-30
+        rates = (_omega(x[3:6] + 1j * h * x[12:15]) @ x[12:15]).imag / h
+        theta_ddot = np.linalg.solve(_omega(x[3:6]), omega_dot - rates)
+        expected = np.concatenate([p_ddot, theta_ddot, a[6:9]])
+        worst = max(worst, np.abs(x_dot - expected).max() / np.abs(expected).max())
+    assert worst < 1e-9, worst
