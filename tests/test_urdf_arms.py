@@ -346,7 +346,7 @@ def test_the_aerial_manipulators_truth_plant_is_pinocchios(tmp_path, capsys, mon
     import json
 
     import pinocchio as pin
-    from test_pinocchio import _omega, _R
+    from test_pinocchio import _R, _omega
 
     monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
     (tmp_path / "aerial.urdf").write_text(AERIAL)
