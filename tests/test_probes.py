@@ -332,7 +332,11 @@ def test_ctrl_c_while_the_package_imports(tmp_path):
 
 @pytest.mark.parametrize(
     ("value", "message"),
-    [('["paper"]', "'arm' must be one of"), ('{ name = "paper" }', "the arm table needs 'urdf'"), ("3", "'arm' must be")],
+    [
+        ('["paper"]', "'arm' must be one of"),
+        ('{ name = "paper" }', "the arm table needs 'urdf'"),
+        ("3", "'arm' must be"),
+    ],
 )
 def test_an_arm_that_is_not_a_name_is_refused(root, tmp_path, capsys, value, message):
     """arm = a list, a table without a URDF or a number: one line naming 'arm', not an unhashable type."""
