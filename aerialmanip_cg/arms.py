@@ -52,10 +52,16 @@ def report(
             described = {"p_b": [float(v) for v in p_b], "l": [float(v) for v in lengths]}
     except arms.ArmError as exc:
         raise ValueError(str(exc)) from None
-    q, p_e0, cond = arms.best_pose(description, described["l"], described["p_b"])
+    joints = described.get("joints") or [{"name": None, "limits": None}] * 3
+    limits = [j["limits"] for j in joints]
+    try:
+        q, p_e0, cond = arms.best_pose(description, described["l"], described["p_b"], limits=limits)
+    except arms.ArmError as exc:
+        raise ValueError(f"{path}: {exc}") from None
     chain = [
-        {"joint": i + 1, "axis": list(description.axes[i]), "direction": list(description.directions[i]),
-         "length": described["l"][i]}
+        {"joint": i + 1, "name": joints[i]["name"], "axis": list(description.axes[i]),
+         "direction": list(description.directions[i]), "length": described["l"][i],
+         "limits": list(limits[i]) if limits[i] is not None else None}
         for i in range(3)
     ]  # fmt: skip
     out = {
@@ -72,8 +78,26 @@ def report(
         "active": list(active) if active is not None else None,
         "hold": dict(hold) if hold else None,
     }
+    out["lumped"] = lumped(out)
     out["scenario"] = scenario_lines(out, path)
     return out
+
+
+def lumped(arm: dict) -> dict | None:
+    """The links' masses lumped into the paper's two bodies, for a [controller_model]: its model
+    has a vehicle M and an end-effector point mass m, and no link masses. Link i's mass goes to
+    m in the fraction f_i of the chain's length at which its centre lies (its centre projected on
+    the link, from joint 1), and the rest to M: the total mass and the static moment about joint
+    1 along the chain are kept. {"M": kg added to M, "m": kg added to m}; None without links."""
+    links = arm.get("links")
+    if not links or not any(links["mass"]):
+        return None
+    lengths = [j["length"] for j in arm["chain"]]
+    to_m = 0.0
+    for i, (mass, com) in enumerate(zip(links["mass"], links["com"], strict=True)):
+        along = sum(c * d for c, d in zip(com, arm["chain"][i]["direction"], strict=True))
+        to_m += mass * (sum(lengths[:i]) + min(max(along, 0.0), lengths[i])) / sum(lengths)
+    return {"M": sum(links["mass"]) - to_m, "m": to_m}
 
 
 def scenario_lines(arm: dict, path: Path) -> list[str]:
@@ -90,6 +114,12 @@ def scenario_lines(arm: dict, path: Path) -> list[str]:
         lines.append(f"# [plant]: leave {', '.join(taken)} out (the file's are taken)")
     else:
         lines += ["[plant]", f"p_b = {_v(arm['p_b'])}", f"l = {_v(arm['l'])}"]
+    if arm.get("lumped"):
+        share = arm["lumped"]
+        lines.append(
+            f"# [controller_model]: the paper's model has no link masses; lumped, the links add {share['M']:.4g} kg "
+            f"to M and {share['m']:.4g} kg to m (write M and m there with them)"
+        )
     lines += [
         "[reference]",
         f"p_e0 = {_v(arm['p_e0'])}  # m, f_kin(q) at the initial pose",
@@ -115,9 +145,10 @@ def text(arm: dict) -> str:
     """The report for a terminal."""
     lines = [f"{arm['name']} ({arm['file']}): joint 1 at p_b = {_v(arm['p_b'])} m in the body frame"]
     for j in arm["chain"]:
+        name = f" ('{j['name']}'" + (f", limits {_v(j['limits'])} rad)" if j["limits"] else ", no limits)")
         lines.append(
-            f"  joint {j['joint']} about {_v(j['axis'])}, then link {j['joint']} along {_v(j['direction'])}, "
-            f"{j['length']:.6g} m"
+            f"  joint {j['joint']}{name if j['name'] else ''} about {_v(j['axis'])}, then link {j['joint']} along "
+            f"{_v(j['direction'])}, {j['length']:.6g} m"
         )
     if arm.get("M") is not None:
         lines.append(f"  vehicle body (base link and the links outside the arm): M = {arm['M']:.6g} kg, J_uav = "
@@ -134,6 +165,9 @@ def text(arm: dict) -> str:
             )
     cond = arm["cond_J"]
     best = f"{cond:.4g}" if math.isfinite(cond) else "inf"
-    lines.append(f"  best pose on a grid: q = {_v(arm['q'])} rad, cond J = {best}, f_kin = {_v(arm['p_e0'])} m")
+    within = " within the joints' limits" if any(j["limits"] for j in arm["chain"]) else ""
+    lines.append(
+        f"  best pose on a grid{within}: q = {_v(arm['q'])} rad, cond J = {best}, f_kin = {_v(arm['p_e0'])} m"
+    )
     lines += ["", "scenario lines:"] + [f"  {line}" for line in arm["scenario"]]
     return "\n".join(lines)

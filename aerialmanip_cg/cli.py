@@ -295,6 +295,12 @@ def _report_run(result, out: Path, no_plots: bool, fmt: str = "png", dpi: int = 
         if "rotor_thrust_N" in summary:
             line += f"; the mixer limited a rotor at {summary['rotor_saturated_steps']} steps"
         print(line)
+    for j in summary.get("joint_limits", []):
+        where = "within them" if j["first_outside_s"] is None else f"outside them from t = {j['first_outside_s']:.3f} s"
+        print(
+            f"  joint {j['joint']} ('{j['name']}'): q in [{j['q_min']:.4g}, {j['q_max']:.4g}] rad, the file's limits "
+            f"[{j['limits'][0]:.4g}, {j['limits'][1]:.4g}] rad: {where}"
+        )
     print(f"  wrote {len(files)} files to {out}/")
     return EXIT_OK if result.status.ok else EXIT_FAILED
 

@@ -46,7 +46,32 @@ def summarize(result: "Result") -> dict:
         "cond_J_max": float(result.cond_J.max()),
         "v_c_norm_min_N": float(result.v_c_norm.min()),
         **_truth_summary(result),
+        **_joint_limits(result),
     }
+
+
+def _joint_limits(result: "Result") -> dict:
+    """The run against the limits a URDF arm's file gives its active joints (q_i is the URDF
+    joint's angle): for each limited joint, its range over the run and the first time it left
+    its limits (None when it never did). Empty for an arm whose file gives none."""
+    from aerialmanip_cg import pairs
+    from aerialmanip_cg.core import LAYOUTS
+
+    described = pairs.described(result.scenario.arm)
+    joints = (described[0].get("joints") if described is not None else None) or []
+    out = []
+    for i, joint in enumerate(joints):
+        if joint["limits"] is None:
+            continue
+        lower, upper = joint["limits"]
+        q = result.x[:, LAYOUTS["state"].index(f"q{i + 1}")]
+        outside = np.flatnonzero((q < lower) | (q > upper))
+        out.append({
+            "joint": i + 1, "name": joint["name"], "limits": [lower, upper],
+            "q_min": float(q.min()), "q_max": float(q.max()),
+            "first_outside_s": float(result.t[outside[0]]) if outside.size else None,
+        })  # fmt: skip
+    return {"joint_limits": out} if out else {}
 
 
 def _truth_summary(result: "Result") -> dict:

@@ -147,19 +147,25 @@ def jacobian(arm: ArmDescription, q, lengths=(1.0, 1.0, 1.0)):
     return forward(arm, q, lengths)[1]
 
 
-def best_pose(arm: ArmDescription, lengths, p_b, steps: int = 24) -> tuple[list[float], list[float], float]:
-    """The pose of the smallest cond J on a grid of `steps` angles per joint over (-pi, pi]
-    (q, its f_kin and cond J): a pose in Q to start a scenario from."""
+def best_pose(
+    arm: ArmDescription, lengths, p_b, steps: int = 24, limits=None
+) -> tuple[list[float], list[float], float]:
+    """The pose of the smallest cond J on a grid of `steps` angles per joint (q, its f_kin and
+    cond J): a pose in Q to start a scenario from. Joint i's angles span (-pi, pi], or its
+    limits (rad) where limits[i] gives them (a URDF's, within which the pose is then)."""
     import numpy as np
 
+    spans = [tuple(span) if span is not None else (-math.pi, math.pi) for span in (limits or [None] * 3)]
+    grids = [lo + (hi - lo) * (np.arange(steps) + 0.5) / steps for lo, hi in spans]
     best = (math.inf, None)
-    for q in np.stack(np.meshgrid(*[np.linspace(-math.pi, math.pi, steps, endpoint=False) + math.pi / steps] * 3),
-                      -1).reshape(-1, 3):  # fmt: skip
+    for q in np.stack(np.meshgrid(*grids), -1).reshape(-1, 3):
         s = np.linalg.svd(forward(arm, q, lengths, p_b)[1], compute_uv=False)
         cond = s[0] / s[-1] if s[-1] > 0 else math.inf
         if cond < best[0]:
             best = (cond, q)
     cond, q = best
+    if q is None:
+        raise ArmError(f"arm '{arm.name}': J(q) is singular at every pose of the grid within {spans} rad")
     return [float(v) for v in q], [float(v) for v in forward(arm, q, lengths, p_b)[0]], float(cond)
 
 

@@ -92,9 +92,8 @@ def _check(path, root) -> None:
             mass, inertia = inertial.find("mass"), inertial.find("inertia")
             if mass is None or inertia is None:
                 raise ArmError(f"{_where(path, inertial)} of link '{name}' needs both <mass> and <inertia>")
-            _numbers(path, mass, "value", 1)
-            for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                _numbers(path, inertia, key, 1)
+            moments = {k: _numbers(path, inertia, k, 1)[0] for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+            _rigid(path, inertial, name, _numbers(path, mass, "value", 1)[0], moments)
             for origin in inertial.findall("origin"):
                 _numbers(path, origin, "xyz", 3, "0 0 0"), _numbers(path, origin, "rpy", 3, "0 0 0")
     if not links:
@@ -110,6 +109,22 @@ def _check(path, root) -> None:
         for axis in joint.findall("axis"):
             if not any(_numbers(path, axis, "xyz", 3, "1 0 0")):
                 raise ArmError(f"{_where(path, axis)} of joint '{joint.get('name')}': the axis is zero")
+
+
+def _rigid(path, inertial, link: str, mass: float, i: dict[str, float]) -> None:
+    """A link's inertial is a rigid body's: a non-negative mass, and an inertia tensor whose
+    principal moments are non-negative, each at most the sum of the other two."""
+    where = f"{_where(path, inertial)} of link '{link}'"
+    if mass < 0:
+        raise ArmError(f"{where}: a negative mass, {mass:g} kg")
+    tensor = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]])
+    a, b, c = np.linalg.eigvalsh(tensor)
+    tol = 1e-12 * max(abs(a), abs(c), 1e-300)
+    if a < -tol or a + b < c - tol:
+        raise ArmError(
+            f"{where}: not a rigid body's inertia (principal moments {a:.6g}, {b:.6g}, {c:.6g} kg m^2: each must be "
+            "non-negative and at most the sum of the other two)"
+        )
 
 
 def _origin(joint) -> np.ndarray:
@@ -182,6 +197,12 @@ def _roles(path, joints: list, active, hold) -> tuple[list, dict[str, float]]:
             raise ArmError(f"{path}: held joint '{name}' is not a revolute joint of the chain {names}")
         if not math.isfinite(angle):
             raise ArmError(f"{path}: held joint '{name}' needs a finite angle (rad), got {angle}")
+        limits = joint_limits(next(j for j in revolute if j.name == name))
+        if limits is not None and not limits[0] <= angle <= limits[1]:
+            raise ArmError(
+                f"{path}: held joint '{name}' at {angle:g} rad lies outside the file's limits "
+                f"[{limits[0]:g}, {limits[1]:g}] rad"
+            )
     if active is None:
         active = [n for n in names if n not in hold]
     active = list(active)
@@ -202,6 +223,16 @@ def _roles(path, joints: list, active, hold) -> tuple[list, dict[str, float]]:
         raise ArmError(f"{path}: {what}: each revolute joint between base and tip is one or the other")
     by_name = {j.name: j for j in revolute}
     return [by_name[n] for n in active], hold
+
+
+def joint_limits(joint) -> tuple[float, float] | None:
+    """The joint's limits (rad) as its file gives them: None for a continuous joint or a revolute
+    one whose <limit> gives no range."""
+    limit = joint.limit
+    if joint.type == "continuous" or limit is None or limit.lower is None or limit.upper is None:
+        return None
+    lower, upper = float(limit.lower), float(limit.upper)
+    return (lower, upper) if lower < upper else None
 
 
 def _axis(joint) -> np.ndarray:
@@ -337,7 +368,8 @@ def link_inertials(path: Path, **chain) -> dict | None:
 def described(path: Path, name: str, base=None, tip=None, tip_offset=None, active=None, hold=None):
     """(ArmDescription, what the file describes of the plant): p_b and l (m), "links", the three
     links' inertials as [plant.links] takes them (or None), and where they carry mass, the vehicle
-    body's M and J_uav (kg, kg m^2) and the end-effector's m. The chain runs from base to tip
+    body's M and J_uav (kg, kg m^2) and the end-effector's m; "joints", each active joint's name
+    and limits (rad, joint_limits: q_i is its angle). The chain runs from base to tip
     (import_arm), the held joints at their angles and every joint off the chain at its zero.
 
     The vehicle body is the base link and every link outside the arm, lumped rigidly (rotors,
@@ -367,7 +399,8 @@ def described(path: Path, name: str, base=None, tip=None, tip_offset=None, activ
         if m_tip and point:
             plant["m"] = m_tip
             groups[2] = groups[2] - _descendants(urdf, tip_link)
-    return description, plant | {"links": _link_inertials(urdf, poses, groups, joints_at)}
+    joints_out = [{"name": j.name, "limits": joint_limits(j)} for j in moving]
+    return description, plant | {"links": _link_inertials(urdf, poses, groups, joints_at), "joints": joints_out}
 
 
 def arm_toml(description: ArmDescription, p_b: np.ndarray, lengths: np.ndarray) -> str:
