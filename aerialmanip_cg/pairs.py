@@ -129,12 +129,20 @@ def source(kind: str, value, base: Path) -> Source:
         raise PairError(f"{path}: not UTF-8 text") from None
     except OSError as exc:
         raise PairError(f"{path}: cannot read the {kind} file ({exc.strerror})") from None
-    name = path.stem
+    name = urdf_name(path.stem) if path.suffix == ".urdf" else path.stem
     if not NAME.fullmatch(name):
         raise PairError(f"{path}: the file's name '{name}' names the {kind}: a letter, then letters, digits or '_'")
     if name in {pair[kind == "controller"] for pair in core.COMPILED_PAIRS}:
         raise PairError(f"{path}: '{name}' is a shipped {kind}'s name; give the file another name")
     return Source(kind, name, path, text)
+
+
+def urdf_name(stem: str) -> str:
+    """The arm's name for a URDF's file stem: exporters name files freely ("Arm.SLDASM", "my-robot"),
+    and the name is an identifier of the generated C, so every other character becomes '_' (and
+    'urdf_' leads a stem that does not start with a letter)."""
+    name = re.sub(r"[^A-Za-z0-9_]", "_", stem)
+    return (name if re.match(r"[A-Za-z]", name) else f"urdf_{name}")[:48]
 
 
 def _arm_table(table: dict, base: Path) -> Source:

@@ -989,6 +989,7 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     doc["plant"] = _table_of(s.plant)
     if s.links is not None:
         doc["plant"]["links"] = _table_of(s.links)
+    _as_described(doc["plant"], pairs.described(s.arm))
     if s.controller_model is not s.plant:
         doc["controller_model"] = _table_of(s.controller_model)
     doc["gains"] = _table_of(s.gains)
@@ -1012,6 +1013,21 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     if s.requirements:
         doc["requirements"] = copy.deepcopy(s.requirements)
     return doc
+
+
+def _as_described(plant: dict, described: tuple[dict, str] | None) -> None:
+    """[plant] as a scenario of a URDF arm writes it (_described, _links): a value the file
+    describes is left out where it is the file's, and is an override where it is not."""
+    if described is None:
+        return
+    file = dict(described[0])
+    for key in [k for k in plant if k in file and file[k] is not None]:
+        value = plant.pop(key)
+        if key == "links":
+            if not (set(value) == set(file[key]) and all(_same(value[k], file[key][k]) for k in value)):
+                plant["links_override"] = value
+        elif not _same(value, file[key]):
+            plant[f"{key}_override"] = value
 
 
 def scenario_toml(s: Scenario, header: str = "", description: str = "") -> str:
