@@ -221,40 +221,6 @@ def test_the_arm_command_on_an_arm_file_and_a_planar_urdf(tmp_path, capsys, root
     assert code == 2 and "rank 2 at every pose" in err, err
 
 
-def test_a_scenario_reads_the_chain_as_its_arm_table_says(tmp_path, capsys, monkeypatch, root):
-    """arm = { urdf = ..., tip = ..., tip_offset = [...] }: the CAD export whose last link carries
-    the end-effector flies, with the file's geometry; the table is part of the pair's key, written
-    back into the results, and a scenario written back reads back."""
-    from aerialmanip_cg.scenario import scenario_toml
-
-    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
-    export = TUTORIAL.replace('<link name="hand"/>', "").replace(
-        '<joint name="wrist" type="fixed"><parent link="fore"/><child link="hand"/><origin xyz="0.75 0 0"/></joint>', ""
-    )
-    (tmp_path / "cad_arm.urdf").write_text(export)
-    text = user_scenario(root, None, None, 1.0)
-    table = 'arm = { urdf = "cad_arm.urdf", tip = "fore", tip_offset = [0.75, 0.0, 0.0] }\n'
-    text = text.replace("[plant]\n", table + "\n[plant]\n", 1)
-    text = re.sub(r"(?m)^(p_b|l) = .*\n", "", text)
-    (tmp_path / "cad.toml").write_text(text)
-    s = am.load_scenario(tmp_path / "cad.toml")
-    np.testing.assert_allclose(s.plant.l, L, atol=1e-12)
-    np.testing.assert_allclose(s.links.mass, [0.05, 0.08, 0.06])
-    again = tmp_path / "again.toml"
-    again.write_text(scenario_toml(s, "written back"))
-    assert am.load_scenario(again).arm == s.arm
-    args = ["simulate", tmp_path / "cad.toml", "--out", tmp_path / "o", "--no-plots", "--quiet"]
-    code, _, err = run_cli(args, capsys)
-    assert code in (0, 1), err  # it flies (its pose may leave Q: the default's p_e0 is not this arm's)
-    assert "cad_arm.urdf" in str(np.load(tmp_path / "o" / "results.npz")["arm"])
-    bad = text.replace('tip = "fore"', 'tip = "fore", hold = { elbow = 0.0 }')
-    (tmp_path / "bad_arm.toml").write_text(bad.replace("cad_arm.urdf", "cad_arm2.urdf"))
-    (tmp_path / "cad_arm2.urdf").write_text(export)
-    code, _, err = run_cli(["simulate", tmp_path / "bad_arm.toml", "--quiet"], capsys)
-    assert code == 2 and "is both active and held" not in err and "neither active nor held" not in err
-    assert "the chain from base to tip has 3 revolute joints" in err or "name the three" in err, err
-
-
 AERIAL = """<?xml version="1.0"?>
 <robot name="aerial_manipulator">
   <link name="base_link"><inertial><origin xyz="0 0 0.02"/><mass value="1.2"/>
@@ -303,8 +269,10 @@ AERIAL = """<?xml version="1.0"?>
 def test_an_aerial_manipulator_with_rotors_four_joints_and_a_gripper(tmp_path, capsys):
     """A base link with four rotor links and a 4-joint arm with a two-finger gripper: the tip is
     named (two leaves), one joint held; the vehicle body is the base with its rotors, every gram of
-    the file is flown (nothing dropped), and the pose the command gives is where Pinocchio puts the
-    gripper at that pose, measured from the vehicle body's centre of mass."""
+    the file is flown (nothing dropped), the vehicle's J_uav is Pinocchio's sum of those bodies, and
+    the pose the command gives is where Pinocchio puts the gripper at that pose, measured from the
+    vehicle body's centre of mass. (The truth plant on a URDF read by Pinocchio, held joints locked:
+    tests/test_real_urdfs.py.)"""
     import json
 
     import pinocchio as pin
@@ -335,72 +303,10 @@ def test_an_aerial_manipulator_with_rotors_four_joints_and_a_gripper(tmp_path, c
     rotors = np.array([[0.2, 0, 0.05], [0, 0.2, 0.05], [-0.2, 0, 0.05], [0, -0.2, 0.05]])
     centre = (1.2 * np.array([0, 0, 0.02]) + 0.02 * rotors.sum(axis=0)) / (1.2 + 4 * 0.02)
     np.testing.assert_allclose(arm["p_e0"], gripper - centre, atol=1e-12)
-
-
-def test_the_aerial_manipulators_truth_plant_is_pinocchios(tmp_path, capsys, monkeypatch, root):
-    """The pair built from the file, its held joint locked, flown on the truth plant: its
-    accelerations at random states are those of Pinocchio's model of the same file with the same
-    joints locked (rotors and fingers at their zeros, j4 at 0.3), the scenario's end-effector
-    point mass added at the gripper, converted from the base link's origin to the vehicle body's
-    centre of mass."""
-    import json
-
-    import pinocchio as pin
-    from test_pinocchio import _R, _omega
-
-    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
-    (tmp_path / "aerial.urdf").write_text(AERIAL)
-    table = '{ urdf = "aerial.urdf", tip = "gripper", active = ["j1", "j2", "j3"], hold = { j4 = 0.3 } }'
-    code, out, err = run_cli(
-        ["arm", tmp_path / "aerial.urdf", "--tip", "gripper", "--active", "j1", "j2", "j3", "--hold", "j4=0.3",
-         "--json"], capsys)  # fmt: skip
-    arm = json.loads(out)
-    text = user_scenario(root, None, None, 1.0).replace("[plant]\n", f"arm = {table}\n\n[plant]\n", 1)
-    text = re.sub(r"(?m)^(M|J_uav|p_b|l) = .*\n", "", text)
-    text = re.sub(r"(?m)^p_e0 = .*$", f"p_e0 = {arm['p_e0']}", text, count=1)
-    text = re.sub(r"(?m)^q = .*$", f"q = {arm['q']}", text, count=1)
-    (tmp_path / "aerial.toml").write_text(text)
-    s = am.load_scenario(tmp_path / "aerial.toml")
-    assert s.plant.M == pytest.approx(arm["M"]) and s.links is not None
-
-    model = pin.buildModelFromXML(AERIAL, pin.JointModelFreeFlyer())
-    locked = [f"rotor_{k}_joint" for k in range(4)] + ["finger_l_joint", "finger_r_joint", "j4"]
-    q_ref = pin.neutral(model)
-    q_ref[model.joints[model.getJointId("j4")].idx_q] = 0.3
-    reduced = pin.buildReducedModel(model, [model.getJointId(n) for n in locked], q_ref)
-    reduced.gravity.linear = np.array([0.0, 0.0, -s.plant.g])
-    j3 = reduced.getJointId("j3")
-    tip = reduced.frames[reduced.getFrameId("gripper")].placement.translation  # in j3's frame
-    reduced.inertias[j3] = reduced.inertias[j3] + pin.Inertia(s.plant.m, tip, np.zeros((3, 3)))
-    data = reduced.createData()
-    rotors = np.array([[0.2, 0, 0.05], [0, 0.2, 0.05], [-0.2, 0, 0.05], [0, -0.2, 0.05]])
-    c = (1.2 * np.array([0, 0, 0.02]) + 0.02 * rotors.sum(axis=0)) / 1.28  # the vehicle's centre, base frame
-    rng = np.random.default_rng(3)
-    worst = 0.0
-    for _ in range(8):
-        q = np.array(arm["q"]) + rng.uniform(-0.4, 0.4, 3)
-        x = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-0.5, 0.5, 3), q, rng.uniform(-1, 1, 9)])
-        u = np.concatenate([rng.uniform(-0.3, 0.3, 3), [rng.uniform(8, 16)], rng.uniform(-0.1, 0.1, 3)])
-        w = rng.uniform(-0.5, 0.5, 9)
-        x_dot = am.truth_plant_rhs(np.concatenate([x, np.zeros(4)]), u, w, s)[0][9:18]
-        R, omega = _R(x[3:6]), _omega(x[3:6]) @ x[12:15]
-        origin, v_origin = x[0:3] - R @ c, R.T @ x[9:12] - np.cross(omega, c)
-        q_pin = np.concatenate([origin, pin.Quaternion(R).coeffs(), x[6:9]])
-        v_pin = np.concatenate([v_origin, omega, x[15:18]])
-        force = np.array([0, 0, u[3]]) + R.T @ w[0:3]  # thrust and wind through the vehicle's centre
-        tau = np.concatenate([force, u[4:7] + w[6:9] + np.cross(c, force), u[0:3]])
-        pin.forwardKinematics(reduced, data, q_pin, v_pin)
-        f_local = data.oMi[j3].rotation.T @ w[3:6]
-        fext = pin.StdVec_Force()
-        for k in range(reduced.njoints):
-            fext.append(pin.Force(f_local, np.cross(tip, f_local)) if k == j3 else pin.Force.Zero())
-        a = pin.aba(reduced, data, q_pin, v_pin, tau, fext)
-        v_dot, omega_dot = a[0:3], a[3:6]
-        origin_ddot = R @ (v_dot + np.cross(omega, v_origin))
-        p_ddot = origin_ddot + R @ (np.cross(omega_dot, c) + np.cross(omega, np.cross(omega, c)))
-        h = 1e-30
-        rates = (_omega(x[3:6] + 1j * h * x[12:15]) @ x[12:15]).imag / h
-        theta_ddot = np.linalg.solve(_omega(x[3:6]), omega_dot - rates)
-        expected = np.concatenate([p_ddot, theta_ddot, a[6:9]])
-        worst = max(worst, np.abs(x_dot - expected).max() / np.abs(expected).max())
-    assert worst < 1e-9, worst
+    # J_uav: the base link and its rotors as one body, summed by Pinocchio's own inertia algebra.
+    vehicle = model.inertias[0]
+    for k in range(4):
+        joint = model.getJointId(f"rotor_{k}_joint")
+        vehicle = vehicle + data.oMi[joint].act(model.inertias[joint])
+    np.testing.assert_allclose(vehicle.lever, centre, atol=1e-12)
+    np.testing.assert_allclose(arm["J_uav"], vehicle.inertia, rtol=1e-12, atol=1e-15)

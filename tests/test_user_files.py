@@ -385,6 +385,17 @@ URDFS = [
      "rank 2 at every pose"),  # fmt: skip
     (lambda t: t.replace('<link name="l2"/>', '<link name="l2"><inertial><mass value="0.1"/></inertial></link>'),
      "needs both <mass> and <inertia>"),  # fmt: skip
+    (lambda t: t.replace('<link name="l2"/>', '<link name="l2"><inertial><mass value="-0.1"/>'
+                         '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'),
+     "of link 'l2': a negative mass, -0.1 kg"),  # fmt: skip
+    (lambda t: t.replace('<link name="l2"/>', '<link name="l2"><inertial><mass value="0.1"/>'
+                         '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/></inertial></link>'),
+     "of link 'l2': not a rigid body's inertia (principal moments 1, 1, 3"),  # fmt: skip
+    (lambda t: t.replace('lower="-3" upper="3"/></joint>\n  <joint name="tip"', 'lower="-3" upper="3"/></joint>\n  '
+                         '<joint name="tip"').replace('type="fixed"', 'type="prismatic"', 1)
+     .replace('<origin xyz="0.2 0 0" rpy="0 0 0"/></joint>', '<origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>'
+              '<limit effort="1" velocity="1" lower="0" upper="0.1"/></joint>'),
+     "'tip' (prismatic): the arm's joints are revolute"),  # fmt: skip
 ]
 
 
