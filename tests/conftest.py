@@ -19,6 +19,21 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+# The files that build pairs or fly long campaigns, longest first. The suite runs a file to a
+# worker (pyproject.toml): started first, they end before the short files do, not after.
+LONGEST_FIRST = (
+    "test_real_urdfs.py", "test_user_files.py", "test_pairs.py", "test_risk.py", "test_firmware.py",
+    "test_lanes.py", "test_codegen.py", "test_urdf_arms.py", "test_extending.py", "test_campaign.py",
+    "test_margins.py", "test_gain_conditions.py",
+)  # fmt: skip
+
+
+def pytest_collection_modifyitems(items) -> None:
+    """The longest files first (LONGEST_FIRST), each file's tests in their own order."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def run_cli(args, capsys) -> tuple[int, str, str]:
     """The command line in this process, as a user types it: (exit status, stdout, stderr)."""
     from aerialmanip_cg import cli

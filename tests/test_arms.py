@@ -45,7 +45,9 @@ def _chain(description, q, lengths, p_b):
 
 
 def test_every_shipped_arm_is_compiled_in_order():
-    assert list(am.core.ARMS) == list(SHIPPED)
+    # core.ARMS holds the compiled arms first, then any user's arm this process loaded.
+    assert list(am.core.ARMS)[: len(SHIPPED)] == list(SHIPPED)
+    assert list(dict.fromkeys(arm for arm, _ in am.core.COMPILED_PAIRS)) == list(SHIPPED)
     for name in SHIPPED:
         d = load(ARMS_DIR / f"{name}.toml")
         compiled = am.core.ARMS[name]
@@ -292,7 +294,7 @@ def test_numerical_inverse_kinematics_of_the_hanging_arm(rng):
 
 
 def test_an_unknown_arm_is_refused_with_the_list():
-    with pytest.raises(am.ScenarioError, match=r"'arm' must be one of \['paper', 'hanging'\]"):
+    with pytest.raises(am.ScenarioError, match=r"'arm' must be one of \['paper', 'hanging'[\],]"):
         replace(am.load_scenario("default"), arm="tentacle")
 
 

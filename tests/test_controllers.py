@@ -11,7 +11,7 @@ from conftest import run_cli
 
 import aerialmanip_cg as am
 from aerialmanip_cg.controller import control_with_diagnostics, controller_rates
-from aerialmanip_cg.core import ARMS, CONTROLLERS, FUNCTIONS, controller_states, gain_names
+from aerialmanip_cg.core import ARMS, COMPILED_PAIRS, CONTROLLERS, FUNCTIONS, controller_states, gain_names
 
 XI = ("xi_x", "xi_y", "xi_z")
 
@@ -24,11 +24,12 @@ def integral(root):
 def test_every_pair_is_compiled_with_its_declarations():
     """Two arms times two controllers; the integral's gains are the paper's and its own two, its
     states the three integrators, each clamped by xi_max."""
-    assert list(CONTROLLERS) == ["paper", "integral"] and list(ARMS) == ["paper", "hanging"]
-    for arm in ARMS:
-        for controller in CONTROLLERS:
-            assert f"{arm}/{controller}/cl_rk4_quadratic" in FUNCTIONS
-            assert f"{arm}/{controller}/truth_links_rk4_sampled_quintic" in FUNCTIONS
+    # ARMS and CONTROLLERS hold the compiled ones first, then any user's this process loaded.
+    assert list(CONTROLLERS)[:2] == ["paper", "integral"] and list(ARMS)[:2] == ["paper", "hanging"]
+    assert COMPILED_PAIRS == tuple((a, c) for a in ("paper", "hanging") for c in ("paper", "integral"))
+    for arm, controller in COMPILED_PAIRS:
+        assert f"{arm}/{controller}/cl_rk4_quadratic" in FUNCTIONS
+        assert f"{arm}/{controller}/truth_links_rk4_sampled_quintic" in FUNCTIONS
     assert gain_names("integral") == gain_names("paper") + ("k_I", "xi_max")
     assert controller_states("paper") == () and controller_states("integral") == XI
     assert {s["limit"] for s in CONTROLLERS["integral"]["states"]} == {"xi_max"}

@@ -280,7 +280,8 @@ def test_every_generated_lane_step_vectorizes(vectorization_reports, isa):
     """Each lane function of every pair's generated/amcg*_lanes.c compiles to one vectorized loop for both instruction
     sets: a new operation that GCC cannot if-convert or vectorize would silently make it scalar."""
     out = vectorization_reports[isa]
-    functions = len(_core.lane_cores()[0][2])
+    # The compiled pairs' lane functions: a user's pair loaded earlier in this process adds its own.
+    functions = sum(tuple(n.split("/")[:2]) in am.core.COMPILED_PAIRS for n in _core.lane_cores()[0][2])
     lane_loops = [
         line for line in out.splitlines() if re.search(r"amcg_(\w+_)?lanes\.c", line) and "loop vectorized" in line
     ]
