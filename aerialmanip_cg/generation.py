@@ -26,6 +26,10 @@ def _source(s: Source) -> dict:
             "options": s.options}  # fmt: skip
 
 
+# An ArmDescription's fields after its name and text, in its order (derive/arms.py).
+ARM_FIELDS = ("axes", "directions", "lengths", "seed")
+
+
 def _tuples(v):
     """JSON's lists back into the tuples a Source's options hold."""
     return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
@@ -90,7 +94,15 @@ def _run(request: dict) -> dict:
 
     codegen = pairs.require_codegen()
     arm, controller = _unsource(request["arm"]), _unsource(request["controller"])
-    description, described = pairs.arm_description(arm)
+    known = request.get("known")
+    if known is not None:  # another piece's build read the arm's file: its reading, from the cache's record
+        from derive.arms import ArmDescription
+
+        d = known["description"]
+        description = ArmDescription(d["name"], d["description"], *(_tuples(d[k]) for k in ARM_FIELDS))
+        described = known["described"]
+    else:
+        description, described = pairs.arm_description(arm)
     law = pairs.controller_of(controller)
     if request["announce"]:
         print(request["announce"], file=sys.stderr, flush=True)
@@ -99,7 +111,8 @@ def _run(request: dict) -> dict:
     try:
         if request["what"] == "pair":
             codegen.write_standalone(description, law, out, request["jobs"], sources, request["piece"])
-            return {"described": described}
+            mine = {"name": description.name, "description": description.description}
+            return {"described": described, "description": mine | {k: getattr(description, k) for k in ARM_FIELDS}}
         from derive.firmware import UnitDefaults, params_fields
 
         d = request["defaults"]

@@ -428,7 +428,7 @@ def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path)
         src = tmp / cache.SOURCE_FOLDER
         sources = (label_with_hash(arm), label_with_hash(controller))
         reply = generation.generate(
-            "pair", arm, controller, src, announce, piece=piece, jobs=jobs, sources=sources
+            "pair", arm, controller, src, announce, piece=piece, jobs=jobs, sources=sources, known=_read(arm)
         )  # fmt: skip
         generated = time.perf_counter() - start
         _say(f"  generated in {generated:.1f} s; compiling on {jobs} core{'s' if jobs > 1 else ''}")
@@ -442,6 +442,7 @@ def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path)
             "arm_source": arm.label,
             "controller_source": controller.label,
             "described": reply["described"],
+            "arm_description": reply["description"],
             "parts": key_parts(arm, controller, piece) | {"arm": arm.sha256(), "controller": controller.sha256()},
             "seconds": {"generate": round(generated, 2), "total": round(time.perf_counter() - start, 2)},
         }
@@ -456,6 +457,15 @@ def build(arm: Source, controller: Source, piece: str, digest: str, entry: Path)
         shutil.rmtree(tmp, ignore_errors=True)
     _say(f"  built in {time.perf_counter() - start:.1f} s")
     return record
+
+
+def _read(arm: Source) -> dict | None:
+    """How a served piece's build read this arm's file (its description and what it describes),
+    for the next piece's: reading a URDF imports yourdfpy and trimesh, a second or two a child."""
+    for served in SERVED.values():
+        if served.arm == arm and served.record.get("arm_description"):
+            return {"description": served.record["arm_description"], "described": served.record.get("described")}
+    return None
 
 
 def get(arm: Source, controller: Source, piece: str = "core") -> tuple[Path, dict]:
