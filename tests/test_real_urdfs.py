@@ -124,8 +124,11 @@ def test_the_exported_arm_flies_as_written(tmp_path, capsys, monkeypatch, root):
     cache: its geometry and links are the file's, and it flies the pose the arm command gives to a
     few centimetres (the paper's controller knows no link masses: its model lumps them). The arm
     table is part of the pair's key, written into the results, and a scenario written back reads
-    back; a table that holds one of its active joints is refused before any build."""
+    back, as does its to_urdf; a table that holds one of its active joints is refused before any
+    build."""
     from aerialmanip_cg.scenario import scenario_toml
+    from aerialmanip_cg.urdf import to_urdf
+    from derive.urdf_import import described
 
     monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
     arm = _arm_in(tmp_path, "exported", capsys)
@@ -137,6 +140,20 @@ def test_the_exported_arm_flies_as_written(tmp_path, capsys, monkeypatch, root):
     again = tmp_path / "again.toml"
     again.write_text(scenario_toml(s, "written back"))
     assert am.load_scenario(again).arm == s.arm
+    # to_urdf of the scenario reads back as the same vehicle, arm and links, and Pinocchio reads
+    # the same masses from it as from the author's file (with the scenario's vehicle).
+    (tmp_path / "back.urdf").write_text(to_urdf(s))
+    _, back = described(tmp_path / "back.urdf", "back")
+    for key in ("p_b", "l", "J_uav"):
+        np.testing.assert_allclose(back[key], getattr(s.plant, key), rtol=1e-12, atol=1e-15)
+    assert back["M"] == pytest.approx(s.plant.M, rel=1e-12) and back["m"] == pytest.approx(s.plant.m, rel=1e-12)
+    for key in ("mass", "com", "inertia"):
+        np.testing.assert_allclose(back["links"][key], arm["links"][key], rtol=1e-9, atol=1e-15)
+    exported = pin.buildModelFromUrdf(str(tmp_path / "back.urdf"), pin.JointModelFreeFlyer())
+    author = pin.buildModelFromUrdf(str(tmp_path / FILES["exported"][0]), pin.JointModelFreeFlyer())
+    assert pin.computeTotalMass(exported) == pytest.approx(
+        pin.computeTotalMass(author) - arm["M"] + s.plant.M + s.plant.m, rel=1e-12
+    )
     code, out, err = run_cli(["simulate", tmp_path / "so100.toml", "--out", tmp_path / "out", "--no-plots"], capsys)
     assert code == 0, out + err
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
