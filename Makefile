@@ -55,6 +55,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_tune.py
 	$(BIN)/python benchmarks/bench_build.py
 	$(BIN)/python benchmarks/bench_cache.py
+	$(BIN)/python benchmarks/bench_urdf.py
 
 ## The README's images, from the code (docs/readme_images.py).
 readme-images: setup-dev

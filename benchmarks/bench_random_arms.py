@@ -2,6 +2,9 @@
 
     python benchmarks/bench_random_arms.py [--arms 1000] [--general-only]
 
+0. The six arms of the issue that found the truth plant wrong for joints 2 and 3 not about y
+   (axes / link directions, body frame), with the same vehicle and links: Kane's and Hamel's
+   plants against Pinocchio.
 1. Arms drawn whole (tests/test_random_arms.py's draw: axes and directions in any orientation, or
    signed coordinate axes; lengths, p_b, link masses, centres and inertias, M and J_uav), each
    derived by derive/ and held to Pinocchio's ABA on a URDF written from the arm's definition at
@@ -27,9 +30,18 @@ def main() -> None:
     parser.add_argument("--arms", type=int, default=1000)
     parser.add_argument("--general-only", action="store_true", help="every arm in any orientation")
     args = parser.parse_args()
-    from test_random_arms import check_arm, draw
+    from test_random_arms import E, check_arm, draw
 
-    from derive.arms import load
+    from derive.arms import ArmDescription, load
+
+    _, plant, links = draw(7, general=False)
+    print("the issue's six arms (axes / directions), largest difference of Kane's and Hamel's plants from Pinocchio:")
+    for axes, directions in (("zyy", "zxx"), ("xyy", "zxx"), ("zxx", "zyy"), ("zxx", "zzz"), ("zyy", "zzz"),
+                             ("zxx", "zyz")):  # fmt: skip
+        arm = ArmDescription("named", "", tuple(E[a] for a in axes), tuple(E[a] for a in directions),
+                             ("l1", "l2", "l3"), (0.0, -0.5, 2.0))  # fmt: skip
+        difference = check_arm(arm, plant, links, np.random.default_rng(1))
+        print(f"  {' '.join(axes)} / {' '.join(directions)}: {difference:.2e}")
 
     paper = load(ROOT / "arms" / "paper.toml")
     _, plant, links = draw(0, general=False)
