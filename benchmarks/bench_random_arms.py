@@ -80,27 +80,30 @@ def rhs_timing() -> None:
     from derive.links import arm_bodies, body_energy
     from derive.plant import kane_plant
 
-    def per_call(arm, plant, links) -> float:
+    def function(arm, plant, links):
         model = derive_model(arm, check_points=2)
         energy = body_energy(model)
         f = kane_plant(model, energy.links, arm_bodies(model, energy.links))
         p, k = _vectors(plant, links)
         rng = np.random.default_rng(0)
         x, u, w = rng.uniform(-1, 1, 18), rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 9)
-        n = 2000
+        return lambda: f(x, u, w, p, k)
+
+    def per_call(call, n: int = 2000) -> float:
         start = time.perf_counter()
         for _ in range(n):
-            f(x, u, w, p, k)
+            call()
         return (time.perf_counter() - start) / n
 
     _, plant, links = draw(0, general=False)
-    paper = per_call(load(ROOT / "arms" / "paper.toml"), plant, links)
-    arm, plant, links = draw(3, general=True)
-    random = per_call(arm, plant, links)
-    print(
-        f"truth plant RHS, one call (CasADi VM): paper arm {paper * 1e6:.1f} us (the baseline), an arm in any "
-        f"orientation {random * 1e6:.1f} us ({random / paper:.2f}x)"
-    )
+    seeds = (3, 5, 8)
+    calls = [function(load(ROOT / "arms" / "paper.toml"), plant, links)]
+    calls += [function(*draw(seed, general=True)) for seed in seeds]
+    # Interleaved batches, the best of each: a single batch moves by half with the machine's load.
+    paper, *random = (min(times) for times in zip(*[[per_call(c) for c in calls] for _ in range(7)], strict=True))
+    each = ", ".join(f"{t * 1e6:.1f} us ({t / paper:.2f}x)" for t in random)
+    print(f"truth plant RHS, one call (CasADi VM, best of 7): paper arm {paper * 1e6:.1f} us (the baseline); "
+          f"arms in any orientation (seeds {seeds}): {each}")  # fmt: skip
 
 
 if __name__ == "__main__":
