@@ -109,6 +109,13 @@ def _check(path, root) -> None:
         for axis in joint.findall("axis"):
             if not any(_numbers(path, axis, "xyz", 3, "1 0 0")):
                 raise ArmError(f"{_where(path, axis)} of joint '{joint.get('name')}': the axis is zero")
+        for limit in joint.findall("limit") if joint.get("type") == "revolute" else ():
+            lower, upper = (_numbers(path, limit, key, 1, "0")[0] for key in ("lower", "upper"))
+            if lower > upper:
+                raise ArmError(
+                    f"{_where(path, limit)} of joint '{joint.get('name')}': lower = {lower:g} rad lies above "
+                    f"upper = {upper:g} rad"
+                )
 
 
 def _rigid(path, inertial, link: str, mass: float, i: dict[str, float]) -> None:

@@ -396,6 +396,7 @@ URDFS = [
      .replace('<origin xyz="0.2 0 0" rpy="0 0 0"/></joint>', '<origin xyz="0.2 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>'
               '<limit effort="1" velocity="1" lower="0" upper="0.1"/></joint>'),
      "'tip' (prismatic): the arm's joints are revolute"),  # fmt: skip
+    (lambda t: t.replace('lower="-3" upper="3"', 'lower="3" upper="-3"', 1), "lower = 3 rad lies above upper = -3 rad"),
 ]
 
 
