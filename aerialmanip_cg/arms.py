@@ -13,7 +13,7 @@ from pathlib import Path
 
 from aerialmanip_cg import pairs
 
-SUFFIXES = (".toml", ".urdf")
+SUFFIXES = pairs.SUFFIXES["arm"]  # an arm file or a URDF
 
 
 def report(

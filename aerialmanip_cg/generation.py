@@ -11,6 +11,7 @@ own stderr; a child that ends without a reply is named by how it ended. The pare
 (aerialmanip_cg/pairs.py) or moves the firmware units into place (aerialmanip_cg/firmware.py).
 """
 
+import dataclasses
 import json
 import os
 import signal
@@ -24,10 +25,6 @@ from aerialmanip_cg.pairs import PairError, Source
 def _source(s: Source) -> dict:
     return {"kind": s.kind, "name": s.name, "path": None if s.path is None else str(s.path), "text": s.text,
             "options": s.options}  # fmt: skip
-
-
-# An ArmDescription's fields after its name and text, in its order (derive/arms.py).
-ARM_FIELDS = ("axes", "directions", "lengths", "seed")
 
 
 def _tuples(v):
@@ -98,8 +95,7 @@ def _run(request: dict) -> dict:
     if known is not None:  # another piece's build read the arm's file: its reading, from the cache's record
         from derive.arms import ArmDescription
 
-        d = known["description"]
-        description = ArmDescription(d["name"], d["description"], *(_tuples(d[k]) for k in ARM_FIELDS))
+        description = ArmDescription(**{k: _tuples(v) for k, v in known["description"].items()})
         described = known["described"]
     else:
         description, described = pairs.arm_description(arm)
@@ -111,8 +107,7 @@ def _run(request: dict) -> dict:
     try:
         if request["what"] == "pair":
             codegen.write_standalone(description, law, out, request["jobs"], sources, request["piece"])
-            mine = {"name": description.name, "description": description.description}
-            return {"described": described, "description": mine | {k: getattr(description, k) for k in ARM_FIELDS}}
+            return {"described": described, "description": dataclasses.asdict(description)}
         from derive.firmware import UnitDefaults, params_fields
 
         d = request["defaults"]

@@ -824,7 +824,7 @@ def _links(t: _Table, described: tuple[dict, str] | None) -> "_Table | None":
     from_file = _Table(file, f"{described[1]} (its links' inertials)")
     if "links" in t.data:
         given = t.table("links")
-        if set(given.data) != set(file) or not all(_same(given.data[k], file[k]) for k in file):
+        if not _same_table(given.data, file):
             raise ScenarioError(
                 f"{given.where}: {given.data} but {described[1]} gives {file} (the URDF describes the links): leave "
                 "the table out to take the file's, or name it [plant.links_override] to fly others"
@@ -839,6 +839,11 @@ def _same(a: Any, b: Any) -> bool:
     except (TypeError, ValueError):
         return False
     return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-9, atol=1e-12))
+
+
+def _same_table(a: dict, b: dict) -> bool:
+    """Whether two tables have the same keys and equal values to rounding (_same)."""
+    return set(a) == set(b) and all(_same(a[k], b[k]) for k in a)
 
 
 def _described(t: _Table, key: str, value: Any, where: str) -> Any:
@@ -1024,7 +1029,7 @@ def _as_described(plant: dict, described: tuple[dict, str] | None) -> None:
     for key in [k for k in plant if k in file and file[k] is not None]:
         value = plant.pop(key)
         if key == "links":
-            if not (set(value) == set(file[key]) and all(_same(value[k], file[key][k]) for k in value)):
+            if not _same_table(value, file[key]):
                 plant["links_override"] = value
         elif not _same(value, file[key]):
             plant[f"{key}_override"] = value

@@ -280,7 +280,11 @@ def import_arm(
     """(ArmDescription, p_b, lengths) of the URDF's chain from base to tip, its three active
     joints at their zeros and every other one at its held angle; ArmError says what does not fit.
     The end-effector is the tip link's origin, or the point tip_offset (m) in its frame."""
-    urdf = read(path)
+    return _import_arm(read(path), path, name, base, tip, tip_offset, active, hold)
+
+
+def _import_arm(urdf: yourdfpy.URDF, path, name, base, tip, tip_offset, active, hold):
+    """import_arm of the file as read()."""
     if not urdf.robot.joints:
         raise ArmError(f"{path}: has no joints; an arm is a chain of three revolute joints")
     base = base or _root(urdf, path)
@@ -385,8 +389,8 @@ def described(path: Path, name: str, base=None, tip=None, tip_offset=None, activ
     up to the next active joint (held joints and links fixed to it, side branches); link 3 carries
     everything below joint 3 (a gripper, its fingers at their zeros). The end-effector's own link,
     where it is a point mass at the tip (the toolkit's export writes it so), is m instead."""
-    description, p_b, lengths = import_arm(path, name, base, tip, tip_offset, active, hold)
     urdf = read(path)
+    description, p_b, lengths = _import_arm(urdf, path, name, base, tip, tip_offset, active, hold)
     base = base or _root(urdf, path)
     joints = _chain(urdf, path, base, tip)
     moving, held = _roles(path, joints, active, hold)
