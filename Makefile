@@ -3,8 +3,8 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 # Two stamps: running needs the package alone (the lean core); the tests and code generation also
-# need the `campaign`, `test`, `codegen` and `risk` extras (pandas, pyarrow, dask, tqdm; pytest,
-# ruff; CasADi and SymPy, pinned; OpenTURNS).
+# need the `campaign`, `test`, `codegen`, `risk` and `pil` extras (pandas, pyarrow, dask, tqdm;
+# pytest, ruff; CasADi and SymPy, pinned; OpenTURNS; Unicorn, ziglang, pyelftools, capstone).
 STAMP := $(VENV)/.installed
 DEV_STAMP := $(VENV)/.installed-dev
 SOURCES := pyproject.toml setup.py $(wildcard generated/*) $(wildcard aerialmanip_cg/_native/*)
@@ -20,7 +20,7 @@ $(STAMP): $(SOURCES)
 # The extras' packages alone: installing the package again with its extras would compile the core
 # a second time.
 $(DEV_STAMP): $(STAMP) pyproject.toml
-	$(BIN)/python -c 'import tomllib; x = tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]; print("\n".join(x["campaign"] + x["test"] + x["codegen"] + x["risk"]))' > $(VENV)/extras.txt
+	$(BIN)/python -c 'import tomllib; x = tomllib.load(open("pyproject.toml", "rb"))["project"]["optional-dependencies"]; print("\n".join(x["campaign"] + x["test"] + x["codegen"] + x["risk"] + x["pil"]))' > $(VENV)/extras.txt
 	$(BIN)/python -m pip install --quiet -r $(VENV)/extras.txt
 	touch $(DEV_STAMP)
 

@@ -770,6 +770,41 @@ def _firmware(args) -> int:
     return EXIT_OK
 
 
+def _fraction(text: str) -> float:
+    value = _positive_float(text)
+    if value > 1:
+        raise argparse.ArgumentTypeError(f"must be a fraction of the period, in (0, 1], got {text}")
+    return value
+
+
+def _pil(args) -> int:
+    import json
+
+    from aerialmanip_cg.builtin import resolve
+    from aerialmanip_cg.pil import report, run
+
+    path = resolve(args.scenario, "scenarios")
+    scenario = load_scenario(path)
+    out = _named_folder(args.out) if args.out is not None else None
+    if out is not None:
+        _check_writable(out / "pil.json", "--out")
+    rep, flight = run.run(
+        scenario, path, duration=args.duration, seed=args.seed, double=args.double, toolchain=args.toolchain,
+        libm=args.libm, clock_mhz=args.clock, budget=args.budget,
+    )  # fmt: skip
+    written = run.write(rep, flight, out, args.double) if out is not None else []
+    if args.json:
+        from aerialmanip_cg.files import strict
+
+        print(json.dumps(strict(rep.summary), indent=2, allow_nan=False))
+    else:
+        print(report.text(rep.summary))
+        for f in written:
+            print(f"  wrote {f}")
+    s = rep.summary
+    return EXIT_OK if s["verdict"]["target"]["completed"] and s["same_verdict"] else EXIT_FAILED
+
+
 def _arm(args) -> int:
     import json
 
@@ -814,6 +849,11 @@ def parser() -> argparse.ArgumentParser:
     from aerialmanip_cg.gains.risk import METHODS as RISK_METHODS
     from aerialmanip_cg.gains.risk import TARGET_COV
     from aerialmanip_cg.gains.tune import EVALUATIONS, N_DESIGN, ROUNDS
+    from aerialmanip_cg.pil.image import CPUS as PIL_CPUS
+    from aerialmanip_cg.pil.image import DEFAULT_BUDGET as PIL_BUDGET
+    from aerialmanip_cg.pil.image import DEFAULT_CLOCK_MHZ as PIL_CLOCK_MHZ
+    from aerialmanip_cg.pil.image import LIBMS
+    from aerialmanip_cg.pil.image import TOOLCHAINS as PIL_TOOLCHAINS
 
     p = _Parser(prog="aerialmanip-cg", description="Aerial manipulator of Mimmo et al. (2020).", epilog=EPILOG)
     p.add_argument("--version", action="version", version=f"aerialmanip-cg {__version__}")
@@ -955,6 +995,28 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
     w.add_argument("--out", required=True, help="folder for the units (<prefix>_controller.{h,c}, double and float)")
     w.set_defaults(handler=_firmware)
+    i = sub.add_parser(
+        "pil", help="processor-in-the-loop: the scenario's firmware unit on an emulated Cortex-M4F, in closed loop"
+    )
+    i.add_argument("scenario", help="scenario TOML file, or a shipped scenario's name")
+    i.add_argument("--duration", type=_positive_float, help="seconds to fly (default: the scenario's)")
+    i.add_argument("--seed", type=_nonnegative_int, help="seed of the random initial state")
+    i.add_argument("--out", help="folder for results.npz, pil.json and pil_instructions.png")
+    i.add_argument("--cpu", choices=PIL_CPUS, default=PIL_CPUS[0], help="the emulated core")
+    i.add_argument("--clock", type=_positive_float, default=PIL_CLOCK_MHZ, metavar="MHZ", help="the core's clock")
+    i.add_argument(
+        "--budget", type=_fraction, default=PIL_BUDGET, metavar="FRACTION",
+        help="the share of the control period the step may take, for the largest rate",
+    )  # fmt: skip
+    i.add_argument("--double", action="store_true", help="the double-precision unit (software double on the M4F)")
+    i.add_argument(
+        "--toolchain", choices=PIL_TOOLCHAINS, default=PIL_TOOLCHAINS[0],
+        help="zig: the ziglang wheel's clang (pip); gcc: arm-none-eabi-gcc with newlib (the system's)",
+    )  # fmt: skip
+    libms = sorted({m for ms in LIBMS.values() for m in ms})
+    i.add_argument("--libm", choices=libms, help="the math library (zig: compiler-rt or newlib; gcc: newlib)")
+    i.add_argument("--json", action="store_true", help="machine-readable output")
+    i.set_defaults(handler=_pil)
     m = sub.add_parser("arm", help="what the toolkit makes of an arm file or a URDF: chain, plant values, a pose in Q")
     m.add_argument("file", help="an arm file (.toml) or a URDF (.urdf)")
     m.add_argument("--base", metavar="LINK", help="the URDF link the arm is mounted on (default: the root)")
