@@ -22,7 +22,7 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
 # The files that build pairs or fly long campaigns, longest first. The suite runs a file to a
 # worker (pyproject.toml): started first, they end before the short files do, not after.
 LONGEST_FIRST = (
-    "test_real_urdfs.py", "test_user_files.py", "test_pairs.py", "test_risk.py", "test_firmware.py",
+    "test_real_urdfs.py", "test_user_files.py", "test_pairs.py", "test_risk.py", "test_firmware.py", "test_pil.py",
     "test_lanes.py", "test_codegen.py", "test_urdf_arms.py", "test_extending.py", "test_campaign.py",
     "test_margins.py", "test_gain_conditions.py",
 )  # fmt: skip

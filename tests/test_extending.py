@@ -133,6 +133,7 @@ def test_the_pages_steps_as_written(root, tmp_path):
     """Steps 3 and 4 of both walk-throughs, from a folder outside the source tree with a fresh
     cache, as an installed package runs them: the page's files, its scenario edits (on a copy of
     the default scenario), simulate (which builds the pair) and firmware."""
+    import json
     import os
     import subprocess
     import sys
@@ -172,3 +173,11 @@ def test_the_pages_steps_as_written(root, tmp_path):
     assert "AMCG_WRIST_EE_INTEGRAL_SCENARIO_SHA256" in header
     compile_line = next(line for line in res.stdout.splitlines() if "(double)" in line).split(": ", 1)[1]
     assert subprocess.run(compile_line.split() + ["-o", str(tmp_path / "u.o")], cwd=folder).returncode == 0
+    # The pair's float unit, with its three states, on the emulated Cortex-M4F in closed loop.
+    res = cli("pil", "my_wrist.toml", "--duration", "2", "--json", "--out", "pil")
+    assert res.returncode == 0, res.stderr
+    pil = json.loads(res.stdout)
+    assert pil["same_verdict"] and pil["same_verdict_as_model"] and pil["difference"]["x"] < 1e-4
+    assert pil["by_kind"]["unit"] > 0 and pil["stack_bytes"] <= pil["stack_static_bytes"]
+    states = np.load(folder / "pil" / "results.npz")["controller_states"]
+    assert states.shape == (501, 3) and np.abs(states).max() > 0

@@ -9,7 +9,12 @@ the lowest word no longer paint after it is the step's high-water mark.
 
 import bisect
 import ctypes
+import os
+import signal
+import threading
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,6 +42,35 @@ class StepCost:
     cycles_lower: int
     cycles_upper: int
     stack_bytes: int
+
+
+@contextmanager
+def signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM recorded while the emulator runs, and acted on once it has returned.
+
+    A signal that arrives while Unicorn runs C code is raised at the next Python frame, which is
+    the next hook's. Raised there as the ctypes callback begins, before Unicorn's own guard, it is
+    printed and dropped ("Exception ignored on calling ctypes callback function"), and a Ctrl-C
+    would be lost. The handlers here only record it; the previous handler then runs (a Ctrl-C
+    becomes KeyboardInterrupt) outside the emulator."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    for sig in previous:
+        signal.signal(sig, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if caught:
+        handler = previous[caught[0]]
+        if callable(handler):
+            handler(caught[0], None)
+        elif handler == signal.SIG_DFL:
+            os.kill(os.getpid(), caught[0])
 
 
 class Controller:
@@ -183,7 +217,8 @@ class Target(Controller):
         first = name == "pil_step" and self.harness_frame is None
         hook = self._watch_entry() if first else None
         try:
-            self.uc.emu_start(self.symbols[name] | 1, RETURN, timeout=STEP_TIMEOUT_US)
+            with signals_held():
+                self.uc.emu_start(self.symbols[name] | 1, RETURN, timeout=STEP_TIMEOUT_US)
         except UcError as exc:
             pc = self.uc.reg_read(UC_ARM_REG_PC)
             raise TargetFault(f"the target faulted ({exc}) at {pc:#010x} in {self.function_at(pc)}") from None

@@ -168,21 +168,31 @@ def _margins(scenario: Scenario, x: np.ndarray, diag: np.ndarray, verdict: int) 
     return out
 
 
+def _distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """simulate.c's distance3, row by row, its sum in its order."""
+    d = a - b
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+
+
+def _rms(e: np.ndarray) -> float:
+    """sqrt(sum e^2 / n) with the sum taken in step order, as the driver accumulates it."""
+    return float(np.sqrt(np.cumsum(e * e)[-1] / len(e)))
+
+
 def _metrics(scenario: Scenario, a: dict, counted: np.ndarray, saturated_steps: int, steps: int, margins: dict):
     """METRICS as simulate.h accumulates them, over the counted points at t >= transient."""
     x, u, r, diag = a["x"], a["u"], a["r"], a["diag"]
     after = (a["t"] >= scenario.simulation.transient) & counted
-    ee = np.linalg.norm(diag[after, 0:3] - r[after, 0:3], axis=1)
-    uav = np.linalg.norm(x[after, 0:3] - r[after, 9:12], axis=1)
+    ee, uav = _distance(diag[after, 0:3], r[after, 0:3]), _distance(x[after, 0:3], r[after, 9:12])
     if not after.any():
         values = dict.fromkeys(("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms", "thrust_max",
                                 "cond_J_max", "v_c_min", "rotor_saturation"), math.nan)  # fmt: skip
     else:
         values = {
             "ee_error_max": float(ee.max()),
-            "ee_error_rms": float(np.sqrt(np.mean(ee**2))),
+            "ee_error_rms": _rms(ee),
             "uav_error_max": float(uav.max()),
-            "uav_error_rms": float(np.sqrt(np.mean(uav**2))),
+            "uav_error_rms": _rms(uav),
             "thrust_max": float(u[after, 3].max()),
             "cond_J_max": float(diag[after, COND_J].max()),
             "v_c_min": float(diag[after, V_C].min()),
