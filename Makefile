@@ -50,6 +50,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_pairs.py $(if $(BASELINE),--baseline $(BASELINE))
 	$(BIN)/python benchmarks/bench_campaign.py
 	$(BIN)/python benchmarks/bench_firmware.py
+	$(BIN)/python benchmarks/bench_pil.py
 	$(BIN)/python benchmarks/bench_certificate.py
 	$(BIN)/python benchmarks/bench_risk.py
 	$(BIN)/python benchmarks/bench_tune.py

@@ -18,7 +18,6 @@ The metrics are simulate.h's, over the points at t >= transient.
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -206,7 +205,6 @@ def fly(
     unit: Controller,
     duration: float | None = None,
     seed: int | None = None,
-    progress: Callable[[float], None] | None = None,
 ) -> Flight:
     """A run of the scenario with `unit` computing u at every step (module docstring)."""
     s = scenario
@@ -241,8 +239,6 @@ def fly(
         if verdict != COMPLETED or k == n:
             break
         x = plant.step(t, h, x, u, k1)
-        if progress is not None and k % 500 == 0:
-            progress(k / n)
     wall = time.perf_counter() - start
     a = {k: np.array(v, dtype=np.int32 if k == "code" else np.float64) for k, v in rows.items()}
     margins = _margins(s, a["x"], a["diag"], verdict)

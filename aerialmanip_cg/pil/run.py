@@ -67,7 +67,6 @@ def run(
     libm: str | None = None,
     clock_mhz: float = image.DEFAULT_CLOCK_MHZ,
     budget: float = image.DEFAULT_BUDGET,
-    progress=None,
 ) -> tuple[Report, loop.Flight]:
     """The processor-in-the-loop run of the scenario read from path: (its report, the target's flight)."""
     require()
@@ -86,7 +85,7 @@ def run(
         n_c = len(controller_states(scenario.controller))
         target = emulator.Target(built.elf, real, n_c)
         host = emulator.Host(image.host_library(unit, folder / "host"), real, n_c)
-        on_target = loop.fly(scenario, target, duration, seed, progress)
+        on_target = loop.fly(scenario, target, duration, seed)
         on_host = loop.fly(scenario, host, duration, seed)
         steps = longest_and_typical(target.costs)
         traces = tuple(_trace(target, on_target, k, built) for k in steps)
