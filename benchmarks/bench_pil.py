@@ -77,7 +77,8 @@ def _own_instructions(tmp: Path, s) -> None:
         target.reset()
         trace = target.trace(x, r, s.simulation.step, np.zeros(0), built.unit_functions)
         own = sum(n for f, (n, _) in trace.items() if f in built.unit_functions)
-        rows.append((f"Cortex-M4F, {toolchain}: {built.compiler.split(' (')[0]} -O2", own, sum(n for n, _ in trace.values())))
+        label = f"Cortex-M4F, {toolchain}: {built.compiler.split(' (')[0]} -O2"
+        rows.append((label, own, sum(n for n, _ in trace.values())))
     if shutil.which("valgrind"):
         exe = compile_c(tmp / "amcg32", [SOURCE, generated / "amcg32_controller.c"], ["-DAMCG_F32", f"-I{generated}"])
         state = " ".join(repr(float(v)) for v in [*x, *r])
