@@ -279,3 +279,32 @@ def test_ctrl_c_exits_130_and_leaves_no_output(tmp_path):
     assert proc.returncode == 130, (err, proc.stdout.read() if proc.stdout else "")
     assert "interrupted" in err and "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_run_that_leaves_q_stops_on_the_target_as_in_the_model(root, tmp_path, capsys):
+    """A cliff: K_Q = 2.1 puts the default run out of Q at t = 2.716 s. On the target it stops there
+    too (the float unit may see it a step earlier), by the same guard; exit 1."""
+    text = (root / "scenarios" / "default.toml").read_text()
+    scenario = tmp_path / "tight.toml"
+    scenario.write_text(re.sub(r"(?m)^K_Q = [0-9.]+", "K_Q = 2.1", text, count=1))
+    import json
+
+    code, stdout, err = run_cli(["pil", scenario, "--duration", "4", "--json"], capsys)
+    assert code == 1, err
+    s = json.loads(stdout)
+    v = s["verdict"]
+    assert v["target"]["status"] == v["host"]["status"] == v["model"]["status"] == "left_q"
+    assert v["model"]["t_end"] == pytest.approx(2.716)
+    assert abs(v["target"]["t_end"] - v["model"]["t_end"]) <= 0.004 + 1e-9
+    assert s["same_verdict"] and s["same_verdict_as_model"]
+
+
+def test_a_unit_that_does_not_compile_says_why(root, tmp_path):
+    folder = tmp_path / "unit"
+    folder.mkdir()
+    shutil.copy(root / "generated" / "amcg32_controller.h", folder)
+    source = (root / "generated" / "amcg32_controller.c").read_text()
+    (folder / "amcg32_controller.c").write_text(source.replace("return AMCG32_OK;", "return AMCG32_OK", 1))
+    (tmp_path / "build").mkdir()
+    with pytest.raises(image.ToolchainError, match=r"compiling amcg32_controller.c with zig cc failed .*error"):
+        image.build(image.Unit(folder, "amcg32", False), tmp_path / "build", "zig")

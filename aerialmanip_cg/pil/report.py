@@ -11,6 +11,7 @@ from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.pil.emulator import StepCost
 from aerialmanip_cg.pil.image import Image, kind_of
 from aerialmanip_cg.pil.loop import UNIT_ERRORS, Flight
+from aerialmanip_cg.simulation import STATUS_NAMES
 from aerialmanip_cg.uncertainty import violated
 
 
@@ -73,17 +74,19 @@ def _verdict(flight: Flight, required: dict[str, float]) -> dict:
     r = flight.result
     judged = bool(required) and r.t[-1] >= r.scenario.simulation.transient
     return {
-        "status": r.status.reason,
+        "status": STATUS_NAMES[r.status.code],
+        "reason": r.status.reason,
+        "t_end": r.status.t,
         "completed": r.status.ok,
         "requirements": violated(r.metrics, required) if judged else None,
     }
 
 
 def _same(a: dict, b: dict) -> bool:
-    """Same status and the same requirement verdict (each met, or each failed)."""
-    same_status = a["completed"] == b["completed"] and (a["completed"] or a["status"] == b["status"])
+    """The same status (completed, or stopped by the same guard, at whatever step) and the same
+    requirement verdict (each met, or each failed)."""
     return (
-        same_status
+        a["status"] == b["status"]
         and (a["requirements"] is None) == (b["requirements"] is None)
         and (a["requirements"] is None or bool(a["requirements"]) == bool(b["requirements"]))
     )
@@ -164,7 +167,7 @@ def text(summary: dict) -> str:
     b = s["build"]
     top = list(s["by_function"].items())[:6]
     lines = [
-        f"pil {s['scenario']}: {s['steps']} steps on an emulated Cortex-M4F, {s['verdict']['target']['status']}",
+        f"pil {s['scenario']}: {s['steps']} steps on an emulated Cortex-M4F, {s['verdict']['target']['reason']}",
         f"  image: {b['compiler']} ({b['toolchain']}), libm {b['libm']}: .text {s['image_bytes']['text']:,} B, "
         f".data {s['image_bytes']['data']:,} B, .bss {s['image_bytes']['bss']:,} B",
         f"  instructions per step: min {ins['min']:,}, median {ins['median']:,.0f}, max {ins['max']:,}",
