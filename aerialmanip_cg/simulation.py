@@ -264,7 +264,7 @@ _SIZES = {
 ROW_BYTES = 8 * sum(_SIZES.values())
 
 
-def _steps(duration: float, h: float) -> int:
+def whole_steps(duration: float, h: float) -> int:
     """The whole number of RK4 steps in duration; ScenarioError when there is none or it is not whole."""
     n = duration / h
     if not n <= MAX_STEPS:
@@ -291,7 +291,7 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
     if isinstance(every, bool) or not isinstance(every, int) or not 1 <= every <= 2**62:
         raise ScenarioError(f"output_every must be an integer from 1 to 2^62, got {every!r}")
     if sim.integrator == "rk4":
-        n_steps = _steps(duration, sim.step)
+        n_steps = whole_steps(duration, sim.step)
     elif duration / sim.max_step > MAX_STEPS:
         raise ScenarioError(f"duration {duration:g} s needs more than {MAX_STEPS:.0e} steps of max_step")
     else:
@@ -450,7 +450,7 @@ def run_metrics(p: Plan, x0: np.ndarray, stop: "Stop | threading.Event | None" =
             raise Interrupted
 
 
-def _reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last_x: np.ndarray) -> str:
+def status_reason(code: int, t: float, scenario: Scenario, last_diag: np.ndarray, last_x: np.ndarray) -> str:
     lim = scenario.limits
     if code == COMPLETED:
         return "completed"
@@ -515,7 +515,7 @@ def _run_one(
     out = {k: b[:rows] if b is not None else None for k, b in bufs.items()}
     code = state["code"]
     t_stop = float(out["t"][-1, 0])
-    status = Status(code, _reason(code, t_stop, scenario, out["diag"][-1], out["x"][-1]), t_stop)
+    status = Status(code, status_reason(code, t_stop, scenario, out["diag"][-1], out["x"][-1]), t_stop)
     return Result(
         t=out["t"][:, 0],
         x=out["x"],

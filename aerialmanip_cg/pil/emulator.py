@@ -1,5 +1,5 @@
 """The image on an emulated Cortex-M4 (Unicorn's model of the core, FPv4-SP included), and the same
-harness on the host: one interface, `Controller`, so that the loop cannot tell them apart.
+harness on the host: one interface, `Harness`, so that the loop cannot tell them apart.
 
 The emulator counts instructions exactly: a hook at the start of every translated block adds the
 block's instructions (decoded once, aerialmanip_cg/pil/timing.py), so a step's count is the sum over
@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.pil import timing
 from aerialmanip_cg.pil.image import CODE_BASE, CODE_SIZE, HARNESS_FUNCTIONS, RAM_BASE, RAM_SIZE, STACK_SIZE
 
@@ -73,11 +74,14 @@ def signals_held() -> Iterator[None]:
             os.kill(os.getpid(), caught[0])
 
 
-class Controller:
-    """The harness's interface: reset, then step(y, r, dt) -> (code, u, diagnostics); states() the
-    controller's own states as they are."""
+N_INPUT, N_DIAGNOSTICS = len(LAYOUTS["input"]), len(LAYOUTS["diagnostics"])
 
-    def __init__(self, real, n_states: int):
+
+class Harness:
+    """The harness's interface: reset, then step(y, r, dt) -> (code, u, diagnostics); states() the
+    controller's own states as they are. real is the unit's "float" or "double"."""
+
+    def __init__(self, real: str, n_states: int):
         self.dtype = np.float32 if real == "float" else np.float64
         self.n_states = n_states
 
@@ -88,8 +92,8 @@ class Controller:
             self._write("pil_dt", np.array([dt]))
         self._call("pil_step")
         code = int(self._read("pil_code", 1, np.int32)[0])
-        u = self._read("pil_u", 7, self.dtype).astype(np.float64)
-        diag = self._read("pil_diag", 11, self.dtype).astype(np.float64)
+        u = self._read("pil_u", N_INPUT, self.dtype).astype(np.float64)
+        diag = self._read("pil_diag", N_DIAGNOSTICS, self.dtype).astype(np.float64)
         return code, u, diag
 
     def states(self) -> np.ndarray:
@@ -100,8 +104,7 @@ class Controller:
     def reset(self) -> int:
         """params_default and state_reset, then params_check's code."""
         self._call("pil_init")
-        self._call("pil_check")
-        return self._result()
+        return self._call("pil_check")
 
     def _write(self, name: str, values: np.ndarray) -> None:
         raise NotImplementedError
@@ -109,21 +112,21 @@ class Controller:
     def _read(self, name: str, n: int, dtype) -> np.ndarray:
         raise NotImplementedError
 
-    def _call(self, name: str) -> None:
+    def error_name(self, code: int) -> str:
+        """The unit's name of a return code (<prefix>_error_name)."""
         raise NotImplementedError
 
-    def _result(self) -> int:
+    def _call(self, name: str, argument: int = 0) -> int:
+        """Run the harness's function name on an int argument; its int return value."""
         raise NotImplementedError
 
 
-class Host(Controller):
+class Host(Harness):
     """The harness and unit built for the host (image.host_library), through ctypes."""
 
     def __init__(self, library: Path, real: str, n_states: int):
         super().__init__(real, n_states)
         self.lib = ctypes.CDLL(str(library))
-        self.lib.pil_check.restype = ctypes.c_int
-        self._check = 0
 
     def _address(self, name: str) -> int:
         return ctypes.addressof(ctypes.c_char.in_dll(self.lib, name))
@@ -136,16 +139,15 @@ class Host(Controller):
         size = n * np.dtype(dtype).itemsize
         return np.frombuffer(ctypes.string_at(self._address(name), size), dtype=dtype).copy()
 
-    def _call(self, name: str) -> None:
-        result = getattr(self.lib, name)()
-        if name == "pil_check":
-            self._check = result
+    def _call(self, name: str, argument: int = 0) -> int:
+        return int(getattr(self.lib, name)())  # ctypes reads an int return by default; none takes an argument
 
-    def _result(self) -> int:
-        return self._check
+    def error_name(self, code: int) -> str:
+        self.lib.pil_error_name.restype = ctypes.c_char_p
+        return self.lib.pil_error_name(code).decode()
 
 
-class Target(Controller):
+class Target(Harness):
     """The image on Unicorn's Cortex-M4, counting what each step costs (costs, one StepCost a step)."""
 
     def __init__(self, elf: Path, real: str, n_states: int):
@@ -207,11 +209,12 @@ class Target(Controller):
             self._blocks[key] = (timing.block(code, address), self.function_at(address))
         return self._blocks[key]
 
-    def _call(self, name: str) -> None:
+    def _call(self, name: str, argument: int = 0) -> int:
         from unicorn import UcError
-        from unicorn.arm_const import UC_ARM_REG_LR, UC_ARM_REG_PC, UC_ARM_REG_SP
+        from unicorn.arm_const import UC_ARM_REG_LR, UC_ARM_REG_PC, UC_ARM_REG_R0, UC_ARM_REG_SP
 
         self._counts.clear()
+        self.uc.reg_write(UC_ARM_REG_R0, argument & 0xFFFFFFFF)
         self.uc.reg_write(UC_ARM_REG_SP, self.stack_top)
         self.uc.reg_write(UC_ARM_REG_LR, RETURN | 1)
         first = name == "pil_step" and self.harness_frame is None
@@ -231,6 +234,7 @@ class Target(Controller):
             self.harness_frame = self.stack_top - self._entry_sp[0]
         if name == "pil_step":
             self.costs.append(self._cost())
+        return int(np.int32(np.uint32(self.uc.reg_read(UC_ARM_REG_R0))))
 
     def _cost(self) -> StepCost:
         by_function: Counter = Counter()
@@ -287,10 +291,9 @@ class Target(Controller):
         size = n * np.dtype(dtype).itemsize
         return np.frombuffer(bytes(self.uc.mem_read(self.symbols[name], size)), dtype=dtype).copy()
 
-    def _result(self) -> int:
-        from unicorn.arm_const import UC_ARM_REG_R0
-
-        return int(np.int32(np.uint32(self.uc.reg_read(UC_ARM_REG_R0))))
+    def error_name(self, code: int) -> str:
+        address = self._call("pil_error_name", code) & 0xFFFFFFFF
+        return bytes(self.uc.mem_read(address, 64)).split(b"\0", 1)[0].decode()
 
     def trace(self, y: np.ndarray, r: np.ndarray, dt: float, c: np.ndarray, unit_functions: frozenset[str]):
         """One step again on (y, r, dt) from the controller states c, with what it cost charged to the

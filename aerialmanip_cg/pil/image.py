@@ -8,6 +8,7 @@ reads u, the diagnostics, the return code and the controller's states back:
 
     pil_init()    params_default, state_reset
     pil_check()   params_check, as firmware calls it before arming
+    pil_error_name(code)  the unit's own name of a return code
     pil_step()    pil_code = <unit>_controller_step_diagnostics(&pil_params, [&pil_state,] pil_x, pil_r,
                   [pil_dt,] pil_u, pil_diag)
 
@@ -73,7 +74,7 @@ SECTIONS {{
   _end = .;
 }}
 """
-HARNESS_FUNCTIONS = ("pil_init", "pil_check", "pil_step")
+HARNESS_FUNCTIONS = ("pil_init", "pil_check", "pil_step", "pil_error_name")
 # The compiler's runtime: software floating point (libgcc's and compiler-rt's), by name.
 _RUNTIME = re.compile(
     r"^(__aeabi_\w+|__(add|sub|mul|div|neg|cmp|eq|ne|lt|le|gt|ge|un|extend|trunc|fix|fixuns|float|floatun)"
@@ -144,6 +145,7 @@ def harness(unit: Unit) -> str:
         f"{p}_real pil_dt;\nint pil_code;\n{p}_params pil_params;\n{state}\n"
         f"void pil_init(void) {{ {p}_params_default(&pil_params);{reset} }}\n"
         f"int pil_check(void) {{ return {p}_params_check(&pil_params); }}\n"
+        f"const char *pil_error_name(int code) {{ return {p}_error_name(code); }}\n"
         f"void pil_step(void) {{ pil_code = {p}_controller_step_diagnostics({args}, pil_u, pil_diag); }}\n"
     )
 

@@ -18,14 +18,14 @@ The metrics are simulate.h's, over the points at t >= transient.
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from aerialmanip_cg import _core
 from aerialmanip_cg.controller import control_with_diagnostics
 from aerialmanip_cg.core import LAYOUTS, cached_pack, controller_states, function, index
-from aerialmanip_cg.pil.emulator import Controller
+from aerialmanip_cg.pil.emulator import Harness
 from aerialmanip_cg.plant import truth_blocks
 from aerialmanip_cg.scenario import Scenario
 from aerialmanip_cg.simulation import (
@@ -38,17 +38,16 @@ from aerialmanip_cg.simulation import (
     VC_LOW,
     Result,
     Status,
-    _reason,
-    _steps,
     closed_loop_params,
     initial_state,
+    status_reason,
+    whole_steps,
 )
 
+N_STATE = len(LAYOUTS["state"])
 COND_J, V_C, THETA_C = (index("diagnostics", n) for n in ("cond_J", "v_c_norm", "theta_c"))
 N_TRUE_DIAGNOSTICS = COND_J + 1  # p_e, p_e_dot, cond J: the true vehicle's
-# The units' return codes (docs/firmware.md, "Behaviour on error") and the status each stops a run with.
-UNIT_ERRORS = {1: "INPUT_NOT_FINITE", 2: "BAD_PARAMS", 3: "OUTSIDE_Q", 4: "VC_LOW", 5: "OUTPUT_NOT_FINITE",
-               6: "VC_DOWN", 8: "BAD_STEP"}  # fmt: skip
+# The status a unit's error code (docs/firmware.md, "Behaviour on error") stops a run with.
 _STATUS_OF_UNIT = {1: NOT_FINITE, 3: LEFT_Q, 4: VC_LOW, 5: NOT_FINITE, 6: VC_DOWN}
 
 
@@ -58,10 +57,12 @@ class LoopError(ValueError):
 
 @dataclass
 class Flight:
-    """A run with the unit in the loop: the Result in simulate's layout, the unit's codes a step."""
+    """A run with the unit in the loop: the Result in simulate's layout, the unit's codes a step,
+    and the unit's names of the codes it returned."""
 
     result: Result
     codes: np.ndarray
+    error_names: dict[int, str] = field(default_factory=dict)
 
 
 class _Plant:
@@ -82,9 +83,11 @@ class _Plant:
         else:
             self.rhs = function("plant_rhs", s.arm)[0]
             self.blocks = (plant,)
-            self.n = 18
-        self._r, self._w = np.empty(13), np.empty(9)
-        self._dx, self._aux = np.empty(self.n), (np.empty(4), np.empty(1)) if self.truth else (np.empty(2),)
+            self.n = N_STATE
+        self._r, self._w = np.empty(len(LAYOUTS["reference"])), np.empty(len(LAYOUTS["disturbance"]))
+        rotors = len(LAYOUTS["rotor_state"])
+        # The rhs's other outputs: the mixer's commands and saturation flag, or the model's health
+        self._dx, self._aux = np.empty(self.n), (np.empty(rotors), np.empty(1)) if self.truth else (np.empty(2),)
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(r, w) at t."""
@@ -98,7 +101,7 @@ class _Plant:
     def mixer(self) -> tuple[np.ndarray, bool]:
         """The mixer's rotor commands of the last rate, and whether it limited a rotor (zeros without [rotors])."""
         if not self.truth:
-            return np.zeros(4), False
+            return np.zeros(len(LAYOUTS["rotor_state"])), False
         return self._aux[0].copy(), bool(self._aux[1][0] > 0.5)
 
     def step(self, t: float, h: float, x: np.ndarray, u: np.ndarray, k1: np.ndarray) -> np.ndarray:
@@ -117,21 +120,21 @@ class _Sensing:
         sensing = scenario.sensing
         self.delay = sensing.delay if sensing is not None else 0
         rng = np.random.default_rng(sensing.seed) if sensing is not None else None
-        self.noise = rng.standard_normal((points, 18)) * sensing.noise_std if sensing is not None else None
-        self.history = np.zeros((self.delay + 1, 18))
+        self.noise = rng.standard_normal((points, N_STATE)) * sensing.noise_std if sensing is not None else None
+        self.history = np.zeros((self.delay + 1, N_STATE))
 
-    def measure(self, k: int, x18: np.ndarray) -> np.ndarray:
+    def measure(self, k: int, state: np.ndarray) -> np.ndarray:
         if self.noise is None:
-            return x18.copy()
+            return state.copy()
         d = self.delay
-        self.history[k % (d + 1)] = x18 + self.noise[k]
+        self.history[k % (d + 1)] = state + self.noise[k]
         return self.history[(k - d) % (d + 1) if k >= d else 0].copy()
 
 
 def _verdict(scenario: Scenario, x: np.ndarray, u: np.ndarray, diag: np.ndarray, code: int) -> int:
     """simulate.c's amcg_sim_guard, then the unit's own error."""
     lim = scenario.limits
-    if not (np.all(np.isfinite(x[:18])) and np.all(np.isfinite(u)) and np.all(np.isfinite(diag))):
+    if not (np.all(np.isfinite(x[:N_STATE])) and np.all(np.isfinite(u)) and np.all(np.isfinite(diag))):
         return NOT_FINITE
     if abs(x[4]) > lim.max_pitch:
         return PITCH
@@ -202,18 +205,18 @@ def _metrics(scenario: Scenario, a: dict, counted: np.ndarray, saturated_steps: 
 
 def fly(
     scenario: Scenario,
-    unit: Controller,
+    unit: Harness,
     duration: float | None = None,
     seed: int | None = None,
 ) -> Flight:
     """A run of the scenario with `unit` computing u at every step (module docstring)."""
     s = scenario
     h = s.simulation.step
-    n = _steps(s.simulation.duration if duration is None else duration, h)
+    n = whole_steps(s.simulation.duration if duration is None else duration, h)
     plant = _Plant(s)
     code = unit.reset()
     if code != 0:
-        raise LoopError(f"the unit's params_check refuses the scenario's values ({UNIT_ERRORS.get(code, code)})")
+        raise LoopError(f"the unit's params_check refuses the scenario's values: {unit.error_name(code)} ({code})")
     x = initial_state(s, s.initial.draw(seed))[: plant.n]
     sensing = _Sensing(s, n + 1)
     n_c = len(controller_states(s.controller))
@@ -224,15 +227,15 @@ def fly(
     for k in range(n + 1):
         t = k * h
         r, w = plant.at(t)
-        y = sensing.measure(k, x[:18])
+        y = sensing.measure(k, x[:N_STATE])
         c = unit.states()
         code, u, unit_diag = unit.step(y, r, h)
-        true = control_with_diagnostics(x[:18], r, s.gains, s.plant, s.limits, s.arm, c if n_c else None)[1]
+        true = control_with_diagnostics(x[:N_STATE], r, s.gains, s.plant, s.limits, s.arm, c if n_c else None)[1]
         diag = np.concatenate([true[:N_TRUE_DIAGNOSTICS], unit_diag[N_TRUE_DIAGNOSTICS:]])
         verdict = _verdict(s, x, u, diag, code)
         k1 = plant.rate(x, u, w) if verdict != NOT_FINITE else None
         command, saturated = plant.mixer()
-        for key, v in zip(rows, (t, x[:18], u, w, r, diag, y, c, x[18:], command, code), strict=True):
+        for key, v in zip(rows, (t, x[:N_STATE], u, w, r, diag, y, c, x[N_STATE:], command, code), strict=True):
             rows[key].append(v)
         thrust_saturated += diag[V_C] > s.limits.T_max
         saturated_steps += saturated
@@ -246,9 +249,9 @@ def fly(
     counted = np.ones(len(a["t"]), dtype=bool)
     counted[-1] = verdict != NOT_FINITE
     metrics = _metrics(s, a, counted, saturated_steps, steps, margins)
-    reason = _reason(verdict, float(a["t"][-1]), s, a["diag"][-1], a["x"][-1])
+    reason = status_reason(verdict, float(a["t"][-1]), s, a["diag"][-1], a["x"][-1])
     if verdict != COMPLETED and a["code"][-1] != 0 and verdict == _STATUS_OF_UNIT.get(int(a["code"][-1])):
-        reason += f" (the unit returned ERR_{UNIT_ERRORS[int(a['code'][-1])]})"
+        reason += f" (the unit returned {int(a['code'][-1])}: {unit.error_name(int(a['code'][-1]))})"
     result = Result(
         t=a["t"],
         x=a["x"],
@@ -270,4 +273,4 @@ def fly(
         controller_states=a["c"] if n_c else None,
         guard_margins=margins,
     )
-    return Flight(result, a["code"])
+    return Flight(result, a["code"], {int(c): unit.error_name(int(c)) for c in np.unique(a["code"]) if c})

@@ -10,7 +10,7 @@ import numpy as np
 from aerialmanip_cg.core import LAYOUTS
 from aerialmanip_cg.pil.emulator import StepCost
 from aerialmanip_cg.pil.image import Image, kind_of
-from aerialmanip_cg.pil.loop import UNIT_ERRORS, Flight
+from aerialmanip_cg.pil.loop import Flight
 from aerialmanip_cg.simulation import STATUS_NAMES
 from aerialmanip_cg.uncertainty import violated
 
@@ -40,10 +40,11 @@ def _routines(trace: dict) -> dict:
             in ordered}  # fmt: skip
 
 
-def _why(steps: tuple[int, int], traces: tuple[dict, dict], codes: np.ndarray, t: np.ndarray) -> str:
+def _why(steps: tuple[int, int], traces: tuple[dict, dict], flight: Flight) -> str:
     """Where the longest step spent what a typical one did not: the routines the unit called that ran
     longer (each with the runtime calls it made), and the unit's return code where it failed."""
     (k_max, typical), (longest, usual) = steps, traces
+    codes, t = flight.codes, flight.result.t
     total = sum(n for n, _ in longest.values()) - sum(n for n, _ in usual.values())
     extra = sorted(((n - usual.get(f, (0, 0))[0], f) for f, (n, _) in longest.items()), reverse=True)
     parts = [f"{f} {d:+,}" for d, f in extra[:3] if d > 0]
@@ -52,7 +53,8 @@ def _why(steps: tuple[int, int], traces: tuple[dict, dict], codes: np.ndarray, t
         f"count; by the routine the unit called: {', '.join(parts) if parts else 'none longer'}"
     )
     if codes[k_max] != 0:
-        text += f"; the unit returned ERR_{UNIT_ERRORS.get(int(codes[k_max]), codes[k_max])} (its error path)"
+        code = int(codes[k_max])
+        text += f"; the unit returned {code}, {flight.error_names[code]} (its error path)"
     return text
 
 
@@ -128,7 +130,7 @@ def report(
             **_stats(counts),
             "max_step": k_max,
             "max_t": float(t[k_max]),
-            "why": _why(steps, traces, target.codes, t),
+            "why": _why(steps, traces, target),
         },  # fmt: skip
         "by_function": by_function,
         "by_kind": kinds,
