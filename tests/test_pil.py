@@ -252,6 +252,8 @@ def test_pil_errors_are_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     assert code == 2 and 'integrator = "rk4"' in err and "Traceback" not in err
     code, _, err = run_cli(["pil", "default", "--toolchain", "gcc", "--libm", "compiler-rt"], capsys)
     assert code == 2 and "not a libm of the gcc toolchain" in err
+    code, _, err = run_cli(["pil", "default", "--budget", "1.5"], capsys)
+    assert code == 2 and "a fraction of the period" in err
     monkeypatch.setitem(sys.modules, "unicorn", None)
     code, _, err = run_cli(["pil", "default"], capsys)
     assert code == 2 and "pip install 'aerialmanip-cg[pil]'" in err and len(err.strip().splitlines()) == 1
@@ -308,3 +310,29 @@ def test_a_unit_that_does_not_compile_says_why(root, tmp_path):
     (tmp_path / "build").mkdir()
     with pytest.raises(image.ToolchainError, match=r"compiling amcg32_controller.c with zig cc failed .*error"):
         image.build(image.Unit(folder, "amcg32", False), tmp_path / "build", "zig")
+
+
+def test_every_toolchain_libm_and_precision_through_main(capsys):
+    """--toolchain gcc with the double unit, --budget and --seed; --libm newlib with zig's clang.
+    newlib's single-precision sinf makes the float step far shorter than compiler-rt's."""
+    import json
+
+    code, stdout, err = run_cli(
+        ["pil", "default", "--duration", "1", "--toolchain", "gcc", "--double", "--budget", "0.25", "--seed", "3",
+         "--json"], capsys,
+    )  # fmt: skip
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert (
+        s["build"]["toolchain"] == "gcc"
+        and s["build"]["libm"] == "newlib"
+        and "arm-none-eabi-gcc" in s["build"]["compiler"]
+    )
+    assert s["by_kind"]["runtime"] > s["by_kind"]["unit"]  # software double on a single-precision FPU
+    assert s["max_rate_hz"] == pytest.approx(0.25 * 168e6 / s["cycles_per_step"]["upper"]["max"])
+    assert s["difference"]["x"] < 1e-12 and s["same_verdict"]
+    code, stdout, err = run_cli(["pil", "default", "--duration", "1", "--libm", "newlib", "--json"], capsys)
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["build"]["toolchain"] == "zig" and s["build"]["libm"] == "newlib"
+    assert s["instructions_per_step"]["max"] < 2500 and s["by_routine"]["sinf"]["per_call"] < 100

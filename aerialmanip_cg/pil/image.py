@@ -199,14 +199,20 @@ def version(command: list[str]) -> str:
     return out.splitlines()[0].strip() if out else "unknown"
 
 
-def build(unit: Unit, folder: Path, toolchain: str = "zig", libm: str | None = None) -> Image:
-    """Cross-compile the unit and the harness into folder/pil.elf with the toolchain and its libm."""
+def chosen(toolchain: str, libm: str | None) -> str:
+    """The libm the toolchain builds with (its first by default); ToolchainError for a pair it has not."""
     if toolchain not in TOOLCHAINS:
         raise ToolchainError(f"--toolchain must be one of {', '.join(TOOLCHAINS)}, got {toolchain!r}")
     libm = libm or LIBMS[toolchain][0]
     if libm not in LIBMS[toolchain]:
         choices = ", ".join(LIBMS[toolchain])
         raise ToolchainError(f"--libm {libm} is not a libm of the {toolchain} toolchain ({choices})")
+    return libm
+
+
+def build(unit: Unit, folder: Path, toolchain: str = "zig", libm: str | None = None) -> Image:
+    """Cross-compile the unit and the harness into folder/pil.elf with the toolchain and its libm."""
+    libm = chosen(toolchain, libm)
     (folder / "pil_harness.c").write_text(harness(unit))
     (folder / "pil.ld").write_text(LINKER_SCRIPT)
     sources = [folder / "pil_harness.c", unit.source]

@@ -70,6 +70,9 @@ def run(
 ) -> tuple[Report, loop.Flight]:
     """The processor-in-the-loop run of the scenario read from path: (its report, the target's flight)."""
     require()
+    libm = image.chosen(toolchain, libm)
+    if toolchain == "gcc" or libm == "newlib":
+        image.newlib_archives()  # arm-none-eabi-gcc and its newlib, or one line naming the packages
     if scenario.simulation.integrator != "rk4":
         raise ScenarioError(
             'pil samples the controller at every RK4 step: the scenario needs [simulation] integrator = "rk4"'
