@@ -299,6 +299,7 @@ def test_a_run_that_leaves_q_stops_on_the_target_as_in_the_model(root, tmp_path,
     assert v["model"]["t_end"] == pytest.approx(2.716)
     assert abs(v["target"]["t_end"] - v["model"]["t_end"]) <= 0.004 + 1e-9
     assert s["same_verdict"] and s["same_verdict_as_model"]
+    assert s["model_difference"]["u"] < 1e-3  # the safe output of a step that failed is not compared
 
 
 def test_a_unit_that_does_not_compile_says_why(root, tmp_path):

@@ -59,16 +59,19 @@ def _why(steps: tuple[int, int], traces: tuple[dict, dict], flight: Flight) -> s
 
 
 def _difference(a: Flight, b: Flight) -> dict:
-    """The largest absolute difference of the two runs over their common steps, per state and input."""
+    """The largest absolute difference of the two runs over their common steps, per state and input.
+    u is compared where both units returned OK: at an error, a unit's u is its safe output."""
     n = min(len(a.result.t), len(b.result.t))
+    ok = (a.codes[:n] == 0) & (b.codes[:n] == 0)
     dx = np.abs(a.result.x[:n] - b.result.x[:n]).max(axis=0)
-    du = np.abs(a.result.u[:n] - b.result.u[:n]).max(axis=0)
+    du = np.abs(a.result.u[:n][ok] - b.result.u[:n][ok]).max(axis=0, initial=0.0)
     return {
         "x": float(dx.max()),
         "u": float(du.max()),
         "by_state": dict(zip(LAYOUTS["state"], map(float, dx), strict=True)),
         "by_input": dict(zip(LAYOUTS["input"], map(float, du), strict=True)),
         "steps_compared": n,
+        "steps_with_a_unit_error": int(n - ok.sum()),
     }
 
 
