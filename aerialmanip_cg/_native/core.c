@@ -674,6 +674,66 @@ fail:
   return NULL;
 }
 
+/* visit(config, params, state, x, u, r, diag, saturated, unit_status, last, truth) -> (state, stopped)
+ * One point of a run driven from outside the driver (aerialmanip_cg/pil/loop.py, a firmware unit in
+ * the loop), judged and counted as the driver does it: the guard (amcg_sim_guard) on the state x and
+ * the signals u, r, diag; where it passes, unit_status unless it is AMCG_COMPLETED (0: the unit's own
+ * refusal, as a status the caller has named); then what the point adds to the run (amcg_sim_settle),
+ * the run stopped at a verdict or at the last point, its status then in state["code"]. state["t"]
+ * is the point's time; x holds at least the 18 plant states. */
+static PyObject *py_visit(PyObject *self, PyObject *args) {
+  PyObject *config_obj, *params_obj, *state_obj, *x_obj, *u_obj, *r_obj, *diag_obj;
+  double saturated;
+  int unit_status, last, truth, verdict, stop;
+  PyObject *state;
+  amcg_sim_config cfg;
+  amcg_sim_state st;
+  amcg_sim_signals s;
+  buffers b;
+  const double *params, *x, *u, *r, *diag;
+  Py_ssize_t n_params, n_x, n_u, n_r, n_diag;
+  (void)self;
+  b.count = 0;
+  memset(&cfg, 0, sizeof cfg);
+  memset(&st, 0, sizeof st);
+  memset(&s, 0, sizeof s);
+  if (!PyArg_ParseTuple(args, "OOOOOOOdiii", &config_obj, &params_obj, &state_obj, &x_obj, &u_obj, &r_obj,
+                        &diag_obj, &saturated, &unit_status, &last, &truth))
+    return NULL;
+  if (!fill_struct(config_obj, config_fields, &cfg, "config") || !fill_struct(state_obj, state_fields, &st, "state"))
+    return NULL;
+  params = get_doubles(&b, params_obj, 0, &n_params);
+  x = params ? get_doubles(&b, x_obj, 0, &n_x) : NULL;
+  u = x ? get_doubles(&b, u_obj, 0, &n_u) : NULL;
+  r = u ? get_doubles(&b, r_obj, 0, &n_r) : NULL;
+  diag = r ? get_doubles(&b, diag_obj, 0, &n_diag) : NULL;
+  if (!diag) goto fail;
+  if (n_params <= AMCG_CLOSED_LOOP_LIMITS_OFFSET + AMCG_N_LIMITS || n_x < AMCG_N_STATE || n_x > AMCG_MAX_STATE ||
+      n_u != AMCG_N_INPUT || n_r != AMCG_N_REFERENCE || n_diag != AMCG_N_DIAGNOSTICS) {
+    PyErr_SetString(PyExc_ValueError, "visit: wrong sizes of params, x, u, r or diag");
+    goto fail;
+  }
+  if (unit_status < AMCG_COMPLETED || unit_status >= AMCG_N_STATUSES) {
+    PyErr_SetString(PyExc_ValueError, "visit: unit_status is not a status");
+    goto fail;
+  }
+  memcpy(st.x, x, sizeof(double) * (size_t)n_x);
+  memcpy(s.u, u, sizeof s.u);
+  memcpy(s.r, r, sizeof s.r);
+  memcpy(s.diag, diag, sizeof s.diag);
+  s.saturated = saturated;
+  verdict = amcg_sim_guard(params, &cfg, st.x, &s);
+  if (verdict == AMCG_RUNNING && unit_status != AMCG_COMPLETED) verdict = unit_status;
+  stop = verdict != AMCG_RUNNING || last;
+  amcg_sim_settle(&cfg, params, &st, &s, verdict, stop, truth);
+  release(&b);
+  state = struct_dict(state_fields, &st);
+  return state ? Py_BuildValue("(Ni)", state, stop) : NULL;
+fail:
+  release(&b);
+  return NULL;
+}
+
 /* The lane cores this build has and this CPU runs, widest first. */
 static int lane_cores(amcg_lane_core *cores) {
   int n = 0;
@@ -894,6 +954,7 @@ static PyMethodDef methods[] = {
     {"call", py_call, METH_VARARGS, "call(index, n, inputs, outputs) -> first non-finite row or -1."},
     {"simulate", py_simulate, METH_VARARGS, "Advance the closed loop in C; see aerialmanip_cg/simulation.py."},
     {"start_state", py_start_state, METH_VARARGS, "start_state(t0, h0) -> a fresh driver state."},
+    {"visit", py_visit, METH_VARARGS, "One point of a run driven from outside, judged and counted as the driver does."},
     {"lane_cores", py_lane_cores, METH_NOARGS, "The lane cores this build and CPU run: (isa, lanes, names)."},
     {"simulate_lanes", py_simulate_lanes, METH_VARARGS, "Many RK4 runs for their metrics on a lane core."},
     {"statuses", py_statuses, METH_NOARGS, "Names of the driver's status codes, by code."},

@@ -13,10 +13,10 @@ run_rk4), step for step:
   5. the plant advances by classical RK4 with u_k held (and with [rotors] the mixer's commands for
      it), the wind varying within the step: the generated plant_rhs, or truth_plant_rhs with the
      links and rotors.
-The metrics are simulate.h's, over the points at t >= transient.
+Each point is judged and counted by the driver's own code (_core.visit: amcg_sim_guard and
+amcg_sim_settle), so the guards, the metrics and the margins are simulate's.
 """
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -30,23 +30,22 @@ from aerialmanip_cg.plant import truth_blocks
 from aerialmanip_cg.scenario import Scenario
 from aerialmanip_cg.simulation import (
     COMPLETED,
-    GUARDS,
     LEFT_Q,
     NOT_FINITE,
-    PITCH,
     VC_DOWN,
     VC_LOW,
     Result,
     Status,
     closed_loop_params,
+    guard_margins,
     initial_state,
+    metrics,
+    plan,
     status_reason,
-    whole_steps,
 )
 
 N_STATE = len(LAYOUTS["state"])
-COND_J, V_C, THETA_C = (index("diagnostics", n) for n in ("cond_J", "v_c_norm", "theta_c"))
-N_TRUE_DIAGNOSTICS = COND_J + 1  # p_e, p_e_dot, cond J: the true vehicle's
+N_TRUE_DIAGNOSTICS = index("diagnostics", "cond_J") + 1  # p_e, p_e_dot, cond J: the true vehicle's
 # The status a unit's error code (docs/firmware.md, "Behaviour on error") stops a run with.
 _STATUS_OF_UNIT = {1: NOT_FINITE, 3: LEFT_Q, 4: VC_LOW, 5: NOT_FINITE, 6: VC_DOWN}
 
@@ -131,78 +130,6 @@ class _Sensing:
         return self.history[(k - d) % (d + 1) if k >= d else 0].copy()
 
 
-def _verdict(scenario: Scenario, x: np.ndarray, u: np.ndarray, diag: np.ndarray, code: int) -> int:
-    """simulate.c's amcg_sim_guard, then the unit's own error."""
-    lim = scenario.limits
-    if not (np.all(np.isfinite(x[:N_STATE])) and np.all(np.isfinite(u)) and np.all(np.isfinite(diag))):
-        return NOT_FINITE
-    if abs(x[4]) > lim.max_pitch:
-        return PITCH
-    if diag[COND_J] > lim.K_Q:
-        return LEFT_Q
-    if code != 0:
-        return _STATUS_OF_UNIT.get(code, NOT_FINITE)
-    if diag[V_C] < lim.v_c_min:
-        return VC_LOW
-    if not abs(diag[THETA_C]) < math.pi / 2:
-        return VC_DOWN
-    return COMPLETED
-
-
-def _margins(scenario: Scenario, x: np.ndarray, diag: np.ndarray, verdict: int) -> dict[str, float]:
-    """Each guard's margin over the run (simulate.h, amcg_guard_margins), the last point's verdict marked."""
-    lim = scenario.limits
-    m = {
-        "left_q": (lim.K_Q - diag[:, COND_J]) / lim.K_Q if lim.K_Q < math.inf else np.full(len(x), math.inf),
-        "vc_low": (diag[:, V_C] - lim.v_c_min) / lim.v_c_min if lim.v_c_min > 0 else np.full(len(x), math.inf),
-        "pitch": (lim.max_pitch - np.abs(x[:, 4])) / lim.max_pitch,
-        "vc_down": (math.pi / 2 - np.abs(diag[:, THETA_C])) / (math.pi / 2),
-    }
-    codes = {"left_q": LEFT_Q, "vc_low": VC_LOW, "pitch": PITCH, "vc_down": VC_DOWN}
-    out = {}
-    for g in GUARDS:
-        values = np.nan_to_num(m[g], nan=-math.inf)
-        if verdict == NOT_FINITE:
-            values[-1] = -math.inf
-        elif verdict == codes[g] and not values[-1] < 0:
-            values[-1] = -np.finfo(float).tiny
-        out[g] = float(values.min())
-    return out
-
-
-def _distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """simulate.c's distance3, row by row, its sum in its order."""
-    d = a - b
-    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
-
-
-def _rms(e: np.ndarray) -> float:
-    """sqrt(sum e^2 / n) with the sum taken in step order, as the driver accumulates it."""
-    return float(np.sqrt(np.cumsum(e * e)[-1] / len(e)))
-
-
-def _metrics(scenario: Scenario, a: dict, counted: np.ndarray, saturated_steps: int, steps: int, margins: dict):
-    """METRICS as simulate.h accumulates them, over the counted points at t >= transient."""
-    x, u, r, diag = a["x"], a["u"], a["r"], a["diag"]
-    after = (a["t"] >= scenario.simulation.transient) & counted
-    ee, uav = _distance(diag[after, 0:3], r[after, 0:3]), _distance(x[after, 0:3], r[after, 9:12])
-    if not after.any():
-        values = dict.fromkeys(("ee_error_max", "ee_error_rms", "uav_error_max", "uav_error_rms", "thrust_max",
-                                "cond_J_max", "v_c_min", "rotor_saturation"), math.nan)  # fmt: skip
-    else:
-        values = {
-            "ee_error_max": float(ee.max()),
-            "ee_error_rms": _rms(ee),
-            "uav_error_max": float(uav.max()),
-            "uav_error_rms": _rms(uav),
-            "thrust_max": float(u[after, 3].max()),
-            "cond_J_max": float(diag[after, COND_J].max()),
-            "v_c_min": float(diag[after, V_C].min()),
-            "rotor_saturation": saturated_steps / max(steps, 1),
-        }
-    return {**values, "guard_margin": min(margins.values())}
-
-
 def fly(
     scenario: Scenario,
     unit: Harness,
@@ -211,8 +138,8 @@ def fly(
 ) -> Flight:
     """A run of the scenario with `unit` computing u at every step (module docstring)."""
     s = scenario
-    h = s.simulation.step
-    n = whole_steps(s.simulation.duration if duration is None else duration, h)
+    config = plan(s, duration).config
+    h, n = config["h"], config["n_steps"]
     plant = _Plant(s)
     code = unit.reset()
     if code != 0:
@@ -221,8 +148,7 @@ def fly(
     sensing = _Sensing(s, n + 1)
     n_c = len(controller_states(s.controller))
     rows = {k: [] for k in ("t", "x", "u", "w", "r", "diag", "y", "c", "rotors", "command", "code")}
-    saturated_steps = thrust_saturated = 0
-    verdict = COMPLETED
+    state = _core.start_state(0.0, h)
     start = time.perf_counter()
     for k in range(n + 1):
         t = k * h
@@ -232,23 +158,22 @@ def fly(
         code, u, unit_diag = unit.step(y, r, h)
         true = control_with_diagnostics(x[:N_STATE], r, s.gains, s.plant, s.limits, s.arm, c if n_c else None)[1]
         diag = np.concatenate([true[:N_TRUE_DIAGNOSTICS], unit_diag[N_TRUE_DIAGNOSTICS:]])
-        verdict = _verdict(s, x, u, diag, code)
-        k1 = plant.rate(x, u, w) if verdict != NOT_FINITE else None
-        command, saturated = plant.mixer()
+        finite = np.all(np.isfinite(x)) and np.all(np.isfinite(u))
+        k1 = plant.rate(x, u, w) if finite else None
+        command, saturated = plant.mixer() if finite else (np.full(len(LAYOUTS["rotor_state"]), np.nan), False)
         for key, v in zip(rows, (t, x[:N_STATE], u, w, r, diag, y, c, x[N_STATE:], command, code), strict=True):
             rows[key].append(v)
-        thrust_saturated += diag[V_C] > s.limits.T_max
-        saturated_steps += saturated
-        if verdict != COMPLETED or k == n:
+        state["t"], state["step"] = t, k
+        refusal = _STATUS_OF_UNIT.get(code, NOT_FINITE) if code else COMPLETED  # COMPLETED: none
+        state, stopped = _core.visit(
+            config, plant.params, state, x, u, r, diag, saturated, refusal, k == n, plant.truth
+        )
+        if stopped:
             break
         x = plant.step(t, h, x, u, k1)
     wall = time.perf_counter() - start
     a = {k: np.array(v, dtype=np.int32 if k == "code" else np.float64) for k, v in rows.items()}
-    margins = _margins(s, a["x"], a["diag"], verdict)
-    steps = len(a["t"]) - 1
-    counted = np.ones(len(a["t"]), dtype=bool)
-    counted[-1] = verdict != NOT_FINITE
-    metrics = _metrics(s, a, counted, saturated_steps, steps, margins)
+    verdict = state["code"]
     reason = status_reason(verdict, float(a["t"][-1]), s, a["diag"][-1], a["x"][-1])
     if verdict != COMPLETED and a["code"][-1] != 0 and verdict == _STATUS_OF_UNIT.get(int(a["code"][-1])):
         reason += f" (the unit returned {int(a['code'][-1])}: {unit.error_name(int(a['code'][-1]))})"
@@ -260,17 +185,17 @@ def fly(
         r=a["r"],
         diagnostics=a["diag"],
         status=Status(verdict, reason, float(a["t"][-1])),
-        steps=steps,
+        steps=state["step"],
         rejected_steps=0,
-        thrust_saturated_steps=int(thrust_saturated),
+        thrust_saturated_steps=state["thrust_saturated"],
         wall_time=wall,
         scenario=s,
-        metrics=metrics,
+        metrics=metrics(state),
         rotors=a["rotors"] if s.rotors is not None else None,
         rotor_commands=a["command"] if s.rotors is not None else None,
         measured=a["y"] if s.sensing is not None else None,
-        rotor_saturated_steps=int(saturated_steps),
+        rotor_saturated_steps=state["rotor_saturated"],
         controller_states=a["c"] if n_c else None,
-        guard_margins=margins,
+        guard_margins=guard_margins(state),
     )
     return Flight(result, a["code"], {int(c): unit.error_name(int(c)) for c in np.unique(a["code"]) if c})
