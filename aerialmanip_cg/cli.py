@@ -801,8 +801,9 @@ def _pil(args) -> int:
         print(report.text(rep.summary))
         for f in written:
             print(f"  wrote {f}")
-    s = rep.summary
-    return EXIT_OK if s["verdict"]["target"]["completed"] and s["same_verdict"] else EXIT_FAILED
+    target = rep.summary["verdict"]["target"]
+    ok = target["completed"] and not target["requirements"] and rep.summary["same_verdict"]
+    return EXIT_OK if ok else EXIT_FAILED
 
 
 def _arm(args) -> int:

@@ -337,3 +337,13 @@ def test_every_toolchain_libm_and_precision_through_main(capsys):
     s = json.loads(stdout)
     assert s["build"]["toolchain"] == "zig" and s["build"]["libm"] == "newlib"
     assert s["instructions_per_step"]["max"] < 2500 and s["by_routine"]["sinf"]["per_call"] < 100
+
+
+def test_a_missed_requirement_is_exit_1_and_named(root, tmp_path, capsys):
+    """The run completes, but after the transient the end-effector strays beyond a 0.1 mm bound."""
+    text = (root / "scenarios" / "default.toml").read_text()
+    scenario = tmp_path / "strict.toml"
+    scenario.write_text(re.sub(r"(?m)^ee_error_max = [0-9.]+", "ee_error_max = 0.0001", text, count=1))
+    code, stdout, err = run_cli(["pil", scenario, "--duration", "6"], capsys)
+    assert code == 1, err
+    assert "target: FAILED [requirements]: ee_error_max" in stdout and "same verdict: yes" in stdout
