@@ -76,9 +76,9 @@ def _own_instructions(tmp: Path, s) -> None:
         target = emulator.Target(built.elf, "float", 0)
         target.reset()
         trace = target.trace(x, r, s.simulation.step, np.zeros(0), built.unit_functions)
-        own = sum(n for f, (n, _) in trace.items() if f in built.unit_functions)
+        own = sum(n for f, (n, _) in trace.routines.items() if f in built.unit_functions)
         label = f"Cortex-M4F, {toolchain}: {built.compiler.split(' (')[0]} -O2"
-        rows.append((label, own, sum(n for n, _ in trace.values())))
+        rows.append((label, own, sum(n for n, _ in trace.routines.values())))
     if shutil.which("valgrind"):
         exe = compile_c(tmp / "amcg32", [SOURCE, generated / "amcg32_controller.c"], ["-DAMCG_F32", f"-I{generated}"])
         state = " ".join(repr(float(v)) for v in [*x, *r])

@@ -108,7 +108,9 @@ def test_instruction_counts_are_exact_and_repeatable(root, default_unit):
     own = sum(n for a, n in hooked.items() if target.function_at(a) not in image.HARNESS_FUNCTIONS)
     assert own + skipped == target.costs[-1].instructions and skipped < 0.05 * own
     traced = target.trace(x, r, 0.004, np.zeros(0), images["zig"].unit_functions)
-    assert sum(n for n, _ in traced.values()) == target.costs[-1].instructions  # the trace keeps no cost
+    assert sum(n for n, _ in traced.routines.values()) == target.costs[-1].instructions  # the trace keeps no cost
+    own = sum(n for f, (n, _) in traced.routines.items() if f in images["zig"].unit_functions)
+    assert sum(traced.unit_instructions.values()) == own
 
 
 def test_unicorn_and_qemu_give_the_same_bits(root, default_unit):
@@ -347,3 +349,23 @@ def test_a_missed_requirement_is_exit_1_and_named(root, tmp_path, capsys):
     code, stdout, err = run_cli(["pil", scenario, "--duration", "6"], capsys)
     assert code == 1, err
     assert "target: FAILED [requirements]: ee_error_max" in stdout and "same verdict: yes" in stdout
+
+
+def test_the_why_of_a_longer_step_names_the_units_own_lines(root, default_unit):
+    """A step the Q guard refuses (cond J > K_Q) against one it lets through: the one let through runs
+    the unit's later checks, and the why names their lines of generated C."""
+    from aerialmanip_cg.pil.report import _unit_lines
+
+    unit, images = default_unit
+    built = images["zig"]
+    s = am.load_scenario("default")
+    target = emulator.Target(built.elf, "float", 0)
+    target.reset()
+    x, r = s.initial.draw(None), loop._Plant(s).at(0.0)[0]
+    straight = x.copy()
+    straight[6:9] = [0.0, 0.0, 0.0]  # the elbow straight: J singular, outside Q
+    through = target.trace(x, r, 0.004, np.zeros(0), built.unit_functions)
+    refused = target.trace(straight, r, 0.004, np.zeros(0), built.unit_functions)
+    assert target.step(straight, r, 0.004)[0] == 3
+    why = _unit_lines(through, refused, image.source_lines(built.elf, unit.source), unit.source)
+    assert "amcg32_controller.c:" in why and "v_c_min" in why, why

@@ -45,6 +45,14 @@ class StepCost:
     stack_bytes: int
 
 
+@dataclass
+class Trace:
+    """One step traced: {routine: (instructions, calls)} and the unit's own instructions by address."""
+
+    routines: dict[str, tuple[int, int]]
+    unit_instructions: Counter
+
+
 @contextmanager
 def signals_held() -> Iterator[None]:
     """SIGINT and SIGTERM recorded while the emulator runs, and acted on once it has returned.
@@ -295,10 +303,11 @@ class Target(Harness):
         address = self._call("pil_error_name", code) & 0xFFFFFFFF
         return bytes(self.uc.mem_read(address, 64)).split(b"\0", 1)[0].decode()
 
-    def trace(self, y: np.ndarray, r: np.ndarray, dt: float, c: np.ndarray, unit_functions: frozenset[str]):
+    def trace(self, y: np.ndarray, r: np.ndarray, dt: float, c: np.ndarray, unit_functions: frozenset[str]) -> "Trace":
         """One step again on (y, r, dt) from the controller states c, with what it cost charged to the
-        routine the unit called (each routine with the runtime calls it made): {name: (instructions,
-        calls)}, the unit's own code under its function's name. The costs of the flight are kept."""
+        routine the unit called (each routine with the runtime calls it made), the unit's own code
+        under its function's name, and the unit's own instructions by address. The flight's costs
+        are kept."""
         from unicorn import UC_HOOK_BLOCK
 
         order: list[tuple[int, int]] = []
@@ -311,6 +320,7 @@ class Target(Harness):
         finally:
             self._unhook(hook)
         out: dict[str, list[int]] = {}
+        own: Counter = Counter()
         current, in_unit = None, False
         for key in order:
             blk, fn = self._describe(key)
@@ -321,8 +331,11 @@ class Target(Harness):
                 current = fn
                 out.setdefault(fn, [0, 0])[1] += not unit
             out[current][0] += blk.instructions
+            if unit:
+                code = bytes(self.uc.mem_read(*key))
+                own.update(insn.address for insn in timing.disassembler().disasm(code, key[0]))
             in_unit = unit
-        return {name: (n, calls) for name, (n, calls) in out.items()}
+        return Trace({name: (n, calls) for name, (n, calls) in out.items()}, own)
 
     def static_stack(self) -> int | None:
         """The static bound of the unit's step (timing.static_stack), libm and runtime included."""

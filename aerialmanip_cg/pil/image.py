@@ -99,7 +99,7 @@ class Unit:
 
     @property
     def source(self) -> Path:
-        return self.folder / f"{self.prefix}_controller.c"
+        return self.folder.resolve() / f"{self.prefix}_controller.c"
 
 
 @dataclass(frozen=True)
@@ -216,7 +216,7 @@ def build(unit: Unit, folder: Path, toolchain: str = "zig", libm: str | None = N
     (folder / "pil_harness.c").write_text(harness(unit))
     (folder / "pil.ld").write_text(LINKER_SCRIPT)
     sources = [folder / "pil_harness.c", unit.source]
-    include = f"-I{unit.folder}"
+    include = f"-I{unit.folder.resolve()}"
     keep = [f"-Wl,-u,{name}" for name in HARNESS_FUNCTIONS]
     link = ["-Wl,-T,pil.ld", "-Wl,--gc-sections", *keep, "-o", "pil.elf"]
     if toolchain == "gcc":
@@ -262,6 +262,29 @@ def defined(obj: Path) -> frozenset[str]:
         )
 
 
+def source_lines(elf: Path, source: Path) -> dict[int, int]:
+    """The line of source (the unit's .c) each of its instructions in the image comes from, by
+    address, from the image's DWARF line table (-g)."""
+    from elftools.elf.elffile import ELFFile
+
+    lines: dict[int, int] = {}
+    with open(elf, "rb") as f:
+        dwarf = ELFFile(f).get_dwarf_info()
+        for cu in dwarf.iter_CUs():
+            if Path(cu.get_top_DIE().get_full_path()).name != source.name:
+                continue
+            program = dwarf.line_program_for_CU(cu)
+            names = [entry.name.decode() for entry in program.header["file_entry"]]
+            offset = 0 if program.header["version"] >= 5 else 1  # DWARF 4 counts files from 1
+            rows = [e.state for e in program.get_entries() if e.state is not None]
+            for row, after in zip(rows, rows[1:], strict=False):
+                if row.end_sequence or names[row.file - offset] != source.name:
+                    continue
+                for address in range(row.address, after.address, 2):  # Thumb: every halfword
+                    lines.setdefault(address, row.line)
+    return lines
+
+
 def sizes(elf: Path) -> tuple[int, int, int]:
     """(.text with .rodata, .data, .bss) of the image, in bytes, from its section headers."""
     from elftools.elf.elffile import ELFFile
@@ -278,6 +301,8 @@ def host_library(unit: Unit, folder: Path) -> Path:
     if cc is None:
         raise ToolchainError("the host run needs a C compiler (cc)")
     out = folder / "pil_host.so"
-    _run([cc, "-O2", "-std=c99", "-fPIC", "-shared", f"-I{unit.folder}", "pil_harness.c", str(unit.source), "-lm",
-          "-o", str(out)], "compiling the host harness", folder)  # fmt: skip
+    include = f"-I{unit.folder.resolve()}"
+    sources = ["pil_harness.c", str(unit.source)]
+    command = [cc, "-O2", "-std=c99", "-fPIC", "-shared", include, *sources, "-lm", "-o", str(out)]
+    _run(command, "compiling the host harness", folder)
     return out

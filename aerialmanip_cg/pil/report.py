@@ -2,14 +2,15 @@
 the target compares with the same flight with the unit on the host and with the model (`simulate`,
 control = "sampled", the double-precision law of the compiled core)."""
 
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from aerialmanip_cg.core import LAYOUTS
-from aerialmanip_cg.pil.emulator import StepCost
-from aerialmanip_cg.pil.image import Image, kind_of
+from aerialmanip_cg.pil.emulator import StepCost, Trace
+from aerialmanip_cg.pil.image import Image, kind_of, source_lines
 from aerialmanip_cg.pil.loop import Flight
 from aerialmanip_cg.simulation import STATUS_NAMES
 from aerialmanip_cg.uncertainty import violated
@@ -33,25 +34,40 @@ def longest_and_typical(costs: list[StepCost]) -> tuple[int, int]:
     return int(np.argmax(counts)), int(np.argmin(np.abs(counts - np.median(counts))))
 
 
-def _routines(trace: dict) -> dict:
+def _routines(trace: Trace) -> dict:
     """A traced step's cost by routine the unit called, its runtime calls included."""
-    ordered = sorted(trace.items(), key=lambda kv: -kv[1][0])
+    ordered = sorted(trace.routines.items(), key=lambda kv: -kv[1][0])
     return {name: {"instructions": n, "calls": calls, "per_call": n / calls if calls else None} for name, (n, calls)
             in ordered}  # fmt: skip
 
 
-def _why(steps: tuple[int, int], traces: tuple[dict, dict], flight: Flight) -> str:
+def _unit_lines(longest: Trace, usual: Trace, lines: dict[int, int], source: Path) -> str:
+    """The unit's own lines the longest step ran more often than the usual one, most instructions first."""
+    extra: Counter = Counter()
+    for address, n in longest.unit_instructions.items():
+        if n > usual.unit_instructions.get(address, 0) and address in lines:
+            extra[lines[address]] += n - usual.unit_instructions.get(address, 0)
+    if not extra:
+        return ""
+    text = source.read_text().splitlines()
+    shown = [f"{source.name}:{line} ({text[line - 1].strip()[:60]}) +{n}" for line, n in extra.most_common(3)]
+    return "; in the unit's own code: " + ", ".join(shown)
+
+
+def _why(steps: tuple[int, int], traces: tuple[Trace, Trace], flight: Flight, lines: dict[int, int], source: Path):
     """Where the longest step spent what a typical one did not: the routines the unit called that ran
-    longer (each with the runtime calls it made), and the unit's return code where it failed."""
+    longer (each with the runtime calls it made), the unit's own lines that ran more (a guard's, a
+    saturation's branch), and the unit's return code where it failed."""
     (k_max, typical), (longest, usual) = steps, traces
     codes, t = flight.codes, flight.result.t
-    total = sum(n for n, _ in longest.values()) - sum(n for n, _ in usual.values())
-    extra = sorted(((n - usual.get(f, (0, 0))[0], f) for f, (n, _) in longest.items()), reverse=True)
+    total = sum(n for n, _ in longest.routines.values()) - sum(n for n, _ in usual.routines.values())
+    extra = sorted(((n - usual.routines.get(f, (0, 0))[0], f) for f, (n, _) in longest.routines.items()), reverse=True)
     parts = [f"{f} {d:+,}" for d, f in extra[:3] if d > 0]
     text = (
         f"step {k_max} (t = {t[k_max]:.4f} s): {total:+,} instructions beside step {typical}, a step of median "
         f"count; by the routine the unit called: {', '.join(parts) if parts else 'none longer'}"
     )
+    text += _unit_lines(longest, usual, lines, source)
     if codes[k_max] != 0:
         code = int(codes[k_max])
         text += f"; the unit returned {code}, {flight.error_names[code]} (its error path)"
@@ -104,7 +120,8 @@ def report(
     costs: list[StepCost],
     image: Image,
     steps: tuple[int, int],
-    traces: tuple[dict, dict],
+    traces: tuple[Trace, Trace],
+    source: Path,
     stack_static: int | None,
     clock_mhz: float,
     budget: float,
@@ -133,7 +150,7 @@ def report(
             **_stats(counts),
             "max_step": k_max,
             "max_t": float(t[k_max]),
-            "why": _why(steps, traces, target),
+            "why": _why(steps, traces, target, source_lines(image.elf, source), source),
         },  # fmt: skip
         "by_function": by_function,
         "by_kind": kinds,

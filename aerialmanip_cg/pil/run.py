@@ -48,7 +48,7 @@ def _model(scenario: Scenario, duration: float | None, seed: int | None) -> loop
     return loop.Flight(result, np.zeros(len(result.t), dtype=np.int32))
 
 
-def _trace(target: emulator.Target, flight: loop.Flight, k: int, built: image.Image) -> dict:
+def _trace(target: emulator.Target, flight: loop.Flight, k: int, built: image.Image) -> emulator.Trace:
     """Step k of the flight again on the target, its cost by the routine the unit called."""
     r = flight.result
     y = r.measured[k] if r.measured is not None else r.x[k]
@@ -93,7 +93,7 @@ def run(
         steps = longest_and_typical(target.costs)
         traces = tuple(_trace(target, on_target, k, built) for k in steps)
         rep = report(
-            on_target, on_host, _model(scenario, duration, seed), target.costs, built, steps, traces,
+            on_target, on_host, _model(scenario, duration, seed), target.costs, built, steps, traces, unit.source,
             target.static_stack(), clock_mhz, budget, required,
         )  # fmt: skip
     return rep, on_target
