@@ -274,7 +274,8 @@ def source_lines(elf: Path, source: Path) -> dict[int, int]:
             if Path(cu.get_top_DIE().get_full_path()).name != source.name:
                 continue
             program = dwarf.line_program_for_CU(cu)
-            names = [entry.name.decode() for entry in program.header["file_entry"]]
+            # A file's name may carry a directory of the line table's (its include_directory)
+            names = [Path(entry.name.decode()).name for entry in program.header["file_entry"]]
             offset = 0 if program.header["version"] >= 5 else 1  # DWARF 4 counts files from 1
             rows = [e.state for e in program.get_entries() if e.state is not None]
             for row, after in zip(rows, rows[1:], strict=False):
