@@ -221,6 +221,7 @@ def test_pil_through_main(tmp_path, capsys):
     assert json.loads((out / "pil.json").read_text()) == s
     printed = text(s)
     assert "instructions per step" in printed and "same verdict: yes" in printed
+    assert "flags: -target thumb-linux-musleabihf -mcpu=cortex_m4+vfp4d16sp" in printed
     ins = s["instructions_per_step"]
     assert ins["min"] <= ins["median"] <= ins["max"] and 0 <= ins["max_step"] < s["steps"] == 501
     assert "+" in ins["why"] and "sinf" in s["by_routine"] and s["by_routine"]["sinf"]["calls"] > 0

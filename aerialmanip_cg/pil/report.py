@@ -192,6 +192,7 @@ def text(summary: dict) -> str:
         f"pil {s['scenario']}: {s['steps']} steps on an emulated Cortex-M4F, {s['verdict']['target']['reason']}",
         f"  image: {b['compiler']} ({b['toolchain']}), libm {b['libm']}: .text {s['image_bytes']['text']:,} B, "
         f".data {s['image_bytes']['data']:,} B, .bss {s['image_bytes']['bss']:,} B",
+        f"    flags: {' '.join(b['flags'])}",
         f"  instructions per step: min {ins['min']:,}, median {ins['median']:,.0f}, max {ins['max']:,}",
         f"    longest: {ins['why']}",
         "    by kind: " + ", ".join(f"{k} {v:,.0f}" for k, v in sorted(s["by_kind"].items(), key=lambda kv: -kv[1])),
