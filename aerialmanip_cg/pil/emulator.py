@@ -332,8 +332,7 @@ class Target(Harness):
                 out.setdefault(fn, [0, 0])[1] += not unit
             out[current][0] += blk.instructions
             if unit:
-                code = bytes(self.uc.mem_read(*key))
-                own.update(insn.address for insn in timing.disassembler().disasm(code, key[0]))
+                own.update(blk.addresses)
             in_unit = unit
         return Trace({name: (n, calls) for name, (n, calls) in out.items()}, own)
 

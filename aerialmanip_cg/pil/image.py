@@ -37,6 +37,7 @@ CPUS = ("cortex-m4f",)
 DEFAULT_CLOCK_MHZ = 168.0  # an STM32F405/F407's
 DEFAULT_BUDGET = 0.5  # the step's share of the period; the rest is the estimator's, the mixer's, the OS's
 TOOLCHAINS = ("zig", "gcc")
+PIP = "pip install 'aerialmanip-cg[pil]'"  # what a missing piece of the pil extra asks for
 LIBMS = {"zig": ("compiler-rt", "newlib"), "gcc": ("newlib",)}
 
 # Every toolchain compiles with the unit's documented flags (docs/firmware.md): -O2, never
@@ -167,7 +168,7 @@ def zig() -> list[str]:
     try:
         import ziglang  # noqa: F401 - only to find it
     except ImportError:
-        raise ToolchainError("processor-in-the-loop needs the pil extra: pip install 'aerialmanip-cg[pil]'") from None
+        raise ToolchainError(f"processor-in-the-loop needs the pil extra: {PIP}") from None
     return [sys.executable, "-m", "ziglang"]
 
 
@@ -232,8 +233,7 @@ def build(unit: Unit, folder: Path, toolchain: str = "zig", libm: str | None = N
             objects += newlib_archives()
         else:
             (folder / "pil_libm.zig").write_text(ZIG_LIBM)
-            target = ["-target", "thumb-freestanding-eabihf", "-mcpu=cortex_m4+vfp4d16sp"]
-            _run([*zig(), "build-obj", "pil_libm.zig", *target, "-O", "ReleaseFast", "-femit-bin=pil_libm.o"],
+            _run([*zig(), "build-obj", "pil_libm.zig", *ZIG_LINK, "-O", "ReleaseFast", "-femit-bin=pil_libm.o"],
                  "building Zig's atan2f", folder)  # fmt: skip
             objects.append("pil_libm.o")
         _run([*cc, *ZIG_LINK, *objects, *link], "linking the image", folder)

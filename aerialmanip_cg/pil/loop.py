@@ -34,6 +34,7 @@ from aerialmanip_cg.simulation import (
     NOT_FINITE,
     VC_DOWN,
     VC_LOW,
+    Measurement,
     Result,
     Status,
     closed_loop_params,
@@ -113,21 +114,19 @@ class _Plant:
 
 
 class _Sensing:
-    """y_k of simulate.c's measure(): x_k plus noise row k, delayed by `delay` steps."""
+    """y_k of simulate.c's measure() on simulation.Measurement's noise rows and delay line: x_k plus
+    noise row k, delayed by `delay` steps (y_0 until k reaches the delay)."""
 
     def __init__(self, scenario: Scenario, points: int):
-        sensing = scenario.sensing
-        self.delay = sensing.delay if sensing is not None else 0
-        rng = np.random.default_rng(sensing.seed) if sensing is not None else None
-        self.noise = rng.standard_normal((points, N_STATE)) * sensing.noise_std if sensing is not None else None
-        self.history = np.zeros((self.delay + 1, N_STATE))
+        self.measurement = Measurement(scenario.sensing, points) if scenario.sensing is not None else None
 
     def measure(self, k: int, state: np.ndarray) -> np.ndarray:
-        if self.noise is None:
+        if self.measurement is None:
             return state.copy()
-        d = self.delay
-        self.history[k % (d + 1)] = state + self.noise[k]
-        return self.history[(k - d) % (d + 1) if k >= d else 0].copy()
+        noise, first, history = self.measurement.at(k)
+        slots = len(history)  # delay + 1
+        history[k % slots] = state + noise[k - first]
+        return history[(k - slots + 1) % slots if k >= slots - 1 else 0].copy()
 
 
 def fly(

@@ -17,8 +17,6 @@ from aerialmanip_cg.scenario import Scenario, ScenarioError
 from aerialmanip_cg.simulation import simulate
 from aerialmanip_cg.uncertainty import parse_requirements
 
-PIP = "pip install 'aerialmanip-cg[pil]'"
-
 
 def require() -> None:
     """The pil extra's packages, or one line naming the pip command."""
@@ -29,7 +27,8 @@ def require() -> None:
         except ImportError:
             missing.append(module)
     if missing:
-        raise image.ToolchainError(f"processor-in-the-loop needs the pil extra ({', '.join(missing)} missing): {PIP}")
+        names = ", ".join(missing)
+        raise image.ToolchainError(f"processor-in-the-loop needs the pil extra ({names} missing): {image.PIP}")
 
 
 def _units(scenario: Scenario, path: Path, folder: Path, double: bool) -> image.Unit:

@@ -110,11 +110,12 @@ def cycles(insn) -> tuple[int, int]:
 
 @dataclass(frozen=True)
 class Block:
-    """A straight run of instructions the emulator executes as one: how many, and their cycles."""
+    """A straight run of instructions the emulator executes as one: how many, their cycles and addresses."""
 
     instructions: int
     cycles_lower: int
     cycles_upper: int
+    addresses: tuple[int, ...]
 
 
 def block(code: bytes, address: int) -> Block:
@@ -123,7 +124,7 @@ def block(code: bytes, address: int) -> Block:
     if sum(i.size for i in insns) != len(code):
         raise ValueError(f"undecodable Thumb code at {address + sum(i.size for i in insns):#x}")
     bounds = [cycles(i) for i in insns]
-    return Block(len(insns), sum(lo for lo, _ in bounds), sum(hi for _, hi in bounds))
+    return Block(len(insns), sum(lo for lo, _ in bounds), sum(hi for _, hi in bounds), tuple(i.address for i in insns))
 
 
 def _frame(insns) -> int:
