@@ -1,0 +1,133 @@
+"""The air as a velocity field: a mean wind, Dryden turbulence and discrete gusts (issue 34, in progress).
+
+Dryden turbulence, MIL-F-8785C and MIL-HDBK-1797, with Taylor's frozen-turbulence hypothesis at
+the mean speed V: the components along the mean wind (u), across it, horizontal (v), and vertical
+(w) have the one-sided spectra, omega in rad/s, each integrating to sigma^2 over [0, inf):
+
+    Phi_u(omega) = su^2 (2 Lu / (pi V)) / (1 + (Lu omega / V)^2)
+    Phi_v(omega) = sv^2 (Lv / (pi V)) (1 + 3 (Lv omega / V)^2) / (1 + (Lv omega / V)^2)^2,  Phi_w alike.
+
+Each is the output of a forming filter driven by unit white noise: u an Ornstein-Uhlenbeck
+process with time constant tau = Lu / V; v and w the filter sigma sqrt(tau) (1 + sqrt(3) tau s) /
+(1 + tau s)^2. They are discretized exactly on the step h: the state's transition e^(A h) and the
+covariance of what the noise adds over a step, P - e^(A h) P e^(A^T h), P the stationary
+covariance, so the samples have the continuous process's covariance at every lag kh, whatever h.
+
+The low-altitude intensities and scales (10 ft <= h <= 1000 ft, h the altitude in feet):
+    sigma_w = 0.1 W20, sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4,
+    L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2 (ft),
+with W20, the wind speed at 20 ft, 15, 30 and 45 knots for light, moderate and severe turbulence.
+(MIL-HDBK-1797 writes the same spectra with half these L_v and L_w and 2 L_v, 2 L_w in them.)
+
+A discrete gust (MIL-F-8785C's 1-cosine) of amplitude A and duration d from t0, horizontal along
+its direction: A / 2 (1 - cos(2 pi (t - t0) / d)) for t0 <= t <= t0 + d, zero elsewhere.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+FOOT = 0.3048  # m
+KNOT = 1852.0 / 3600.0  # m/s
+W20_KNOTS = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
+LOW_ALTITUDE_FT = (10.0, 1000.0)
+
+
+def low_altitude(severity: str, altitude: float) -> tuple[np.ndarray, np.ndarray]:
+    """(sigma [su, sv, sw] in m/s, length [Lu, Lv, Lw] in m) of MIL-HDBK-1797's low-altitude model
+    at altitude (m) for a severity of W20_KNOTS; ValueError outside its range of altitudes."""
+    if severity not in W20_KNOTS:
+        raise ValueError(f"severity must be one of {', '.join(W20_KNOTS)}, got {severity!r}")
+    h = altitude / FOOT
+    lo, hi = LOW_ALTITUDE_FT
+    if not lo <= h <= hi:
+        raise ValueError(
+            f"altitude {altitude:g} m is outside the low-altitude model's {lo * FOOT:.2f} m to {hi * FOOT:.1f} m"
+        )
+    sigma_w = 0.1 * W20_KNOTS[severity] * KNOT
+    scale = 0.177 + 0.000823 * h
+    sigma_h = sigma_w / scale**0.4
+    length_h = h / scale**1.2 * FOOT
+    return np.array([sigma_h, sigma_h, sigma_w]), np.array([length_h, length_h, h * FOOT])
+
+
+@dataclass(frozen=True)
+class FormingFilter:
+    """One component's exact discrete forming filter: x_{k+1} = F x_k + G e_k (e_k standard normal,
+    G G^T the step's noise covariance), the velocity c . x_k; x_0 drawn from the stationary law."""
+
+    F: np.ndarray
+    G: np.ndarray
+    c: np.ndarray
+    P: np.ndarray  # the stationary covariance of x
+
+    @staticmethod
+    def longitudinal(sigma: float, length: float, speed: float, h: float) -> "FormingFilter":
+        """Phi_u: the Ornstein-Uhlenbeck process of variance sigma^2 and time constant L / V."""
+        a = math.exp(-h * speed / length)
+        P = np.array([[sigma**2]])
+        return FormingFilter(np.array([[a]]), np.array([[sigma * math.sqrt(1.0 - a * a)]]), np.array([1.0]), P)
+
+    @staticmethod
+    def transverse(sigma: float, length: float, speed: float, h: float) -> "FormingFilter":
+        """Phi_v (and Phi_w): sigma sqrt(tau) (1 + sqrt(3) tau s) / (1 + tau s)^2 on unit white noise,
+        tau = L / V, in the state (x, x') of (tau s + 1)^2 x = noise."""
+        tau = length / speed
+        A = np.array([[0.0, 1.0], [-1.0 / tau**2, -2.0 / tau]])
+        B = np.array([0.0, 1.0 / tau**2])
+        # The stationary covariance: A P + P A^T + B B^T = 0, three unknowns of a symmetric P.
+        lhs = np.array([[2 * A[0, 0], 2 * A[0, 1], 0.0],
+                        [A[1, 0], A[0, 0] + A[1, 1], A[0, 1]],
+                        [0.0, 2 * A[1, 0], 2 * A[1, 1]]])  # fmt: skip
+        p11, p12, p22 = np.linalg.solve(lhs, -np.array([B[0] ** 2, B[0] * B[1], B[1] ** 2]))
+        P = np.array([[p11, p12], [p12, p22]])
+        # e^(A h) of the double pole -1/tau, in closed form.
+        r = h / tau
+        F = math.exp(-r) * np.array([[1.0 + r, h], [-r / tau, 1.0 - r]])
+        Q = P - F @ P @ F.T
+        G = np.linalg.cholesky(Q + 1e-300 * np.eye(2))
+        c = sigma * math.sqrt(tau) * np.array([1.0, math.sqrt(3.0) * tau])
+        return FormingFilter(F, G, c, P)
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """n samples of the velocity, one every step, from the stationary law on."""
+        x = np.linalg.cholesky(self.P + 1e-300 * np.eye(len(self.c))) @ rng.standard_normal(len(self.c))
+        noise = rng.standard_normal((n, len(self.c)))
+        out = np.empty(n)
+        for k in range(n):
+            out[k] = self.c @ x
+            x = self.F @ x + self.G @ noise[k]
+        return out
+
+
+def turbulence(
+    sigma: np.ndarray, length: np.ndarray, speed: float, direction: float, h: float, n: int, rng: np.random.Generator
+) -> np.ndarray:
+    """(n, 3) turbulence velocities (m/s, inertial frame, z up), one row every h: u along the mean
+    wind's direction (rad, the direction the air moves toward), v across it, horizontal, w vertical."""
+    if not speed > 0:
+        raise ValueError(f"Dryden turbulence needs a positive mean speed (Taylor's hypothesis), got {speed!r}")
+    u = FormingFilter.longitudinal(sigma[0], length[0], speed, h).sample(n, rng)
+    v = FormingFilter.transverse(sigma[1], length[1], speed, h).sample(n, rng)
+    w = FormingFilter.transverse(sigma[2], length[2], speed, h).sample(n, rng)
+    c, s = math.cos(direction), math.sin(direction)
+    return np.column_stack([c * u - s * v, s * u + c * v, w])
+
+
+@dataclass(frozen=True)
+class Gust:
+    """A 1-cosine gust: start (s), duration (s), amplitude (m/s), horizontal direction (rad)."""
+
+    start: float
+    duration: float
+    amplitude: float
+    direction: float
+
+    def at(self, t: np.ndarray) -> np.ndarray:
+        """The gust's air velocity (m/s, inertial) at the times t, (len(t), 3)."""
+        t = np.asarray(t, dtype=float)
+        phase = (t - self.start) / self.duration
+        on = (phase >= 0.0) & (phase <= 1.0)
+        speed = np.where(on, self.amplitude / 2.0 * (1.0 - np.cos(2.0 * np.pi * phase)), 0.0)
+        return np.column_stack([speed * math.cos(self.direction), speed * math.sin(self.direction), 0.0 * speed])
