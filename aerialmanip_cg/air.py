@@ -1,4 +1,4 @@
-"""The air as a velocity field: a mean wind, Dryden turbulence and discrete gusts (issue 34, in progress).
+"""The air as a velocity field: a mean wind, Dryden turbulence and discrete gusts (docs/air.md).
 
 Dryden turbulence, MIL-F-8785C and MIL-HDBK-1797, with Taylor's frozen-turbulence hypothesis at
 the mean speed V: the components along the mean wind (u), across it, horizontal (v), and vertical
@@ -19,6 +19,9 @@ The low-altitude intensities and scales (10 ft <= h <= 1000 ft, h the altitude i
 with W20, the wind speed at 20 ft, 15, 30 and 45 knots for light, moderate and severe turbulence.
 (MIL-HDBK-1797 writes the same spectra with half these L_v and L_w and 2 L_v, 2 L_w in them.)
 
+A run's air (rows): the air's velocity at the vehicle at each step, held over the step by the
+driver (the forming filters are discretized on that step, so the held samples are exact).
+
 A discrete gust (MIL-F-8785C's 1-cosine) of amplitude A and duration d from t0, horizontal along
 its direction: A / 2 (1 - cos(2 pi (t - t0) / d)) for t0 <= t <= t0 + d, zero elsewhere.
 """
@@ -28,24 +31,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from aerialmanip_cg import _core
+
 FOOT = 0.3048  # m
 KNOT = 1852.0 / 3600.0  # m/s
 W20_KNOTS = {"light": 15.0, "moderate": 30.0, "severe": 45.0}
+SEVERITY_W20 = {name: knots * KNOT for name, knots in W20_KNOTS.items()}  # m/s
 LOW_ALTITUDE_FT = (10.0, 1000.0)
+LOW_ALTITUDE_M = (LOW_ALTITUDE_FT[0] * FOOT, LOW_ALTITUDE_FT[1] * FOOT)
 
 
-def low_altitude(severity: str, altitude: float) -> tuple[np.ndarray, np.ndarray]:
+def low_altitude(w20: float, altitude: float) -> tuple[np.ndarray, np.ndarray]:
     """(sigma [su, sv, sw] in m/s, length [Lu, Lv, Lw] in m) of MIL-HDBK-1797's low-altitude model
-    at altitude (m) for a severity of W20_KNOTS; ValueError outside its range of altitudes."""
-    if severity not in W20_KNOTS:
-        raise ValueError(f"severity must be one of {', '.join(W20_KNOTS)}, got {severity!r}")
+    at altitude (m) for the wind speed w20 (m/s) at 20 ft (SEVERITY_W20 names three); ValueError
+    outside its range of altitudes."""
     h = altitude / FOOT
-    lo, hi = LOW_ALTITUDE_FT
-    if not lo <= h <= hi:
-        raise ValueError(
-            f"altitude {altitude:g} m is outside the low-altitude model's {lo * FOOT:.2f} m to {hi * FOOT:.1f} m"
-        )
-    sigma_w = 0.1 * W20_KNOTS[severity] * KNOT
+    lo, hi = LOW_ALTITUDE_M
+    if not lo <= altitude <= hi:
+        raise ValueError(f"altitude {altitude:g} m is outside the low-altitude model's {lo:.2f} m to {hi:.1f} m")
+    sigma_w = 0.1 * w20
     scale = 0.177 + 0.000823 * h
     sigma_h = sigma_w / scale**0.4
     length_h = h / scale**1.2 * FOOT
@@ -90,29 +94,49 @@ class FormingFilter:
         c = sigma * math.sqrt(tau) * np.array([1.0, math.sqrt(3.0) * tau])
         return FormingFilter(F, G, c, P)
 
-    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """n samples of the velocity, one every step, from the stationary law on."""
-        x = np.linalg.cholesky(self.P + 1e-300 * np.eye(len(self.c))) @ rng.standard_normal(len(self.c))
-        noise = rng.standard_normal((n, len(self.c)))
-        out = np.empty(n)
-        for k in range(n):
-            out[k] = self.c @ x
-            x = self.F @ x + self.G @ noise[k]
-        return out
+    def sample(self, x: np.ndarray, noise: np.ndarray) -> np.ndarray:
+        """The velocity at each step driven by noise (n, state size; standard normal), from the
+        state x (drawn from the stationary law: stationary_state)."""
+        states = np.empty_like(noise)
+        _core.linear_recursion(np.ascontiguousarray(self.F), np.ascontiguousarray(self.G), x.copy(), noise, states)
+        return states @ self.c
+
+    def stationary_state(self, z: np.ndarray) -> np.ndarray:
+        """A state of the stationary law from standard normal z."""
+        return np.linalg.cholesky(self.P + 1e-300 * np.eye(len(self.c))) @ z
 
 
 def turbulence(
     sigma: np.ndarray, length: np.ndarray, speed: float, direction: float, h: float, n: int, rng: np.random.Generator
 ) -> np.ndarray:
     """(n, 3) turbulence velocities (m/s, inertial frame, z up), one row every h: u along the mean
-    wind's direction (rad, the direction the air moves toward), v across it, horizontal, w vertical."""
+    wind's direction (rad, the direction the air moves toward), v across it, horizontal, w vertical.
+    A component of zero sigma is zero. Row k's draws do not depend on n."""
     if not speed > 0:
         raise ValueError(f"Dryden turbulence needs a positive mean speed (Taylor's hypothesis), got {speed!r}")
-    u = FormingFilter.longitudinal(sigma[0], length[0], speed, h).sample(n, rng)
-    v = FormingFilter.transverse(sigma[1], length[1], speed, h).sample(n, rng)
-    w = FormingFilter.transverse(sigma[2], length[2], speed, h).sample(n, rng)
+    # One standard normal row per step for all five filter states, after one for the initial
+    # states: a longer run of the same seed extends a shorter one's air.
+    filters = [
+        form(sigma[k], length[k], speed, h)
+        for k, form in enumerate((FormingFilter.longitudinal, FormingFilter.transverse, FormingFilter.transverse))
+    ]
+    start = rng.standard_normal(5)
+    noise = rng.standard_normal((n, 5))
+    parts, column = [], 0
+    for k, f in enumerate(filters):
+        m = len(f.c)
+        part = slice(column, column + m)
+        x = f.stationary_state(start[part])
+        parts.append(f.sample(x, np.ascontiguousarray(noise[:, part])) if sigma[k] > 0 else np.zeros(n))
+        column += m
+    u, v, w = parts
     c, s = math.cos(direction), math.sin(direction)
     return np.column_stack([c * u - s * v, s * u + c * v, w])
+
+
+def horizontal(speed: float, direction: float) -> np.ndarray:
+    """The horizontal velocity of a speed along a direction (rad from x toward y)."""
+    return np.array([speed * math.cos(direction), speed * math.sin(direction), 0.0])
 
 
 @dataclass(frozen=True)
@@ -131,3 +155,23 @@ class Gust:
         on = (phase >= 0.0) & (phase <= 1.0)
         speed = np.where(on, self.amplitude / 2.0 * (1.0 - np.cos(2.0 * np.pi * phase)), 0.0)
         return np.column_stack([speed * math.cos(self.direction), speed * math.sin(self.direction), 0.0 * speed])
+
+
+def rows(
+    mean_speed: float,
+    mean_direction: float,
+    turbulence_scales: tuple[np.ndarray, np.ndarray] | None,
+    gusts: "tuple[Gust, ...]",
+    h: float,
+    n: int,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """A run's air, (n, 3), m/s, inertial: row k at t = k h, the mean wind, the turbulence of
+    (sigma, length) drawn from rng (none when None) and the gusts."""
+    t = np.arange(n) * h
+    air = np.repeat(horizontal(mean_speed, mean_direction)[None], n, axis=0)
+    if turbulence_scales is not None:
+        air += turbulence(*turbulence_scales, mean_speed, mean_direction, h, n, rng)
+    for gust in gusts:
+        air += gust.at(t)
+    return air

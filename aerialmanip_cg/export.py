@@ -53,12 +53,13 @@ def result_arrays(result: "Result") -> dict[str, np.ndarray]:
 
 def _truth_arrays(result: "Result") -> dict[str, np.ndarray]:
     """The extra outputs the run has: the truth plant's rotor thrusts and commands and
-    measurements, and the controller's own states."""
+    measurements, the controller's own states, and the air at the vehicle."""
     arrays = {
         "rotors": result.rotors,
         "rotor_commands": result.rotor_commands,
         "measured": result.measured,
         "controller_states": result.controller_states,
+        "air": result.air,
     }
     return {k: v for k, v in arrays.items() if v is not None}
 
@@ -77,6 +78,8 @@ def csv_header(result: "Result | None" = None) -> list[str]:
         cols += [f"y_{n} [{u}]" for n, u in zip(LAYOUTS["state"], UNITS["state"], strict=True)]
     if "controller_states" in extra:
         cols += [f"{st['name']} [{st['unit']}]" for st in CONTROLLERS[result.scenario.controller]["states"]]
+    if "air" in extra:
+        cols += [f"air_{a} [m/s]" for a in "xyz"]
     return cols
 
 

@@ -34,9 +34,13 @@ FIGURE_STEMS = (
 # With the truth plant (docs/truth_plant.md): the rotors' thrusts with their limits ([rotors]), and
 # what the controller measured against the truth ([sensing]).
 TRUTH_FIGURE_STEMS = ("rotor_thrusts", "measurement_error")
+# In the air ([wind] model = "dryden"): its velocity at the vehicle, the gusts marked, beside the errors.
+AIR_FIGURE_STEMS = ("air",)
 FORMATS = ("png", "pdf", "svg")
 # Every figure file a run can leave, whatever its format (a new run removes the old ones).
-FIGURE_FILES = tuple(f"{stem}.{fmt}" for stem in FIGURE_STEMS + TRUTH_FIGURE_STEMS for fmt in FORMATS)
+FIGURE_FILES = tuple(
+    f"{stem}.{fmt}" for stem in FIGURE_STEMS + TRUTH_FIGURE_STEMS + AIR_FIGURE_STEMS for fmt in FORMATS
+)
 
 AXES = ("x", "y", "z")
 
@@ -120,7 +124,8 @@ def figures(result: "Result") -> dict[str, Figure]:
     _lines(ax, t, result.theta_c, [rf"${n}_c$" for n in names], style="--")
     specs[FIGURE_STEMS[7]] = fig, ax
 
-    fig, ax = _figure(rf"Wind: force on the UAV $d$ and on the end-effector $d_e$ ({name})", "force [N]")
+    what = "Drag of the air" if result.air is not None else "Wind"
+    fig, ax = _figure(rf"{what}: force on the UAV $d$ and on the end-effector $d_e$ ({name})", "force [N]")
     _lines(ax, t, result.w[:, 0:3], [rf"$d_{a}$" for a in AXES])
     _lines(ax, t, result.w[:, 3:6], [rf"$d_{{e,{a}}}$" for a in AXES], style="--")
     specs[FIGURE_STEMS[8]] = fig, ax
@@ -132,6 +137,8 @@ def figures(result: "Result") -> dict[str, Figure]:
     specs[FIGURE_STEMS[9]] = fig, ax
 
     specs.update(_truth_figures(result))
+    if result.air is not None:
+        specs[AIR_FIGURE_STEMS[0]] = _air_figure(result)
     for _, ax in specs.values():
         _mark_stop(ax, result)
         ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
@@ -156,6 +163,30 @@ def _rotor_figure(result: "Result") -> tuple[Figure, object]:
             ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
     axes[-1].set_xlabel(r"time $t$ [s]")
     return fig, axes[-1]
+
+
+def _air_figure(result: "Result") -> tuple[Figure, object]:
+    """The air's velocity at the vehicle (inertial components and the speed) over the run, each
+    gust's interval shaded, above the UAV's and the end-effector's position errors."""
+    t, wind = result.t, result.scenario.wind
+    fig = Figure(figsize=(8, 6.0), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    fig.suptitle(f"The air at the vehicle and the errors it makes ({result.scenario.name})")
+    _lines(top, t, result.air, [f"air$_{a}$" for a in AXES])
+    top.plot(t, np.linalg.norm(result.air, axis=1), color="k", linewidth=0.8, label="speed")
+    for k, gust in enumerate(wind.gusts):
+        for ax in (top, bottom):
+            ax.axvspan(gust.start, gust.start + gust.duration, color="C8", alpha=0.18, label="gust" if k == 0 else None)
+    top.set_ylabel("velocity [m/s]")
+    bottom.plot(t, 1e3 * np.linalg.norm(result.uav_error, axis=1), color="C0", label=r"$|p - p^\star|$")
+    bottom.plot(t, 1e3 * np.linalg.norm(result.end_effector_error, axis=1), color="C3", label=r"$|p_e - p_e^\star|$")
+    bottom.set_ylabel("error [mm]")
+    bottom.set_xlabel(r"time $t$ [s]")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+    top.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
+    _mark_stop(top, result)
+    return fig, bottom
 
 
 def _truth_figures(result: "Result") -> dict[str, tuple[Figure, object]]:

@@ -8,8 +8,10 @@ values straight into the arrays the cores take instead: the closed-loop paramete
 nominal initial state. Where each dispersion goes is found once, by packing the scenario with
 that dispersion alone at probe values, and a dispersion is packed only if writing its value (or
 nominal x factor, for a relative one) into those entries gives, at every probe, bitwise the arrays
-its Scenario gives. Otherwise, and for the truth plant (whose parameters are not all plain
-values), the runs go through a Scenario each, as before: same numbers, slower.
+its Scenario gives. Otherwise, for the truth plant (whose parameters are not all plain values)
+and in the air (whose rows each run draws from its own seed, and whose mean wind, turbulence and
+gusts are not in the parameter vector at all), the runs go through a Scenario each, as before:
+same numbers, slower.
 
 Validity. A Scenario checks every drawn value; a packed run does not build one, so it relies on
 uncertainty.check_reach, which built each dispersion alone at the ends of its reach. Every check
@@ -93,6 +95,8 @@ class Packing:
         return self.slots is not None
 
     def _slots(self) -> list[_Slot] | None:
+        if self.u.scenario.wind.air:
+            return None
         u, nominal = self.u, nominal_values(self.u.scenario, self.u.dispersions)
         sines = [(d.index, d.sub) for d in u.dispersions if d.key == "sines"]
         slots = []
@@ -186,7 +190,13 @@ def pack_runs(runs: Sequence[tuple[Scenario, np.ndarray]]) -> PackedRuns | None:
     group = np.array([configs.index(k) for k in keys])
     x0 = np.array([initial_state(s, x) for s, x in runs], dtype=np.float64)
     params = np.array([p.params for p in plans])
-    return PackedRuns(plans[0], tuple(dict(c) for c in configs), group, params, x0)
+    air = None
+    if any(p.wind is not None for p in plans):
+        if len(configs) != 1:  # one run length: the rows stack
+            return None
+        still = np.zeros((plans[0].config["n_steps"] + 1, 3))
+        air = np.array([p.air() if p.wind is not None else still for p in plans])
+    return PackedRuns(plans[0], tuple(dict(c) for c in configs), group, params, x0, air)
 
 
 def with_gains(runs: PackedRuns, gains: Gains) -> PackedRuns:

@@ -75,12 +75,14 @@ class PackedRuns:
     group: np.ndarray
     params: np.ndarray
     x0: np.ndarray
+    air: np.ndarray | None = None  # with the air (Plan.wind): each run's rows (runs, n_steps + 1, 3)
 
     def __len__(self) -> int:
         return self.params.shape[0]
 
     def __getitem__(self, rows: slice) -> "PackedRuns":
-        return replace(self, group=self.group[rows], params=self.params[rows], x0=self.x0[rows])
+        air = self.air[rows] if self.air is not None else None
+        return replace(self, group=self.group[rows], params=self.params[rows], x0=self.x0[rows], air=air)
 
     def plan_of(self, k: int) -> Plan:
         """Run k's plan, as the scalar core takes it."""
@@ -90,11 +92,38 @@ class PackedRuns:
 Runs = Sequence[tuple[Scenario, np.ndarray]] | PackedRuns
 
 
-def _lane_call(lanes: int, step: str, config: dict, params: np.ndarray, x0: np.ndarray, stop: Stop | None) -> list:
-    done = _core.simulate_lanes(lanes, step, config, params, x0, np.empty_like(x0), getattr(stop, "flag", None))
-    if any(state["code"] == PAUSED for state in done):
-        raise Interrupted
+# Runs per lane call in the air, whose rows (24 bytes a step) are made for a call at a time.
+AIR_CALL_RUNS = 256
+
+
+def _lane_call(
+    lanes: int, step: str, config: dict, params: np.ndarray, x0: np.ndarray, stop: Stop | None, air=None
+) -> list:
+    """The lane core's final states of runs (params, x0); air None, or each run's rows (an array,
+    or a callable of the run indices that makes them, AIR_CALL_RUNS at a time)."""
+    if air is None:
+        done = _core.simulate_lanes(lanes, step, config, params, x0, np.empty_like(x0), getattr(stop, "flag", None))
+        if any(state["code"] == PAUSED for state in done):
+            raise Interrupted
+        return done
+    done = []
+    for first in range(0, len(params), AIR_CALL_RUNS):
+        part = slice(first, first + AIR_CALL_RUNS)
+        rows = air(range(len(params))[part]) if callable(air) else air[part]
+        x = np.ascontiguousarray(x0[part])
+        got = _core.simulate_lanes(
+            lanes, step, config, np.ascontiguousarray(params[part]), x, np.empty_like(x),
+            getattr(stop, "flag", None), np.ascontiguousarray(rows),
+        )  # fmt: skip
+        if any(state["code"] == PAUSED for state in got):
+            raise Interrupted
+        done += got
     return done
+
+
+def _air_or(p: Plan, still: np.ndarray) -> np.ndarray:
+    air = p.air()
+    return still if air is None else air
 
 
 def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
@@ -104,7 +133,8 @@ def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
     packed = isinstance(runs, PackedRuns)
     if lanes == 1:
         if packed:
-            return [run_metrics(runs.plan_of(k), runs.x0[k], stop) for k in range(len(runs))]
+            air = (lambda k: runs.air[k]) if runs.air is not None else (lambda k: None)  # noqa: E731
+            return [run_metrics(runs.plan_of(k), runs.x0[k], stop, air(k)) for k in range(len(runs))]
         return [run_metrics(plan(s), initial_state(s, x0), stop) for s, x0 in runs]
     if lanes not in lane_cores():
         raise ScenarioError(f"no {lanes}-lane core on this machine (it has: {lane_cores() or 'none'})")
@@ -112,18 +142,25 @@ def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
     if packed:
         for g, config in enumerate(runs.config):
             rows = np.flatnonzero(runs.group == g)
-            done = _lane_call(lanes, runs.plan.step, config, runs.params[rows], runs.x0[rows], stop)
+            air = runs.air[rows] if runs.air is not None else None
+            done = _lane_call(lanes, runs.plan.step, config, runs.params[rows], runs.x0[rows], stop, air)
             for k, state in zip(rows, done, strict=True):
                 states[k] = state
         return states
-    groups: dict[tuple, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+    groups: dict[tuple, list[tuple[int, Plan, np.ndarray]]] = {}
     for k, (s, x0) in enumerate(runs):
         p = plan(s)
-        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((k, p.params, initial_state(s, x0)))
+        groups.setdefault((p.step, tuple(sorted(p.config.items()))), []).append((k, p, initial_state(s, x0)))
     for (step, config), members in groups.items():
-        params = np.array([m[1] for m in members])
+        params = np.array([m[1].params for m in members])
         x0 = np.array([m[2] for m in members], dtype=np.float64)
-        done = _lane_call(lanes, step, dict(config), params, x0, stop)
+        air = None
+        if any(m[1].wind is not None for m in members):  # a run with the paper's wind ignores its rows
+            still = np.zeros((dict(config)["n_steps"] + 1, 3))
+            air = lambda part, members=members, still=still: np.array(  # noqa: E731
+                [_air_or(members[i][1], still) for i in part]
+            )
+        done = _lane_call(lanes, step, dict(config), params, x0, stop, air)
         for (k, _, _), state in zip(members, done, strict=True):
             states[k] = state
     return states

@@ -18,6 +18,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from aerialmanip_cg import _core, pairs
+from aerialmanip_cg.air import LOW_ALTITUDE_M, SEVERITY_W20, Gust, low_altitude
+from aerialmanip_cg.air import rows as air_rows
 from aerialmanip_cg.core import ARMS, CONTROLLERS, DEFAULT_ARM, DEFAULT_CONTROLLER, FUNCTIONS, LAYOUTS, qualified
 
 # Written once in derive/ and the driver, read here from the compiled core: the sinusoids per
@@ -542,9 +544,21 @@ class Reference:
         return np.concatenate([self.p_e0, np.zeros(6), self.p, [self.psi]])
 
 
+WIND_MODELS = ("paper", "dryden")
+MAX_GUSTS = 64
+# The paper's wind's keys ([wind] model = "paper"), and the air's (model = "dryden").
+PAPER_WIND_KEYS = ("s0", "s1", "f_s", "chi0", "chi1", "f_chi", "force_uav", "force_ee", "torque")
+AIR_KEYS = ("mean_speed", "mean_direction", "w20", "altitude", "sigma", "length", "seed", "gusts")
+
+
 @dataclass(frozen=True)
 class Wind:
-    """Intensity s(t) = s0 + s1 sin(2 pi f_s t) along the direction chi(t) = chi0 + chi1 sin(2 pi f_chi t)."""
+    """[wind]. model "paper": the paper's force, intensity s(t) = s0 + s1 sin(2 pi f_s t) along the
+    direction chi(t) = chi0 + chi1 sin(2 pi f_chi t), scaled by force_uav, force_ee and torque.
+    model "dryden": the air as a velocity field (docs/air.md, aerialmanip_cg/air.py), felt through
+    [plant.drag]: a mean wind of mean_speed (m/s) toward mean_direction (rad), Dryden turbulence of
+    MIL-HDBK-1797's low-altitude model at altitude (m) for w20 (m/s, the wind at 20 ft: severity) or
+    of sigma (m/s) and length (m) given, drawn from seed, and 1-cosine gusts."""
 
     s0: float = 0.0
     s1: float = 0.0
@@ -555,18 +569,144 @@ class Wind:
     force_uav: float = 0.0
     force_ee: float = 0.0
     torque: float = 0.0
+    model: str = "paper"
+    mean_speed: float = 0.0
+    mean_direction: float = 0.0
+    w20: float | None = None
+    altitude: float | None = None
+    sigma: np.ndarray | None = None
+    length: np.ndarray | None = None
+    seed: int = 0
+    gusts: tuple[Gust, ...] = ()
 
     def __post_init__(self):
-        for f in fields(self):
-            _set(self, f.name, _number("[wind]", f.name, getattr(self, f.name), nonnegative=f.name in ("f_s", "f_chi")))
+        w = "[wind]"
+        for name in PAPER_WIND_KEYS + ("mean_speed", "mean_direction"):
+            nonnegative = name in ("f_s", "f_chi", "mean_speed")
+            _set(self, name, _number(w, name, getattr(self, name), nonnegative=nonnegative))
+        _choice(w, "model", self.model, WIND_MODELS)
+        for name in ("w20", "altitude"):
+            if getattr(self, name) is not None:
+                _set(self, name, _number(w, name, getattr(self, name), nonnegative=True))
+        for name in ("sigma", "length"):
+            if getattr(self, name) is not None:
+                _set(self, name, _array(w, name, getattr(self, name), (3,), nonnegative=True))
+        _set(self, "seed", _integer(w, "seed", self.seed, 0, 2**63 - 1))
+        self._check_gusts(w)
+        if self.model == "paper":
+            given = [k for k in AIR_KEYS if getattr(self, k) != getattr(Wind, k, None) and k not in ("sigma", "length")]
+            given += [k for k in ("sigma", "length") if getattr(self, k) is not None]
+            if given:
+                raise ScenarioError(f'{w}: {", ".join(repr(k) for k in given)} need model = "dryden" (the air)')
+            return
+        paper = [k for k in PAPER_WIND_KEYS if getattr(self, k) != 0.0]
+        if paper:
+            raise ScenarioError(
+                f'{w}: model = "dryden" replaces the paper\'s force by the air\'s drag: remove '
+                + ", ".join(repr(k) for k in paper)
+            )
+        self._check_turbulence(w)
+
+    def _check_gusts(self, w: str) -> None:
+        gusts = tuple(self.gusts)
+        if len(gusts) > MAX_GUSTS or not all(isinstance(g, Gust) for g in gusts):
+            raise ScenarioError(f"{w}: 'gusts' must hold at most {MAX_GUSTS} Gust objects")
+        checked = []
+        for i, g in enumerate(gusts):
+            where = f"[wind.gusts[{i}]]"
+            checked.append(
+                Gust(
+                    _number(where, "start", g.start, nonnegative=True),
+                    _number(where, "duration", g.duration, positive=True),
+                    _number(where, "amplitude", g.amplitude),
+                    _number(where, "direction", g.direction),
+                )
+            )
+        _set(self, "gusts", tuple(checked))
+
+    def _check_turbulence(self, w: str) -> None:
+        if self.w20 is not None and (self.sigma is not None or self.length is not None):
+            raise ScenarioError(f"{w}: give severity (or w20) or sigma and length, not both")
+        if (self.sigma is None) != (self.length is None):
+            raise ScenarioError(f"{w}: 'sigma' and 'length' go together (m/s and m, [u, v, w])")
+        if self.w20 is not None and self.altitude is None:
+            lo, hi = LOW_ALTITUDE_M
+            raise ScenarioError(
+                f"{w}: a severity needs 'altitude' (m, {lo:.2f} to {hi:.1f}: MIL-HDBK-1797's low altitudes)"
+            )
+        if self.altitude is not None and self.w20 is None:
+            raise ScenarioError(f"{w}: 'altitude' sets the turbulence of a severity: give 'severity' (or 'w20') too")
+        if self.w20 is not None:
+            try:
+                low_altitude(self.w20, self.altitude)
+            except ValueError as exc:
+                raise ScenarioError(f"{w}: {exc}") from None
+        if self.length is not None and not np.all(self.length > 0):
+            raise ScenarioError(f"{w}: 'length' must be positive (m)")
+        scales = self.turbulence_scales()
+        if scales is not None and np.any(scales[0] > 0) and not self.mean_speed > 0:
+            raise ScenarioError(
+                f"{w}: Dryden turbulence needs mean_speed > 0 (Taylor's frozen turbulence carries it past the vehicle)"
+            )
+
+    @property
+    def air(self) -> bool:
+        """Whether the disturbance is the air's drag (model "dryden")."""
+        return self.model == "dryden"
+
+    @property
+    def severity(self) -> str | None:
+        """The name of w20 when it is one of MIL-HDBK-1797's three."""
+        return next((k for k, v in SEVERITY_W20.items() if self.w20 is not None and abs(v - self.w20) < 1e-9), None)
+
+    def turbulence_scales(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(sigma, length) of the turbulence, m/s and m, [u, v, w]; None when there is none."""
+        if self.w20 is not None:
+            return low_altitude(self.w20, self.altitude)
+        if self.sigma is not None and np.any(self.sigma > 0):
+            return self.sigma, self.length
+        return None
+
+    def rows(self, h: float, n: int, seed: int | None = None) -> np.ndarray:
+        """The air at the vehicle at steps 0..n-1 of h (aerialmanip_cg/air.rows), drawn with seed (the
+        table's by default)."""
+        rng = np.random.default_rng(self.seed if seed is None else seed)
+        return air_rows(self.mean_speed, self.mean_direction, self.turbulence_scales(), self.gusts, h, n, rng)
 
     def values(self) -> dict[str, float]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """The generated wind block: the paper's entries, the air flag; the held air is the driver's."""
+        out = {name: getattr(self, name) for name in PAPER_WIND_KEYS}
+        return {**out, "air": 1.0 if self.air else 0.0, "air_x": 0.0, "air_y": 0.0, "air_z": 0.0}
 
     def bounds(self) -> tuple[float, float, float]:
-        """sup |d|, sup |d_e|, sup |d_omega| over time (exact: s(t) reaches |s0| + |s1|)."""
+        """sup |d|, sup |d_e|, sup |d_omega| over time (exact: s(t) reaches |s0| + |s1|). The air's
+        drag has none: it grows with the vehicle's motion through the air, and Gaussian turbulence
+        is unbounded (inf: the gain conditions cannot hold)."""
+        if self.air:
+            return math.inf, math.inf, math.inf
         s = abs(self.s0) + abs(self.s1)
         return abs(self.force_uav) * s, abs(self.force_ee) * s, abs(self.torque) * s
+
+
+@dataclass(frozen=True)
+class Drag:
+    """[plant.drag]: the vehicle's rotor drag per newton of thrust (1/(m/s)) and body drag
+    (N s^2/m^2), per body axis, and the end-effector's (N s^2/m^2): derive/drag.py."""
+
+    rotor: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    body: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ee: float = 0.0
+
+    def __post_init__(self):
+        w = "[plant.drag]"
+        _set(self, "rotor", _array(w, "rotor", self.rotor, (3,), nonnegative=True))
+        _set(self, "body", _array(w, "body", self.body, (3,), nonnegative=True))
+        _set(self, "ee", _number(w, "ee", self.ee, nonnegative=True))
+
+    def values(self) -> dict[str, float]:
+        out = {f"rotor_{a}": self.rotor[i] for i, a in enumerate(AXES)}
+        out.update({f"body_{a}": self.body[i] for i, a in enumerate(AXES)})
+        return {**out, "ee": self.ee}
 
 
 @dataclass(frozen=True)
@@ -672,6 +812,7 @@ class Scenario:
     links: Links | None = None
     rotors: Rotors | None = None
     sensing: Sensing | None = None
+    drag: Drag | None = None
     uncertainty: dict = field(default_factory=dict, hash=False)
     requirements: dict = field(default_factory=dict, hash=False)
 
@@ -706,7 +847,7 @@ class Scenario:
             _set(self, "controller_model", self.plant)
         elif not isinstance(self.controller_model, Plant):
             raise ScenarioError(f"controller_model must be a Plant, got {type(self.controller_model).__name__}")
-        for f, kind in (("links", Links), ("rotors", Rotors), ("sensing", Sensing)):
+        for f, kind in (("links", Links), ("rotors", Rotors), ("sensing", Sensing), ("drag", Drag)):
             if not isinstance(getattr(self, f), (kind, type(None))):
                 raise ScenarioError(f"{f} must be a {kind.__name__} or None, got {type(getattr(self, f)).__name__}")
         if self.links is not None:
@@ -714,6 +855,18 @@ class Scenario:
         sim = self.simulation
         if self.truth_plant and sim.integrator != "rk4":
             raise ScenarioError('[plant.links], [rotors] and [sensing] need [simulation] integrator = "rk4"')
+        if self.wind.air and sim.integrator != "rk4":
+            raise ScenarioError(
+                '[wind] model = "dryden" needs [simulation] integrator = "rk4": the air is held over each step'
+            )
+        if self.wind.air and self.drag is None:
+            raise ScenarioError(
+                '[wind] model = "dryden" needs [plant.drag]: the air acts through the drag coefficients'
+            )
+        if self.drag is not None and not self.wind.air:
+            raise ScenarioError(
+                '[plant.drag] acts through the air: set [wind] model = "dryden" (mean_speed = 0 for still air)'
+            )
         if self.sensing is not None and sim.control != "sampled":
             raise ScenarioError('[sensing] needs [simulation] control = "sampled": the controller measures once a step')
         if self.rotors is not None and self.rotors.time_constant < sim.step:
@@ -896,6 +1049,29 @@ def _reference(t: _Table) -> Reference:
     return ref
 
 
+def _wind(t: _Table) -> Wind:
+    """[wind], its severity ("light", "moderate", "severe") read as MIL-HDBK-1797's w20 and its
+    [[wind.gusts]] as Gust objects."""
+    values = _fields(t, Wind)
+    values.pop("gusts", None)
+    if "severity" in t.data:
+        severity = _choice(t.where, "severity", t.get("severity"), tuple(SEVERITY_W20))
+        if "w20" in t.data:
+            raise ScenarioError(f"{t.where}: give 'severity' or 'w20', not both")
+        values["w20"] = SEVERITY_W20[severity]
+    raw = t.get("gusts", [])
+    if not isinstance(raw, list):
+        raise ScenarioError(f"{t.where}: 'gusts' must be an array of tables ([[wind.gusts]])")
+    gusts = []
+    for i, item in enumerate(raw[: MAX_GUSTS + 1]):
+        g = _Table(item, f"[wind.gusts[{i}]]")
+        gusts.append(Gust(*(g.get(k) for k in ("start", "duration", "amplitude")), g.get("direction", 0.0)))
+        g.done()
+    wind = Wind(**values, gusts=tuple(gusts))
+    t.done()
+    return wind
+
+
 def _initial(t: _Table) -> InitialState:
     nominal = [_array(t.where, k, t.get(k, [0.0, 0.0, 0.0]), (3,)) for k in STATE_BLOCKS]
     spread_table = t.table("spread", {})
@@ -937,6 +1113,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
     }
     described = pairs.described(arm)
     links = _links(sections["plant"], described)
+    drag = sections["plant"].table("drag") if "drag" in sections["plant"].data else None
     rotors = top.table("rotors", None) if "rotors" in data else None
     sensing = top.table("sensing", None) if "sensing" in data else None
     model = top.table("controller_model", {})
@@ -953,7 +1130,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         gains=_simple(sections["gains"], GAINS[controller]),
         limits=_simple(sections["limits"], Limits, ("T_max", "K_Q")),
         reference=_reference(sections["reference"]),
-        wind=_simple(wind, Wind),
+        wind=_wind(wind),
         initial=_initial(initial),
         simulation=_simple(simulation, Simulation, ("duration",)),
         source=source,
@@ -964,6 +1141,7 @@ def parse_scenario(data: dict, source: str = "<scenario>") -> Scenario:
         if rotors is not None
         else None,
         sensing=_simple(sensing, Sensing) if sensing is not None else None,
+        drag=_simple(drag, Drag) if drag is not None else None,
         uncertainty=copy.deepcopy(declared["uncertainty"]),
         requirements=copy.deepcopy(declared["requirements"]),
     )
@@ -994,6 +1172,8 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     doc["plant"] = _table_of(s.plant)
     if s.links is not None:
         doc["plant"]["links"] = _table_of(s.links)
+    if s.drag is not None:
+        doc["plant"]["drag"] = _table_of(s.drag)
     _as_described(doc["plant"], pairs.described(s.arm))
     if s.controller_model is not s.plant:
         doc["controller_model"] = _table_of(s.controller_model)
@@ -1003,7 +1183,7 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     doc["reference"] = {"p_e0": _plain(ref.p_e0), "p": _plain(ref.p), "psi": ref.psi}
     if ref.sines:
         doc["reference"]["sines"] = [_table_of(sine, skip=("where",)) for sine in ref.sines]
-    doc["wind"] = _table_of(s.wind)
+    doc["wind"] = _wind_table(s.wind)
     init = s.initial
     doc["initial"] = {k: init.nominal[3 * i : 3 * i + 3].tolist() for i, k in enumerate(STATE_BLOCKS)}
     doc["initial"]["seed"] = init.seed
@@ -1018,6 +1198,23 @@ def scenario_document(s: Scenario, description: str = "") -> dict:
     if s.requirements:
         doc["requirements"] = copy.deepcopy(s.requirements)
     return doc
+
+
+def _wind_table(wind: Wind) -> dict:
+    """[wind] as a file writes it: the model's own keys, a severity by its name."""
+    if not wind.air:
+        return {k: getattr(wind, k) for k in PAPER_WIND_KEYS}
+    out = {"model": wind.model, "mean_speed": wind.mean_speed, "mean_direction": wind.mean_direction}
+    if wind.w20 is not None:
+        out.update({"severity": wind.severity} if wind.severity else {"w20": wind.w20})
+        out["altitude"] = wind.altitude
+    for key in ("sigma", "length"):
+        if getattr(wind, key) is not None:
+            out[key] = _plain(getattr(wind, key))
+    out["seed"] = wind.seed
+    if wind.gusts:
+        out["gusts"] = [{k: getattr(g, k) for k in ("start", "duration", "amplitude", "direction")} for g in wind.gusts]
+    return out
 
 
 def _as_described(plant: dict, described: tuple[dict, str] | None) -> None:

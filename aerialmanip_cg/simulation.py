@@ -28,7 +28,7 @@ from aerialmanip_cg.core import (
     qualified,
 )
 from aerialmanip_cg.plant import truth_blocks
-from aerialmanip_cg.scenario import Scenario, ScenarioError, Sensing
+from aerialmanip_cg.scenario import Drag, Scenario, ScenarioError, Sensing, Wind
 
 # Status codes and integrators, named by the driver (simulate.c).
 STATUS_NAMES: tuple[str, ...] = _core.statuses()
@@ -116,6 +116,8 @@ class Result:
     controller_states: np.ndarray | None = None
     # Each guard's margin over the run, by the status it stops a run with (guard_margins()).
     guard_margins: dict[str, float] | None = None
+    # With [wind] model = "dryden": the air's velocity at the vehicle (m/s, inertial) at each row.
+    air: np.ndarray | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -216,8 +218,12 @@ def closed_loop_params(scenario: Scenario) -> np.ndarray:
         "wind": cached_pack(s.wind, "wind"),
         "links": links,
         "rotors": rotors,
+        "drag": cached_pack(s.drag if s.drag is not None else _NO_DRAG, "drag"),
     }
     return np.concatenate([parts[block] for block in _BLOCKS])
+
+
+_NO_DRAG = Drag()
 
 
 @dataclass(frozen=True)
@@ -234,6 +240,11 @@ class Plan:
     sensing: Sensing | None = None
     step: str = ""  # the RK4 step function's name
     n_controller_states: int = 0  # last in the state
+    wind: Wind | None = None  # with [wind] model = "dryden": the air the run's rows come from
+
+    def air(self) -> np.ndarray | None:
+        """The run's air, a row per step (n_steps + 1, 3), or None with the paper's wind."""
+        return None if self.wind is None else self.wind.rows(self.config["h"], self.config["n_steps"] + 1)
 
     @property
     def rows(self) -> int:
@@ -247,6 +258,7 @@ class Plan:
 
 # Requests checked before any work: the steps of one run, and the memory of its output rows.
 MAX_STEPS = 10**8  # about two minutes of RK4 steps
+MAX_AIR_STEPS = 10**7  # 240 MB of air rows
 MAX_OUTPUT_BYTES = 2 << 30
 # The driver's output row: t, x, u, w, r, diagnostics, rotor thrusts, rotor commands, measurement;
 # then the controller's states, as many as it has.
@@ -292,6 +304,11 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         raise ScenarioError(f"output_every must be an integer from 1 to 2^62, got {every!r}")
     if sim.integrator == "rk4":
         n_steps = whole_steps(duration, sim.step)
+        if scenario.wind.air and n_steps >= MAX_AIR_STEPS:
+            raise ScenarioError(
+                f"duration {duration:g} s is {n_steps} steps; a run in the air holds a row of air per step, "
+                f"at most {MAX_AIR_STEPS:.0e} steps"
+            )
     elif duration / sim.max_step > MAX_STEPS:
         raise ScenarioError(f"duration {duration:g} s needs more than {MAX_STEPS:.0e} steps of max_step")
     else:
@@ -327,6 +344,7 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         scenario.sensing,
         step,
         n_c,
+        scenario.wind if scenario.wind.air else None,
     )
     row_bytes = ROW_BYTES + 8 * n_c
     if p.rows * row_bytes > MAX_OUTPUT_BYTES:
@@ -435,15 +453,21 @@ def guard_margins(state: dict) -> dict[str, float]:
     return {g: state[f"margin_{g}"] for g in GUARDS}
 
 
-def run_metrics(p: Plan, x0: np.ndarray, stop: "Stop | threading.Event | None" = None) -> dict:
-    """A run for its metrics only: nothing recorded. x0 is initial_state's. Returns the driver's
-    final state; raises Interrupted at a pause once stop is set."""
+def run_metrics(
+    p: Plan, x0: np.ndarray, stop: "Stop | threading.Event | None" = None, air: np.ndarray | None = None
+) -> dict:
+    """A run for its metrics only: nothing recorded. x0 is initial_state's; air the run's rows
+    (Plan.air's, drawn here when not given). Returns the driver's final state; raises Interrupted
+    at a pause once stop is set."""
     x = np.array(x0, dtype=np.float64)
     state = _core.start_state(0.0, p.config["h"])
     none = (None,) * 10
     measurement = Measurement(p.sensing, p.config["n_steps"] + 1) if p.sensing is not None else None
+    air = p.air() if air is None else air
     while True:
-        state = _core.simulate(p.rk4, p.rhs, p.config, p.params, x, state, 0, none, _sensing_arg(measurement, state))
+        state = _core.simulate(
+            p.rk4, p.rhs, p.config, p.params, x, state, 0, none, _sensing_arg(measurement, state), air
+        )
         if state["code"] != PAUSED:
             return state
         if stop is not None and stop.is_set():
@@ -495,10 +519,11 @@ def _run_one(
     rows = 0
     state = _core.start_state(0.0, sim.step)
     start = time.perf_counter()
+    air = p.air()
     while True:
         views = tuple(b[rows:] if b is not None else None for b in bufs.values())
         state = _core.simulate(
-            p.rk4, p.rhs, p.config, p.params, x, state, capacity - rows, views, _sensing_arg(measurement, state)
+            p.rk4, p.rhs, p.config, p.params, x, state, capacity - rows, views, _sensing_arg(measurement, state), air
         )
         rows += state["rows"]
         if progress is not None:
@@ -536,6 +561,7 @@ def _run_one(
         rotor_saturated_steps=state["rotor_saturated"],
         controller_states=out["c"],
         guard_margins=guard_margins(state),
+        air=None if air is None else air[np.rint(out["t"][:, 0] / sim.step).astype(np.int64)],
     )
 
 

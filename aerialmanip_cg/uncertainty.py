@@ -23,6 +23,7 @@ import numpy as np
 
 from aerialmanip_cg.core import CONTROLLERS
 from aerialmanip_cg.scenario import (
+    Drag,
     Limits,
     Links,
     Plant,
@@ -34,7 +35,7 @@ from aerialmanip_cg.scenario import (
 from aerialmanip_cg.simulation import METRICS
 
 # The streams of run i's random numbers: SeedSequence(seed, spawn_key=(i, stream)).
-INITIAL_STREAM, DESIGN_STREAM, NOISE_STREAM = 0, 1, 2
+INITIAL_STREAM, DESIGN_STREAM, NOISE_STREAM, AIR_STREAM = 0, 1, 2, 3
 DISTRIBUTIONS = ("uniform", "normal", "truncnormal", "loguniform", "choice")
 # Requirements bound each metric from above, except these, bounded from below.
 LOWER_BOUNDED = ("v_c_min", "guard_margin")
@@ -50,7 +51,8 @@ _KEYS = {
     # Every controller's gains; a scenario disperses its own controller's (dispersion).
     "gains": tuple(dict.fromkeys(g["name"] for c in CONTROLLERS.values() for g in c["gains"])),
     "limits": tuple(Limits.__dataclass_fields__),
-    "wind": tuple(Wind.__dataclass_fields__),
+    "wind": tuple(k for k in Wind.__dataclass_fields__ if k not in ("model", "seed")),
+    "drag": tuple(Drag.__dataclass_fields__),
     "reference": ("p_e0", "p", "psi", "sines"),
     "links": tuple(Links.__dataclass_fields__),
     "rotors": tuple(k for k in Rotors.__dataclass_fields__ if k != "layout"),
@@ -77,7 +79,18 @@ UNITS = {
         "force_uav": "N",
         "force_ee": "N",
         "torque": "N m",
+        "mean_speed": "m/s",
+        "mean_direction": "rad",
+        "w20": "m/s",
+        "altitude": "m",
+        "sigma": "m/s",
+        "length": "m",
+        "start": "s",
+        "duration": "s",
+        "amplitude": "m/s",
+        "direction": "rad",
     },
+    "drag": {"rotor": "1/(m/s) per N", "body": "N s^2/m^2", "ee": "N s^2/m^2"},
     "reference": {"p_e0": "m", "p": "m", "psi": "rad", "amplitude": "m", "frequency": "Hz", "phase": "rad"},
     "links": {"mass": "kg", "com": "1", "inertia": "kg m^2"},
     "rotors": {"arm_length": "m", "torque_per_thrust": "m", "f_min": "N", "f_max": "N", "time_constant": "s"},
@@ -91,14 +104,16 @@ def unit_of(d: "Dispersion") -> str:
         return "x nominal"
     if d.key in ("nominal", "noise_std"):  # a component of a state vector
         return _STATE_UNITS[d.index]
-    return UNITS[d.table][d.sub if d.key == "sines" else d.key]
+    return UNITS[d.table][d.sub if d.key in _LISTS else d.key]
 
 
 # The truth plant's tables (docs/truth_plant.md): a path names the links as in the file.
-_TABLE_PATHS = {"plant.links.": "links."}
+_TABLE_PATHS = {"plant.links.": "links.", "plant.drag.": "drag."}
 # Keys that take whole numbers, dispersed by a choice of them.
 _INTEGER_KEYS = {("sensing", "delay")}
 _SINE_KEYS = ("amplitude", "frequency", "phase")
+# The keys that are lists of tables, a dispersion naming one table's field: reference.sines[k].phase.
+_LISTS = {"sines": ("reference", _SINE_KEYS), "gusts": ("wind", ("start", "duration", "amplitude", "direction"))}
 _PATH = re.compile(r"^(?P<table>\w+)\.(?P<key>\w+)(?:\[(?P<index>\d+)\])?(?:\.(?P<sub>\w+))?$")
 
 
@@ -180,8 +195,8 @@ class Dispersion:
 
     def nominal(self, scenario: Scenario) -> Any:
         table = getattr(scenario, self.table)
-        if self.key == "sines":
-            return getattr(table.sines[self.index], self.sub)
+        if self.key in _LISTS:
+            return getattr(getattr(table, self.key)[self.index], self.sub)
         value = getattr(table, self.key)
         return value if self.index is None else value[self.index]
 
@@ -190,9 +205,9 @@ class Dispersion:
         nominal = self.nominal(base)
         new = np.asarray(nominal, dtype=float) * value if self.relative else value
         fields = pending.setdefault(self.table, {})
-        if self.key == "sines":
-            sines = fields.setdefault("sines", list(base.reference.sines))
-            sines[self.index] = replace(sines[self.index], **{self.sub: float(new)})
+        if self.key in _LISTS:
+            items = fields.setdefault(self.key, list(getattr(getattr(base, self.table), self.key)))
+            items[self.index] = replace(items[self.index], **{self.sub: float(new)})
         elif self.index is not None:
             vector = np.array(fields.get(self.key, getattr(getattr(base, self.table), self.key)), dtype=float)
             vector[self.index] = float(new)
@@ -304,16 +319,16 @@ def dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
         raise UncertaintyError(f"{where}: '{name}': [{shown}]{owner} has no key '{key}' (one of {', '.join(keys)})")
     if getattr(base, table) is None:
         raise UncertaintyError(f"{where}: '{name}': the scenario has no [{shown}] table to disperse; add one")
-    if key != "sines" and getattr(getattr(base, table), key) is None:
+    if key not in _LISTS and getattr(getattr(base, table), key) is None:
         raise UncertaintyError(
             f"{where}: '{name}': the scenario leaves '{key}' to its default; write it out to disperse"
         )
-    if key == "sines":
-        n = len(base.reference.sines)
-        if index is None or index >= n or sub not in _SINE_KEYS:
+    if key in _LISTS:
+        n, subs = len(getattr(getattr(base, table), key)), _LISTS[key][1]
+        if index is None or index >= n or sub not in subs:
             raise UncertaintyError(
-                f"{where}: '{name}': a sine is reference.sines[k].{'|'.join(_SINE_KEYS)} with k < {n} "
-                "(the scenario's [[reference.sines]])"
+                f"{where}: '{name}': one of {table}.{key}[k].{'|'.join(subs)} with k < {n} "
+                f"(the scenario's [[{table}.{key}]])"
             )
     elif sub is not None:
         raise UncertaintyError(f"{where}: '{name}': '{key}' has no fields")
@@ -323,8 +338,8 @@ def dispersion(name: str, value: Any, base: Scenario, where: str) -> Dispersion:
     ):
         raise UncertaintyError(f"{where}: '{name}' takes whole numbers: disperse it with a choice of integer values")
     d = Dispersion(name, table, key, index, sub, distribution, relative)
-    shape = np.shape(getattr(getattr(base, table), key)) if key != "sines" else ()
-    if index is not None and key != "sines" and (len(shape) != 1 or index >= shape[0]):
+    shape = np.shape(getattr(getattr(base, table), key)) if key not in _LISTS else ()
+    if index is not None and key not in _LISTS and (len(shape) != 1 or index >= shape[0]):
         raise UncertaintyError(f"{where}: '{name}': '{key}' has no component {index} (shape {shape})")
     if index is None and shape and not relative:
         raise UncertaintyError(
@@ -344,10 +359,14 @@ def run_seed(seed: int, run: int, stream: int) -> int:
 
 
 def with_noise_seed(scenario: Scenario, seed: int, run: int) -> Scenario:
-    """scenario with run `run`'s own sensing noise seed (when it has [sensing])."""
-    if scenario.sensing is None:
-        return scenario
-    return replace(scenario, sensing=replace(scenario.sensing, seed=run_seed(seed, run, NOISE_STREAM)))
+    """scenario with run `run`'s own sensing noise seed (when it has [sensing]) and turbulence seed
+    (in the air, from SeedSequence(seed, (run, AIR_STREAM)))."""
+    tables = {}
+    if scenario.sensing is not None:
+        tables["sensing"] = replace(scenario.sensing, seed=run_seed(seed, run, NOISE_STREAM))
+    if scenario.wind.air:
+        tables["wind"] = replace(scenario.wind, seed=run_seed(seed, run, AIR_STREAM))
+    return replace(scenario, **tables) if tables else scenario
 
 
 def seeded(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, np.ndarray]:
@@ -385,7 +404,7 @@ def parse_dispersions(table: Any, base: Scenario, where: str) -> tuple[Dispersio
         key = _canonical(d)
         whole = (d.table, d.key, None, None)
         clash = seen.get(key) or (seen.get(whole) if d.index is not None else None)
-        if clash is None and d.index is None and d.key != "sines":
+        if clash is None and d.index is None and d.key not in _LISTS:
             clash = next((n for k, n in seen.items() if k[:2] == key[:2]), None)
         if clash is not None:
             raise UncertaintyError(f"{where}: '{d.name}' and '{clash}' disperse the same value")
@@ -404,8 +423,9 @@ def apply(base: Scenario, dispersions: tuple[Dispersion, ...], values: dict[str,
             d.changes(values[d.name], base, pending)  # a sine is rebuilt here, with its checks
         tables = {}
         for table, fields in pending.items():
-            if "sines" in fields:
-                fields["sines"] = tuple(fields["sines"])
+            for key in _LISTS:
+                if key in fields:
+                    fields[key] = tuple(fields[key])
             tables[table] = replace(getattr(base, table), **fields)
         return replace(base, **tables)
     except ScenarioError as exc:

@@ -16,6 +16,7 @@ import casadi as ca
 
 from derive import layout, rotors
 from derive.controllers import Controller, LawOutput, clamp
+from derive.drag import point_drag, vehicle_drag
 from derive.dynamics import LagrangianModel
 from derive.plant import BoundModel
 
@@ -90,6 +91,26 @@ def wind(t: ca.SX, wp: ca.SX) -> ca.SX:
     return ca.vertcat(P("force_uav") * s * n, P("force_ee") * s * n, P("torque") * s * axis)
 
 
+def disturbance(t: ca.SX, blocks: dict, kin: BoundModel, thrust: ca.SX) -> ca.SX:
+    """w = (d, d_e, d_omega) at t on the vehicle whose state kin holds: the paper's wind (4) when
+    the wind block's air is 0; with air = 1 the drag (derive/drag.py) of the air held over the step
+    (layout.HELD_AIR) on the vehicle, its rotors' with the thrust given, and on the end-effector.
+    if_else adds the branch not taken as an exact zero: the paper's w is bitwise what it was."""
+    P = lambda name: blocks["wind"][layout.WIND.index(name)]  # noqa: E731
+    D = lambda name: blocks["drag"][layout.DRAG.index(name)]  # noqa: E731
+    air = ca.vertcat(*(P(name) for name in layout.HELD_AIR))
+    rotor = ca.vertcat(*(D(f"rotor_{a}") for a in layout.AXES))
+    body = ca.vertcat(*(D(f"body_{a}") for a in layout.AXES))
+    d = vehicle_drag(kin.R, kin.x[9:12], air, thrust, rotor, body)
+    d_e = point_drag(kin.p_e_dot(), air, D("ee"))
+    return ca.if_else(P("air") > 0.5, ca.vertcat(d, d_e, ca.SX.zeros(3)), wind(t, blocks["wind"]))
+
+
+def vehicle_w(model: LagrangianModel, t: ca.SX, blocks: dict) -> Callable[[ca.SX, ca.SX], ca.SX]:
+    """w(state, u) on the plant of model (4) (block "plant") at t: the thrust is the commanded one."""
+    return lambda state, u: disturbance(t, blocks, BoundModel(model, state, u, ca.SX.zeros(9), blocks["plant"]), u[3])
+
+
 @dataclass(frozen=True)
 class ClosedLoop:
     """SX expressions of the closed loop at (t, x): x_dot and the signals that made it; c_dot is
@@ -117,13 +138,14 @@ def _control(model: LagrangianModel, controller: Controller, y: ca.SX, c: ca.SX,
 
 
 def fused(
-    model: LagrangianModel, controller: Controller, x: ca.SX, r: ca.SX, w: ca.SX, blocks: dict, sigma
+    model: LagrangianModel, controller: Controller, x: ca.SX, r: ca.SX, w, blocks: dict, sigma
 ) -> tuple[ca.SX, LawOutput, BoundModel]:
     """x_dot of the plant of blocks["plant"] under the controller, which uses blocks["model"], at
-    x (the plant state and the controller's states) with r and w given; also the law's output and
-    the true vehicle."""
+    x (the plant state and the controller's states) with r and w given (or w(state, u): vehicle_w);
+    also the law's output and the true vehicle."""
     plant_x, c = x[0:18], x[18:]
     ctrl = _control(model, controller, plant_x, c, r, blocks, sigma)
+    w = w(plant_x, ctrl.u) if callable(w) else w
     truth = BoundModel(model, plant_x, ctrl.u, w, blocks["plant"])
     c_rate = windup_stopped(c, ctrl.c_dot, controller.state_limits(blocks["gains"]))
     return ca.vertcat(truth.rhs(), c_rate), ctrl, truth
@@ -140,9 +162,8 @@ def closed_loop(
     """
     blocks = split_params(params, controller)
     r = reference(t, blocks["reference_params"])
-    w = wind(t, blocks["wind"])
-    x_dot, ctrl, truth = fused(model, controller, x, r, w, blocks, sigma)
-    return ClosedLoop(x_dot, ctrl.u, w, r, _true_diagnostics(truth, ctrl), ctrl.c_dot)
+    x_dot, ctrl, truth = fused(model, controller, x, r, vehicle_w(model, t, blocks), blocks, sigma)
+    return ClosedLoop(x_dot, ctrl.u, truth.w, r, _true_diagnostics(truth, ctrl), ctrl.c_dot)
 
 
 def _rk4(f: Callable[[ca.SX, ca.SX], ca.SX], t: ca.SX, h: ca.SX, x: ca.SX, k1: ca.SX) -> ca.SX:
@@ -170,13 +191,13 @@ def rk4_step_sampled(
     model: LagrangianModel, controller: Controller, t: ca.SX, h: ca.SX, x: ca.SX, params: ca.SX, sigma
 ):
     """RK4 on the plant with the control sampled at t and held over the step (a digital controller
-    at rate 1/h, as in firmware); the wind still varies within the step, the controller states take
-    their sampled update."""
+    at rate 1/h, as in firmware); the paper's wind still varies within the step (the air is held),
+    the controller states take their sampled update."""
     first = closed_loop(model, controller, t, x, params, sigma)
     blocks = split_params(params, controller)
 
     def held(tau, state):
-        return BoundModel(model, state, first.u, wind(tau, blocks["wind"]), blocks["plant"]).rhs()
+        return BoundModel(model, state, first.u, vehicle_w(model, tau, blocks)(state, first.u), blocks["plant"]).rhs()
 
     plant_next = _rk4(held, t, h, x[0:18], first.x_dot[0:18])
     c_next = sampled_update(x[18:], first.c_dot, h, controller.state_limits(blocks["gains"]))
@@ -231,6 +252,14 @@ def truth_rhs(plant: PlantFunction, x: ca.SX, u: ca.SX, command: ca.SX, w: ca.SX
     return ca.vertcat(x_dot, ca.if_else(on, rotors.lag(f, command, blocks["rotors"]), 0))
 
 
+def truth_w(model: LagrangianModel, t: ca.SX, x: ca.SX, u: ca.SX, blocks: dict) -> ca.SX:
+    """w at t on the truth plant's state x (layout.TRUTH_STATE) under the command u: the rotors'
+    drag goes with their actual thrust when there are rotors."""
+    kin = BoundModel(model, x[0:18], u, ca.SX.zeros(9), blocks["plant"])
+    thrust, _ = rotors.wrench(x[18:N_TRUTH], blocks["rotors"])
+    return disturbance(t, blocks, kin, ca.if_else(rotors.enabled(blocks["rotors"]), thrust, u[3]))
+
+
 def truth_closed_loop(
     model: LagrangianModel, controller: Controller, plant: PlantFunction, t: ca.SX, x: ca.SX, y: ca.SX, params, sigma
 ) -> TruthLoop:
@@ -239,9 +268,9 @@ def truth_closed_loop(
     from the true state."""
     blocks = split_params(params, controller)
     r = reference(t, blocks["reference_params"])
-    w = wind(t, blocks["wind"])
     c = x[N_TRUTH:]
     ctrl = _control(model, controller, y, c, r, blocks, sigma)
+    w = truth_w(model, t, x, ctrl.u, blocks)
     command, saturated = rotor_command(ctrl.u, blocks["rotors"])
     truth = BoundModel(model, x[0:18], ctrl.u, w, blocks["plant"])
     diagnostics = _true_diagnostics(truth, ctrl)
@@ -267,13 +296,14 @@ def truth_rk4_step_sampled(
     model: LagrangianModel, controller: Controller, plant: PlantFunction, t, h, x, y, params, sigma
 ) -> tuple[ca.SX, TruthLoop]:
     """RK4 on the truth plant with the control computed at t from the measurement y and held over
-    the step, the mixer's rotor commands with it; the wind still varies within the step, the
+    the step, the mixer's rotor commands with it; the paper's wind still varies within the step, the
     controller states take their sampled update."""
     first = truth_closed_loop(model, controller, plant, t, x, y, params, sigma)
     blocks = split_params(params, controller)
 
     def held(tau, state):
-        return truth_rhs(plant, state, first.u, first.rotor_command, wind(tau, blocks["wind"]), blocks)
+        w = truth_w(model, tau, state, first.u, blocks)
+        return truth_rhs(plant, state, first.u, first.rotor_command, w, blocks)
 
     plant_next = _rk4(held, t, h, x[0:N_TRUTH], first.x_dot[0:N_TRUTH])
     c_next = sampled_update(x[N_TRUTH:], first.c_dot, h, controller.state_limits(blocks["gains"]))

@@ -248,7 +248,7 @@ def controller_functions(model: LagrangianModel, controller: Controller, piece: 
             "signals",
             {"t": t, "params": params},
             {"r": reference(t, blocks["reference_params"]), "w": wind(t, blocks["wind"])},
-            "Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops).",
+            "Reference r(t) and the paper's wind w(t) from the closed-loop parameter vector (for external loops).",
         )
     steppers = (
         ("cl_rk4", rk4_step, "One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step."),
@@ -442,6 +442,7 @@ def _layout_c() -> tuple[str, str]:
         ("wind", layout.WIND),
         ("links", layout.LINKS),
         ("rotors", layout.ROTORS),
+        ("drag", layout.DRAG),
         ("rotor_state", layout.ROTOR_STATE),
         ("truth_state", layout.TRUTH_STATE),
         ("diagnostics", layout.DIAGNOSTICS),

@@ -51,6 +51,7 @@ REFERENCE = (
 )
 REFERENCE_UNITS = ("m",) * 3 + ("m/s",) * 3 + ("m/s^2",) * 3 + ("m",) * 3 + ("rad",)
 
+AXES = ("x", "y", "z")
 PLANT = ("M", "J_xx", "J_xy", "J_xz", "J_yy", "J_yz", "J_zz", "m", "p_b_x", "p_b_y", "p_b_z", "l1", "l2", "l3", "g")
 
 # Actuator and guard limits: thrust range [0, T_max], set Q (5) bound K_Q, |v_c| lower bound (17).
@@ -66,7 +67,17 @@ REFERENCE_PARAMS = (
 
 # Wind: intensity s(t) = s0 + s1 sin(2 pi f_s t), horizontal direction chi(t) = chi0 + chi1 sin(2 pi f_chi t),
 # scaled by the force on the UAV, the force on the end-effector and the torque on the UAV.
-WIND = ("s0", "s1", "f_s", "chi0", "chi1", "f_chi", "force_uav", "force_ee", "torque")
+# With air = 1 the disturbance is instead the drag of the air (docs/air.md): air_x, air_y, air_z is
+# the air's velocity at the vehicle (m/s, inertial), held over each step; the driver writes it
+# into the parameter vector every step from the run's air rows (the mean wind, the turbulence and
+# the gusts, aerialmanip_cg/air.py), as it writes the measurement of [sensing].
+PAPER_WIND = ("s0", "s1", "f_s", "chi0", "chi1", "f_chi", "force_uav", "force_ee", "torque")
+HELD_AIR = ("air_x", "air_y", "air_z")
+WIND = PAPER_WIND + ("air",) + HELD_AIR
+
+# Drag ([plant.drag]): the rotors' drag per newton of thrust (1/(m/s)) and the body's quadratic
+# drag (N s^2/m^2) per body axis, and the end-effector's quadratic drag (N s^2/m^2, isotropic).
+DRAG = tuple(f"{kind}_{axis}" for kind in ("rotor", "body") for axis in AXES) + ("ee",)
 
 # Diagnostics of the controller at one state: p_e, its velocity, cond J, |v_c| (= T_c of (18)), theta_c.
 DIAGNOSTICS = (
@@ -86,7 +97,6 @@ DIAGNOSTICS = (
 # The simulated plant's effects that the controller does not model (docs/truth_plant.md).
 # Links: mass m_i (kg), centre of mass c_i (m, from the link's proximal joint, in the link's frame)
 # and inertia tensor about the centre of mass in the link's frame (kg m^2), links 1 to 3.
-AXES = ("x", "y", "z")
 INERTIA = ("xx", "yy", "zz", "xy", "xz", "yz")
 LINKS = (
     tuple(f"m_{i}" for i in (1, 2, 3))
@@ -104,8 +114,8 @@ TRUTH_STATE = STATE + ROTOR_STATE
 
 # The closed-loop parameter vector, block by block: the true plant (what is simulated), the
 # controller's model of it (what the law uses; equal to the plant unless a scenario says
-# otherwise), limits, reference, wind, and the truth plant's links and rotors (read by the
-# truth-plant functions only), then the gains, whose names and number are the controller's
+# otherwise), limits, reference, wind, the truth plant's links and rotors (read by the
+# truth-plant functions only), drag, then the gains, whose names and number are the controller's
 # (derive/controllers/): last, so that every other block sits at the same offset for every
 # controller. The generated header lists every entry but the gains by dotted name ("plant.M",
 # "model.M", ...), from which the runtime packs the vector.
@@ -117,6 +127,7 @@ CLOSED_LOOP_BLOCKS = (
     ("wind", WIND),
     ("links", LINKS),
     ("rotors", ROTORS),
+    ("drag", DRAG),
 )
 CLOSED_LOOP_PARAMS = tuple(f"{block}.{name}" for block, names in CLOSED_LOOP_BLOCKS for name in names)
 

@@ -10,6 +10,7 @@
  *   derive/codegen.py
  *   derive/controllers/__init__.py
  *   derive/controllers/paper.py
+ *   derive/drag.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py

@@ -10,6 +10,7 @@
  *   derive/codegen.py
  *   derive/controllers/__init__.py
  *   derive/controllers/paper.py
+ *   derive/drag.py
  *   derive/dynamics.py
  *   derive/firmware.py
  *   derive/kinematics.py
@@ -34,23 +35,23 @@
  *   saturation_quintic: 28
  *   signals: 103
  *   control_quadratic: 374
- *   cl_rhs_quadratic: 892
- *   cl_rk4_quadratic: 3261
- *   cl_rk4_sampled_quadratic: 2291
- *   truth_paper_rk4_quadratic: 4206
- *   truth_paper_rk4_sampled_quadratic: 2761
- *   truth_links_rk4_quadratic: 9146
- *   truth_links_rk4_sampled_quadratic: 7701
+ *   cl_rhs_quadratic: 991
+ *   cl_rk4_quadratic: 3704
+ *   cl_rk4_sampled_quadratic: 2725
+ *   truth_paper_rk4_quadratic: 4649
+ *   truth_paper_rk4_sampled_quadratic: 3204
+ *   truth_links_rk4_quadratic: 9688
+ *   truth_links_rk4_sampled_quadratic: 8243
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
  *   control_quintic: 422
- *   cl_rhs_quintic: 940
- *   cl_rk4_quintic: 3453
- *   cl_rk4_sampled_quintic: 2339
- *   truth_paper_rk4_quintic: 4398
- *   truth_paper_rk4_sampled_quintic: 2809
- *   truth_links_rk4_quintic: 9338
- *   truth_links_rk4_sampled_quintic: 7749
+ *   cl_rhs_quintic: 1039
+ *   cl_rk4_quintic: 3896
+ *   cl_rk4_sampled_quintic: 2773
+ *   truth_paper_rk4_quintic: 4841
+ *   truth_paper_rk4_sampled_quintic: 3252
+ *   truth_links_rk4_quintic: 9880
+ *   truth_links_rk4_sampled_quintic: 8291
  *   closed_loop_quintic: 756
  *   cl_jacobian_quintic: 6381
  */
@@ -160,7 +161,7 @@ extern "C" {
 #define AMCG_REFERENCE_PARAMS_p_ref_y 22
 #define AMCG_REFERENCE_PARAMS_p_ref_z 23
 #define AMCG_REFERENCE_PARAMS_psi_ref 24
-#define AMCG_N_WIND 9
+#define AMCG_N_WIND 13
 #define AMCG_WIND_s0 0
 #define AMCG_WIND_s1 1
 #define AMCG_WIND_f_s 2
@@ -170,6 +171,10 @@ extern "C" {
 #define AMCG_WIND_force_uav 6
 #define AMCG_WIND_force_ee 7
 #define AMCG_WIND_torque 8
+#define AMCG_WIND_air 9
+#define AMCG_WIND_air_x 10
+#define AMCG_WIND_air_y 11
+#define AMCG_WIND_air_z 12
 #define AMCG_N_LINKS 30
 #define AMCG_LINKS_m_1 0
 #define AMCG_LINKS_m_2 1
@@ -209,6 +214,14 @@ extern "C" {
 #define AMCG_ROTORS_f_min 4
 #define AMCG_ROTORS_f_max 5
 #define AMCG_ROTORS_time_constant 6
+#define AMCG_N_DRAG 7
+#define AMCG_DRAG_rotor_x 0
+#define AMCG_DRAG_rotor_y 1
+#define AMCG_DRAG_rotor_z 2
+#define AMCG_DRAG_body_x 3
+#define AMCG_DRAG_body_y 4
+#define AMCG_DRAG_body_z 5
+#define AMCG_DRAG_ee 6
 #define AMCG_N_ROTOR_STATE 4
 #define AMCG_ROTOR_STATE_f_1 0
 #define AMCG_ROTOR_STATE_f_2 1
@@ -254,10 +267,11 @@ extern "C" {
 #define AMCG_CLOSED_LOOP_LIMITS_OFFSET 30
 #define AMCG_CLOSED_LOOP_REFERENCE_PARAMS_OFFSET 33
 #define AMCG_CLOSED_LOOP_WIND_OFFSET 58
-#define AMCG_CLOSED_LOOP_LINKS_OFFSET 67
-#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 97
+#define AMCG_CLOSED_LOOP_LINKS_OFFSET 71
+#define AMCG_CLOSED_LOOP_ROTORS_OFFSET 101
+#define AMCG_CLOSED_LOOP_DRAG_OFFSET 108
 /* The gains, each controller's, follow the blocks above. */
-#define AMCG_CLOSED_LOOP_GAINS_OFFSET 104
+#define AMCG_CLOSED_LOOP_GAINS_OFFSET 115
 
 /* Controller 'paper' (derive/controllers/paper.py): its gains and states, by name. */
 #define AMCG_N_GAINS 8
@@ -269,7 +283,7 @@ extern "C" {
 #define AMCG_GAINS_eps 5
 #define AMCG_GAINS_k_P 6
 #define AMCG_GAINS_k_D 7
-#define AMCG_N_CLOSED_LOOP_PARAMS 112
+#define AMCG_N_CLOSED_LOOP_PARAMS 123
 #define AMCG_N_CONTROLLER_STATE 0
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
@@ -292,24 +306,24 @@ void amcg_truth_plant_rhs(const double x[22], const double u[7], const double w[
 void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[1]);
 /* The quintic saturation function and its derivative. */
 void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
-/* Reference r(t) and wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_signals(const double t[1], const double params[112], double r[13], double w[9]);
+/* Reference r(t) and the paper's wind w(t) from the closed-loop parameter vector (for external loops). */
+void amcg_signals(const double t[1], const double params[123], double r[13], double w[9]);
 /* Controller 'paper' with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[112], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[123], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -317,19 +331,19 @@ void amcg_cl_jacobian_quadratic(const double x[18], const double r[13], const do
 /* Controller 'paper' with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[112], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[123], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[112], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[112], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

@@ -23,11 +23,12 @@ def phi_v(omega, sigma, length):
     return sigma**2 * (length / (math.pi * V)) * (1 + 3 * x) / (1 + x) ** 2
 
 
-@pytest.mark.parametrize("component, spectrum", [("longitudinal", phi_u), ("transverse", phi_v)])
+@pytest.mark.parametrize("component, spectrum", [(0, phi_u), (1, phi_v), (2, phi_v)])
 def test_the_turbulence_has_the_dryden_spectrum_and_variance(component, spectrum):
+    """u, v and w of air.turbulence, with the mean wind along x, against MIL-F-8785C's spectra."""
     sigma, length = 1.3, 10.0  # tau = L / V = 2 s
-    forming = getattr(air.FormingFilter, component)(sigma, length, V, H)
-    x = forming.sample(N, np.random.default_rng(7))
+    sigmas = np.eye(3)[component] * sigma
+    x = air.turbulence(sigmas, np.full(3, length), V, 0.0, H, N, np.random.default_rng(7))[:, component]
     tau = length / V
     # The sample variance of a process correlated over about tau: relative spread sqrt(2 tau / T).
     spread = math.sqrt(2 * 2 * tau / (N * H))
@@ -74,15 +75,14 @@ def test_the_gust_is_one_minus_cosine():
 def test_low_altitude_intensities_and_scales():
     """At 30 m (98.4 ft), moderate: W20 = 30 kt, sigma_w = 3 kt; the horizontal ones and the scales
     by the handbook's formulas in feet."""
-    sigma, length = air.low_altitude("moderate", 30.0)
+    sigma, length = air.low_altitude(air.SEVERITY_W20["moderate"], 30.0)
     h = 30.0 / 0.3048
     sw = 3.0 * 1852 / 3600
     assert sigma[2] == pytest.approx(sw)
     assert sigma[0] == sigma[1] == pytest.approx(sw / (0.177 + 0.000823 * h) ** 0.4)
     assert length[0] == length[1] == pytest.approx(h / (0.177 + 0.000823 * h) ** 1.2 * 0.3048)
     assert length[2] == pytest.approx(30.0)
-    assert air.low_altitude("severe", 30.0)[0][2] == pytest.approx(1.5 * sw)
+    assert air.low_altitude(air.SEVERITY_W20["severe"], 30.0)[0][2] == pytest.approx(1.5 * sw)
+    assert air.SEVERITY_W20["light"] == pytest.approx(15 * 1852 / 3600)
     with pytest.raises(ValueError, match="outside the low-altitude model"):
-        air.low_altitude("light", 1000.0)
-    with pytest.raises(ValueError, match="severity must be one of"):
-        air.low_altitude("gale", 30.0)
+        air.low_altitude(air.SEVERITY_W20["light"], 1000.0)

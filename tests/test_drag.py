@@ -38,7 +38,9 @@ def test_the_vehicle_and_point_drag_are_the_formula(rng):
         got = np.array(f(R, p_dot, air_v, thrust, k, c)).ravel()
         assert np.allclose(got, hand_vehicle_drag(R, p_dot, air_v, thrust, k, c), rtol=1e-13, atol=1e-13)
         point = np.array(g(p_dot, air_v, c)).ravel()
-        assert np.allclose(point, -c * (p_dot - air_v) * np.abs(p_dot - air_v), rtol=1e-14, atol=1e-14)
+        v_r = [p_dot[i] - air_v[i] for i in range(3)]
+        speed = math.sqrt(sum(v * v for v in v_r))
+        assert np.allclose(point, [-c[i] * speed * v_r[i] for i in range(3)], rtol=1e-14, atol=1e-14)
 
 
 def test_at_rest_in_a_steady_wind_and_moving_with_the_air():

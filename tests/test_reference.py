@@ -37,7 +37,9 @@ PARSED = {
     "[limits]": {f.name for f in fields(am.Limits)},
     "[reference]": {"p_e0", "p", "psi", "sines"},
     "[[reference.sines]]": {f.name for f in fields(am.scenario.Sine)} - {"where"},
-    "[wind]": {f.name for f in fields(am.scenario.Wind)},
+    "[wind]": {f.name for f in fields(am.scenario.Wind)} | {"severity"},
+    "[[wind.gusts]]": {"start", "duration", "amplitude", "direction"},
+    "[plant.drag]": {f.name for f in fields(am.scenario.Drag)},
     "[initial]": set(STATE_BLOCKS) | {"seed", "spread"},
     "[simulation]": {f.name for f in fields(am.scenario.Simulation)},
     "[plant.links]": {f.name for f in fields(am.scenario.Links)},
@@ -46,8 +48,9 @@ PARSED = {
     "[uncertainty]": set(),  # dotted paths, not keys: the grammar of docs/campaigns.md
     "[requirements]": set(am.simulation.METRICS),
 }
-# The truth plant's tables are checked on the scenario that has them.
+# The truth plant's tables, and the air's, are checked on the scenario that has them.
 TRUTH_TABLES = {"plant.links": ("plant", "links"), "rotors": ("rotors",), "sensing": ("sensing",)}
+AIR_TABLES = {"plant.drag": ("plant", "drag")}
 
 
 def test_every_key_of_every_table_is_on_the_page():
@@ -63,18 +66,20 @@ SECTION_TABLES = {'[gains] of controller "integral"': ("gains", "integral.toml")
 
 def _document(table: str, section: str = ""):
     name = "truth.toml" if table in TRUTH_TABLES else SECTION_TABLES.get(section, ("", "default.toml"))[1]
+    name = "turbulence.toml" if table in AIR_TABLES else name
     return tomllib.loads((ROOT / "scenarios" / name).read_text())
 
 
 def _table(doc: dict, table: str) -> dict:
-    for part in TRUTH_TABLES.get(table, (table,)):
+    for part in {**TRUTH_TABLES, **AIR_TABLES}.get(table, (table,)):
         doc = doc[part]
     return doc
 
 
 def _cases():
     for section, rows in page_tables().items():
-        if section in ("top level", "[controller_model]", "[[reference.sines]]", "[uncertainty]", "[requirements]"):
+        skipped = ("top level", "[controller_model]", "[[reference.sines]]", "[[wind.gusts]]", "[uncertainty]")
+        if section in skipped + ("[requirements]",):
             continue
         table = SECTION_TABLES.get(section, (section.strip("[]"),))[0]
         for key, row in rows.items():
@@ -103,6 +108,7 @@ def test_required_keys_and_defaults_match_the_parser(table, key, default, sectio
         "plant.links": s.links,
         "rotors": s.rotors,
         "sensing": s.sensing,
+        "plant.drag": s.drag,
     }[table]
     if table == "initial" and key in STATE_BLOCKS:
         i = STATE_BLOCKS.index(key)
@@ -142,11 +148,14 @@ def test_the_units_the_figures_print_are_the_page_s():
         "links": "[plant.links]",
         "rotors": "[rotors]",
         "sensing": "[sensing]",
+        "drag": "[plant.drag]",
     }
     for table, units in UNITS.items():
         for key, unit in units.items():
             if table == "reference":
                 section = "[[reference.sines]]" if key in ("amplitude", "frequency", "phase") else "[reference]"
+            elif table == "wind" and key in PARSED["[[wind.gusts]]"]:
+                section = "[[wind.gusts]]"
             else:
                 section = sections[table]
             rows = dict(page[section])

@@ -584,11 +584,12 @@ static PyObject *struct_dict(const field *fields, const void *base) {
  * Returns the new state dict. */
 static PyObject *py_simulate(PyObject *self, PyObject *args) {
   int rk4_index, rhs_index, ok = 1, measured;
-  PyObject *config_obj, *state_obj, *params_obj, *x_obj, *outs, *sensing_obj;
+  PyObject *config_obj, *state_obj, *params_obj, *x_obj, *outs, *sensing_obj, *air_obj = Py_None;
   amcg_sim_config cfg;
   amcg_sim_state st;
   amcg_sim_output out;
   amcg_sim_sensing sensing;
+  amcg_sim_air air;
   buffers b;
   const double *params;
   const amcg_function *rk4, *rhs;
@@ -600,8 +601,8 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   memset(&cfg, 0, sizeof cfg);
   memset(&st, 0, sizeof st);
   memset(&sensing, 0, sizeof sensing);
-  if (!PyArg_ParseTuple(args, "iiOOOOnO!O", &rk4_index, &rhs_index, &config_obj, &params_obj, &x_obj, &state_obj,
-                        &cap, &PyTuple_Type, &outs, &sensing_obj))
+  if (!PyArg_ParseTuple(args, "iiOOOOnO!O|O", &rk4_index, &rhs_index, &config_obj, &params_obj, &x_obj, &state_obj,
+                        &cap, &PyTuple_Type, &outs, &sensing_obj, &air_obj))
     return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config") || !fill_struct(state_obj, state_fields, &st, "state"))
     return NULL;
@@ -650,6 +651,17 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
     if (len == 0 || len % AMCG_N_STATE != 0) { PyErr_SetString(PyExc_ValueError, "history rows of 18"); goto fail; }
     sensing.delay = (long)(len / AMCG_N_STATE) - 1;
   }
+  if (air_obj != Py_None) {
+    /* The air's rows: one per step of the run, the last step's included. */
+    if (cfg.method != AMCG_RK4) { PyErr_SetString(PyExc_ValueError, "the air is held over RK4 steps only"); goto fail; }
+    air.rows = get_doubles(&b, air_obj, 0, &len);
+    if (!air.rows) goto fail;
+    air.n = (long)(len / 3);
+    if (len % 3 != 0 || air.n < cfg.n_steps + 1) {
+      PyErr_Format(PyExc_ValueError, "air must hold %ld rows of 3 (a row per step)", cfg.n_steps + 1);
+      goto fail;
+    }
+  }
   out.capacity = (long)cap;
   out.t = optional_out(&b, PyTuple_GET_ITEM(outs, 0), cap, &ok);
   out.x = optional_out(&b, PyTuple_GET_ITEM(outs, 1), cap * AMCG_N_STATE, &ok);
@@ -664,7 +676,8 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   if (!ok) goto fail;
   memcpy(st.x, x, sizeof(double) * (size_t)n_state);
   Py_BEGIN_ALLOW_THREADS
-  amcg_simulate(rk4, rhs, &cfg, params, sensing_obj != Py_None ? &sensing : NULL, &st, &out);
+  amcg_simulate(rk4, rhs, &cfg, params, sensing_obj != Py_None ? &sensing : NULL, air_obj != Py_None ? &air : NULL,
+                &st, &out);
   Py_END_ALLOW_THREADS
   memcpy(x, st.x, sizeof(double) * (size_t)n_state);
   release(&b);
@@ -823,7 +836,7 @@ static amcg_entry lane_entry(const amcg_lane_core *core, const char *qualified) 
 static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   int lanes, k, n_cores;
   const char *name;
-  PyObject *config_obj, *params_obj, *x0_obj, *x_out_obj, *stop_obj = NULL, *out = NULL;
+  PyObject *config_obj, *params_obj, *x0_obj, *x_out_obj, *stop_obj = NULL, *air_obj = NULL, *out = NULL;
   amcg_sim_config cfg;
   amcg_lane_core cores[2], *core = NULL;
   amcg_entry entry = NULL;
@@ -831,13 +844,14 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
   int n_x, n_p;
   amcg_sim_state *states;
   buffers b;
-  const double *params, *x0;
+  const double *params, *x0, *air = NULL;
   double *x_out, *stop = NULL;
-  Py_ssize_t n_params, n_x0, n_x_out, n, n_stop;
+  Py_ssize_t n_params, n_x0, n_x_out, n, n_stop, n_air = 0;
   (void)self;
   b.count = 0;
   memset(&cfg, 0, sizeof cfg);
-  if (!PyArg_ParseTuple(args, "isOOOO|O", &lanes, &name, &config_obj, &params_obj, &x0_obj, &x_out_obj, &stop_obj))
+  if (!PyArg_ParseTuple(args, "isOOOO|OO", &lanes, &name, &config_obj, &params_obj, &x0_obj, &x_out_obj, &stop_obj,
+                        &air_obj))
     return NULL;
   if (!fill_struct(config_obj, config_fields, &cfg, "config")) return NULL;
   if (cfg.method != AMCG_RK4) return PyErr_Format(PyExc_ValueError, "the lane core runs RK4 only");
@@ -864,10 +878,18 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
     PyErr_SetString(PyExc_ValueError, "params and x0 must hold the same runs");
     goto done;
   }
+  if (air_obj && air_obj != Py_None) {
+    air = get_doubles(&b, air_obj, 0, &n_air);
+    if (!air) goto done;
+    if (n_air != n * 3 * (cfg.n_steps + 1)) {
+      PyErr_Format(PyExc_ValueError, "air must hold %ld rows of 3 per run (a row per step)", cfg.n_steps + 1);
+      goto done;
+    }
+  }
   states = PyMem_Calloc((size_t)(n > 0 ? n : 1), sizeof *states);
   if (!states) { PyErr_NoMemory(); goto done; }
   Py_BEGIN_ALLOW_THREADS
-  core->run(entry, n_x, n_p, &cfg, (long)n, params, x0, states, stop);
+  core->run(entry, n_x, n_p, &cfg, (long)n, params, x0, air, states, stop);
   Py_END_ALLOW_THREADS
   out = PyList_New(n);
   for (k = 0; out && k < n; ++k) {
@@ -880,6 +902,44 @@ static PyObject *py_simulate_lanes(PyObject *self, PyObject *args) {
 done:
   release(&b);
   return out;
+}
+
+/* linear_recursion(F, G, x, noise, out): x_{k+1} = F x_k + G e_k over the rows e_k of noise (n
+ * values each), out's row k set to x_k and x left at the last x_{k+1}: the forming filters of
+ * the air's turbulence (aerialmanip_cg/air.py), F and G row-major n x n, n at most 8. */
+static PyObject *py_linear_recursion(PyObject *self, PyObject *args) {
+  PyObject *F_obj, *G_obj, *x_obj, *e_obj, *out_obj;
+  const double *F, *G, *e;
+  double *x, *out, next[8];
+  Py_ssize_t nF, nG, n, ne, nout, k, rows, i, j;
+  buffers b;
+  (void)self;
+  b.count = 0;
+  if (!PyArg_ParseTuple(args, "OOOOO", &F_obj, &G_obj, &x_obj, &e_obj, &out_obj)) return NULL;
+  F = get_doubles(&b, F_obj, 0, &nF);
+  G = F ? get_doubles(&b, G_obj, 0, &nG) : NULL;
+  x = G ? get_doubles(&b, x_obj, 1, &n) : NULL;
+  e = x ? get_doubles(&b, e_obj, 0, &ne) : NULL;
+  out = e ? get_doubles(&b, out_obj, 1, &nout) : NULL;
+  if (!out) { release(&b); return NULL; }
+  if (n < 1 || n > 8 || nF != n * n || nG != n * n || ne % n != 0 || nout != ne) {
+    release(&b);
+    return PyErr_Format(PyExc_ValueError, "linear_recursion: F, G n x n (n <= 8), noise and out rows of n");
+  }
+  rows = ne / n;
+  Py_BEGIN_ALLOW_THREADS
+  for (k = 0; k < rows; ++k) {
+    for (i = 0; i < n; ++i) out[k * n + i] = x[i];
+    for (i = 0; i < n; ++i) {
+      double v = 0.0;
+      for (j = 0; j < n; ++j) v += F[i * n + j] * x[j] + G[i * n + j] * e[k * n + j];
+      next[i] = v;
+    }
+    for (i = 0; i < n; ++i) x[i] = next[i];
+  }
+  Py_END_ALLOW_THREADS
+  release(&b);
+  Py_RETURN_NONE;
 }
 
 /* start_state(t0, h0) -> a fresh state dict (amcg_sim_start); the state vector is passed apart. */
@@ -957,6 +1017,7 @@ static PyMethodDef methods[] = {
     {"visit", py_visit, METH_VARARGS, "One point of a run driven from outside, judged and counted as the driver does."},
     {"lane_cores", py_lane_cores, METH_NOARGS, "The lane cores this build and CPU run: (isa, lanes, names)."},
     {"simulate_lanes", py_simulate_lanes, METH_VARARGS, "Many RK4 runs for their metrics on a lane core."},
+    {"linear_recursion", py_linear_recursion, METH_VARARGS, "x_{k+1} = F x_k + G e_k over rows of noise."},
     {"statuses", py_statuses, METH_NOARGS, "Names of the driver's status codes, by code."},
     {"guards", py_guards, METH_NOARGS, "The status of each guard, in the order of the guard margins (margin_<status>)."},
     {"methods", py_methods, METH_NOARGS, "Names of the integrators, by code."},

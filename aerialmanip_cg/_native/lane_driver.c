@@ -41,6 +41,13 @@ static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const doub
   for (g = 0; g < AMCG_N_GUARDS; ++g) a->guard_margins[g][l] = INFINITY;
 }
 
+/* Lane l's held air of this step (amcg_hold_air). */
+static void hold_air(lanes *a, int l, const double *row) {
+  a->params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_x][l] = row[0];
+  a->params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_y][l] = row[1];
+  a->params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_z][l] = row[2];
+}
+
 /* Lane l's run as the scalar driver leaves it. */
 static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
   int i, g;
@@ -118,8 +125,8 @@ static void settle(lanes *a, const amcg_sim_config *cfg, const int *verdict, con
 }
 
 void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, int n_x, int n_params, const amcg_sim_config *cfg, long n_runs,
-                                        const double *params, const double *x0, amcg_sim_state *out,
-                                        const volatile double *stop) {
+                                        const double *params, const double *x0, const double *air,
+                                        amcg_sim_state *out, const volatile double *stop) {
   lanes a;
   long run_of[L], next = 0, calls = 0, k;
   int verdict[L], busy[L], l, i, active = 0;
@@ -147,6 +154,7 @@ void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, int n_x, int n_params, 
       return;
     }
     LANES(l) a.t[0][l] = cfg->t_origin + a.step[l] * cfg->h;
+    if (air) LANES(l) hold_air(&a, l, air + 3 * ((run_of[l] >= 0 ? run_of[l] : 0) * (cfg->n_steps + 1) + (long)a.step[l]));
     step(in, res);
     LANES(l) busy[l] = run_of[l] >= 0;
     guard(&a, cfg, verdict);

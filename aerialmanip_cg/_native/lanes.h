@@ -13,13 +13,13 @@
 
 /* Runs n_runs runs from t_origin for cfg->n_steps RK4 steps of cfg->h (RK4 only) of the step
  * function with n_x states and n_params parameters (its pair's), run k with params + k * n_params
- * and x0 + k * n_x; final states (code, step, t, counts, metrics, x) in out[k]. A lane whose run ends takes the next run, in order. Each run's
+ * and x0 + k * n_x, and air NULL or run k's air (amcg_sim_air) at air + k * 3 * (n_steps + 1); final states (code, step, t, counts, metrics, x) in out[k]. A lane whose run ends takes the next run, in order. Each run's
  * result is the one it would have in any lane, next to any other runs.
  * stop (NULL: never) is read every AMCG_LANE_STOP_EVERY steps; once it is nonzero, every run not
  * finished ends with code AMCG_PAUSED: another thread can end a long batch promptly. */
 #define AMCG_LANE_STOP_EVERY 256
 typedef void (*amcg_lane_runner)(amcg_entry step, int n_x, int n_params, const amcg_sim_config *cfg, long n_runs,
-                                 const double *params, const double *x0, amcg_sim_state *out,
+                                 const double *params, const double *x0, const double *air, amcg_sim_state *out,
                                  const volatile double *stop);
 
 typedef struct {
@@ -33,7 +33,7 @@ typedef struct {
 #ifdef AMCG_LANE_BUILD
 #define AMCG_LANE_DECLARE(sfx)                                                                          \
   void amcg_simulate_lanes_##sfx(amcg_entry, int, int, const amcg_sim_config *, long, const double *,       \
-                                 const double *, amcg_sim_state *, const volatile double *);            \
+                                 const double *, const double *, amcg_sim_state *, const volatile double *); \
   extern const amcg_lane_pair amcg_lane_pairs_##sfx[];                                                  \
   extern const int amcg_n_lane_pairs_##sfx;
 AMCG_LANE_DECLARE(avx512)

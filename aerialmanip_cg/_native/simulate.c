@@ -144,8 +144,9 @@ static int measure(const amcg_sim_sensing *m, const amcg_sim_state *st, double *
 }
 
 static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const double *params,
-                    const amcg_sim_sensing *sensing, amcg_sim_state *st, amcg_sim_output *out) {
-  double x_next[AMCG_MAX_STATE];
+                    const amcg_sim_sensing *sensing, const amcg_sim_air *air, amcg_sim_state *st,
+                    amcg_sim_output *out) {
+  double x_next[AMCG_MAX_STATE], held[AMCG_MAX_CLOSED_LOOP_PARAMS];
   signals s;
   double *res[7];
   const double *arg[5];
@@ -153,7 +154,9 @@ static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const 
   int n = 0;
   arg[n++] = &st->t; arg[n++] = &cfg->h; arg[n++] = st->x;
   if (k.measured) arg[n++] = s.y;
-  arg[n] = params;
+  /* With air the step reads a copy of params whose held-air entries change every step. */
+  if (air) memcpy(held, params, sizeof(double) * (size_t)rk4->in_sizes[rk4->n_in - 1]);
+  arg[n] = air ? held : params;
   res[0] = x_next; res[1] = s.u; res[2] = s.w; res[3] = s.r; res[4] = s.diag;
   res[5] = s.rotor_command; res[6] = &s.saturated;
   /* Without sensing the controller sees the state: y is the state itself. */
@@ -164,6 +167,7 @@ static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const 
     } else {
       memcpy(s.y, st->x, sizeof s.y);
     }
+    if (air) amcg_hold_air(held, air->rows + 3 * st->step);
     rk4->entry(arg, res);
     if (visit(cfg, params, st, out, &s, st->step >= cfg->n_steps, k.truth, k.n_c)) return;
     memcpy(st->x, x_next, sizeof(double) * k.n_state);
@@ -234,13 +238,13 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
 }
 
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
-                   const double *params, const amcg_sim_sensing *sensing, amcg_sim_state *state,
-                   amcg_sim_output *out) {
+                   const double *params, const amcg_sim_sensing *sensing, const amcg_sim_air *air,
+                   amcg_sim_state *state, amcg_sim_output *out) {
   state->rows = 0;
   state->visits = 0;
   state->code = AMCG_RUNNING;
   if (cfg->method == AMCG_RK4)
-    run_rk4(rk4, cfg, params, sensing, state, out);
+    run_rk4(rk4, cfg, params, sensing, air, state, out);
   else
     run_bs23(rhs, cfg, params, state, out);
 }

@@ -101,6 +101,21 @@ typedef struct {
   double *history;
 } amcg_sim_sensing;
 
+/* The air's velocity at the vehicle (m/s, inertial; [wind] model = "dryden"): row k (3 values) is
+ * held over step k, written into the parameter vector's wind entries air_x, air_y, air_z
+ * (derive/layout.py HELD_AIR) before the step. rows covers every step of the run. */
+typedef struct {
+  const double *rows;
+  long n;
+} amcg_sim_air;
+
+/* params with step's held air written in (the entries AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_*). */
+static inline void amcg_hold_air(double *params, const double *row) {
+  params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_x] = row[0];
+  params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_y] = row[1];
+  params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_z] = row[2];
+}
+
 /* The signals of one step function evaluation, at the start of the step. */
 typedef struct {
   double u[AMCG_N_INPUT], w[AMCG_N_DISTURBANCE], r[AMCG_N_REFERENCE], diag[AMCG_N_DIAGNOSTICS];
@@ -142,9 +157,10 @@ void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_
 /* A fresh state at (t0, x0): metrics empty, the first point pending. */
 void amcg_sim_start(amcg_sim_state *state, double t0, const double *x0, double h0);
 
-/* sensing: NULL (the controller sees the state), or the measurement of a step function that takes y. */
+/* sensing: NULL (the controller sees the state), or the measurement of a step function that takes y.
+ * air: NULL (params as given), or the air held over each step (RK4 only). */
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
-                   const double *params, const amcg_sim_sensing *sensing, amcg_sim_state *state,
-                   amcg_sim_output *out);
+                   const double *params, const amcg_sim_sensing *sensing, const amcg_sim_air *air,
+                   amcg_sim_state *state, amcg_sim_output *out);
 
 #endif

@@ -76,6 +76,11 @@ def run(
         raise ScenarioError(
             'pil samples the controller at every RK4 step: the scenario needs [simulation] integrator = "rk4"'
         )
+    if scenario.wind.air:
+        raise ScenarioError(
+            'pil flies the paper\'s wind: [wind] model = "dryden" (the air\'s drag, a function of the state) '
+            "is not in its loop yet; fly it with simulate"
+        )
     required = parse_requirements(dict(scenario.requirements), f"{scenario.source or scenario.name}: [requirements]")
     real = "double" if double else "float"
     with tempfile.TemporaryDirectory(prefix="aerialmanip-cg-pil-") as tmp:
