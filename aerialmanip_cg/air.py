@@ -76,34 +76,36 @@ class FormingFilter:
     @staticmethod
     def transverse(sigma: float, length: float, speed: float, h: float) -> "FormingFilter":
         """Phi_v (and Phi_w): sigma sqrt(tau) (1 + sqrt(3) tau s) / (1 + tau s)^2 on unit white noise,
-        tau = L / V, in the state (x, x') of (tau s + 1)^2 x = noise."""
+        tau = L / V, in the state (x, x') of (tau s + 1)^2 x = noise: x' = A x + B noise with
+        A = [[0, 1], [-a^2, -2 a]], B = (0, b), a = 1/tau, b = 1/tau^2. Its stationary covariance,
+        from A P + P A^T + B B^T = 0, is P = diag(b^2 / (4 a^3), b^2 / (4 a)); e^(A h) of the
+        double pole -a is e^(-a h) [[1 + a h, h], [-a^2 h, 1 - a h]]. All in closed form: a
+        verdict builds these once a run."""
         tau = length / speed
-        A = np.array([[0.0, 1.0], [-1.0 / tau**2, -2.0 / tau]])
-        B = np.array([0.0, 1.0 / tau**2])
-        # The stationary covariance: A P + P A^T + B B^T = 0, three unknowns of a symmetric P.
-        lhs = np.array([[2 * A[0, 0], 2 * A[0, 1], 0.0],
-                        [A[1, 0], A[0, 0] + A[1, 1], A[0, 1]],
-                        [0.0, 2 * A[1, 0], 2 * A[1, 1]]])  # fmt: skip
-        p11, p12, p22 = np.linalg.solve(lhs, -np.array([B[0] ** 2, B[0] * B[1], B[1] ** 2]))
-        P = np.array([[p11, p12], [p12, p22]])
-        # e^(A h) of the double pole -1/tau, in closed form.
+        a, b = 1.0 / tau, 1.0 / tau**2
+        P = np.diag([b * b / (4 * a**3), b * b / (4 * a)])
         r = h / tau
         F = math.exp(-r) * np.array([[1.0 + r, h], [-r / tau, 1.0 - r]])
         Q = P - F @ P @ F.T
-        G = np.linalg.cholesky(Q + 1e-300 * np.eye(2))
+        # The Cholesky factor of the 2 x 2 Q, written out (Q's last digits may make it semidefinite).
+        g11 = math.sqrt(max(Q[0, 0], 0.0))
+        g21 = Q[1, 0] / g11 if g11 > 0 else 0.0
+        G = np.array([[g11, 0.0], [g21, math.sqrt(max(Q[1, 1] - g21 * g21, 0.0))]])
         c = sigma * math.sqrt(tau) * np.array([1.0, math.sqrt(3.0) * tau])
         return FormingFilter(F, G, c, P)
 
-    def sample(self, x: np.ndarray, noise: np.ndarray) -> np.ndarray:
-        """The velocity at each step driven by noise (n, state size; standard normal), from the
-        state x (drawn from the stationary law: stationary_state)."""
-        states = np.empty_like(noise)
-        _core.linear_recursion(np.ascontiguousarray(self.F), np.ascontiguousarray(self.G), x.copy(), noise, states)
-        return states @ self.c
-
     def stationary_state(self, z: np.ndarray) -> np.ndarray:
-        """A state of the stationary law from standard normal z."""
-        return np.linalg.cholesky(self.P + 1e-300 * np.eye(len(self.c))) @ z
+        """A state of the stationary law from standard normal z (P is diagonal)."""
+        return np.sqrt(np.diag(self.P)) * z
+
+
+def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
+    n = sum(b.shape[0] for b in blocks)
+    out, k = np.zeros((n, n)), 0
+    for b in blocks:
+        out[k : k + b.shape[0], k : k + b.shape[0]] = b
+        k += b.shape[0]
+    return out
 
 
 def turbulence(
@@ -111,27 +113,31 @@ def turbulence(
 ) -> np.ndarray:
     """(n, 3) turbulence velocities (m/s, inertial frame, z up), one row every h: u along the mean
     wind's direction (rad, the direction the air moves toward), v across it, horizontal, w vertical.
-    A component of zero sigma is zero. Row k's draws do not depend on n."""
+    The three forming filters run as one system of five states; a component of zero sigma is zero.
+    One standard normal row a step for the five, after one for the initial states: a longer run of
+    the same seed extends a shorter one's air."""
     if not speed > 0:
         raise ValueError(f"Dryden turbulence needs a positive mean speed (Taylor's hypothesis), got {speed!r}")
-    # One standard normal row per step for all five filter states, after one for the initial
-    # states: a longer run of the same seed extends a shorter one's air.
     filters = [
         form(sigma[k], length[k], speed, h)
         for k, form in enumerate((FormingFilter.longitudinal, FormingFilter.transverse, FormingFilter.transverse))
     ]
     start = rng.standard_normal(5)
     noise = rng.standard_normal((n, 5))
-    parts, column = [], 0
-    for k, f in enumerate(filters):
+    x, column = np.empty(5), 0
+    for f in filters:
         m = len(f.c)
-        part = slice(column, column + m)
-        x = f.stationary_state(start[part])
-        parts.append(f.sample(x, np.ascontiguousarray(noise[:, part])) if sigma[k] > 0 else np.zeros(n))
+        x[column : column + m] = f.stationary_state(start[column : column + m])
         column += m
-    u, v, w = parts
+    states = np.empty((n, 5))
+    F, G = _block_diagonal([f.F for f in filters]), _block_diagonal([f.G for f in filters])
+    _core.linear_recursion(F, G, x, noise, states)
+    # The outputs (u, v, w) of the states, turned from the mean wind's axes into the inertial ones.
     c, s = math.cos(direction), math.sin(direction)
-    return np.column_stack([c * u - s * v, s * u + c * v, w])
+    turn = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    output = np.zeros((5, 3))
+    output[0, 0], output[1:3, 1], output[3:5, 2] = filters[0].c[0], filters[1].c, filters[2].c
+    return states @ (output @ turn)
 
 
 def horizontal(speed: float, direction: float) -> np.ndarray:
@@ -149,12 +155,18 @@ class Gust:
     direction: float
 
     def at(self, t: np.ndarray) -> np.ndarray:
-        """The gust's air velocity (m/s, inertial) at the times t, (len(t), 3)."""
-        t = np.asarray(t, dtype=float)
-        phase = (t - self.start) / self.duration
-        on = (phase >= 0.0) & (phase <= 1.0)
-        speed = np.where(on, self.amplitude / 2.0 * (1.0 - np.cos(2.0 * np.pi * phase)), 0.0)
-        return np.column_stack([speed * math.cos(self.direction), speed * math.sin(self.direction), 0.0 * speed])
+        """The gust's air velocity (m/s, inertial) at the increasing times t, (len(t), 3)."""
+        out = np.zeros((np.size(t), 3))
+        self.add_to(out, np.asarray(t, dtype=float))
+        return out
+
+    def add_to(self, air: np.ndarray, t: np.ndarray) -> None:
+        """air (a row per time of the increasing t) plus the gust, computed over its interval only."""
+        first = np.searchsorted(t, self.start, side="left")
+        last = np.searchsorted(t, self.start + self.duration, side="right")
+        phase = (t[first:last] - self.start) / self.duration
+        speed = self.amplitude / 2.0 * (1.0 - np.cos(2.0 * np.pi * phase))
+        air[first:last] += speed[:, None] * horizontal(1.0, self.direction)
 
 
 def rows(
@@ -173,5 +185,5 @@ def rows(
     if turbulence_scales is not None:
         air += turbulence(*turbulence_scales, mean_speed, mean_direction, h, n, rng)
     for gust in gusts:
-        air += gust.at(t)
+        gust.add_to(air, t)
     return air

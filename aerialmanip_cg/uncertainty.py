@@ -13,6 +13,7 @@ step, simulate.h) and its requirements' margins, each normalized by its own thre
 negative iff the run fails.
 """
 
+import copy
 import math
 import re
 from dataclasses import dataclass, replace
@@ -361,12 +362,23 @@ def run_seed(seed: int, run: int, stream: int) -> int:
 def with_noise_seed(scenario: Scenario, seed: int, run: int) -> Scenario:
     """scenario with run `run`'s own sensing noise seed (when it has [sensing]) and turbulence seed
     (in the air, from SeedSequence(seed, (run, AIR_STREAM)))."""
-    tables = {}
+    if scenario.sensing is None and not scenario.wind.air:
+        return scenario
+    # Only a seed changes, and run_seed's is valid: the copies keep their checked (and packed)
+    # tables rather than build and check every table again, a third of a verdict run's Python.
+    out = copy.copy(scenario)
     if scenario.sensing is not None:
-        tables["sensing"] = replace(scenario.sensing, seed=run_seed(seed, run, NOISE_STREAM))
+        object.__setattr__(out, "sensing", _reseeded(scenario.sensing, run_seed(seed, run, NOISE_STREAM)))
     if scenario.wind.air:
-        tables["wind"] = replace(scenario.wind, seed=run_seed(seed, run, AIR_STREAM))
-    return replace(scenario, **tables) if tables else scenario
+        object.__setattr__(out, "wind", _reseeded(scenario.wind, run_seed(seed, run, AIR_STREAM)))
+    return out
+
+
+def _reseeded(table, seed: int):
+    """A copy of a checked table with another seed (a non-negative 63-bit integer, run_seed's)."""
+    out = copy.copy(table)
+    object.__setattr__(out, "seed", seed)
+    return out
 
 
 def seeded(scenario: Scenario, seed: int, run: int) -> tuple[Scenario, np.ndarray]:

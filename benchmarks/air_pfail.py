@@ -22,7 +22,6 @@ def scenarios():
 
     air = am.load_scenario(ROOT / "scenarios" / "turbulence.toml")
     uncertainty = dict(air.uncertainty)
-    uncertainty["wind.mean_speed"] = {"distribution": "uniform", "low": 1.5, "high": 2.5}
     for design in ("default", "certified"):
         gains = am.load_scenario(design).gains
         for severity, w20 in SEVERITY_W20.items():
@@ -37,7 +36,8 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--runs", type=int, default=2000, help="Monte Carlo runs per case")
     args = parser.parse_args()
-    print("| design | severity | Monte Carlo: P(fail), 95 % interval (runs) | subset simulation: P(fail), 95 % interval (runs) |")
+    columns = ("design", "severity", "Monte Carlo: P(fail), 95 % interval (runs)", "subset simulation: the same")
+    print("| " + " | ".join(columns) + " |")
     print("|---|---|---|---|")
     for design, severity, s in scenarios():
         mc = estimate(s, method="mc", target_cov=1e-9, budget=args.runs, seed=1)

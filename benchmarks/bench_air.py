@@ -5,13 +5,18 @@
 - A 20 s run of scenarios/turbulence.toml (Dryden turbulence, gusts, drag) against the same
   vehicle's 20 s run in the paper's wind (scenarios/default.toml), on the scalar core and, for
   a batch of runs, on the lane core: the target is <= 1.3x.
-- A certificate (1,375 runs) of the turbulence scenario against today's of default.toml: the
-  target is <= 1.3x. Each run of the first draws its own turbulence and builds its Scenario (the
-  air is not packed), so the time of drawing the air and of the Scenarios is printed apart.
+- A certificate (1,375 runs) in the air against today's of default.toml: the target is <= 1.3x.
+  Each run in the air draws its own turbulence and builds its Scenario (the air is not packed).
+  Runs that fail stop early and cost less, so the air here is calm enough for every run to fly
+  its 20 s (turbulence.toml's drag and gusts, a 0.5 to 1 m/s mean wind, sigma a fifth of light's),
+  and the steps flown are printed beside the times.
 """
 
 import time
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -50,11 +55,17 @@ def main() -> None:
     print(f"20 s run, {lanes}-lane core ({batch} runs a batch): in the air {t_la:.2f} ms a run, in the paper's "
           f"wind {t_lp:.2f} ms: {t_la / t_lp:.2f}x (target <= 1.3x)")  # fmt: skip
 
+    calm_wind = replace(air.wind, w20=None, altitude=None, sigma=np.array([0.3, 0.3, 0.15]),
+                        length=np.array([67.4, 67.4, 10.0]))  # fmt: skip
+    uncertainty = {**air.uncertainty, "wind.mean_speed": {"distribution": "uniform", "low": 0.5, "high": 1.0}}
+    calm = replace(air, wind=calm_wind, uncertainty=uncertainty)
     t_cp = best_of(lambda: certify(paper), 3)
-    t_ca = best_of(lambda: certify(air), 3)
-    cert = certify(air)
+    t_ca = best_of(lambda: certify(calm), 3)
+    for name, s in (("in the air", calm), ("default.toml", paper)):
+        cert = certify(s)
+        print(f"  {name}: {cert.claim()}")
     print(f"certificate, 1,375 runs: in the air {t_ca:.2f} s, default.toml's {t_cp:.2f} s: {t_ca / t_cp:.2f}x "
-          f"(target <= 1.3x); {cert.claim()}")  # fmt: skip
+          "(target <= 1.3x)")
 
 
 if __name__ == "__main__":
