@@ -691,21 +691,26 @@ class Wind:
 @dataclass(frozen=True)
 class Drag:
     """[plant.drag]: the vehicle's rotor drag per newton of thrust (1/(m/s)) and body drag
-    (N s^2/m^2), per body axis, and the end-effector's (N s^2/m^2): derive/drag.py."""
+    (N s^2/m^2), per body axis, the end-effector's and each link's at its centre of mass
+    (N s^2/m^2, isotropic; the links' on the truth plant with [plant.links]): derive/drag.py,
+    derive/plant.py link_drag."""
 
     rotor: np.ndarray = field(default_factory=lambda: np.zeros(3))
     body: np.ndarray = field(default_factory=lambda: np.zeros(3))
     ee: float = 0.0
+    links: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self):
         w = "[plant.drag]"
         _set(self, "rotor", _array(w, "rotor", self.rotor, (3,), nonnegative=True))
         _set(self, "body", _array(w, "body", self.body, (3,), nonnegative=True))
         _set(self, "ee", _number(w, "ee", self.ee, nonnegative=True))
+        _set(self, "links", _array(w, "links", self.links, (3,), nonnegative=True))
 
     def values(self) -> dict[str, float]:
         out = {f"rotor_{a}": self.rotor[i] for i, a in enumerate(AXES)}
         out.update({f"body_{a}": self.body[i] for i, a in enumerate(AXES)})
+        out.update({f"link_{i + 1}": c for i, c in enumerate(self.links)})
         return {**out, "ee": self.ee}
 
 
@@ -862,6 +867,10 @@ class Scenario:
         if self.wind.air and self.drag is None:
             raise ScenarioError(
                 '[wind] model = "dryden" needs [plant.drag]: the air acts through the drag coefficients'
+            )
+        if self.drag is not None and np.any(self.drag.links > 0) and self.links is None:
+            raise ScenarioError(
+                "[plant.drag] 'links' is the drag of the truth plant's massive links: it needs [plant.links]"
             )
         if self.drag is not None and not self.wind.air:
             raise ScenarioError(

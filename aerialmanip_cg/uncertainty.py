@@ -91,7 +91,7 @@ UNITS = {
         "amplitude": "m/s",
         "direction": "rad",
     },
-    "drag": {"rotor": "1/(m/s) per N", "body": "N s^2/m^2", "ee": "N s^2/m^2"},
+    "drag": {"rotor": "1/(m/s) per N", "body": "N s^2/m^2", "ee": "N s^2/m^2", "links": "N s^2/m^2"},
     "reference": {"p_e0": "m", "p": "m", "psi": "rad", "amplitude": "m", "frequency": "Hz", "phase": "rad"},
     "links": {"mass": "kg", "com": "1", "inertia": "kg m^2"},
     "rotors": {"arm_length": "m", "torque_per_thrust": "m", "f_min": "N", "f_max": "N", "time_constant": "s"},

@@ -206,7 +206,7 @@ def rk4_step_sampled(
 
 # --- the truth plant: links, rotors and sensing the controller does not model -------------------
 
-PlantFunction = Callable[[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX], ca.SX]
+PlantFunction = Callable[[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX, ca.SX, ca.SX], ca.SX]
 
 
 @dataclass(frozen=True)
@@ -229,8 +229,9 @@ N_TRUTH = len(layout.TRUTH_STATE)
 
 
 def paper_plant(model: LagrangianModel) -> PlantFunction:
-    """The paper's model (4) as a plant function of (x, u, w, plant, links); links unused."""
-    return lambda x, u, w, plant, links: BoundModel(model, x, u, w, plant).rhs()
+    """The paper's model (4) as a plant function of (x, u, w, plant, links, air, link_drag); the
+    links and their drag unused."""
+    return lambda x, u, w, plant, links, air, link_drag: BoundModel(model, x, u, w, plant).rhs()
 
 
 def rotor_command(u: ca.SX, rotors_params: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -248,7 +249,9 @@ def truth_rhs(plant: PlantFunction, x: ca.SX, u: ca.SX, command: ca.SX, w: ca.SX
     thrust, tau = rotors.wrench(f, blocks["rotors"])
     on = rotors.enabled(blocks["rotors"])
     applied = ca.if_else(on, ca.vertcat(u[0:3], thrust, tau), u)
-    x_dot = plant(x[0:18], applied, w, blocks["plant"], blocks["links"])
+    air = ca.vertcat(*(blocks["wind"][layout.WIND.index(name)] for name in layout.HELD_AIR))
+    link_drag = ca.vertcat(*(blocks["drag"][layout.DRAG.index(name)] for name in layout.LINK_DRAG))
+    x_dot = plant(x[0:18], applied, w, blocks["plant"], blocks["links"], air, link_drag)
     return ca.vertcat(x_dot, ca.if_else(on, rotors.lag(f, command, blocks["rotors"]), 0))
 
 

@@ -180,8 +180,8 @@ def _truth_plant_functions(model: LagrangianModel, add, x: ca.SX, u: ca.SX, w: c
     add(
         "link_plant_rhs",
         {"x": x, "u": u, "w": w, "plant": plant, "links": links},
-        {"x_dot": links_fn(x, u, w, plant, links)},
-        "The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links).",
+        {"x_dot": links_fn(x, u, w, plant, links, ca.SX.zeros(3), ca.SX.zeros(3))},
+        "The simulated plant with massive links (derive/links.py) in still air: x_dot = f(x, u, w, plant, links).",
     )
     command, saturated = mix(u[3], u[4:7], rotors)
     add(
@@ -191,7 +191,9 @@ def _truth_plant_functions(model: LagrangianModel, add, x: ca.SX, u: ca.SX, w: c
         "The mixer: rotor thrust commands for (T, tau) = u[3:7], and 1 where it saturated.",
     )
     x_truth = ca.SX.sym("x", len(layout.TRUTH_STATE))
-    truth_blocks = {"plant": plant, "links": links, "rotors": rotors}
+    # Still air: the public truth plant takes w as given (the links' drag needs the air's velocity).
+    still = {"wind": ca.SX.zeros(len(layout.WIND)), "drag": ca.SX.zeros(len(layout.DRAG))}
+    truth_blocks = {"plant": plant, "links": links, "rotors": rotors, **still}
     command, saturated = rotor_command(u, rotors)
     add(
         "truth_plant_rhs",

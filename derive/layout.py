@@ -76,8 +76,10 @@ HELD_AIR = ("air_x", "air_y", "air_z")
 WIND = PAPER_WIND + ("air",) + HELD_AIR
 
 # Drag ([plant.drag]): the rotors' drag per newton of thrust (1/(m/s)) and the body's quadratic
-# drag (N s^2/m^2) per body axis, and the end-effector's quadratic drag (N s^2/m^2, isotropic).
-DRAG = tuple(f"{kind}_{axis}" for kind in ("rotor", "body") for axis in AXES) + ("ee",)
+# drag (N s^2/m^2) per body axis, the end-effector's quadratic drag and that of each link at its
+# centre of mass (N s^2/m^2, isotropic; the links' on the truth plant with [plant.links]).
+LINK_DRAG = tuple(f"link_{i}" for i in (1, 2, 3))
+DRAG = tuple(f"{kind}_{axis}" for kind in ("rotor", "body") for axis in AXES) + ("ee",) + LINK_DRAG
 
 # Diagnostics of the controller at one state: p_e, its velocity, cond J, |v_c| (= T_c of (18)), theta_c.
 DIAGNOSTICS = (

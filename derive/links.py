@@ -39,7 +39,9 @@ class BodyEnergy:
     v = R^T p_dot and omega the body velocities of the UAV: K(nu, q) does not depend on p or theta.
 
     power is that of every force (thrust, torques, wind, and gravity on each body), linear in nu,
-    so its gradient in nu is the generalized force. Symbolic in the model's x, u, w and plant
+    so its gradient in nu is the generalized force. centres are the body-frame velocities of the
+    links' own centres of mass, linear in nu: their Jacobians in nu are the partial velocities of a
+    force there (the air's drag, plant.link_drag). Symbolic in the model's x, u, w and plant
     symbols, in nu and in links (layout.LINKS).
     """
 
@@ -47,6 +49,7 @@ class BodyEnergy:
     links: sp.Matrix
     kinetic: sp.Expr
     power: sp.Expr
+    centres: tuple[sp.Matrix, ...]
 
 
 def link_frames(
@@ -130,12 +133,14 @@ def body_energy(model: LagrangianModel) -> BodyEnergy:
     lengths = {n: P(n) for n in LENGTHS}
     arm = model.description
     frames = link_frames(arm, q, lengths, s.p_b)
+    centres = []
     for i, ((R_i, joint, _), G_i) in enumerate(zip(frames, relative_rates(arm, q), strict=True), start=1):
         v_i = point_velocity(joint + R_i * centre(links, i))
         w_i = R_i.T * (omega + G_i * q_dot)
         kinetic += L(f"m_{i}") * v_i.dot(v_i) / 2 + (w_i.T * tensor(links, i) * w_i)[0] / 2
         power += (L(f"m_{i}") * gravity).dot(v_i)
-    return BodyEnergy(nu=nu, links=links, kinetic=kinetic, power=power)
+        centres.append(v_i)
+    return BodyEnergy(nu=nu, links=links, kinetic=kinetic, power=power, centres=tuple(centres))
 
 
 @dataclass(frozen=True)

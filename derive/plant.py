@@ -3,7 +3,9 @@
 BoundModel.rhs is the paper's model (4) in its structured form, the controller's model and the
 default simulated plant. link_plant is the simulated plant with massive links (links.py): Kane's
 equations written out (kane_plant, the form generated), checked against Hamel's equations formed
-by differentiating the energy (hamel_plant), and reducing to rhs with massless links.
+by differentiating the energy (hamel_plant), and reducing to rhs with massless links. Both take
+the air's drag on each link (link_drag) as a generalized force: x_dot = f(x, u, w, plant, links,
+air, link_drag).
 """
 
 import casadi as ca
@@ -11,6 +13,7 @@ import numpy as np
 import sympy as sp
 
 from derive import layout
+from derive.drag import point_drag
 from derive.dynamics import Kinematics, LagrangianModel, structured_accelerations
 from derive.links import Body, BodyEnergy, arm_bodies, body_energy
 from derive.sympy_to_casadi import Translator
@@ -98,21 +101,55 @@ def hamel_accelerations(kinetic: ca.SX, power: ca.SX, nu: ca.SX, q: ca.SX) -> ca
     return ca.ldl_solve(rhs, D, LT, perm)
 
 
-def hamel_plant(model: LagrangianModel, energy: BodyEnergy) -> ca.Function:
-    """x_dot = f(x, u, w, plant, links) of the UAV, the end-effector and three massive links:
-    Hamel's equations in nu = (R^T p_dot, Omega theta_dot, q_dot), then
-    p_ddot = R (v_dot + omega x v) and theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot)."""
-    x, u, w = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9)
-    plant, links = ca.SX.sym("plant", len(layout.PLANT)), ca.SX.sym("links", len(layout.LINKS))
+def link_drag(model: LagrangianModel, energy: BodyEnergy) -> ca.Function:
+    """Q(x, plant, links, air, c): the generalized force, in nu = (v, omega, q_dot), of the air's
+    drag on the links' centres of mass: the sum over links of J_i^T F_i, with v_i the centre's
+    body-frame velocity (linear in nu, BodyEnergy.centres), J_i = d v_i / d nu its partial
+    velocities (Kane's), and F_i = -c_i |v_r| v_r, v_r = v_i - R^T air (derive/drag.py's point drag
+    in the body frame, which it is isotropic enough not to mind)."""
+    x, plant = ca.SX.sym("x", 18), ca.SX.sym("plant", len(layout.PLANT))
+    links, air, c = ca.SX.sym("links", len(layout.LINKS)), ca.SX.sym("air", 3), ca.SX.sym("c", 3)
+    nu = ca.SX.sym("nu", 9)
+    extra = {energy.links[i]: links[i] for i in range(links.numel())}
+    extra.update({energy.nu[i]: nu[i] for i in range(9)})
+    bm = BoundModel(model, x, ca.SX.zeros(7), ca.SX.zeros(9), plant, extra)
+    k = bm.kinematics()
+    Q = ca.SX.zeros(9)
+    for i, centre in enumerate(energy.centres):
+        v_i = bm.sx(centre)
+        Q += ca.mtimes(ca.jacobian(v_i, nu).T, point_drag(v_i, ca.mtimes(k.R.T, air), c[i]))
+    nu_of_x = ca.vertcat(ca.mtimes(k.R.T, x[9:12]), ca.mtimes(k.Omega, x[12:15]), x[15:18])
+    return ca.Function("link_drag", [x, plant, links, air, c], [ca.substitute(Q, nu, nu_of_x)])
+
+
+def _plant_inputs() -> list[ca.SX]:
+    """The link plant's inputs (x, u, w, plant, links, air, link_drag) as symbols."""
+    return [
+        ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9), ca.SX.sym("plant", len(layout.PLANT)),
+        ca.SX.sym("links", len(layout.LINKS)), ca.SX.sym("air", 3), ca.SX.sym("link_drag", len(layout.LINK_DRAG)),
+    ]  # fmt: skip
+
+
+def hamel_plant(model: LagrangianModel, energy: BodyEnergy, drag: ca.Function) -> ca.Function:
+    """x_dot = f(x, u, w, plant, links, air, link_drag) of the UAV, the end-effector and three
+    massive links: Hamel's equations in nu = (R^T p_dot, Omega theta_dot, q_dot), the links' drag
+    (drag) among the generalized forces, then p_ddot = R (v_dot + omega x v) and
+    theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot)."""
+    args = _plant_inputs()
+    x, u, w, plant, links, air, c = args
     nu = ca.SX.sym("nu", 9)
     extra = {energy.links[i]: links[i] for i in range(links.numel())}
     extra.update({energy.nu[i]: nu[i] for i in range(9)})
     bm = BoundModel(model, x, u, w, plant, extra)
-    nu_dot = hamel_accelerations(bm.tr.expr(energy.kinetic), bm.tr.expr(energy.power), nu, x[6:9])
     k = bm.kinematics()
     v, omega = ca.mtimes(k.R.T, x[9:12]), ca.mtimes(k.Omega, x[12:15])
-    nu_dot = ca.substitute(nu_dot, nu, ca.vertcat(v, omega, x[15:18]))
-    return _plant_function("hamel_plant", k, [x, u, w, plant, links], nu_dot)
+    nu_of_x = ca.vertcat(v, omega, x[15:18])
+    # The drag's generalized force at the state x (not a function of the symbol nu): its power
+    # Q . nu has gradient Q, which Hamel's equations add to d(power)/d(nu).
+    power = bm.tr.expr(energy.power) + ca.dot(drag(x, plant, links, air, c), nu)
+    nu_dot = hamel_accelerations(bm.tr.expr(energy.kinetic), power, nu, x[6:9])
+    nu_dot = ca.substitute(nu_dot, nu, nu_of_x)
+    return _plant_function("hamel_plant", k, args, nu_dot)
 
 
 def _plant_function(name: str, k: Kinematics, args: list[ca.SX], nu_dot: ca.SX) -> ca.Function:
@@ -123,15 +160,16 @@ def _plant_function(name: str, k: Kinematics, args: list[ca.SX], nu_dot: ca.SX) 
     p_ddot = ca.mtimes(k.R, nu_dot[0:3] + ca.cross(omega, v))
     theta_ddot = ca.mtimes(k.Omega_inv, nu_dot[3:6] - k.Omega_dot_rates)
     x_dot = ca.vertcat(x[9:18], p_ddot, theta_ddot, nu_dot[6:9])
-    return ca.Function(name, args, [x_dot], ["x", "u", "w", "plant", "links"], ["x_dot"], {"cse": True})
+    names = ["x", "u", "w", "plant", "links", "air", "link_drag"]
+    return ca.Function(name, args, [x_dot], names, ["x_dot"], {"cse": True})
 
 
 def _skew(r: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(0, -r[2], r[1]), ca.horzcat(r[2], 0, -r[0]), ca.horzcat(-r[1], r[0], 0))
 
 
-def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Body]) -> ca.Function:
-    """x_dot = f(x, u, w, plant, links) by Kane's equations in nu = (v, omega, q_dot), v = R^T p_dot:
+def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Body], drag: ca.Function) -> ca.Function:
+    """x_dot = f(x, u, w, plant, links, air, link_drag) by Kane's equations in nu = (v, omega, q_dot), v = R^T p_dot:
 
         sum_b J_b^T (D_b J_b nu_dot + h_b) = sum_b J_b^T wrench_b + (0, 0, tau_q),
 
@@ -140,12 +178,13 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
     velocity-product wrench h_b = (m_b a_b, I_b alpha_b + w_b x I_b w_b), where with nu_dot = 0
     a_b = omega x v + omega x (omega x r_b) + 2 omega x J_b q_dot + J_dot_b q_dot and
     alpha_b = G_dot_b q_dot + omega x G_b q_dot, w_b = omega + G_b q_dot. The wrenches are gravity,
-    thrust, torques and wind (d_e at the end-effector). Then p_ddot = R (v_dot + omega x v) and
+    thrust, torques and wind (d_e at the end-effector), and the links' drag enters as its generalized
+    force (drag, link_drag's). Then p_ddot = R (v_dot + omega x v) and
     theta_ddot = Omega^-1 (omega_dot - Omega_dot theta_dot). derive checks it against
     hamel_accelerations, the same physics by differentiation of the energy.
     """
-    x, u, w = ca.SX.sym("x", 18), ca.SX.sym("u", 7), ca.SX.sym("w", 9)
-    plant, links = ca.SX.sym("plant", len(layout.PLANT)), ca.SX.sym("links", len(layout.LINKS))
+    args = _plant_inputs()
+    x, u, w, plant, links, air, c = args
     bm = BoundModel(model, x, u, w, plant, {links_symbols[i]: links[i] for i in range(links.numel())})
     k = bm.kinematics()
     M, g = bm.param("M"), bm.param("g")
@@ -161,6 +200,7 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
     # The wind on the end-effector acts at f_kin, through that point's Jacobian.
     d_e = ca.mtimes(k.R.T, w[3:6])
     rhs = rhs + ca.vertcat(d_e, ca.cross(bm.f_kin, d_e), ca.mtimes(bm.J.T, d_e))
+    rhs = rhs + drag(x, plant, links, air, c)
     eye, zero = ca.SX.eye(3), ca.SX.zeros(3, 3)
     for body in bodies:
         r, J, G, inertia = (bm.sx(getattr(body, n)) for n in ("r", "J", "G", "inertia"))
@@ -175,7 +215,7 @@ def kane_plant(model: LagrangianModel, links_symbols: sp.Matrix, bodies: list[Bo
         rhs = rhs + ca.mtimes(jac.T, ca.vertcat(force, torque))
         mass = mass + ca.mtimes(jac.T, ca.mtimes(ca.diagcat(m * eye, inertia), jac))
     D, LT, perm = ca.ldl(mass)
-    return _plant_function("kane_plant", k, [x, u, w, plant, links], ca.ldl_solve(rhs, D, LT, perm))
+    return _plant_function("kane_plant", k, args, ca.ldl_solve(rhs, D, LT, perm))
 
 
 def link_plant(model: LagrangianModel, check_points: int = 20) -> ca.Function:
@@ -202,8 +242,9 @@ def _inertias(rng: np.random.Generator) -> np.ndarray:
 
 def _checked_link_plant(model: LagrangianModel, check_points: int) -> ca.Function:
     energy = body_energy(model)
-    kane = kane_plant(model, energy.links, arm_bodies(model, energy.links))
-    hamel = hamel_plant(model, energy)
+    drag = link_drag(model, energy)
+    kane = kane_plant(model, energy.links, arm_bodies(model, energy.links), drag)
+    hamel = hamel_plant(model, energy, drag)
     rng = np.random.default_rng(20201005)
     for _ in range(check_points):
         x = np.concatenate([rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 3) + [0, -0.5, 2.0], rng.uniform(-1, 1, 9)])
@@ -211,8 +252,9 @@ def _checked_link_plant(model: LagrangianModel, check_points: int) -> ca.Functio
         J = rng.uniform(0.005, 0.05, 3)
         plant = np.array([1.0, J[0], 0, 0, J[1], 0, J[2], 0.1, 0.1, 0.05, -0.02, 0.1, 0.2, 0.2, 9.81])
         links = np.concatenate([rng.uniform(0.01, 0.1, 3), rng.uniform(-0.1, 0.2, 9), _inertias(rng)])
-        a = np.asarray(kane(x, u, w, plant, links)).ravel()
-        b = np.asarray(hamel(x, u, w, plant, links)).ravel()
+        air, c = rng.uniform(-3, 3, 3), rng.uniform(0, 0.05, 3)
+        a = np.asarray(kane(x, u, w, plant, links, air, c)).ravel()
+        b = np.asarray(hamel(x, u, w, plant, links, air, c)).ravel()
         if not np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max()):
             raise AssertionError(f"Kane's and Hamel's equations disagree at x = {x}, links = {links}")
     return kane

@@ -40,8 +40,8 @@
  *   cl_rk4_sampled_quadratic: 2736
  *   truth_paper_rk4_quadratic: 4663
  *   truth_paper_rk4_sampled_quadratic: 3215
- *   truth_links_rk4_quadratic: 9712
- *   truth_links_rk4_sampled_quadratic: 8264
+ *   truth_links_rk4_quadratic: 10612
+ *   truth_links_rk4_sampled_quadratic: 9164
  *   closed_loop_quadratic: 710
  *   cl_jacobian_quadratic: 5983
  *   control_quintic: 424
@@ -50,8 +50,8 @@
  *   cl_rk4_sampled_quintic: 2784
  *   truth_paper_rk4_quintic: 4855
  *   truth_paper_rk4_sampled_quintic: 3263
- *   truth_links_rk4_quintic: 9904
- *   truth_links_rk4_sampled_quintic: 8312
+ *   truth_links_rk4_quintic: 10804
+ *   truth_links_rk4_sampled_quintic: 9212
  *   closed_loop_quintic: 758
  *   cl_jacobian_quintic: 6379
  */
@@ -75,7 +75,7 @@ extern "C" {
 #define AMCG_HANGING_GAINS_eps 5
 #define AMCG_HANGING_GAINS_k_P 6
 #define AMCG_HANGING_GAINS_k_D 7
-#define AMCG_HANGING_N_CLOSED_LOOP_PARAMS 123
+#define AMCG_HANGING_N_CLOSED_LOOP_PARAMS 126
 #define AMCG_HANGING_N_CONTROLLER_STATE 0
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
@@ -88,7 +88,7 @@ void amcg_hanging_drawing(const double x[18], const double plant[15], double poi
 void amcg_hanging_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_hanging_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
-/* The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links). */
+/* The simulated plant with massive links (derive/links.py) in still air: x_dot = f(x, u, w, plant, links). */
 void amcg_hanging_link_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], const double links[30], double x_dot[18]);
 /* The mixer: rotor thrust commands for (T, tau) = u[3:7], and 1 where it saturated. */
 void amcg_hanging_rotor_mixer(const double u[7], const double rotors[7], double command[4], double saturated[1]);
@@ -99,23 +99,23 @@ void amcg_hanging_saturation_quadratic(const double s[1], double sigma[1], doubl
 /* The quintic saturation function and its derivative. */
 void amcg_hanging_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
 /* Reference r(t) and the paper's wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_hanging_signals(const double t[1], const double params[123], double r[13], double w[9]);
+void amcg_hanging_signals(const double t[1], const double params[126], double r[13], double w[9]);
 /* Controller 'paper' with the quadratic saturation. */
 void amcg_hanging_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_hanging_cl_rhs_quadratic(const double t[1], const double x[18], const double params[123], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_hanging_cl_rhs_quadratic(const double t[1], const double x[18], const double params[126], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_hanging_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_hanging_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_hanging_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_hanging_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_hanging_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_hanging_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_hanging_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_hanging_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_hanging_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -123,19 +123,19 @@ void amcg_hanging_cl_jacobian_quadratic(const double x[18], const double r[13], 
 /* Controller 'paper' with the quintic saturation. */
 void amcg_hanging_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_hanging_cl_rhs_quintic(const double t[1], const double x[18], const double params[123], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_hanging_cl_rhs_quintic(const double t[1], const double x[18], const double params[126], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_hanging_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_hanging_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_hanging_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_hanging_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_hanging_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_hanging_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_hanging_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_hanging_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_hanging_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_hanging_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

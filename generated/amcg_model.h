@@ -40,8 +40,8 @@
  *   cl_rk4_sampled_quadratic: 2725
  *   truth_paper_rk4_quadratic: 4649
  *   truth_paper_rk4_sampled_quadratic: 3204
- *   truth_links_rk4_quadratic: 9688
- *   truth_links_rk4_sampled_quadratic: 8243
+ *   truth_links_rk4_quadratic: 10576
+ *   truth_links_rk4_sampled_quadratic: 9131
  *   closed_loop_quadratic: 708
  *   cl_jacobian_quadratic: 5985
  *   control_quintic: 422
@@ -50,8 +50,8 @@
  *   cl_rk4_sampled_quintic: 2773
  *   truth_paper_rk4_quintic: 4841
  *   truth_paper_rk4_sampled_quintic: 3252
- *   truth_links_rk4_quintic: 9880
- *   truth_links_rk4_sampled_quintic: 8291
+ *   truth_links_rk4_quintic: 10768
+ *   truth_links_rk4_sampled_quintic: 9179
  *   closed_loop_quintic: 756
  *   cl_jacobian_quintic: 6381
  */
@@ -214,7 +214,7 @@ extern "C" {
 #define AMCG_ROTORS_f_min 4
 #define AMCG_ROTORS_f_max 5
 #define AMCG_ROTORS_time_constant 6
-#define AMCG_N_DRAG 7
+#define AMCG_N_DRAG 10
 #define AMCG_DRAG_rotor_x 0
 #define AMCG_DRAG_rotor_y 1
 #define AMCG_DRAG_rotor_z 2
@@ -222,6 +222,9 @@ extern "C" {
 #define AMCG_DRAG_body_y 4
 #define AMCG_DRAG_body_z 5
 #define AMCG_DRAG_ee 6
+#define AMCG_DRAG_link_1 7
+#define AMCG_DRAG_link_2 8
+#define AMCG_DRAG_link_3 9
 #define AMCG_N_ROTOR_STATE 4
 #define AMCG_ROTOR_STATE_f_1 0
 #define AMCG_ROTOR_STATE_f_2 1
@@ -271,7 +274,7 @@ extern "C" {
 #define AMCG_CLOSED_LOOP_ROTORS_OFFSET 101
 #define AMCG_CLOSED_LOOP_DRAG_OFFSET 108
 /* The gains, each controller's, follow the blocks above. */
-#define AMCG_CLOSED_LOOP_GAINS_OFFSET 115
+#define AMCG_CLOSED_LOOP_GAINS_OFFSET 118
 
 /* Controller 'paper' (derive/controllers/paper.py): its gains and states, by name. */
 #define AMCG_N_GAINS 8
@@ -283,7 +286,7 @@ extern "C" {
 #define AMCG_GAINS_eps 5
 #define AMCG_GAINS_k_P 6
 #define AMCG_GAINS_k_D 7
-#define AMCG_N_CLOSED_LOOP_PARAMS 123
+#define AMCG_N_CLOSED_LOOP_PARAMS 126
 #define AMCG_N_CONTROLLER_STATE 0
 
 /* Model (4) as derived: x_dot = f(x, u, w); health = (cond J, |cos pitch|). */
@@ -296,7 +299,7 @@ void amcg_drawing(const double x[18], const double plant[15], double points[12],
 void amcg_arm(const double q[3], const double plant[15], double f_kin[3], double J[9], double cond_J[1]);
 /* The end-effector reference p_e*(t) and its derivatives up to the third (Assumption 3.1). */
 void amcg_reference_derivatives(const double t[1], const double reference[25], double p[3], double v[3], double a[3], double jerk[3]);
-/* The simulated plant with massive links (derive/links.py): x_dot = f(x, u, w, plant, links). */
+/* The simulated plant with massive links (derive/links.py) in still air: x_dot = f(x, u, w, plant, links). */
 void amcg_link_plant_rhs(const double x[18], const double u[7], const double w[9], const double plant[15], const double links[30], double x_dot[18]);
 /* The mixer: rotor thrust commands for (T, tau) = u[3:7], and 1 where it saturated. */
 void amcg_rotor_mixer(const double u[7], const double rotors[7], double command[4], double saturated[1]);
@@ -307,23 +310,23 @@ void amcg_saturation_quadratic(const double s[1], double sigma[1], double slope[
 /* The quintic saturation function and its derivative. */
 void amcg_saturation_quintic(const double s[1], double sigma[1], double slope[1]);
 /* Reference r(t) and the paper's wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_signals(const double t[1], const double params[123], double r[13], double w[9]);
+void amcg_signals(const double t[1], const double params[126], double r[13], double w[9]);
 /* Controller 'paper' with the quadratic saturation. */
 void amcg_control_quadratic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[123], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quadratic(const double t[1], const double x[18], const double params[126], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quadratic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quadratic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */
@@ -331,19 +334,19 @@ void amcg_cl_jacobian_quadratic(const double x[18], const double r[13], const do
 /* Controller 'paper' with the quintic saturation. */
 void amcg_control_quintic(const double x[18], const double r[13], const double gains[8], const double plant[15], const double limits[3], double u[7], double diagnostics[11]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[123], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rhs_quintic(const double t[1], const double x[18], const double params[126], double x_dot[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_quintic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[123], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[18], const double params[126], double x_next[18], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[22], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[123], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[22], const double y[18], const double params[126], double x_next[22], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_closed_loop_quintic(const double x[18], const double r[13], const double w[9], const double plant[15], const double gains[8], const double limits[3], double x_dot[18], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 18x18). */

@@ -31,8 +31,8 @@
  *   cl_rk4_sampled_quadratic: 2750
  *   truth_paper_rk4_quadratic: 4851
  *   truth_paper_rk4_sampled_quadratic: 3229
- *   truth_links_rk4_quadratic: 9890
- *   truth_links_rk4_sampled_quadratic: 8268
+ *   truth_links_rk4_quadratic: 10778
+ *   truth_links_rk4_sampled_quadratic: 9156
  *   closed_loop_quadratic: 748
  *   cl_jacobian_quadratic: 8397
  *   control_quintic: 435
@@ -41,8 +41,8 @@
  *   cl_rk4_sampled_quintic: 2798
  *   truth_paper_rk4_quintic: 5043
  *   truth_paper_rk4_sampled_quintic: 3277
- *   truth_links_rk4_quintic: 10082
- *   truth_links_rk4_sampled_quintic: 8316
+ *   truth_links_rk4_quintic: 10970
+ *   truth_links_rk4_sampled_quintic: 9204
  *   closed_loop_quintic: 796
  *   cl_jacobian_quintic: 9069
  */
@@ -68,30 +68,30 @@ extern "C" {
 #define AMCG_PAPER_INTEGRAL_GAINS_k_D 7
 #define AMCG_PAPER_INTEGRAL_GAINS_k_I 8
 #define AMCG_PAPER_INTEGRAL_GAINS_xi_max 9
-#define AMCG_PAPER_INTEGRAL_N_CLOSED_LOOP_PARAMS 125
+#define AMCG_PAPER_INTEGRAL_N_CLOSED_LOOP_PARAMS 128
 #define AMCG_PAPER_INTEGRAL_N_CONTROLLER_STATE 3
 #define AMCG_PAPER_INTEGRAL_CONTROLLER_STATE_xi_x 0
 #define AMCG_PAPER_INTEGRAL_CONTROLLER_STATE_xi_y 1
 #define AMCG_PAPER_INTEGRAL_CONTROLLER_STATE_xi_z 2
 
 /* Reference r(t) and the paper's wind w(t) from the closed-loop parameter vector (for external loops). */
-void amcg_paper_integral_signals(const double t[1], const double params[125], double r[13], double w[9]);
+void amcg_paper_integral_signals(const double t[1], const double params[128], double r[13], double w[9]);
 /* Controller 'integral' with the quadratic saturation: u, the diagnostics and the rate of its states c. */
 void amcg_paper_integral_control_quadratic(const double x[18], const double c[3], const double r[13], const double gains[10], const double plant[15], const double limits[3], double u[7], double diagnostics[11], double c_dot[3]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_paper_integral_cl_rhs_quadratic(const double t[1], const double x[21], const double params[125], double x_dot[21], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_paper_integral_cl_rhs_quadratic(const double t[1], const double x[21], const double params[128], double x_dot[21], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_paper_integral_cl_rk4_quadratic(const double t[1], const double h[1], const double x[21], const double params[125], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_paper_integral_cl_rk4_quadratic(const double t[1], const double h[1], const double x[21], const double params[128], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_paper_integral_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[21], const double params[125], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_paper_integral_cl_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[21], const double params[128], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_paper_integral_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[25], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_paper_rk4_quadratic(const double t[1], const double h[1], const double x[25], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_paper_integral_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_paper_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_paper_integral_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[25], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_links_rk4_quadratic(const double t[1], const double h[1], const double x[25], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_paper_integral_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_links_rk4_sampled_quadratic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_paper_integral_closed_loop_quadratic(const double x[21], const double r[13], const double w[9], const double plant[15], const double gains[10], const double limits[3], double x_dot[21], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 21x21). */
@@ -99,19 +99,19 @@ void amcg_paper_integral_cl_jacobian_quadratic(const double x[21], const double 
 /* Controller 'integral' with the quintic saturation: u, the diagnostics and the rate of its states c. */
 void amcg_paper_integral_control_quintic(const double x[18], const double c[3], const double r[13], const double gains[10], const double plant[15], const double limits[3], double u[7], double diagnostics[11], double c_dot[3]);
 /* Closed loop at (t, x) with reference and wind evaluated inside. */
-void amcg_paper_integral_cl_rhs_quintic(const double t[1], const double x[21], const double params[125], double x_dot[21], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_paper_integral_cl_rhs_quintic(const double t[1], const double x[21], const double params[128], double x_dot[21], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop; u, w, r, diagnostics at the start of the step. */
-void amcg_paper_integral_cl_rk4_quintic(const double t[1], const double h[1], const double x[21], const double params[125], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_paper_integral_cl_rk4_quintic(const double t[1], const double h[1], const double x[21], const double params[128], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step with the control sampled at t and held (zero-order hold, rate 1/h). */
-void amcg_paper_integral_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[21], const double params[125], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
+void amcg_paper_integral_cl_rk4_sampled_quintic(const double t[1], const double h[1], const double x[21], const double params[128], double x_next[21], double u[7], double w[9], double r[13], double diagnostics[11]);
 /* One RK4 step of the closed loop on the truth plant (paper arm, rotors): signals at the start. */
-void amcg_paper_integral_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[25], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_paper_rk4_quintic(const double t[1], const double h[1], const double x[25], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (paper arm, rotors), the control from the measurement y, held. */
-void amcg_paper_integral_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_paper_rk4_sampled_quintic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step of the closed loop on the truth plant (links arm, rotors): signals at the start. */
-void amcg_paper_integral_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[25], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_links_rk4_quintic(const double t[1], const double h[1], const double x[25], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* One RK4 step on the truth plant (links arm, rotors), the control from the measurement y, held. */
-void amcg_paper_integral_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[125], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
+void amcg_paper_integral_truth_links_rk4_sampled_quintic(const double t[1], const double h[1], const double x[25], const double y[18], const double params[128], double x_next[25], double u[7], double w[9], double r[13], double diagnostics[11], double rotor_command[4], double saturated[1]);
 /* Closed-loop x_dot = f(x, k(x, r), w): controller and plant fused, r and w given. */
 void amcg_paper_integral_closed_loop_quintic(const double x[21], const double r[13], const double w[9], const double plant[15], const double gains[10], const double limits[3], double x_dot[21], double u[7], double diagnostics[11]);
 /* Exact d x_dot / d x of the closed loop with r and w frozen (column-major 21x21). */

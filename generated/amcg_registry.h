@@ -37,7 +37,7 @@
 /* The most controller states and closed-loop parameters of any pair the core serves, a loaded
  * one's included (for drivers' buffers). */
 #define AMCG_MAX_CONTROLLER_STATE 12
-#define AMCG_MAX_CLOSED_LOOP_PARAMS 179
+#define AMCG_MAX_CLOSED_LOOP_PARAMS 182
 
 /* An arm (derive/arms.py): joint i turns about axes[i] (in frame i-1, the body frame for i = 0),
  * link i points along directions[i] (in frame i) with the plant length lengths[i] ("l1".."l3");
@@ -106,6 +106,6 @@ typedef struct {
 } amcg_pair_export;
 #define AMCG_PAIR_EXPORT_SYMBOL "amcg_pair_export_table"
 
-#define AMCG_PAIR_ABI "cc06d0f35bc5a4f7"
+#define AMCG_PAIR_ABI "6c29f943ff708315"
 
 #endif

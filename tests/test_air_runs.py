@@ -199,3 +199,27 @@ def test_drag_without_the_air_is_refused(root, tmp_path, capsys):
     path.write_text(text.replace("g = 9.81\n", "g = 9.81\n[plant.drag]\nbody = [0.1, 0.1, 0.1]\n", 1))
     code, _, err = run_cli(["simulate", path], capsys)
     assert code == 2 and 'set [wind] model = "dryden"' in err
+
+
+def test_the_truth_plant_feels_the_air_on_its_rotors_and_links(root):
+    """truth.toml (links, rotors, sensing) in a 1 m/s mean wind: the vehicle's w is the drag
+    formula with the rotors' actual thrust (the sum of their recorded thrusts, not the command),
+    and the links' own drag (derive/plant.py link_drag, held to Pinocchio on random arms in
+    tests/test_random_arms.py) changes the flight."""
+    truth = am.load_scenario(root / "scenarios" / "truth.toml")
+    wind = am.scenario.Wind(model="dryden", mean_speed=1.0, mean_direction=0.3)
+    drag = am.scenario.Drag(rotor=np.array([0.01, 0.01, 0.0]), body=np.array([0.02, 0.02, 0.04]), ee=0.001,
+                            links=np.array([0.0, 0.05, 0.05]))  # fmt: skip
+    s = replace(truth, wind=wind, drag=drag)
+    res = am.simulate(s, duration=3.0, output_every=1)
+    assert res.status.ok, res.status
+    thrust = res.rotors.sum(axis=1)
+    assert np.abs(thrust - res.u[:, 3]).max() > 0.01  # the rotors lag: the two thrusts differ
+    for row in range(0, len(res.t), 25):
+        x, air = res.x[row], res.air[row]
+        d = hand_vehicle_drag(rotation(*x[3:6]), x[9:12], air, thrust[row], drag.rotor, drag.body)
+        np.testing.assert_allclose(res.w[row, 0:3], d, rtol=1e-12, atol=1e-13)
+    still_links = am.simulate(replace(s, drag=replace(drag, links=np.zeros(3))), duration=3.0, output_every=1)
+    assert np.abs(still_links.x[-1, 6:9] - res.x[-1, 6:9]).max() > 1e-6
+    with pytest.raises(am.ScenarioError, match="needs \\[plant.links\\]"):
+        replace(s, links=None)

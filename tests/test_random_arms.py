@@ -73,8 +73,13 @@ def _urdf(arm: ArmDescription, plant: dict, links: dict) -> str:
     return '<?xml version="1.0"?><robot name="random">' + "".join(parts) + "</robot>"
 
 
-def _pinocchio(model, tip, x, u, w, g):
-    """(p_ddot, theta_ddot, q_ddot) from ABA with a free-flyer base; d_e at the end-effector."""
+def _pinocchio(model, tip, x, u, w, g, air=None, drag=None, centres=None):
+    """(p_ddot, theta_ddot, q_ddot) from ABA with a free-flyer base; d_e at the end-effector, and
+    at each link's centre (centres: in its joint's frame) the air's drag -c |v_r| v_r, v_r the
+    centre's velocity from Pinocchio's own kinematics less the air's (inertial); none by default."""
+    air = np.zeros(3) if air is None else air
+    drag = np.zeros(3) if drag is None else drag
+    centres = np.zeros((3, 3)) if centres is None else centres
     p, theta, q = x[0:3], x[3:6], x[6:9]
     p_dot, theta_dot, q_dot = x[9:12], x[12:15], x[15:18]
     data = model.createData()
@@ -86,9 +91,16 @@ def _pinocchio(model, tip, x, u, w, g):
     pin.forwardKinematics(model, data, q_pin, v_pin)
     joint3 = model.getJointId("joint3")
     f_local = data.oMi[joint3].rotation.T @ w[3:6]
+    forces = {joint3: pin.Force(f_local, np.cross(tip, f_local))}
+    for i in range(3):
+        k = model.getJointId(f"joint{i + 1}")
+        v = data.v[k]  # the link's spatial velocity, its own frame
+        v_r = v.linear + np.cross(v.angular, centres[i]) - data.oMi[k].rotation.T @ air
+        f = -drag[i] * np.linalg.norm(v_r) * v_r
+        forces[k] = forces.get(k, pin.Force.Zero()) + pin.Force(f, np.cross(centres[i], f))
     fext = pin.StdVec_Force()
     for k in range(model.njoints):
-        fext.append(pin.Force(f_local, np.cross(tip, f_local)) if k == joint3 else pin.Force.Zero())
+        fext.append(forces.get(k, pin.Force.Zero()))
     a = pin.aba(model, data, q_pin, v_pin, tau, fext)
     p_ddot = R @ (a[0:3] + np.cross(omega, v_body))
     h = 1e-30
@@ -115,15 +127,17 @@ def _vectors(plant: dict, links: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def check_arm(arm: ArmDescription, plant: dict, links: dict, rng: np.random.Generator, states: int = 6) -> float:
-    """The largest difference, relative to Pinocchio's accelerations, of Kane's and Hamel's plants."""
+    """The largest difference, relative to Pinocchio's accelerations, of Kane's and Hamel's plants,
+    at random states, inputs and winds, with the air's drag on every link."""
     from derive.dynamics import derive_model
     from derive.links import arm_bodies, body_energy
-    from derive.plant import hamel_plant, kane_plant
+    from derive.plant import hamel_plant, kane_plant, link_drag
 
     model = derive_model(arm, check_points=4)
     energy = body_energy(model)
-    kane = kane_plant(model, energy.links, arm_bodies(model, energy.links))
-    hamel = hamel_plant(model, energy)
+    drag = link_drag(model, energy)
+    kane = kane_plant(model, energy.links, arm_bodies(model, energy.links), drag)
+    hamel = hamel_plant(model, energy, drag)
     urdf = pin.buildModelFromXML(_urdf(arm, plant, links), pin.JointModelFreeFlyer())
     urdf.gravity.linear = np.array([0.0, 0.0, -plant["g"]])
     # Pinocchio drops an inertial it cannot parse with a printed line only: it must hold every mass.
@@ -137,9 +151,12 @@ def check_arm(arm: ArmDescription, plant: dict, links: dict, rng: np.random.Gene
                             rng.uniform(-1, 1, 9)])  # fmt: skip
         u = np.concatenate([rng.uniform(-0.5, 0.5, 3), [rng.uniform(5, 15)], rng.uniform(-0.2, 0.2, 3)])
         w = rng.uniform(-0.5, 0.5, 9)
-        expected = _pinocchio(urdf, tip, x, u, w, plant["g"])
+        air, c = rng.uniform(-8, 8, 3), rng.uniform(0.0, 0.5, 3)
+        expected = _pinocchio(urdf, tip, x, u, w, plant["g"], air, c, np.asarray(links["c"], dtype=float))
+        still = _pinocchio(urdf, tip, x, u, w, plant["g"])
+        assert np.abs(expected - still).max() > 1e-3 * np.abs(expected).max()  # the drag matters
         for plant_rhs in (kane, hamel):
-            x_dot = np.asarray(plant_rhs(x, u, w, p, k)).ravel()
+            x_dot = np.asarray(plant_rhs(x, u, w, p, k, air, c)).ravel()
             worst = max(worst, np.abs(x_dot[9:18] - expected).max() / np.abs(expected).max())
     return worst
 
