@@ -57,6 +57,7 @@ bench: setup-dev firmware-deps
 	$(BIN)/python benchmarks/bench_build.py
 	$(BIN)/python benchmarks/bench_cache.py
 	$(BIN)/python benchmarks/bench_urdf.py
+	$(BIN)/python benchmarks/bench_air.py
 
 ## The README's images, from the code (docs/readme_images.py).
 readme-images: setup-dev

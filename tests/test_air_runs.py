@@ -223,3 +223,21 @@ def test_the_truth_plant_feels_the_air_on_its_rotors_and_links(root):
     assert np.abs(still_links.x[-1, 6:9] - res.x[-1, 6:9]).max() > 1e-6
     with pytest.raises(am.ScenarioError, match="needs \\[plant.links\\]"):
         replace(s, links=None)
+
+
+def test_a_verdicts_failing_runs_replay_as_printed(turbulence, root, tmp_path, capsys):
+    """The runs of a verdict on the lane core, each with its own turbulence, and the replay command
+    a verdict prints for a failing one (`simulate --draw K --seed S`): the same stop, to the step."""
+    from aerialmanip_cg.packing import draws
+    from aerialmanip_cg.runs import run_outcomes, widest_lanes
+    from aerialmanip_cg.uncertainty import uncertainty_of
+
+    u = uncertainty_of(turbulence)
+    out = run_outcomes(draws(u, 4, range(12)), u.requirements, lanes=widest_lanes(turbulence), workers=2)
+    failing = [k for k in range(12) if out.status[k] != "completed"]
+    assert failing and len(failing) < 12
+    for k in failing[:2]:
+        code, text, err = run_cli(["simulate", root / "scenarios" / "turbulence.toml", "--draw", k, "--seed", 4,
+                                   "--no-plots", "--out", tmp_path / f"r{k}"], capsys)  # fmt: skip
+        assert code == 1, err
+        assert f"at t = {out.t_stop[k]:.4f} s" in text, (text, out.t_stop[k])

@@ -165,6 +165,14 @@ def test_the_pages_steps_as_written(root, tmp_path):
     assert "building arm 'wrist' x controller 'ee_integral' (first use; cached in" in res.stderr
     run = np.load(folder / "out" / "my_wrist" / "results.npz")
     assert run["controller_states"].shape[1] == 3 and np.isfinite(run["x"]).all()
+    # The user's pair in the air: its generated steppers have the drag (docs/air.md).
+    scenario["wind"] = {"model": "dryden", "mean_speed": 1.0, "severity": "light", "altitude": 10.0}
+    scenario["plant"]["drag"] = {"rotor": [0.01, 0.01, 0.0], "body": [0.02, 0.02, 0.04], "ee": 0.001}
+    (folder / "my_wrist_air.toml").write_text(tomlkit.dumps(scenario))
+    res = cli("simulate", "my_wrist_air.toml", "--duration", "2", "--no-plots")
+    assert res.returncode in (0, 1) and "Traceback" not in res.stderr, res.stderr
+    air_run = np.load(folder / "out" / "my_wrist_air" / "results.npz")
+    assert air_run["air"].shape == (air_run["t"].size, 3) and np.abs(air_run["w"][:, 0:3]).max() > 0.01
     res = cli("firmware", "my_wrist.toml", "--out", "firmware")
     assert res.returncode == 0, res.stderr
     units = sorted(p.name for p in (folder / "firmware").iterdir())
