@@ -249,3 +249,43 @@ def test_bad_campaign_files_are_named(root, tmp_path, old, new, message):
         [sys.executable, "-m", "aerialmanip_cg.cli", "campaign", str(path), "--quiet"], capture_output=True, text=True
     )
     assert cli.returncode == 2 and "Traceback" not in cli.stderr and len(cli.stderr.strip().splitlines()) == 1
+
+
+AIR_SPEC = """
+scenario = "air.toml"
+runs = 24
+seed = 5
+[dispersions]
+"wind.mean_speed" = { distribution = "uniform", low = 0.5, high = 3.0 }
+"wind.gusts[0].amplitude" = { distribution = "uniform", low = 0.0, high = 3.0 }
+"wind.w20" = { distribution = "uniform", low = 7.72, high = 23.15 }
+"plant.drag.body[0]" = { distribution = "uniform", low = 0.0, high = 0.1 }
+[failure]
+ee_error_max = 0.05
+"""
+
+
+def test_a_campaign_in_the_air_is_the_same_on_every_backend(root, tmp_path):
+    """Each run's own turbulence and dispersed air: the same table serial, on two threads in other
+    chunks, and on two Dask worker processes; a row replays exactly."""
+    distributed = pytest.importorskip("distributed")
+    text = (root / "scenarios" / "turbulence.toml").read_text()
+    for a, b in {**SHORT, "start = 8.0 ": "start = 1.0 "}.items():
+        text = text.replace(a, b)
+    (tmp_path / "air.toml").write_text(text)
+    (tmp_path / "campaign.toml").write_text(AIR_SPEC)
+    campaign = load_campaign(tmp_path / "campaign.toml")
+    serial = run_campaign(campaign, workers=1, chunk_size=7, out=tmp_path / "serial", figures=False).runs
+    threads = run_campaign(campaign, workers=2, chunk_size=5).runs
+    pd.testing.assert_frame_equal(serial, threads, check_exact=True)
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        on_dask = run_campaign(campaign, client=client, chunk_size=11).runs
+    pd.testing.assert_frame_equal(serial, on_dask, check_exact=True)
+    assert serial["status"].nunique() > 1 and serial["t_stop"].nunique() > 10  # the air varies
+    for run in (3, 20):
+        res = replay(tmp_path / "serial", run)
+        assert res.status.t == pytest.approx(serial.iloc[run]["t_stop"], abs=1e-12)
+        assert res.air is not None and np.abs(res.air).max() > 0.3

@@ -166,6 +166,7 @@ def test_the_pages_steps_as_written(root, tmp_path):
     run = np.load(folder / "out" / "my_wrist" / "results.npz")
     assert run["controller_states"].shape[1] == 3 and np.isfinite(run["x"]).all()
     # The user's pair in the air: its generated steppers have the drag (docs/air.md).
+    scenario["name"] = "my_wrist_air"
     scenario["wind"] = {"model": "dryden", "mean_speed": 1.0, "severity": "light", "altitude": 10.0}
     scenario["plant"]["drag"] = {"rotor": [0.01, 0.01, 0.0], "body": [0.02, 0.02, 0.04], "ee": 0.001}
     (folder / "my_wrist_air.toml").write_text(tomlkit.dumps(scenario))
