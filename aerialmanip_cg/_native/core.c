@@ -911,7 +911,9 @@ static PyObject *py_linear_recursion(PyObject *self, PyObject *args) {
   PyObject *F_obj, *G_obj, *x_obj, *e_obj, *out_obj;
   const double *F, *G, *e;
   double *x, *out, next[8];
-  Py_ssize_t nF, nG, n, ne, nout, k, rows, i, j;
+  Py_ssize_t nF, nG, n, ne, nout, k, rows, i, j, n_f = 0, n_g = 0;
+  int f_row[64], f_col[64], g_row[64], g_col[64];
+  double f_val[64], g_val[64];
   buffers b;
   (void)self;
   b.count = 0;
@@ -927,14 +929,18 @@ static PyObject *py_linear_recursion(PyObject *self, PyObject *args) {
     return PyErr_Format(PyExc_ValueError, "linear_recursion: F, G n x n (n <= 8), noise and out rows of n");
   }
   rows = ne / n;
+  /* The nonzero entries of F and G, once: the forming filters' are block diagonal. */
+  for (i = 0; i < n * n; ++i) {
+    if (F[i] != 0.0) { f_row[n_f] = (int)(i / n); f_col[n_f] = (int)(i % n); f_val[n_f++] = F[i]; }
+    if (G[i] != 0.0) { g_row[n_g] = (int)(i / n); g_col[n_g] = (int)(i % n); g_val[n_g++] = G[i]; }
+  }
   Py_BEGIN_ALLOW_THREADS
   for (k = 0; k < rows; ++k) {
+    const double *e_k = e + k * n;
     for (i = 0; i < n; ++i) out[k * n + i] = x[i];
-    for (i = 0; i < n; ++i) {
-      double v = 0.0;
-      for (j = 0; j < n; ++j) v += F[i * n + j] * x[j] + G[i * n + j] * e[k * n + j];
-      next[i] = v;
-    }
+    for (i = 0; i < n; ++i) next[i] = 0.0;
+    for (j = 0; j < n_f; ++j) next[f_row[j]] += f_val[j] * x[f_col[j]];
+    for (j = 0; j < n_g; ++j) next[g_row[j]] += g_val[j] * e_k[g_col[j]];
     for (i = 0; i < n; ++i) x[i] = next[i];
   }
   Py_END_ALLOW_THREADS
