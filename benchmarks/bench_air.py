@@ -64,8 +64,10 @@ def main() -> None:
     for name, s in (("in the air", calm), ("default.toml", paper)):
         cert = certify(s)
         print(f"  {name}: {cert.claim()}")
-    print(f"certificate, 1,375 runs: in the air {t_ca:.2f} s, default.toml's {t_cp:.2f} s: {t_ca / t_cp:.2f}x "
-          "(target <= 1.3x)")
+    print(
+        f"certificate, 1,375 runs: in the air {t_ca:.2f} s, default.toml's {t_cp:.2f} s: {t_ca / t_cp:.2f}x "
+        "(target <= 1.3x)"
+    )
 
 
 if __name__ == "__main__":
