@@ -108,6 +108,23 @@ def _block_diagonal(blocks: list[np.ndarray]) -> np.ndarray:
     return out
 
 
+def forming_filters(sigma: np.ndarray, length: np.ndarray, speed: float, h: float) -> list[FormingFilter]:
+    """The filters of u, v and w on the step h; ValueError when the mean speed is not positive or a
+    filter is not finite (a scale so small or an intensity so large that its numbers overflow)."""
+    if not speed > 0:
+        raise ValueError(f"Dryden turbulence needs a positive mean speed (Taylor's hypothesis), got {speed!r}")
+    forms = (FormingFilter.longitudinal, FormingFilter.transverse, FormingFilter.transverse)
+    with np.errstate(all="ignore"):
+        filters = [form(sigma[k], length[k], speed, h) for k, form in enumerate(forms)]
+    for name, f in zip("uvw", filters, strict=True):
+        if not all(np.all(np.isfinite(m)) for m in (f.F, f.G, f.c, f.P)):
+            raise ValueError(
+                f"the {name} component's forming filter is not finite (sigma {sigma['uvw'.index(name)]:g} m/s, "
+                f"length {length['uvw'.index(name)]:g} m at {speed:g} m/s, step {h:g} s)"
+            )
+    return filters
+
+
 def turbulence(
     sigma: np.ndarray, length: np.ndarray, speed: float, direction: float, h: float, n: int, rng: np.random.Generator
 ) -> np.ndarray:
@@ -116,12 +133,7 @@ def turbulence(
     The three forming filters run as one system of five states; a component of zero sigma is zero.
     One standard normal row a step for the five, after one for the initial states: a longer run of
     the same seed extends a shorter one's air."""
-    if not speed > 0:
-        raise ValueError(f"Dryden turbulence needs a positive mean speed (Taylor's hypothesis), got {speed!r}")
-    filters = [
-        form(sigma[k], length[k], speed, h)
-        for k, form in enumerate((FormingFilter.longitudinal, FormingFilter.transverse, FormingFilter.transverse))
-    ]
+    filters = forming_filters(sigma, length, speed, h)
     start = rng.standard_normal(5)
     noise = rng.standard_normal((n, 5))
     x, column = np.empty(5), 0

@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from aerialmanip_cg import _core, pairs
-from aerialmanip_cg.air import LOW_ALTITUDE_M, SEVERITY_W20, Gust, low_altitude
+from aerialmanip_cg.air import LOW_ALTITUDE_M, SEVERITY_W20, Gust, forming_filters, low_altitude
 from aerialmanip_cg.air import rows as air_rows
 from aerialmanip_cg.core import ARMS, CONTROLLERS, DEFAULT_ARM, DEFAULT_CONTROLLER, FUNCTIONS, LAYOUTS, qualified
 
@@ -666,6 +666,15 @@ class Wind:
         if self.sigma is not None and np.any(self.sigma > 0):
             return self.sigma, self.length
         return None
+
+    def check_step(self, h: float) -> None:
+        """ScenarioError unless the turbulence's filters on the step h are finite numbers."""
+        scales = self.turbulence_scales()
+        if scales is not None:
+            try:
+                forming_filters(*scales, self.mean_speed, h)
+            except ValueError as exc:
+                raise ScenarioError(f"[wind]: {exc}") from None
 
     def rows(self, h: float, n: int, seed: int | None = None) -> np.ndarray:
         """The air at the vehicle at steps 0..n-1 of h (aerialmanip_cg/air.rows), drawn with seed (the

@@ -304,6 +304,8 @@ def plan(scenario: Scenario, duration: float | None = None, output_every: int | 
         raise ScenarioError(f"output_every must be an integer from 1 to 2^62, got {every!r}")
     if sim.integrator == "rk4":
         n_steps = whole_steps(duration, sim.step)
+        if scenario.wind.air:
+            scenario.wind.check_step(sim.step)
         if scenario.wind.air and n_steps >= MAX_AIR_STEPS:
             raise ScenarioError(
                 f"duration {duration:g} s is {n_steps} steps; a run in the air holds a row of air per step, "

@@ -240,3 +240,14 @@ def test_a_verdicts_failing_runs_replay_as_printed(turbulence, root, tmp_path, c
                                    "--no-plots", "--out", tmp_path / f"r{k}"], capsys)  # fmt: skip
         assert code == 1, err
         assert f"at t = {out.t_stop[k]:.4f} s" in text, (text, out.t_stop[k])
+
+
+def test_a_turbulence_whose_filters_overflow_is_refused(root, tmp_path, capsys):
+    """A length of 1e-300 m makes the forming filters' numbers overflow: refused before any run,
+    naming the component, rather than flown as a NaN."""
+    text = (root / "scenarios" / "turbulence.toml").read_text()
+    text = text.replace('severity = "light"', 'sigma = [1.0, 1.0, 1.0]\nlength = [5.0, 1e-300, 5.0]\n# ')
+    path = tmp_path / "tiny.toml"
+    path.write_text(text.replace("altitude = 10.0 ", "# altitude = 10.0 "))
+    code, _, err = run_cli(["simulate", path], capsys)
+    assert code == 2 and "the v component's forming filter is not finite" in err, err
