@@ -313,21 +313,34 @@ def test_a_huge_frequency(root, tmp_path, capsys):
 
 
 def test_ctrl_c_while_the_package_imports(tmp_path):
-    """A SIGINT at once, while `aerialmanip-cg` is still importing: exit 130, one line, no traceback."""
+    """A SIGINT while `aerialmanip-cg` is still importing its command line, and one just after:
+    exit 130, one line, no traceback. The child's import-time lines (PYTHONPROFILEIMPORTTIME) say
+    when it is there, so the interrupt lands at that moment however loaded the machine is (a fixed
+    delay fell inside the interpreter's own start on a loaded CI machine)."""
     import signal
 
     script = Path(sys.executable).parent / "aerialmanip-cg"  # the console script a user runs
-    for delay in (0.15, 0.3):
+    env = {**os.environ, "PYTHONPROFILEIMPORTTIME": "1"}
+    # argparse is imported by aerialmanip_cg.cli, inside entry.main's try; the cli line comes once
+    # that import is done.
+    for marker in ("argparse", "aerialmanip_cg.cli"):
         proc = subprocess.Popen(
             [str(script), "simulate", "default", "--out", str(tmp_path / "o")],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
+            env=env,
         )
-        time.sleep(delay)
+        seen = []
+        for line in proc.stderr:
+            seen.append(line)
+            if line.startswith("import time:") and line.rsplit("|", 1)[-1].strip() == marker:
+                break
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
-        assert proc.returncode == 130 and "Traceback" not in err, (delay, err)
+        _, rest = proc.communicate(timeout=30)
+        err = [line for line in "".join(seen).splitlines() + rest.splitlines() if not line.startswith("import time:")]
+        assert proc.returncode == 130 and not any("Traceback" in line for line in err), (marker, err)
+        assert err == ["aerialmanip-cg: interrupted"], (marker, err)
 
 
 @pytest.mark.parametrize(
