@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from aerialmanip_cg.core import cached_pack
-from aerialmanip_cg.runs import PackedRuns, Runs
+from aerialmanip_cg.runs import PackedRuns, Runs, stacked_air
 from aerialmanip_cg.scenario import Gains, Scenario
 from aerialmanip_cg.simulation import initial_state, plan
 from aerialmanip_cg.uncertainty import (
@@ -190,13 +190,9 @@ def pack_runs(runs: Sequence[tuple[Scenario, np.ndarray]]) -> PackedRuns | None:
     group = np.array([configs.index(k) for k in keys])
     x0 = np.array([initial_state(s, x) for s, x in runs], dtype=np.float64)
     params = np.array([p.params for p in plans])
-    air = None
-    if any(p.wind is not None for p in plans):
-        if len(configs) != 1:  # one run length: the rows stack
-            return None
-        still = np.zeros((plans[0].config["n_steps"] + 1, 3))
-        air = np.array([p.air() if p.wind is not None else still for p in plans])
-    return PackedRuns(plans[0], tuple(dict(c) for c in configs), group, params, x0, air)
+    if any(p.wind is not None for p in plans) and len(configs) != 1:  # the air's rows stack for one run length
+        return None
+    return PackedRuns(plans[0], tuple(dict(c) for c in configs), group, params, x0, stacked_air(plans))
 
 
 def with_gains(runs: PackedRuns, gains: Gains) -> PackedRuns:

@@ -113,7 +113,7 @@ def _lane_call(
         x = np.ascontiguousarray(x0[part])
         got = _core.simulate_lanes(
             lanes, step, config, np.ascontiguousarray(params[part]), x, np.empty_like(x),
-            getattr(stop, "flag", None), np.ascontiguousarray(rows),
+            getattr(stop, "flag", None), None if rows is None else np.ascontiguousarray(rows),
         )  # fmt: skip
         if any(state["code"] == PAUSED for state in got):
             raise Interrupted
@@ -121,9 +121,13 @@ def _lane_call(
     return done
 
 
-def _air_or(p: Plan, still: np.ndarray) -> np.ndarray:
-    air = p.air()
-    return still if air is None else air
+def stacked_air(plans: Sequence[Plan]) -> np.ndarray | None:
+    """The plans' air rows stacked, (runs, n_steps + 1, 3), for plans of one run length: zeros
+    for a run in the paper's wind (which ignores them); None when no run flies the air."""
+    if all(p.wind is None for p in plans):
+        return None
+    still = np.zeros((plans[0].config["n_steps"] + 1, 3))
+    return np.array([still if p.wind is None else p.air() for p in plans])
 
 
 def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
@@ -133,8 +137,8 @@ def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
     packed = isinstance(runs, PackedRuns)
     if lanes == 1:
         if packed:
-            air = (lambda k: runs.air[k]) if runs.air is not None else (lambda k: None)  # noqa: E731
-            return [run_metrics(runs.plan_of(k), runs.x0[k], stop, air(k)) for k in range(len(runs))]
+            air = runs.air if runs.air is not None else [None] * len(runs)
+            return [run_metrics(runs.plan_of(k), runs.x0[k], stop, air[k]) for k in range(len(runs))]
         return [run_metrics(plan(s), initial_state(s, x0), stop) for s, x0 in runs]
     if lanes not in lane_cores():
         raise ScenarioError(f"no {lanes}-lane core on this machine (it has: {lane_cores() or 'none'})")
@@ -154,12 +158,9 @@ def run_states(runs: Runs, lanes: int, stop: Stop | None = None) -> list[dict]:
     for (step, config), members in groups.items():
         params = np.array([m[1].params for m in members])
         x0 = np.array([m[2] for m in members], dtype=np.float64)
-        air = None
-        if any(m[1].wind is not None for m in members):  # a run with the paper's wind ignores its rows
-            still = np.zeros((dict(config)["n_steps"] + 1, 3))
-            air = lambda part, members=members, still=still: np.array(  # noqa: E731
-                [_air_or(members[i][1], still) for i in part]
-            )
+        air = lambda part, members=members: stacked_air([members[i][1] for i in part])  # noqa: E731
+        if all(m[1].wind is None for m in members):
+            air = None
         done = _lane_call(lanes, step, dict(config), params, x0, stop, air)
         for (k, _, _), state in zip(members, done, strict=True):
             states[k] = state

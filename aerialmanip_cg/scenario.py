@@ -546,8 +546,11 @@ class Reference:
 
 WIND_MODELS = ("paper", "dryden")
 MAX_GUSTS = 64
-# The paper's wind's keys ([wind] model = "paper"), and the air's (model = "dryden").
-PAPER_WIND_KEYS = ("s0", "s1", "f_s", "chi0", "chi1", "f_chi", "force_uav", "force_ee", "torque")
+# The generated wind block (derive/layout.py WIND): the paper's wind's keys ([wind] model =
+# "paper"), the air flag, then the air the driver holds over each step.
+_AIR_FLAG = LAYOUTS["wind"].index("air")
+PAPER_WIND_KEYS, HELD_AIR = LAYOUTS["wind"][:_AIR_FLAG], LAYOUTS["wind"][_AIR_FLAG + 1 :]
+# The air's keys (model = "dryden").
 AIR_KEYS = ("mean_speed", "mean_direction", "w20", "altitude", "sigma", "length", "seed", "gusts")
 
 
@@ -685,7 +688,7 @@ class Wind:
     def values(self) -> dict[str, float]:
         """The generated wind block: the paper's entries, the air flag; the held air is the driver's."""
         out = {name: getattr(self, name) for name in PAPER_WIND_KEYS}
-        return {**out, "air": 1.0 if self.air else 0.0, "air_x": 0.0, "air_y": 0.0, "air_z": 0.0}
+        return {**out, "air": 1.0 if self.air else 0.0, **dict.fromkeys(HELD_AIR, 0.0)}
 
     def bounds(self) -> tuple[float, float, float]:
         """sup |d|, sup |d_e|, sup |d_omega| over time (exact: s(t) reaches |s0| + |s1|). The air's

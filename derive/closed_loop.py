@@ -91,6 +91,11 @@ def wind(t: ca.SX, wp: ca.SX) -> ca.SX:
     return ca.vertcat(P("force_uav") * s * n, P("force_ee") * s * n, P("torque") * s * axis)
 
 
+def held_air(blocks: dict) -> ca.SX:
+    """The air's velocity held over the step (m/s, inertial): the wind block's layout.HELD_AIR."""
+    return ca.vertcat(*(blocks["wind"][layout.WIND.index(name)] for name in layout.HELD_AIR))
+
+
 def disturbance(t: ca.SX, blocks: dict, kin: BoundModel, thrust: ca.SX) -> ca.SX:
     """w = (d, d_e, d_omega) at t on the vehicle whose state kin holds: the paper's wind (4) when
     the wind block's air is 0; with air = 1 the drag (derive/drag.py) of the air held over the step
@@ -98,7 +103,7 @@ def disturbance(t: ca.SX, blocks: dict, kin: BoundModel, thrust: ca.SX) -> ca.SX
     if_else adds the branch not taken as an exact zero: the paper's w is bitwise what it was."""
     P = lambda name: blocks["wind"][layout.WIND.index(name)]  # noqa: E731
     D = lambda name: blocks["drag"][layout.DRAG.index(name)]  # noqa: E731
-    air = ca.vertcat(*(P(name) for name in layout.HELD_AIR))
+    air = held_air(blocks)
     rotor = ca.vertcat(*(D(f"rotor_{a}") for a in layout.AXES))
     body = ca.vertcat(*(D(f"body_{a}") for a in layout.AXES))
     d = vehicle_drag(kin.R, kin.x[9:12], air, thrust, rotor, body)
@@ -249,9 +254,8 @@ def truth_rhs(plant: PlantFunction, x: ca.SX, u: ca.SX, command: ca.SX, w: ca.SX
     thrust, tau = rotors.wrench(f, blocks["rotors"])
     on = rotors.enabled(blocks["rotors"])
     applied = ca.if_else(on, ca.vertcat(u[0:3], thrust, tau), u)
-    air = ca.vertcat(*(blocks["wind"][layout.WIND.index(name)] for name in layout.HELD_AIR))
     link_drag = ca.vertcat(*(blocks["drag"][layout.DRAG.index(name)] for name in layout.LINK_DRAG))
-    x_dot = plant(x[0:18], applied, w, blocks["plant"], blocks["links"], air, link_drag)
+    x_dot = plant(x[0:18], applied, w, blocks["plant"], blocks["links"], held_air(blocks), link_drag)
     return ca.vertcat(x_dot, ca.if_else(on, rotors.lag(f, command, blocks["rotors"]), 0))
 
 

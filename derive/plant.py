@@ -105,8 +105,8 @@ def link_drag(model: LagrangianModel, energy: BodyEnergy) -> ca.Function:
     """Q(x, plant, links, air, c): the generalized force, in nu = (v, omega, q_dot), of the air's
     drag on the links' centres of mass: the sum over links of J_i^T F_i, with v_i the centre's
     body-frame velocity (linear in nu, BodyEnergy.centres), J_i = d v_i / d nu its partial
-    velocities (Kane's), and F_i = -c_i |v_r| v_r, v_r = v_i - R^T air (derive/drag.py's point drag
-    in the body frame, which it is isotropic enough not to mind)."""
+    velocities (Kane's), and F_i = -c_i |v_r| v_r, v_r = v_i - R^T air (derive/drag.py's point drag,
+    isotropic, so taken in the body frame)."""
     x, plant = ca.SX.sym("x", 18), ca.SX.sym("plant", len(layout.PLANT))
     links, air, c = ca.SX.sym("links", len(layout.LINKS)), ca.SX.sym("air", 3), ca.SX.sym("c", 3)
     nu = ca.SX.sym("nu", 9)

@@ -1,10 +1,13 @@
 """Each subcommand as a user types it, through cli.main([...]), on its path that succeeds."""
 
 import json
+import math
+import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -93,3 +96,41 @@ def test_replay(root, tmp_path):
     if row.status == "completed":
         after = summary["end_effector_error_m"]["after_transient"]
         assert after["max"] == pytest.approx(row.ee_error_max, rel=1e-9)
+
+
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def test_build_cache_firmware_and_arm_as_typed(root, tmp_path, capsys, monkeypatch):
+    """build, cache list, cache clear, firmware and arm through main(), each as a user types it."""
+    monkeypatch.setenv("AERIALMANIP_CG_CACHE", str(tmp_path / "cache"))
+    assert cli.main(["build", "default"]) == 0
+    assert "arm 'paper' x controller 'paper', compiled into the package" in capsys.readouterr().out
+    assert cli.main(["cache", "list"]) == 0
+    assert "0 entries" in capsys.readouterr().out
+    assert cli.main(["cache", "clear"]) == 0
+    assert "removed 0 entries" in capsys.readouterr().out
+    # firmware: the scenario's units, and the printed host compile line compiles the double one.
+    assert cli.main(["firmware", "default", "--out", str(tmp_path / "fw")]) == 0
+    text = capsys.readouterr().out
+    names = sorted(p.name for p in (tmp_path / "fw").iterdir())
+    assert names == ["amcg32_controller.c", "amcg32_controller.h", "amcg_controller.c", "amcg_controller.h"]
+    line = next(line for line in text.splitlines() if "(double)" in line).split(": ", 1)[1]
+    assert subprocess.run(line.split() + ["-o", str(tmp_path / "u.o")], cwd=tmp_path).returncode == 0
+    # arm: the pose it suggests and its tip, against this test's own chain of the hanging arm
+    # (roll about x, then two pitches about y; links along -z, x, x).
+    args = ["arm", str(root / "arms" / "hanging.toml"), "--lengths", "0.1", "0.2", "0.2", "--p-b", "0", "0", "-0.05"]
+    assert cli.main(args) == 0
+    text = capsys.readouterr().out
+    vector = lambda key: np.array(json.loads(re.search(rf"^\s*{key} = (\[[^\]]*\])", text, re.M).group(1)))  # noqa: E731
+    q, p_e0 = vector("q"), vector("p_e0")
+    e1, e3 = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
+    tip = np.array([0, 0, -0.05]) + _rx(q[0]) @ (-0.1 * e3 + _ry(q[1]) @ (0.2 * e1 + _ry(q[2]) @ (0.2 * e1)))
+    np.testing.assert_allclose(p_e0, tip, atol=2e-6)

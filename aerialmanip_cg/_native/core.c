@@ -589,7 +589,7 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   amcg_sim_state st;
   amcg_sim_output out;
   amcg_sim_sensing sensing;
-  amcg_sim_air air;
+  const double *air = NULL;
   buffers b;
   const double *params;
   const amcg_function *rk4, *rhs;
@@ -654,10 +654,9 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   if (air_obj != Py_None) {
     /* The air's rows: one per step of the run, the last step's included. */
     if (cfg.method != AMCG_RK4) { PyErr_SetString(PyExc_ValueError, "the air is held over RK4 steps only"); goto fail; }
-    air.rows = get_doubles(&b, air_obj, 0, &len);
-    if (!air.rows) goto fail;
-    air.n = (long)(len / 3);
-    if (len % 3 != 0 || air.n < cfg.n_steps + 1) {
+    air = get_doubles(&b, air_obj, 0, &len);
+    if (!air) goto fail;
+    if (len % 3 != 0 || len / 3 < cfg.n_steps + 1) {
       PyErr_Format(PyExc_ValueError, "air must hold %ld rows of 3 (a row per step)", cfg.n_steps + 1);
       goto fail;
     }
@@ -676,8 +675,8 @@ static PyObject *py_simulate(PyObject *self, PyObject *args) {
   if (!ok) goto fail;
   memcpy(st.x, x, sizeof(double) * (size_t)n_state);
   Py_BEGIN_ALLOW_THREADS
-  amcg_simulate(rk4, rhs, &cfg, params, sensing_obj != Py_None ? &sensing : NULL, air_obj != Py_None ? &air : NULL,
-                &st, &out);
+  amcg_simulate(rk4, rhs, &cfg, params, sensing_obj != Py_None ? &sensing : NULL, air, &st,
+                &out);
   Py_END_ALLOW_THREADS
   memcpy(x, st.x, sizeof(double) * (size_t)n_state);
   release(&b);

@@ -41,13 +41,6 @@ static void load(lanes *a, int l, long k, const amcg_sim_config *cfg, const doub
   for (g = 0; g < AMCG_N_GUARDS; ++g) a->guard_margins[g][l] = INFINITY;
 }
 
-/* Lane l's held air of this step (amcg_hold_air). */
-static void hold_air(lanes *a, int l, const double *row) {
-  a->params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_x][l] = row[0];
-  a->params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_y][l] = row[1];
-  a->params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_z][l] = row[2];
-}
-
 /* Lane l's run as the scalar driver leaves it. */
 static void finish(const lanes *a, int l, int code, amcg_sim_state *st) {
   int i, g;
@@ -154,7 +147,12 @@ void AMCG_LANE_ISA(amcg_simulate_lanes)(amcg_entry step, int n_x, int n_params, 
       return;
     }
     LANES(l) a.t[0][l] = cfg->t_origin + a.step[l] * cfg->h;
-    if (air) LANES(l) hold_air(&a, l, air + 3 * ((run_of[l] >= 0 ? run_of[l] : 0) * (cfg->n_steps + 1) + (long)a.step[l]));
+    /* Each lane's run's air of this step (an idle lane's, run 0's). */
+    if (air)
+      LANES(l) {
+        long run = run_of[l] >= 0 ? run_of[l] : 0;
+        amcg_hold_air(&a.params[0][l], L, air + 3 * (run * (cfg->n_steps + 1) + (long)a.step[l]));
+      }
     step(in, res);
     LANES(l) busy[l] = run_of[l] >= 0;
     guard(&a, cfg, verdict);

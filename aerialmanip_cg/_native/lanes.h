@@ -13,8 +13,9 @@
 
 /* Runs n_runs runs from t_origin for cfg->n_steps RK4 steps of cfg->h (RK4 only) of the step
  * function with n_x states and n_params parameters (its pair's), run k with params + k * n_params
- * and x0 + k * n_x, and air NULL or run k's air (amcg_sim_air) at air + k * 3 * (n_steps + 1); final states (code, step, t, counts, metrics, x) in out[k]. A lane whose run ends takes the next run, in order. Each run's
- * result is the one it would have in any lane, next to any other runs.
+ * and x0 + k * n_x, and air NULL or run k's air (amcg_hold_air) at air + k * 3 * (n_steps + 1);
+ * final states (code, step, t, counts, metrics, x) in out[k]. A lane whose run ends takes the next
+ * run, in order. Each run's result is the one it would have in any lane, next to any other runs.
  * stop (NULL: never) is read every AMCG_LANE_STOP_EVERY steps; once it is nonzero, every run not
  * finished ends with code AMCG_PAUSED: another thread can end a long batch promptly. */
 #define AMCG_LANE_STOP_EVERY 256

@@ -144,7 +144,7 @@ static int measure(const amcg_sim_sensing *m, const amcg_sim_state *st, double *
 }
 
 static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const double *params,
-                    const amcg_sim_sensing *sensing, const amcg_sim_air *air, amcg_sim_state *st,
+                    const amcg_sim_sensing *sensing, const double *air, amcg_sim_state *st,
                     amcg_sim_output *out) {
   double x_next[AMCG_MAX_STATE], held[AMCG_MAX_CLOSED_LOOP_PARAMS];
   signals s;
@@ -167,7 +167,7 @@ static void run_rk4(const amcg_function *rk4, const amcg_sim_config *cfg, const 
     } else {
       memcpy(s.y, st->x, sizeof s.y);
     }
-    if (air) amcg_hold_air(held, air->rows + 3 * st->step);
+    if (air) amcg_hold_air(held, 1, air + 3 * st->step);
     rk4->entry(arg, res);
     if (visit(cfg, params, st, out, &s, st->step >= cfg->n_steps, k.truth, k.n_c)) return;
     memcpy(st->x, x_next, sizeof(double) * k.n_state);
@@ -238,7 +238,7 @@ static void run_bs23(const amcg_function *rhs, const amcg_sim_config *cfg, const
 }
 
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
-                   const double *params, const amcg_sim_sensing *sensing, const amcg_sim_air *air,
+                   const double *params, const amcg_sim_sensing *sensing, const double *air,
                    amcg_sim_state *state, amcg_sim_output *out) {
   state->rows = 0;
   state->visits = 0;

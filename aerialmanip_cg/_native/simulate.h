@@ -101,19 +101,14 @@ typedef struct {
   double *history;
 } amcg_sim_sensing;
 
-/* The air's velocity at the vehicle (m/s, inertial; [wind] model = "dryden"): row k (3 values) is
- * held over step k, written into the parameter vector's wind entries air_x, air_y, air_z
- * (derive/layout.py HELD_AIR) before the step. rows covers every step of the run. */
-typedef struct {
-  const double *rows;
-  long n;
-} amcg_sim_air;
-
-/* params with step's held air written in (the entries AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_*). */
-static inline void amcg_hold_air(double *params, const double *row) {
-  params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_x] = row[0];
-  params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_y] = row[1];
-  params[AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_z] = row[2];
+/* A run's air ([wind] model = "dryden"): its velocity at the vehicle (m/s, inertial), a row of 3
+ * per step, every step of the run. Row k is held over step k: written into the parameter vector's
+ * wind entries air_x, air_y, air_z (derive/layout.py HELD_AIR) before the step, here with the
+ * entries stride apart (1 for the scalar driver's vector, the lane count for the lane driver's). */
+static inline void amcg_hold_air(double *params, long stride, const double *row) {
+  params[(AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_x) * stride] = row[0];
+  params[(AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_y) * stride] = row[1];
+  params[(AMCG_CLOSED_LOOP_WIND_OFFSET + AMCG_WIND_air_z) * stride] = row[2];
 }
 
 /* The signals of one step function evaluation, at the start of the step. */
@@ -158,9 +153,9 @@ void amcg_sim_settle(const amcg_sim_config *cfg, const double *params, amcg_sim_
 void amcg_sim_start(amcg_sim_state *state, double t0, const double *x0, double h0);
 
 /* sensing: NULL (the controller sees the state), or the measurement of a step function that takes y.
- * air: NULL (params as given), or the air held over each step (RK4 only). */
+ * air: NULL (params as given), or the run's air (amcg_hold_air), a row per step (RK4 only). */
 void amcg_simulate(const amcg_function *rk4, const amcg_function *rhs, const amcg_sim_config *cfg,
-                   const double *params, const amcg_sim_sensing *sensing, const amcg_sim_air *air,
+                   const double *params, const amcg_sim_sensing *sensing, const double *air,
                    amcg_sim_state *state, amcg_sim_output *out);
 
 #endif
